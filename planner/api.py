@@ -1,0 +1,169 @@
+"""One entry point for every planner: ``plan(world, start, goal, algorithm=...)``.
+
+Like ``scipy.optimize.minimize(method=...)``: algorithms register under a name and share the
+lattice, the move rules, the metrics and the post-processing; each returns a :class:`Search`
+that :func:`plan` turns into a :class:`PlanResult`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib
+import resource
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+from scipy import ndimage
+
+from planner import metrics
+from planner.errors import PlanningError
+from planner.lattice import Constraints, Lattice
+from planner.postprocess import prune_line_of_sight
+from planner.result import PlanResult, Search
+from planner.world import World
+
+Progress = Callable[[int, int], None]
+Algorithm = Callable[..., Search]
+
+# name -> module that registers it (imported on first use)
+ALGORITHM_MODULES: dict[str, str] = {
+    "aco-apf": "planner.aco",
+    "aco": "planner.aco",
+    "mmas": "planner.aco",
+    "eaco": "planner.aco",
+    "aco-improved": "planner.aco",
+    "apf-aco": "planner.aco",
+    "apf": "planner.apf",
+    "dijkstra": "planner.dijkstra",
+    "astar": "planner.astar",
+    "jps": "planner.jps",
+    "theta": "planner.theta",
+    "rrt": "planner.rrt",
+    "rrt-star": "planner.rrt",
+}
+_REGISTRY: dict[str, tuple[Algorithm, type | None]] = {}
+
+
+def register(name: str, params: type | None = None) -> Callable[[Algorithm], Algorithm]:
+    """Decorator: make ``fn(lattice, start, goal, *, seed, progress, params)`` plannable.
+
+    ``params`` is the algorithm's frozen parameter dataclass; ``plan()`` builds it from the
+    keyword options (unknown names are an error) and passes it as ``params`` (None if none).
+    """
+
+    def deco(fn: Algorithm) -> Algorithm:
+        _REGISTRY[name] = (fn, params)
+        return fn
+
+    return deco
+
+
+def algorithms() -> list[str]:
+    """Every algorithm name ``plan()`` accepts."""
+    return list(ALGORITHM_MODULES)
+
+
+def get_algorithm(name: str) -> tuple[Algorithm, type | None]:
+    """The function and parameter class registered under ``name``."""
+    if name not in ALGORITHM_MODULES:
+        raise PlanningError(f"unknown algorithm {name!r} (expected one of: "
+                            f"{', '.join(ALGORITHM_MODULES)})")
+    if name not in _REGISTRY:
+        importlib.import_module(ALGORITHM_MODULES[name])
+    return _REGISTRY[name]
+
+
+def option_names(name: str) -> set[str]:
+    """The keyword options ``plan(..., algorithm=name)`` accepts."""
+    cls = get_algorithm(name)[1]
+    return {f.name for f in dataclasses.fields(cls)} if cls else set()
+
+
+def make_params(cls: type | None, options: dict[str, Any], algorithm: str) -> Any:
+    """Build an algorithm's frozen parameter dataclass from keyword options, checking names."""
+    if cls is None:
+        if options:
+            raise PlanningError(f"{algorithm}: takes no options (got {sorted(options)[0]!r})")
+        return None
+    names = {f.name for f in dataclasses.fields(cls)}
+    unknown = sorted(set(options) - names)
+    if unknown:
+        raise PlanningError(f"{algorithm}: unknown option {unknown[0]!r} "
+                            f"(expected one of: {', '.join(sorted(names))})")
+    try:
+        return cls(**options)
+    except (TypeError, ValueError) as e:
+        raise PlanningError(f"{algorithm}: {e}") from None
+
+
+def reachable(lattice: Lattice, start: tuple[int, ...], goal: tuple[int, ...]) -> bool:
+    """Whether any legal move chain joins start and goal.
+
+    Every legal diagonal move crosses a cell whose nodes are all traversable, so it can be
+    replaced by axis moves: face-connected components decide reachability exactly.
+    """
+    labels, _ = ndimage.label(lattice.traversable)
+    return labels[start] != 0 and labels[start] == labels[goal]
+
+
+def plan(world: World, start: tuple[int, ...], goal: tuple[int, ...],
+         algorithm: str = "aco-apf", *, constraints: Constraints | None = None, seed: int = 1,
+         progress: Progress | None = None, **options: Any) -> PlanResult:
+    """Plan from node ``start`` to node ``goal`` on ``world`` under ``constraints``."""
+    fn, cls = get_algorithm(algorithm)
+    params = make_params(cls, options, algorithm)
+    lattice = Lattice(world, constraints or Constraints())
+    start, goal = _node(world, start, "start"), _node(world, goal, "goal")
+    for name, node in (("start", start), ("goal", goal)):
+        if not lattice.is_traversable(node):
+            raise PlanningError(f"{name} node {node} is not traversable")
+    t0 = time.perf_counter()
+    if not reachable(lattice, start, goal):
+        search = Search(message="no path: the goal is not reachable from the start")
+    else:
+        search = fn(lattice, start, goal, seed=seed, progress=progress, params=params)
+    t_search = time.perf_counter() - t0
+    result = finish(lattice, algorithm, seed, search)
+    result.time_s = time.perf_counter() - t0
+    result.stats = {"search_s": t_search, **result.stats}
+    return result
+
+
+def finish(lattice: Lattice, algorithm: str, seed: int, search: Search) -> PlanResult:
+    """Metrics, waypoints (line-of-sight pruned) and memory for a raw search outcome."""
+    world = lattice.world
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    ndim = world.ndim
+    if search.path is None and search.points is None:
+        return PlanResult(algorithm, seed, False, np.zeros((0, ndim), dtype=np.int64),
+                          np.zeros((0, 3)), history=list(search.history),
+                          converged_iteration=search.converged_iteration,
+                          peak_rss_mb=rss, message=search.message or "no path found",
+                          stats=dict(search.stats))
+    if search.path is not None:
+        grid = np.asarray(search.path, dtype=np.int64)
+        pts = world.coords(grid)
+        unsafe = metrics.unsafe_points(lattice, grid)
+    else:
+        pts = np.asarray(search.points, dtype=float)
+        grid = np.rint(pts / world.resolution).astype(np.int64)
+        unsafe = metrics.unsafe_points(lattice, pts)
+    keep = prune_line_of_sight(lattice, pts)
+    wp = pts[keep]
+    if ndim == 2:
+        wp = np.column_stack([wp, np.full(len(wp), world.altitude or 0.0)])
+    return PlanResult(
+        algorithm=algorithm, seed=seed, found=True, grid_path=grid, waypoints=wp,
+        length_m=metrics.polyline_length(pts), waypoint_length_m=metrics.polyline_length(wp),
+        cells=len(grid), turns=metrics.turns(pts), unsafe_points=unsafe,
+        converged_iteration=search.converged_iteration, history=list(search.history),
+        peak_rss_mb=rss, message=search.message, stats=dict(search.stats))
+
+
+def _node(world: World, node: Any, name: str) -> tuple[int, ...]:
+    t = tuple(int(v) for v in np.asarray(node).ravel())
+    if len(t) != world.ndim or not world.contains_node(t):
+        raise PlanningError(f"{name} node {t} is outside the world {world.shape}")
+    return t

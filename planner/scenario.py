@@ -1,0 +1,442 @@
+"""Scenario files (SPEC §2): TOML -> validated, frozen dataclasses -> a :class:`World`.
+
+Every problem is reported as one line ``FILE: KEY: reason`` (a :class:`ScenarioError`).
+Units: metres, metres per second, degrees for geodetic coordinates.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from planner import movingai
+from planner.errors import ScenarioError
+from planner.lattice import Constraints
+from planner.obstacles import KINDS, Box, Cylinder, Hill, Obstacle, Polygon, Sphere
+from planner.world import BYTES_PER_NODE, Origin, World, rasterise
+
+MAX_NODES = 20_000_000  # ~0.8 GB of working arrays; larger worlds are refused up front
+VEHICLES = ("multirotor", "fixed-wing")
+DEFAULT_2D_ALTITUDE = 20.0
+
+
+@dataclass(frozen=True)
+class Mission:
+    """What is asked: start and goal (metres), and the constraints of Eqs. (19)-(21)."""
+
+    start: tuple[float, ...]
+    goal: tuple[float, ...]
+    h_min: float = 0.0
+    h_max: float = 120.0
+    v_max: float = 12.0
+    d_min: float = 0.0
+    vehicle: str = "multirotor"
+    cruise_speed: float = 10.0
+    altitude: float | None = None  # 2-D scenarios: flight altitude above home
+
+    @property
+    def constraints(self) -> Constraints:
+        return Constraints(self.h_min, self.h_max, self.d_min, self.v_max)
+
+
+@dataclass(frozen=True)
+class PlannerDefaults:
+    """The ``[planner]`` table: defaults of ``uavtp plan``; unknown keys are algorithm options."""
+
+    algorithm: str = "aco-apf"
+    seed: int = 1
+    ants: int | None = None
+    iterations: int | None = None
+    alpha: float | None = None
+    beta: float | None = None
+    rho: float | None = None
+    options: dict[str, Any] = field(default_factory=dict)
+
+    def as_options(self) -> dict[str, Any]:
+        """The colony settings given in the file plus the extra options, ready for ``plan()``."""
+        out = {k: getattr(self, k) for k in ("ants", "iterations", "alpha", "beta", "rho")
+               if getattr(self, k) is not None}
+        return {**out, **self.options}
+
+
+@dataclass(frozen=True, eq=False)
+class Scenario:
+    source: str
+    world: World
+    mission: Mission
+    planner: PlannerDefaults
+
+    @property
+    def constraints(self) -> Constraints:
+        return self.mission.constraints
+
+    @property
+    def start_node(self) -> tuple[int, ...]:
+        return _node(self.world, self.mission.start)
+
+    @property
+    def goal_node(self) -> tuple[int, ...]:
+        return _node(self.world, self.mission.goal)
+
+
+def _node(world: World, p: tuple[float, ...]) -> tuple[int, ...]:
+    n = world.node_of(np.array(p))
+    assert n is not None  # guaranteed by validation
+    return n
+
+
+# ---------------------------------------------------------------------------------------------
+class _Reader:
+    """Typed access to a TOML table, raising one-line ScenarioErrors."""
+
+    def __init__(self, source: str) -> None:
+        self.source = source
+
+    def fail(self, key: str, reason: str) -> ScenarioError:
+        return ScenarioError(self.source, key, reason)
+
+    def table(self, data: dict, name: str, required: bool = False) -> dict:
+        v = data.get(name)
+        if v is None:
+            if required:
+                raise self.fail(name, "missing table")
+            return {}
+        if not isinstance(v, dict):
+            raise self.fail(name, f"must be a table, got {_tname(v)}")
+        return v
+
+    def no_unknown(self, t: dict, prefix: str, allowed: set[str]) -> None:
+        for k in t:
+            if k not in allowed:
+                raise self.fail(f"{prefix}.{k}" if prefix else k,
+                                f"unknown key (expected one of: {', '.join(sorted(allowed))})")
+
+    def number(self, t: dict, key: str, prefix: str, default: Any = ..., *, lo: float | None = None,
+               hi: float | None = None, lo_open: bool = False) -> float:
+        name = f"{prefix}.{key}"
+        if key not in t:
+            if default is ...:
+                raise self.fail(name, "missing key")
+            return default
+        return self.check_number(t[key], name, lo=lo, hi=hi, lo_open=lo_open)
+
+    def check_number(self, v: Any, name: str, *, lo: float | None = None, hi: float | None = None,
+                     lo_open: bool = False) -> float:
+        if isinstance(v, bool) or not isinstance(v, int | float):
+            raise self.fail(name, f"must be a number, got {_tname(v)}")
+        v = float(v)
+        if not math.isfinite(v):
+            raise self.fail(name, f"must be finite, got {v}")
+        if lo is not None and (v < lo or (lo_open and v == lo)):
+            raise self.fail(name, f"must be {'>' if lo_open else '>='} {_g(lo)}, got {_g(v)}")
+        if hi is not None and v > hi:
+            raise self.fail(name, f"must be <= {_g(hi)}, got {_g(v)}")
+        return v
+
+    def integer(self, t: dict, key: str, prefix: str, default: Any = ..., *, lo: int = 0,
+                hi: int | None = None) -> int:
+        name = f"{prefix}.{key}"
+        if key not in t:
+            if default is ...:
+                raise self.fail(name, "missing key")
+            return default
+        v = t[key]
+        if isinstance(v, bool) or not isinstance(v, int):
+            raise self.fail(name, f"must be an integer, got {_tname(v)}")
+        if v < lo or (hi is not None and v > hi):
+            raise self.fail(name, f"must be in [{lo}, {hi if hi is not None else 'inf'}], got {v}")
+        return v
+
+    def vector(self, t: dict, key: str, prefix: str, lengths: tuple[int, ...],
+               default: Any = ...) -> tuple[float, ...]:
+        name = f"{prefix}.{key}"
+        if key not in t:
+            if default is ...:
+                raise self.fail(name, "missing key")
+            return default
+        v = t[key]
+        if not isinstance(v, list):
+            raise self.fail(name, f"must be an array of {_or(lengths)} numbers, got {_tname(v)}")
+        if len(v) not in lengths:
+            raise self.fail(name, f"must have {_or(lengths)} values, got {len(v)}")
+        return tuple(self.check_number(x, f"{name}[{i}]") for i, x in enumerate(v))
+
+    def string(self, t: dict, key: str, prefix: str, default: Any = ...,
+               choices: tuple[str, ...] | None = None) -> str:
+        name = f"{prefix}.{key}"
+        if key not in t:
+            if default is ...:
+                raise self.fail(name, "missing key")
+            return default
+        v = t[key]
+        if not isinstance(v, str):
+            raise self.fail(name, f"must be a string, got {_tname(v)}")
+        if choices and v not in choices:
+            raise self.fail(name, f"must be one of {', '.join(choices)}; got {v!r}")
+        return v
+
+
+def _tname(v: Any) -> str:
+    return {bool: "a boolean", int: "an integer", float: "a number", str: "a string",
+            list: "an array", dict: "a table"}.get(type(v), type(v).__name__)
+
+
+def _g(v: float) -> str:
+    return f"{v:g}"
+
+
+def _or(lengths: tuple[int, ...]) -> str:
+    return " or ".join(str(n) for n in lengths)
+
+
+# ---------------------------------------------------------------------------------------------
+def load_scenario(path: str | Path) -> Scenario:
+    """Read, validate and build a scenario file."""
+    path = Path(path)
+    src = str(path)
+    try:
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        raise ScenarioError(src, "", "no such file") from None
+    except IsADirectoryError:
+        raise ScenarioError(src, "", "is a directory, not a scenario file") from None
+    except OSError as e:
+        raise ScenarioError(src, "", e.strerror or str(e)) from None
+    try:
+        data = tomllib.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError:
+        raise ScenarioError(src, "", "not UTF-8 text") from None
+    except tomllib.TOMLDecodeError as e:
+        raise ScenarioError(src, "", f"invalid TOML: {e}") from None
+    return parse_scenario(data, src, path.parent)
+
+
+def parse_scenario(data: dict, source: str = "<scenario>", base_dir: Path | None = None
+                   ) -> Scenario:
+    """Validate a parsed TOML document and build its world."""
+    rd = _Reader(source)
+    rd.no_unknown(data, "", {"world", "obstacle", "mission", "planner"})
+    w = rd.table(data, "world", required=True)
+    rd.no_unknown(w, "world", {"origin", "size", "resolution", "map"})
+
+    # origin
+    o = rd.table(w, "origin") if "origin" in w else None
+    if o is not None:
+        rd.no_unknown(o, "world.origin", {"lat", "lon", "alt"})
+        origin = Origin(rd.number(o, "lat", "world.origin", lo=-90, hi=90),
+                        rd.number(o, "lon", "world.origin", lo=-180, hi=180),
+                        rd.number(o, "alt", "world.origin", lo=-500, hi=10000))
+    else:
+        origin = Origin()
+
+    resolution = rd.number(w, "resolution", "world", lo=0, lo_open=True)
+
+    # map
+    map_occ, map_name = None, None
+    if "map" in w:
+        name = rd.string(w, "map", "world")
+        mp = (base_dir or Path(".")) / name
+        if not mp.is_file():
+            raise rd.fail("world.map", f"map file {str(mp)!r} does not exist")
+        if mp.suffix == ".map":
+            map_occ = movingai.read_map(mp)
+        elif mp.suffix == ".3dmap":
+            map_occ = movingai.read_3dmap(mp)
+        else:
+            raise rd.fail("world.map", f"{name!r}: expected a Moving AI .map or .3dmap file")
+        map_name = name
+
+    # size
+    if "size" in w:
+        v = w["size"]
+        if not isinstance(v, list) or len(v) not in (2, 3):
+            raise rd.fail("world.size", "must be an array of 2 or 3 integers [nx, ny(, nz)]")
+        for i, n in enumerate(v):
+            if isinstance(n, bool) or not isinstance(n, int):
+                raise rd.fail(f"world.size[{i}]", f"must be an integer, got {_tname(n)}")
+            if n < 1:
+                raise rd.fail(f"world.size[{i}]", f"must be >= 1, got {n}")
+        size = tuple(v)
+        if map_occ is not None and size != map_occ.shape:
+            raise rd.fail("world.size",
+                          f"{list(size)} does not match the map's {list(map_occ.shape)}")
+    elif map_occ is not None:
+        size = map_occ.shape
+    else:
+        raise rd.fail("world.size", "missing key")
+    nodes = int(np.prod(size, dtype=object))
+    if nodes > MAX_NODES:
+        need = nodes * BYTES_PER_NODE / 1e9
+        raise rd.fail("world.size", f"{nodes:.3g} nodes exceed the limit of {MAX_NODES:,} "
+                      f"(would need about {need:,.1f} GB); use a coarser resolution")
+    ndim = len(size)
+
+    # mission (altitude is needed to rasterise a 2-D world)
+    m = rd.table(data, "mission", required=True)
+    rd.no_unknown(m, "mission", {"start", "goal", "h_min", "h_max", "v_max", "d_min", "vehicle",
+                                 "cruise_speed", "altitude"})
+    mission = _mission(rd, m, ndim)
+
+    # obstacles
+    obs_raw = data.get("obstacle", [])
+    if not isinstance(obs_raw, list):
+        raise rd.fail("obstacle", "must be an array of tables ([[obstacle]])")
+    obstacles = tuple(_obstacle(rd, t, n, ndim) for n, t in enumerate(obs_raw, start=1))
+
+    # planner
+    p = rd.table(data, "planner")
+    planner = _planner(rd, p)
+
+    occupied = rasterise(size, resolution, obstacles, mission.altitude)
+    if map_occ is not None:
+        occupied |= map_occ
+    world = World(occupied, resolution, origin, obstacles, mission.altitude, map_name, map_occ)
+    _check_endpoint(rd, world, mission, "start")
+    _check_endpoint(rd, world, mission, "goal")
+    return Scenario(source, world, mission, planner)
+
+
+def _mission(rd: _Reader, m: dict, ndim: int) -> Mission:
+    start = rd.vector(m, "start", "mission", (ndim,))
+    goal = rd.vector(m, "goal", "mission", (ndim,))
+    h_min = rd.number(m, "h_min", "mission", 0.0)
+    h_max = rd.number(m, "h_max", "mission", 120.0)
+    if h_min >= h_max:
+        raise rd.fail("mission.h_min", f"must be below h_max ({_g(h_min)} >= {_g(h_max)})")
+    v_max = rd.number(m, "v_max", "mission", 12.0, lo=0, lo_open=True)
+    d_min = rd.number(m, "d_min", "mission", 0.0, lo=0)
+    vehicle = rd.string(m, "vehicle", "mission", "multirotor", VEHICLES)
+    cruise = rd.number(m, "cruise_speed", "mission", min(10.0, v_max), lo=0, lo_open=True)
+    if cruise > v_max:
+        raise rd.fail("mission.cruise_speed", f"{_g(cruise)} m/s exceeds v_max ({_g(v_max)} m/s)")
+    altitude = None
+    if ndim == 2:
+        altitude = rd.number(m, "altitude", "mission", min(max(DEFAULT_2D_ALTITUDE, h_min), h_max))
+        if not h_min <= altitude <= h_max:
+            raise rd.fail("mission.altitude",
+                          f"{_g(altitude)} m is outside [h_min, h_max] = "
+                          f"[{_g(h_min)}, {_g(h_max)}]")
+    elif "altitude" in m:
+        raise rd.fail("mission.altitude", "only for 2-D worlds (a 3-D start/goal has its own z)")
+    return Mission(start, goal, h_min, h_max, v_max, d_min, vehicle, cruise, altitude)
+
+
+_OBSTACLE_KEYS = {
+    "box": {"min", "max"},
+    "cylinder": {"center", "radius", "z"},
+    "sphere": {"center", "radius"},
+    "polygon": {"vertices", "z"},
+    "hill": {"center", "height", "sigma"},
+}
+
+
+def _obstacle(rd: _Reader, t: Any, n: int, ndim: int) -> Obstacle:
+    key = f"obstacle #{n}"
+    if not isinstance(t, dict):
+        raise rd.fail(key, f"must be a table, got {_tname(t)}")
+    kind = t.get("kind")
+    if kind is None:
+        raise rd.fail(f"{key}.kind", "missing key")
+    if kind not in KINDS:
+        raise rd.fail(f"{key}.kind", f"unknown obstacle kind {kind!r} "
+                      f"(expected one of: {', '.join(KINDS)})")
+    pre = f"{key} ({kind})"
+    rd.no_unknown(t, pre, _OBSTACLE_KEYS[kind] | {"kind", "name"})
+    name = rd.string(t, "name", pre, "")
+    dims = (2, 3) if ndim == 2 else (3,)
+
+    def zrange() -> tuple[float, float] | None:
+        if "z" not in t:
+            return None
+        z = rd.vector(t, "z", pre, (2,))
+        if z[0] > z[1]:
+            raise rd.fail(f"{pre}.z", f"z0 must be <= z1, got {list(z)}")
+        return z
+
+    if kind == "box":
+        lo, hi = rd.vector(t, "min", pre, dims), rd.vector(t, "max", pre, dims)
+        if len(lo) != len(hi):
+            raise rd.fail(f"{pre}.max", f"has {len(hi)} values but min has {len(lo)}")
+        for i, (a, b) in enumerate(zip(lo, hi, strict=True)):
+            if a > b:
+                raise rd.fail(f"{pre}.max[{i}]", f"must be >= min[{i}] ({_g(b)} < {_g(a)})")
+        return Box(lo, hi, name)
+    if kind == "cylinder":
+        c = rd.vector(t, "center", pre, (2,))
+        r = rd.number(t, "radius", pre, lo=0, lo_open=True)
+        return Cylinder(c, r, zrange(), name)
+    if kind == "sphere":
+        c = rd.vector(t, "center", pre, dims)
+        r = rd.number(t, "radius", pre, lo=0, lo_open=True)
+        return Sphere(c, r, name)
+    if kind == "polygon":
+        v = t.get("vertices")
+        if not isinstance(v, list) or len(v) < 3:
+            raise rd.fail(f"{pre}.vertices", "must be an array of at least 3 [x, y] pairs")
+        verts = tuple(rd.vector({"v": p}, "v", f"{pre}.vertices[{i}]", (2,)) for i, p in
+                      enumerate(v))
+        xs, ys = np.array(verts).T
+        if abs(np.dot(xs, np.roll(ys, -1)) - np.dot(ys, np.roll(xs, -1))) < 1e-12:
+            raise rd.fail(f"{pre}.vertices", "polygon has zero area")
+        return Polygon(verts, zrange(), name)
+    c = rd.vector(t, "center", pre, (2,))
+    return Hill(c, rd.number(t, "height", pre, lo=0, lo_open=True),
+                rd.number(t, "sigma", pre, lo=0, lo_open=True), name)
+
+
+def _planner(rd: _Reader, p: dict) -> PlannerDefaults:
+    known = {"algorithm", "seed", "ants", "iterations", "alpha", "beta", "rho"}
+    options = {}
+    for k, v in p.items():
+        if k in known:
+            continue
+        if not isinstance(v, bool | int | float | str):
+            raise rd.fail(f"planner.{k}", f"options must be numbers, booleans or strings, got "
+                          f"{_tname(v)}")
+        if isinstance(v, float) and not math.isfinite(v):
+            raise rd.fail(f"planner.{k}", f"must be finite, got {v}")
+        options[k] = v
+    return PlannerDefaults(
+        algorithm=rd.string(p, "algorithm", "planner", "aco-apf"),
+        seed=rd.integer(p, "seed", "planner", 1, lo=0, hi=2**32 - 1),
+        ants=rd.integer(p, "ants", "planner", None, lo=1, hi=100_000),
+        iterations=rd.integer(p, "iterations", "planner", None, lo=1, hi=1_000_000),
+        alpha=rd.number(p, "alpha", "planner", None, lo=0),
+        beta=rd.number(p, "beta", "planner", None, lo=0),
+        rho=rd.number(p, "rho", "planner", None, lo=0, hi=1, lo_open=True),
+        options=options,
+    )
+
+
+def _check_endpoint(rd: _Reader, world: World, mission: Mission, which: str) -> None:
+    key = f"mission.{which}"
+    p = np.array(getattr(mission, which))
+    if not world.in_bounds(p[None])[0]:
+        ext = [_g(v) for v in world.extent]
+        raise rd.fail(key, f"{_fmt(p)} is outside the world (0..{', 0..'.join(ext)} m)")
+    node = world.node_of(p)
+    if node is None:
+        near = np.rint(p / world.resolution) * world.resolution
+        raise rd.fail(key, f"{_fmt(p)} is not on a lattice node (resolution "
+                      f"{_g(world.resolution)} m); the nearest node is {_fmt(near)}")
+    if world.occupied[node]:
+        raise rd.fail(key, f"inside {world.obstacle_at(node)}")
+    z = p[2] if world.ndim == 3 else mission.altitude
+    if z < mission.h_min - 1e-9:
+        raise rd.fail(key, f"z = {_g(z)} m is below h_min = {_g(mission.h_min)} m")
+    if z > mission.h_max + 1e-9:
+        raise rd.fail(key, f"z = {_g(z)} m is above h_max = {_g(mission.h_max)} m")
+    c = float(world.clearance[node])
+    if c < mission.d_min:
+        d, near_node = world.nearest_occupied(p)
+        raise rd.fail(key, f"only {_g(round(c, 3))} m from {world.obstacle_at(near_node)}, "
+                      f"d_min is {_g(mission.d_min)} m")
+
+
+def _fmt(p: np.ndarray) -> str:
+    return "(" + ", ".join(_g(round(float(v), 6)) for v in p) + ")"

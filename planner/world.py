@@ -1,0 +1,257 @@
+"""The world: a lattice of nodes, their occupancy and their clearance (SPEC §2).
+
+Node (i, j[, k]) sits at (i*r, j*r[, k*r]) metres in the local ENU frame whose origin is home.
+A node is occupied when it lies inside (or on) any obstacle or is blocked in the map.
+Clearance is the Euclidean distance in metres from a point to the nearest occupied node.
+
+The world holds what is *free* of any mission: occupancy and clearance. What a mission asks
+(altitude band, d_min) lives in :mod:`planner.lattice`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+import pymap3d
+from scipy import ndimage
+from scipy.spatial import cKDTree
+
+from planner.obstacles import Obstacle
+
+BYTES_PER_NODE = 40  # occupancy, clearance, EDT work arrays, traversable, move mask, planner state
+
+
+@dataclass(frozen=True)
+class Origin:
+    """Home: geodetic latitude/longitude in degrees and altitude AMSL in metres."""
+
+    lat: float = 47.397742
+    lon: float = 8.545594
+    alt: float = 488.0
+
+
+@dataclass(frozen=True, eq=False)
+class World:
+    """Occupancy on the lattice plus everything derived from it.
+
+    ``altitude`` is the height of the node plane of a 2-D world (``None`` in 3-D).
+    """
+
+    occupied: np.ndarray
+    resolution: float
+    origin: Origin = field(default_factory=Origin)
+    obstacles: tuple[Obstacle, ...] = ()
+    altitude: float | None = None
+    map_name: str | None = None
+    map_occupied: np.ndarray | None = None
+
+    # -- shape and coordinates ------------------------------------------------------------
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return tuple(self.occupied.shape)
+
+    @property
+    def ndim(self) -> int:
+        return self.occupied.ndim
+
+    @property
+    def extent(self) -> np.ndarray:
+        """Largest coordinate per axis, metres ((n - 1) * r)."""
+        return (np.array(self.shape) - 1) * self.resolution
+
+    def coords(self, nodes: np.ndarray) -> np.ndarray:
+        """Node indices (N, ndim) -> metres (N, ndim)."""
+        return np.asarray(nodes, dtype=float) * self.resolution
+
+    def xyz(self, nodes: np.ndarray) -> np.ndarray:
+        """Node indices (N, ndim) -> ENU metres (N, 3); 2-D nodes get z = altitude."""
+        p = self.coords(np.atleast_2d(nodes))
+        if self.ndim == 2:
+            p = np.column_stack([p, np.full(len(p), self.altitude or 0.0)])
+        return p
+
+    def node_of(self, point: np.ndarray, tol: float = 1e-6) -> tuple[int, ...] | None:
+        """The node at ``point`` (metres, ndim values), or None if it is not on a node."""
+        q = np.asarray(point, dtype=float) / self.resolution
+        n = np.rint(q)
+        if np.any(np.abs(q - n) * self.resolution > tol):
+            return None
+        return tuple(int(v) for v in n)
+
+    def contains_node(self, node: tuple[int, ...]) -> bool:
+        return all(0 <= v < n for v, n in zip(node, self.shape, strict=True))
+
+    def in_bounds(self, points: np.ndarray) -> np.ndarray:
+        """Which points (N, ndim metres) lie inside the world's box."""
+        p = np.atleast_2d(points)
+        return np.all((p >= -1e-9) & (p <= self.extent + 1e-9), axis=1)
+
+    # -- clearance ------------------------------------------------------------------------
+    @cached_property
+    def clearance(self) -> np.ndarray:
+        """Per node: distance in metres to the nearest occupied node (0 on one; inf if none)."""
+        if not self.occupied.any():
+            return np.full(self.shape, np.inf)
+        return ndimage.distance_transform_edt(~self.occupied, sampling=self.resolution)
+
+    @cached_property
+    def _surface(self) -> tuple[np.ndarray, cKDTree | None]:
+        # The nearest occupied node to a point p is p's own nearest node when that one is
+        # occupied; otherwise it is always a surface node (an occupied node with a free face
+        # neighbour), because stepping an interior node toward p gets closer to p. So a
+        # KD-tree over surface nodes alone gives exact clearances at a fraction of the size.
+        occ = self.occupied
+        if not occ.any():
+            return np.zeros((0, self.ndim)), None
+        interior = ndimage.binary_erosion(occ, border_value=1)
+        nodes = np.argwhere(occ & ~interior)
+        pts = nodes * self.resolution
+        return pts, cKDTree(pts)
+
+    def clearance_at(self, points: np.ndarray) -> np.ndarray:
+        """Exact distance (metres) from each point (N, ndim) to the nearest occupied node."""
+        p = np.atleast_2d(np.asarray(points, dtype=float))
+        pts, tree = self._surface
+        if tree is None:
+            return np.full(len(p), np.inf)
+        d, _ = tree.query(p)
+        near = np.rint(p / self.resolution).astype(np.int64)
+        inside = np.all((near >= 0) & (near < np.array(self.shape)), axis=1)
+        hit = np.zeros(len(p), dtype=bool)
+        hit[inside] = self.occupied[tuple(near[inside].T)]
+        if hit.any():
+            d[hit] = np.linalg.norm(p[hit] - near[hit] * self.resolution, axis=1)
+        return d
+
+    def nearest_occupied(self, point: np.ndarray) -> tuple[float, tuple[int, ...] | None]:
+        """(distance, node) of the occupied node nearest to ``point``."""
+        p = np.asarray(point, dtype=float)
+        pts, tree = self._surface
+        if tree is None:
+            return math.inf, None
+        near = np.rint(p / self.resolution).astype(np.int64)
+        if self.contains_node(tuple(near)) and self.occupied[tuple(near)]:
+            return float(np.linalg.norm(p - near * self.resolution)), tuple(int(v) for v in near)
+        d, i = tree.query(p)
+        return float(d), tuple(int(v) for v in np.rint(pts[i] / self.resolution))
+
+    def _segment_min(self, a: np.ndarray, b: np.ndarray,
+                     radius: float) -> tuple[float, tuple[int, ...] | None]:
+        # exact smallest distance from segment a-b to an occupied node, among those closer
+        # than ``radius`` to it; (inf, None) when there is none
+        pts, tree = self._surface
+        if tree is None:
+            return math.inf, None
+        ab = b - a
+        L = float(np.linalg.norm(ab))
+        cand = pts[tree.query_ball_point((a + b) / 2, L / 2 + radius)]
+        # interior occupied nodes only matter where the segment runs through solid
+        n = max(2, int(math.ceil(4 * L / self.resolution)) + 1)
+        near = np.unique(np.rint((a + np.linspace(0, 1, n)[:, None] * ab) / self.resolution)
+                         .astype(np.int64), axis=0)
+        near = near[np.all((near >= 0) & (near < np.array(self.shape)), axis=1)]
+        solid = near[self.occupied[tuple(near.T)]] * self.resolution
+        c = np.concatenate([cand.reshape(-1, self.ndim), solid])
+        if not len(c):
+            return math.inf, None
+        t = np.clip(((c - a) @ ab) / (L * L), 0.0, 1.0) if L > 0 else np.zeros(len(c))
+        d = np.linalg.norm(a + t[:, None] * ab - c, axis=1)
+        i = int(np.argmin(d))
+        if d[i] >= radius:
+            return math.inf, None
+        return float(d[i]), tuple(int(v) for v in np.rint(c[i] / self.resolution))
+
+    def segment_clearance(self, a: np.ndarray,
+                          b: np.ndarray) -> tuple[float, tuple[int, ...] | None]:
+        """Smallest distance (metres) from segment a-b to an occupied node, and that node."""
+        a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+        ends = self.clearance_at(np.stack([a, b]))
+        if not np.isfinite(ends).any():
+            return math.inf, None
+        return self._segment_min(a, b, float(ends.min()) * (1 + 1e-12) + 1e-9)
+
+    def segment_is_clear(self, a: np.ndarray, b: np.ndarray, d_min: float) -> bool:
+        """True when every point of segment a-b is at least ``d_min`` (and more than 0) from
+        every occupied node."""
+        a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+        d = self._segment_min(a, b, max(d_min, 1e-9))[0]
+        return d >= d_min and d > 0
+
+    # -- naming ---------------------------------------------------------------------------
+    def obstacle_at(self, node: tuple[int, ...]) -> str:
+        """Which obstacle makes ``node`` occupied, for messages: 'obstacle #3 (box)'."""
+        x, y, z = self.xyz(np.array([node]))[0]
+        for n, ob in enumerate(self.obstacles, start=1):
+            if bool(ob.contains(np.float64(x), np.float64(y), np.float64(z))):
+                return f"obstacle #{n} ({ob.kind}{', ' + ob.name if ob.name else ''})"
+        if self.map_occupied is not None and self.map_occupied[node]:
+            return f"the map ({self.map_name})"
+        return "an occupied node"
+
+    # -- geodesy --------------------------------------------------------------------------
+    def to_geodetic(self, enu: np.ndarray) -> np.ndarray:
+        """ENU metres (N, 3) -> (N, 3) [lat deg, lon deg, alt AMSL m].
+
+        x, y are east/north on the tangent plane at home; z is height above home, so that
+        altitude above home equals z everywhere (as MAVLink's relative-altitude frame).
+        """
+        p = np.atleast_2d(np.asarray(enu, dtype=float))
+        o = self.origin
+        lat, lon, _ = pymap3d.enu2geodetic(p[:, 0], p[:, 1], 0.0, o.lat, o.lon, o.alt)
+        return np.column_stack([lat, lon, o.alt + p[:, 2]])
+
+    def from_geodetic(self, lla: np.ndarray) -> np.ndarray:
+        """Inverse of :meth:`to_geodetic`: (N, 3) [lat, lon, alt AMSL] -> ENU metres (N, 3)."""
+        q = np.atleast_2d(np.asarray(lla, dtype=float))
+        o = self.origin
+        e, n, _ = pymap3d.geodetic2enu(q[:, 0], q[:, 1], o.alt, o.lat, o.lon, o.alt)
+        # The tangent-plane point (e, n, 0) is slightly above the ellipsoid at home altitude;
+        # one correction with its true height makes the round trip exact to micrometres.
+        _, _, h = pymap3d.enu2geodetic(e, n, 0.0, o.lat, o.lon, o.alt)
+        e, n, _ = pymap3d.geodetic2enu(q[:, 0], q[:, 1], h, o.lat, o.lon, o.alt)
+        return np.column_stack([e, n, q[:, 2] - o.alt])
+
+
+def node_grid(shape: tuple[int, ...], resolution: float, sl: tuple[slice, ...] | None = None,
+              altitude: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Broadcastable x, y, z coordinate arrays (metres) of the nodes in ``sl``."""
+    sl = sl or tuple(slice(0, n) for n in shape)
+    axes = [np.arange(s.start, s.stop, dtype=float) * resolution for s in sl]
+    if len(shape) == 2:
+        x, y = np.ix_(axes[0], axes[1])
+        return x, y, np.full((1, 1), altitude if altitude is not None else 0.0)
+    x, y, z = np.ix_(axes[0], axes[1], axes[2])
+    return x, y, z
+
+
+def _index_range(lo: float, hi: float, n: int, r: float) -> slice:
+    i0 = 0 if lo == -math.inf else max(0, int(math.floor(lo / r - 1e-6)))
+    i1 = n if hi == math.inf else min(n, int(math.ceil(hi / r + 1e-6)) + 1)
+    return slice(i0, max(i0, i1))
+
+
+def rasterise(shape: tuple[int, ...], resolution: float, obstacles: tuple[Obstacle, ...],
+              altitude: float | None = None) -> np.ndarray:
+    """Boolean occupancy of ``shape`` nodes: True where a node is inside or on any obstacle.
+
+    Each obstacle is evaluated only on the nodes of its bounding box, vectorised.
+    """
+    occ = np.zeros(shape, dtype=bool)
+    r = resolution
+    for ob in obstacles:
+        b = ob.bounds()
+        if len(shape) == 2:
+            z = altitude or 0.0
+            if not (b[2][0] - 1e-9 <= z <= b[2][1] + 1e-9):
+                continue
+            sl = tuple(_index_range(lo, hi, n, r) for (lo, hi), n in zip(b[:2], shape, strict=True))
+        else:
+            sl = tuple(_index_range(lo, hi, n, r) for (lo, hi), n in zip(b, shape, strict=True))
+        if any(s.stop <= s.start for s in sl):
+            continue
+        x, y, z = node_grid(shape, r, sl, altitude)
+        occ[sl] |= ob.contains(x, y, z)
+    return occ

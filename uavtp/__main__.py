@@ -1,0 +1,5 @@
+import sys
+
+from uavtp.cli import main
+
+sys.exit(main())

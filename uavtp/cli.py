@@ -1,0 +1,73 @@
+"""The ``uavtp`` command line (SPEC §3): one sub-command per module in :mod:`uavtp.commands`.
+
+Exit status: 0 done, 1 the job ran and failed, 2 bad input. User errors print one line, no
+traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from planner.errors import UserError
+
+COMMANDS = {
+    "demo": "plan, write, check, upload and fly the bundled scenario; print the report",
+    "world": "validate and summarise a scenario",
+    "plan": "plan a path through a scenario",
+    "check": "pre-upload feasibility report of a .plan mission",
+    "serve": "run the mock PX4 endpoint for ground stations",
+    "upload": "upload a .plan mission to a vehicle and verify it",
+    "fly": "fly a .plan mission in JSBSim (directly or through the endpoint)",
+    "replay": "re-check a recorded flight (.tlog) offline",
+    "bench": "regenerate one of the paper's tables with our own measurements",
+}
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one line, exit 2 (argparse prints usage too)
+        self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="uavtp", description=__doc__.split("\n")[0])
+    from uavtp import __version__
+
+    parser.add_argument("--version", action="version", version=f"uavtp {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    for name, helptext in COMMANDS.items():
+        mod = _module(name)
+        if mod is None:
+            continue
+        p = sub.add_parser(name, help=helptext, description=(mod.__doc__ or helptext).strip())
+        mod.add_arguments(p)
+        p.set_defaults(_run=mod.run)
+    return parser
+
+
+def _module(name: str):
+    try:
+        return importlib.import_module(f"uavtp.commands.{name}")
+    except ModuleNotFoundError as e:
+        if e.name == f"uavtp.commands.{name}":
+            return None  # command not built in this version
+        raise
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "_run", None):
+        parser.print_help(sys.stderr)
+        return 2
+    try:
+        return int(args._run(args) or 0)
+    except UserError as e:
+        print(f"uavtp {args.command}: {e}", file=sys.stderr)
+        return e.exit_status
+    except KeyboardInterrupt:
+        print(f"uavtp {args.command}: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        return 1
