@@ -115,7 +115,7 @@ def test_independent_rasteriser_agrees_on_random_worlds():
 def _naive_inside(o, x, y, z) -> bool:
     e = 1e-9
     if isinstance(o, Box):
-        return all(lo - e <= v <= hi + e for v, lo, hi in zip((x, y, z), o.min, o.max))
+        return all(lo - e <= v <= hi + e for v, lo, hi in zip((x, y, z), o.min, o.max, strict=True))
     if isinstance(o, Cylinder):
         return (math.hypot(x - o.center[0], y - o.center[1]) <= o.radius + e
                 and o.z[0] - e <= z <= o.z[1] + e)
