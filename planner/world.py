@@ -149,10 +149,7 @@ class World:
         L = float(np.linalg.norm(ab))
         cand = pts[tree.query_ball_point((a + b) / 2, L / 2 + radius)]
         # interior occupied nodes only matter where the segment runs through solid
-        n = max(2, int(math.ceil(4 * L / self.resolution)) + 1)
-        near = np.unique(np.rint((a + np.linspace(0, 1, n)[:, None] * ab) / self.resolution)
-                         .astype(np.int64), axis=0)
-        near = near[np.all((near >= 0) & (near < np.array(self.shape)), axis=1)]
+        near = self._nodes_along(a, ab, L)
         solid = near[self.occupied[tuple(near.T)]] * self.resolution
         c = np.concatenate([cand.reshape(-1, self.ndim), solid])
         if not len(c):
@@ -163,6 +160,14 @@ class World:
         if d[i] >= radius:
             return math.inf, None
         return float(d[i]), tuple(int(v) for v in np.rint(c[i] / self.resolution))
+
+    def _nodes_along(self, a: np.ndarray, ab: np.ndarray, L: float, step: float = 0.25
+                     ) -> np.ndarray:
+        # nearest nodes of points sampled every ``step`` cells along the segment
+        n = max(2, int(math.ceil(L / (step * self.resolution))) + 1)
+        p = a + np.linspace(0.0, 1.0, n)[:, None] * ab
+        near = np.rint(p / self.resolution).astype(np.int64)
+        return np.clip(near, 0, np.array(self.shape) - 1)
 
     def segment_clearance(self, a: np.ndarray,
                           b: np.ndarray) -> tuple[float, tuple[int, ...] | None]:
@@ -177,6 +182,20 @@ class World:
         """True when every point of segment a-b is at least ``d_min`` (and more than 0) from
         every occupied node."""
         a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+        if self._surface[1] is None:
+            return True
+        # Fast certificate from the node clearances: clearance is 1-Lipschitz, so a sample p
+        # with nearest node m guarantees clearance >= clearance(m) - |p - m| - h/2 within h/2
+        # of p. Only segments it cannot certify get the exact search.
+        ab = b - a
+        L = float(np.linalg.norm(ab))
+        n = max(2, int(math.ceil(2 * L / self.resolution)) + 1)
+        h = L / (n - 1)
+        p = a + np.linspace(0.0, 1.0, n)[:, None] * ab
+        m = np.clip(np.rint(p / self.resolution).astype(np.int64), 0, np.array(self.shape) - 1)
+        bound = self.clearance[tuple(m.T)] - np.linalg.norm(p - m * self.resolution, axis=1)
+        if bound.min() - h / 2 > d_min:
+            return True
         d = self._segment_min(a, b, max(d_min, 1e-9))[0]
         return d >= d_min and d > 0
 
