@@ -12,6 +12,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, replace
 
+import numpy as np
+
+from flight.errors import MissionBuildError
+from flight.geofence import Zone, world_zones
+
 # MAV_MISSION_TYPE
 MISSION, FENCE, RALLY = 0, 1, 2
 MISSION_TYPE_NAMES = {MISSION: "mission", FENCE: "fence", RALLY: "rally"}
@@ -127,3 +132,240 @@ def resequence(items: list[MissionItem] | tuple[MissionItem, ...],
             kw["mission_type"] = mission_type
         out.append(replace(it, **kw))
     return tuple(out)
+
+
+# =============================================================================================
+# Waypoints -> mission (added by the flight layer)
+# =============================================================================================
+VEHICLES = ("multirotor", "fixed-wing")
+# PX4 NAV_ACC_RAD: 10 m by default, 2 m in every multicopter airframe (rc.mc_defaults)
+ACCEPTANCE_RADIUS = {"multirotor": 2.0, "fixed-wing": 10.0}
+# NAV_TAKEOFF param1: minimum pitch, used by fixed-wing aircraft only
+TAKEOFF_PITCH_DEG = {"multirotor": 0.0, "fixed-wing": 15.0}
+MAV_TYPE = {"multirotor": 2, "fixed-wing": 1}  # QUADROTOR, FIXED_WING (.plan "vehicleType")
+SPEED_TYPE_GROUND = 1  # DO_CHANGE_SPEED param1
+
+RELATIVE_FRAMES = frozenset({FRAME_GLOBAL_RELATIVE_ALT, FRAME_GLOBAL_RELATIVE_ALT_INT})
+AMSL_FRAMES = frozenset({FRAME_GLOBAL, FRAME_GLOBAL_INT})
+TERRAIN_FRAMES = frozenset({FRAME_GLOBAL_TERRAIN_ALT, FRAME_GLOBAL_TERRAIN_ALT_INT})
+GLOBAL_FRAMES = RELATIVE_FRAMES | AMSL_FRAMES | TERRAIN_FRAMES
+END_COMMANDS = {"land": NAV_LAND, "rtl": NAV_RETURN_TO_LAUNCH}
+
+
+def f32(v: float) -> float:
+    """``v`` as the float32 the wire carries (NaN stays NaN)."""
+    return float(np.float32(v))
+
+
+def same_on_wire(a: MissionItem, b: MissionItem, *, ignore_current: bool = False) -> bool:
+    """Equality at ``MISSION_ITEM_INT`` precision: params and z as float32, NaN == NaN.
+
+    ``current`` means nothing for fence and rally items (MAVSDK marks the first one current,
+    PX4 does not); ``ignore_current`` skips it.
+    """
+    return not item_differences(a, b, ignore_current=ignore_current)
+
+
+def item_differences(a: MissionItem, b: MissionItem, *, ignore_current: bool = False
+                     ) -> list[str]:
+    """The fields where ``b`` differs from ``a`` on the wire, as ``name a -> b`` strings."""
+    out = []
+    for name in ("seq", "frame", "command", "current", "autocontinue", "x", "y",
+                 "mission_type"):
+        if name == "current" and ignore_current:
+            continue
+        va, vb = int(getattr(a, name)), int(getattr(b, name))
+        if va != vb:
+            out.append(f"{name} {va} -> {vb}")
+    for name in ("param1", "param2", "param3", "param4", "z"):
+        va, vb = f32(getattr(a, name)), f32(getattr(b, name))
+        if not (va == vb or (math.isnan(va) and math.isnan(vb))):
+            out.append(f"{name} {va:g} -> {vb:g}")
+    return out
+
+
+def mission_differences(expected: Mission, actual: Mission, *, home: bool = True,
+                        mission_types: tuple[int, ...] = (MISSION, FENCE, RALLY),
+                        compare_current: bool = True) -> list[str]:
+    """Every wire-level difference between two missions, one readable line each.
+
+    ``current`` is compared for mission items only, and only with ``compare_current`` (a
+    vehicle reports its own current item on download, as PX4 does).
+    """
+    out = []
+    if home and not np.allclose(expected.home, actual.home, rtol=0, atol=1e-9):
+        out.append(f"home {expected.home} -> {actual.home}")
+    for mt in mission_types:
+        a, b = expected.of_type(mt), actual.of_type(mt)
+        label = MISSION_TYPE_NAMES[mt]
+        if len(a) != len(b):
+            out.append(f"{label}: {len(a)} items -> {len(b)} items")
+            continue
+        for ia, ib in zip(a, b, strict=True):
+            d = item_differences(ia, ib, ignore_current=mt != MISSION or not compare_current)
+            if d:
+                out.append(f"{label} item {ia.seq}: " + ", ".join(d))
+    return out
+
+
+def same_mission(a: Mission, b: Mission) -> bool:
+    """Exact equality of everything a file stores: home, vehicle, speed hint, every item."""
+    if (a.home != b.home or a.vehicle != b.vehicle or a.cruise_speed != b.cruise_speed):
+        return False
+    return all(len(a.of_type(t)) == len(b.of_type(t)) and
+               all(x.same_as(y) for x, y in zip(a.of_type(t), b.of_type(t), strict=True))
+               for t in (MISSION, FENCE, RALLY))
+
+
+def height_above_origin(item: MissionItem, home_alt: float, origin_alt: float) -> float:
+    """The item's altitude as the ENU z of a world whose origin is at ``origin_alt`` AMSL.
+
+    Relative frames count from home, AMSL frames from mean sea level. Terrain frames and
+    frames without a position give NaN (unknown without terrain data).
+    """
+    if item.frame in RELATIVE_FRAMES:
+        return float(item.z) + home_alt - origin_alt
+    if item.frame in AMSL_FRAMES:
+        return float(item.z) - origin_alt
+    return math.nan
+
+
+# -- from a plan -------------------------------------------------------------------------------
+def from_plan(result, scenario, *, end: str = "land") -> Mission:
+    """The mission that flies a planner's pruned waypoints in a scenario (SPEC §4).
+
+    Items: NAV_TAKEOFF at the first waypoint to its altitude (the takeoff item *is* waypoint
+    0), DO_CHANGE_SPEED to the scenario's cruise ground speed, one NAV_WAYPOINT per further
+    waypoint (acceptance radius = PX4's NAV_ACC_RAD for the vehicle, in param2), then NAV_LAND
+    at the goal (``end="land"``) or NAV_RETURN_TO_LAUNCH (``end="rtl"``). Positions are
+    GLOBAL_RELATIVE_ALT_INT, converted through the world's origin, which is also home; a 2-D
+    scenario flies at ``scenario.mission.altitude``. An altitude outside [h_min, h_max] is an
+    error, never clamped. The geofence comes from the world (:func:`world_fence`).
+    """
+    m, world = scenario.mission, scenario.world
+    src = getattr(scenario, "source", "<scenario>")
+    if end not in END_COMMANDS:
+        raise MissionBuildError(f"mission end must be one of {', '.join(END_COMMANDS)}, "
+                                f"got {end!r}")
+    if not result.found:
+        raise MissionBuildError(f"{src}: no path was found ({result.message or 'no path'}); "
+                                "there is nothing to fly")
+    wp = np.asarray(result.waypoints, dtype=float)
+    if wp.ndim != 2 or wp.shape[1] not in (2, 3) or len(wp) < 2:
+        raise MissionBuildError(f"{src}: need at least 2 waypoints of 2 or 3 coordinates, "
+                                f"got an array of shape {wp.shape}")
+    if world.ndim == 2 or wp.shape[1] == 2:
+        wp = np.column_stack([wp[:, :2], np.full(len(wp), float(m.altitude))])
+    if not np.all(np.isfinite(wp)):
+        raise MissionBuildError(f"{src}: waypoints must be finite numbers")
+    for i, z in enumerate(wp[:, 2]):
+        if not m.h_min - 1e-9 <= z <= m.h_max + 1e-9:
+            raise MissionBuildError(
+                f"{src}: waypoint {i} at z = {z:g} m is outside [h_min, h_max] = "
+                f"[{m.h_min:g}, {m.h_max:g}] m; altitudes are never clamped")
+    if m.vehicle not in VEHICLES:
+        raise MissionBuildError(f"{src}: unknown vehicle {m.vehicle!r}")
+    if not 0 < m.cruise_speed <= m.v_max:
+        raise MissionBuildError(f"{src}: cruise speed {m.cruise_speed:g} m/s must be in "
+                                f"(0, v_max = {m.v_max:g}] m/s")
+
+    lla = world.to_geodetic(wp)
+    x = np.rint(lla[:, 0] * 1e7).astype(np.int64)
+    y = np.rint(lla[:, 1] * 1e7).astype(np.int64)
+    acc = ACCEPTANCE_RADIUS[m.vehicle]
+    nan = math.nan
+    rel = FRAME_GLOBAL_RELATIVE_ALT_INT
+    items = [MissionItem(0, rel, NAV_TAKEOFF, param1=TAKEOFF_PITCH_DEG[m.vehicle], param4=nan,
+                         x=int(x[0]), y=int(y[0]), z=float(wp[0, 2])),
+             MissionItem(0, FRAME_MISSION, DO_CHANGE_SPEED, param1=float(SPEED_TYPE_GROUND),
+                         param2=float(m.cruise_speed), param3=-1.0, param4=0.0)]
+    for i in range(1, len(wp)):
+        items.append(MissionItem(0, rel, NAV_WAYPOINT, param2=acc, param4=nan,
+                                 x=int(x[i]), y=int(y[i]), z=float(wp[i, 2])))
+    if end == "land":
+        items.append(MissionItem(0, rel, NAV_LAND, param4=nan, x=int(x[-1]), y=int(y[-1]),
+                                 z=0.0))
+    else:
+        items.append(MissionItem(0, FRAME_MISSION, NAV_RETURN_TO_LAUNCH))
+    fence, notes = world_fence(world, wp, acc)
+    o = world.origin
+    return Mission(home=(o.lat, o.lon, o.alt), items=resequence(items, MISSION),
+                   fence=fence, cruise_speed=float(m.cruise_speed), vehicle=m.vehicle,
+                   meta={"source": src, "algorithm": result.algorithm, "end": end,
+                         "waypoints_enu": wp.tolist(), "fence_notes": notes})
+
+
+def world_fence(world, track: np.ndarray, margin: float
+                ) -> tuple[tuple[MissionItem, ...], list[str]]:
+    """Fence items for a world (:func:`flight.geofence.world_zones`) and the notes on what
+    could not be fenced. ``margin`` grows the inclusion polygon around the world's bounds."""
+    zones, notes = world_zones(world, track, margin)
+    return zone_items(zones, world.to_geodetic), notes
+
+
+def zone_items(zones, to_geodetic) -> tuple[MissionItem, ...]:
+    """Fence items (frame GLOBAL, as QGroundControl and MAVSDK write them) for ENU zones:
+    polygons first, then circles (the order a ``.plan`` file keeps them in).
+
+    ``to_geodetic`` maps ENU (N, 3) to [lat, lon, alt] (N, 3), e.g. ``World.to_geodetic``.
+    """
+    items = []
+    for zone in sorted(zones, key=lambda z: z.center is not None):
+        if zone.center is not None:
+            c = to_geodetic(np.array([[zone.center[0], zone.center[1], 0.0]]))[0]
+            cmd = NAV_FENCE_CIRCLE_INCLUSION if zone.inclusion else NAV_FENCE_CIRCLE_EXCLUSION
+            items.append(MissionItem(0, FRAME_GLOBAL, cmd, autocontinue=0,
+                                     param1=float(zone.radius), x=_e7(c[0]), y=_e7(c[1]),
+                                     mission_type=FENCE))
+            continue
+        v = np.array(zone.vertices, dtype=float)
+        ll = to_geodetic(np.column_stack([v, np.zeros(len(v))]))
+        cmd = (NAV_FENCE_POLYGON_VERTEX_INCLUSION if zone.inclusion
+               else NAV_FENCE_POLYGON_VERTEX_EXCLUSION)
+        for lat, lon, _ in ll:
+            items.append(MissionItem(0, FRAME_GLOBAL, cmd, autocontinue=0,
+                                     param1=float(len(v)), x=_e7(lat), y=_e7(lon),
+                                     mission_type=FENCE))
+    return resequence(items, FENCE)
+
+
+def fence_zones(items: tuple[MissionItem, ...], to_enu) -> list:
+    """ENU zones (:class:`flight.geofence.Zone`) of fence items; ``to_enu`` maps [lat, lon,
+    alt] (N, 3) to ENU (N, 3). Raises ValueError naming the first malformed item."""
+    zones, i = [], 0
+    polygon_cmds = (NAV_FENCE_POLYGON_VERTEX_INCLUSION, NAV_FENCE_POLYGON_VERTEX_EXCLUSION)
+    while i < len(items):
+        it = items[i]
+        if it.command in (NAV_FENCE_CIRCLE_INCLUSION, NAV_FENCE_CIRCLE_EXCLUSION):
+            if not (math.isfinite(it.param1) and it.param1 > 0):
+                raise ValueError(f"fence item {it.seq}: circle radius must be > 0, "
+                                 f"got {it.param1:g}")
+            c = to_enu(np.array([[it.lat, it.lon, 0.0]]))[0]
+            zones.append(Zone(it.command == NAV_FENCE_CIRCLE_INCLUSION,
+                              center=(float(c[0]), float(c[1])), radius=float(it.param1),
+                              first_item=it.seq))
+            i += 1
+        elif it.command in polygon_cmds:
+            n = it.param1
+            if not (math.isfinite(n) and n == int(n) and n >= 3):
+                raise ValueError(f"fence item {it.seq}: polygon vertex count (param1) must be "
+                                 f"an integer >= 3, got {n:g}")
+            n = int(n)
+            group = items[i:i + n]
+            if len(group) < n or any(g.command != it.command or g.param1 != it.param1
+                                     for g in group):
+                raise ValueError(f"fence item {it.seq}: polygon of {n} vertices is not "
+                                 f"followed by {n - 1} more vertices of the same kind")
+            ll = np.array([[g.lat, g.lon, 0.0] for g in group])
+            xy = to_enu(ll)[:, :2]
+            zones.append(Zone(it.command == NAV_FENCE_POLYGON_VERTEX_INCLUSION,
+                              tuple((float(a), float(b)) for a, b in xy), first_item=it.seq))
+            i += n
+        else:
+            raise ValueError(f"fence item {it.seq}: command {it.command} is not a fence "
+                             "polygon vertex or circle")
+    return zones
+
+
+def _e7(deg: float) -> int:
+    return int(round(float(deg) * 1e7))

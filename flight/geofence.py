@@ -1,0 +1,158 @@
+"""Geofence zones as plane geometry in the local ENU frame (metres, x east, y north).
+
+A MAVLink geofence is two-dimensional: a polygon or circle that holds at every altitude. An
+inclusion zone must contain the whole flight, an exclusion zone none of it. This module knows
+only geometry; :mod:`flight.mission` turns zones into fence items and back.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from planner.obstacles import Box, Cylinder, Polygon, Sphere
+from planner.world import World
+
+
+@dataclass(frozen=True)
+class Zone:
+    """One fence zone: a polygon (``vertices``, counter-clockwise or not) or a circle."""
+
+    inclusion: bool
+    vertices: tuple[tuple[float, float], ...] = ()
+    center: tuple[float, float] | None = None
+    radius: float = 0.0
+    name: str = ""
+    first_item: int = -1  # seq of its first fence item when read from a mission
+
+    @property
+    def kind(self) -> str:
+        return "circle" if self.center is not None else "polygon"
+
+    @property
+    def label(self) -> str:
+        what = "inclusion" if self.inclusion else "exclusion"
+        return f"{what} {self.kind}" + (f" ({self.name})" if self.name else "")
+
+    def inside(self, p: np.ndarray) -> bool:
+        """Whether point ``p`` (x, y) lies inside the zone (boundary counts as inside)."""
+        x, y = float(p[0]), float(p[1])
+        if self.center is not None:
+            return math.hypot(x - self.center[0], y - self.center[1]) <= self.radius + 1e-9
+        return _in_polygon(self.vertices, x, y)
+
+    def breached_by(self, a: np.ndarray, b: np.ndarray) -> bool:
+        """Whether flying the straight segment a-b (x, y) breaks this zone.
+
+        Exclusion: some point of the segment is strictly inside. Inclusion: some point is
+        outside. Touching a boundary is allowed either way.
+        """
+        a = np.asarray(a, dtype=float)[:2]
+        b = np.asarray(b, dtype=float)[:2]
+        if self.center is not None:
+            c = np.asarray(self.center, dtype=float)
+            if self.inclusion:  # a disc is convex: the ends decide
+                return bool(max(np.linalg.norm(a - c), np.linalg.norm(b - c)) > self.radius
+                            + 1e-9)
+            return _point_segment_distance(c, a, b) < self.radius - 1e-9
+        if self.inclusion:
+            if not (self.inside(a) and self.inside(b)):
+                return True
+            return _crosses_edges(self.vertices, a, b)
+        if _strictly_inside(self.vertices, a) or _strictly_inside(self.vertices, b):
+            return True
+        if _crosses_edges(self.vertices, a, b):
+            return True
+        # a chord between two boundary points can still run through the interior
+        return _strictly_inside(self.vertices, (a + b) / 2)
+
+
+def _in_polygon(v: tuple[tuple[float, float], ...], x: float, y: float) -> bool:
+    if _on_boundary(v, x, y):
+        return True
+    inside = False
+    for (x1, y1), (x2, y2) in zip(v, v[1:] + v[:1], strict=True):
+        if (y1 > y) != (y2 > y) and x < x1 + (y - y1) * (x2 - x1) / (y2 - y1):
+            inside = not inside
+    return inside
+
+
+def _strictly_inside(v: tuple[tuple[float, float], ...], p: np.ndarray) -> bool:
+    x, y = float(p[0]), float(p[1])
+    return _in_polygon(v, x, y) and not _on_boundary(v, x, y)
+
+
+def _on_boundary(v: tuple[tuple[float, float], ...], x: float, y: float, tol: float = 1e-6
+                 ) -> bool:
+    p = np.array([x, y])
+    return any(_point_segment_distance(p, np.array(e0), np.array(e1)) <= tol
+               for e0, e1 in zip(v, v[1:] + v[:1], strict=True))
+
+
+def _point_segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    ab = b - a
+    ll = float(ab @ ab)
+    t = 0.0 if ll == 0 else min(1.0, max(0.0, float((p - a) @ ab) / ll))
+    return float(np.linalg.norm(a + t * ab - p))
+
+
+def _crosses_edges(v: tuple[tuple[float, float], ...], a: np.ndarray, b: np.ndarray) -> bool:
+    """Proper crossing of segment a-b with any polygon edge (touching does not count)."""
+    def orient(p, q, r) -> float:
+        return (q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0])
+
+    for e0, e1 in zip(v, v[1:] + v[:1], strict=True):
+        d1, d2 = orient(e0, e1, a), orient(e0, e1, b)
+        d3, d4 = orient(a, b, e0), orient(a, b, e1)
+        if d1 * d2 < -1e-12 and d3 * d4 < -1e-12:
+            return True
+    return False
+
+
+def track_breaches(zone: Zone, track: np.ndarray) -> bool:
+    """Whether any segment of the polyline ``track`` (N, >=2) breaks ``zone``."""
+    t = np.asarray(track, dtype=float)
+    if len(t) == 1:
+        return zone.breached_by(t[0], t[0])
+    return any(zone.breached_by(t[i], t[i + 1]) for i in range(len(t) - 1))
+
+
+def world_zones(world: World, track: np.ndarray, margin: float) -> tuple[list[Zone], list[str]]:
+    """The fence a world implies: its bounds (grown by ``margin``) as the inclusion polygon and
+    every box, polygon, cylinder and sphere footprint as an exclusion zone; hills are terrain.
+
+    A fence zone is a column from the ground to the sky, so an obstacle the planned ``track``
+    (ENU, N x 2+) flies over cannot be fenced: such obstacles are left out and named in the
+    returned notes.
+    """
+    ex, ey = (float(v) for v in world.extent[:2])
+    m = float(margin)
+    zones = [Zone(True, ((-m, -m), (ex + m, -m), (ex + m, ey + m), (-m, ey + m)),
+                  name="world bounds")]
+    notes = []
+    for n, ob in enumerate(world.obstacles, start=1):
+        name = f"obstacle #{n} ({ob.kind}{', ' + ob.name if ob.name else ''})"
+        if world.ndim == 2 and not _in_plane(ob, world.altitude or 0.0):
+            continue  # not an obstacle at this flight altitude
+        if isinstance(ob, Box):
+            (x0, y0), (x1, y1) = ob.min[:2], ob.max[:2]
+            z = Zone(False, ((x0, y0), (x1, y0), (x1, y1), (x0, y1)), name=name)
+        elif isinstance(ob, Polygon):
+            z = Zone(False, tuple((float(x), float(y)) for x, y in ob.vertices), name=name)
+        elif isinstance(ob, Cylinder | Sphere):
+            z = Zone(False, center=(float(ob.center[0]), float(ob.center[1])),
+                     radius=float(ob.radius), name=name)
+        else:
+            continue  # hills are terrain, not fence
+        if len(track) and track_breaches(z, np.asarray(track, dtype=float)[:, :2]):
+            notes.append(f"{name} is not fenced: the planned path flies over it")
+            continue
+        zones.append(z)
+    return zones, notes
+
+
+def _in_plane(ob, z: float) -> bool:
+    lo, hi = ob.bounds()[2]
+    return lo - 1e-9 <= z <= hi + 1e-9

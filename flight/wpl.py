@@ -1,0 +1,149 @@
+"""``QGC WPL 110`` waypoint text files (QGroundControl, Mission Planner, pymavlink's mavwp).
+
+One header line, then one tab-separated row per item: seq, current, frame, command,
+param1-4, x (latitude), y (longitude), z, autocontinue. Row 0 is the home position (frame
+GLOBAL, z AMSL); mission item ``n`` is row ``n + 1``. In frame MISSION x/y are raw integers,
+elsewhere degrees. NaN is written ``nan``. Only mission items are stored: no fence, no rally.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from flight.errors import WplFileError
+from flight.mission import (
+    FRAME_GLOBAL,
+    FRAME_MISSION,
+    GLOBAL_FRAMES,
+    MISSION,
+    NAV_WAYPOINT,
+    Mission,
+    MissionItem,
+)
+
+HEADER = "QGC WPL 110"
+
+
+def write_wpl(mission: Mission, path: str | Path) -> None:
+    """Write the home position and the mission items of ``mission`` as a WPL 110 file."""
+    try:
+        Path(path).write_text(wpl_text(mission, str(path)))
+    except OSError as e:
+        raise WplFileError(str(path), "", f"cannot write: {e.strerror or e}") from None
+
+
+def wpl_text(mission: Mission, source: str = "<wpl>") -> str:
+    lat, lon, alt = mission.home
+    home = MissionItem(0, FRAME_GLOBAL, NAV_WAYPOINT, x=round(lat * 1e7), y=round(lon * 1e7),
+                       z=alt)
+    rows = [HEADER, _row(home, 0, lat, lon)]
+    for it in mission.items:
+        if it.mission_type != MISSION:
+            raise WplFileError(source, f"item {it.seq}", "a WPL file holds mission items only")
+        vals = (it.param1, it.param2, it.param3, it.param4, it.z)
+        if any(math.isinf(v) for v in vals):
+            raise WplFileError(source, f"item {it.seq}", "has an infinite parameter")
+        if it.frame == FRAME_MISSION:
+            rows.append(_row(it, it.seq + 1, it.x, it.y))
+        else:
+            rows.append(_row(it, it.seq + 1, it.x / 1e7, it.y / 1e7))
+    return "\n".join(rows) + "\n"
+
+
+def _row(it: MissionItem, seq: int, x: float, y: float) -> str:
+    vals = [seq, it.current, it.frame, it.command, _f(it.param1), _f(it.param2),
+            _f(it.param3), _f(it.param4), _f(x) if isinstance(x, float) else x,
+            _f(y) if isinstance(y, float) else y, _f(it.z), it.autocontinue]
+    return "\t".join(str(v) for v in vals)
+
+
+def _f(v: float) -> str:
+    return "nan" if math.isnan(v) else repr(float(v))
+
+
+def read_wpl(path: str | Path) -> Mission:
+    """Read a WPL 110 file: row 0 is home, the rest are mission items."""
+    src = str(path)
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise WplFileError(src, "", "no such file") from None
+    except IsADirectoryError:
+        raise WplFileError(src, "", "is a directory, not a waypoint file") from None
+    except UnicodeDecodeError:
+        raise WplFileError(src, "", "not UTF-8 text") from None
+    except OSError as e:
+        raise WplFileError(src, "", e.strerror or str(e)) from None
+    return parse_wpl(text, src)
+
+
+def parse_wpl(text: str, source: str = "<wpl>") -> Mission:
+    lines = text.splitlines()
+    if not lines or lines[0].strip() != HEADER:
+        first = lines[0].strip()[:40] if lines else ""
+        raise WplFileError(source, "line 1", f"expected {HEADER!r}, got {first!r}")
+    home = None
+    items: list[MissionItem] = []
+    for n, raw in enumerate(lines[1:], start=2):
+        line = raw.strip()
+        if not line or line.startswith("#"):
+            continue
+        key = f"line {n}"
+        f = line.split()
+        if len(f) != 12:
+            raise WplFileError(source, key, f"expected 12 tab-separated values, got {len(f)}")
+        seq, current, frame, command, auto = (_int(source, key, f[i], name) for i, name in
+                                              ((0, "seq"), (1, "current"), (2, "frame"),
+                                               (3, "command"), (11, "autocontinue")))
+        p1, p2, p3, p4, xv, yv, z = (_float(source, key, f[i], name) for i, name in
+                                     ((4, "param1"), (5, "param2"), (6, "param3"),
+                                      (7, "param4"), (8, "x"), (9, "y"), (10, "z")))
+        expected = 0 if home is None else len(items) + 1
+        if seq != expected:
+            raise WplFileError(source, key, f"seq {seq}, expected {expected}")
+        if home is None:
+            lat, lon = _deg(source, key, xv, 90, "latitude"), _deg(source, key, yv, 180,
+                                                                    "longitude")
+            if math.isnan(z):
+                raise WplFileError(source, key, "home altitude is nan")
+            home = (lat, lon, z)
+            continue
+        if frame == FRAME_MISSION:
+            x, y = (int(v) if math.isfinite(v) else 0 for v in (xv, yv))
+        elif frame in GLOBAL_FRAMES:
+            x = round(_deg(source, key, xv, 90, "latitude") * 1e7)
+            y = round(_deg(source, key, yv, 180, "longitude") * 1e7)
+        else:
+            x, y = (round(v * 1e7) if math.isfinite(v) else 0 for v in (xv, yv))
+        items.append(MissionItem(seq - 1, frame, command, current, auto, p1, p2, p3, p4,
+                                 int(x), int(y), z, MISSION))
+    if home is None:
+        raise WplFileError(source, "", "no home row (seq 0) after the header")
+    return Mission(home=home, items=tuple(items), meta={"source": source})
+
+
+def _int(source: str, key: str, s: str, name: str) -> int:
+    try:
+        v = int(s)
+    except ValueError:
+        raise WplFileError(source, key, f"{name} must be an integer, got {s!r}") from None
+    if v < 0:
+        raise WplFileError(source, key, f"{name} must be >= 0, got {v}")
+    return v
+
+
+def _float(source: str, key: str, s: str, name: str) -> float:
+    try:
+        v = float(s)
+    except ValueError:
+        raise WplFileError(source, key, f"{name} must be a number, got {s!r}") from None
+    if math.isinf(v):
+        raise WplFileError(source, key, f"{name} must be finite, got {s!r}")
+    return v
+
+
+def _deg(source: str, key: str, v: float, lim: float, what: str) -> float:
+    if not -lim <= v <= lim:  # also refuses nan
+        raise WplFileError(source, key, f"{what} {v:g} is outside [-{lim:g}, {lim:g}]")
+    return v
