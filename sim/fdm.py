@@ -1,0 +1,78 @@
+"""JSBSim, silenced: the package's own aircraft, no banner, no CSV or socket output, no files.
+
+JSBSim logs through a per-thread logger object, so :func:`quiet` installs a null logger in the
+calling thread; ``set_debug_level(0)`` alone still lets load-time messages through. Aircraft
+such as the c172x declare CSV and socket outputs: :func:`load` disables them right after the
+model is loaded, before the first ``run()`` could open them.
+"""
+
+from __future__ import annotations
+
+import threading
+
+import jsbsim
+
+FT = 0.3048  # metres per foot
+KT = 1852.0 / 3600.0  # metres per second per knot
+
+
+class _NullLogger(jsbsim.FGLogger):
+    """Swallows every log record."""
+
+    def set_level(self, level) -> None:
+        pass
+
+    def file_location(self, filename: str, line: int) -> None:
+        pass
+
+    def message(self, message: str) -> None:
+        pass
+
+    def format(self, format) -> None:
+        pass
+
+    def flush(self) -> None:
+        pass
+
+
+_local = threading.local()
+
+
+def quiet() -> None:
+    """Route this thread's JSBSim log records to a null logger (idempotent)."""
+    if getattr(_local, "logger", None) is None:
+        _local.logger = _NullLogger()
+        jsbsim.set_logger(_local.logger)
+
+
+def load(model: str, dt: float) -> jsbsim.FGFDMExec:
+    """A fresh, silent JSBSim executive with ``model`` loaded from the package's aircraft."""
+    quiet()
+    fdm = jsbsim.FGFDMExec(jsbsim.get_default_root_dir())
+    fdm.set_debug_level(0)
+    if not fdm.load_model(model):
+        raise RuntimeError(f"JSBSim could not load the aircraft model {model!r}")
+    fdm.disable_output()
+    fdm.set_dt(dt)
+    return fdm
+
+
+class Nodes:
+    """Cached JSBSim property nodes: reads and writes without a path lookup each time."""
+
+    def __init__(self, fdm: jsbsim.FGFDMExec) -> None:
+        self._pm = fdm.get_property_manager()
+
+    def get(self, path: str):
+        """The node's bound ``get_double_value``."""
+        return self._node(path).get_double_value
+
+    def set(self, path: str):
+        """The node's bound ``set_double_value``."""
+        return self._node(path).set_double_value
+
+    def _node(self, path: str):
+        node = self._pm.get_node(path, False)
+        if node is None:
+            raise KeyError(f"JSBSim has no property {path!r}")
+        return node

@@ -1,0 +1,318 @@
+"""Fly a mission in JSBSim, in lockstep and as fast as the machine allows: ``fly()`` and the
+report of ``uavtp fly --json`` (SPEC §3).
+
+:class:`Flight` is one control cycle at a time (step the vehicle, read its state, check its
+health, sequence the mission, command the vehicle, record a monitor sample), so that the
+MAVLink endpoint can drive the same loop from its own clock; :func:`fly` runs it to the end.
+Deterministic: the same mission, scenario and wind give bit-identical reports (apart from
+the wall time and speed-up).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from flight import mission as fm
+from planner.errors import UserError
+from planner.scenario import Scenario
+from sim.fixed_wing import FixedWing, fixed_wing_limits
+from sim.guidance import ALT_ACCEPT, MissionGuidance, planned_track
+from sim.monitor import Monitor, fences_from_items
+from sim.multirotor import TURBULENCE, Multirotor
+from sim.vehicle import GeoFrame, Limits, Setpoint, State, Vec3, Vehicle, heading_deg, terrain_of
+
+VEHICLES = ("multirotor", "fixed-wing")
+LINGER_S = 3.0  # seconds flown after the last item when the mission ends in the air
+FLUSH_EVERY = 64  # monitor samples between vectorised checks
+
+
+@dataclass(frozen=True)
+class Wind:
+    """Steady wind (``speed`` m/s blowing from ``from_deg`` true) plus seeded Dryden
+    turbulence of a MIL-F-8785C severity."""
+
+    speed: float = 0.0
+    from_deg: float = 0.0
+    turbulence: str = "none"
+    seed: int = 1
+
+    @property
+    def east(self) -> float:
+        return -self.speed * math.sin(math.radians(self.from_deg))
+
+    @property
+    def north(self) -> float:
+        return -self.speed * math.cos(math.radians(self.from_deg))
+
+    @classmethod
+    def parse(cls, text: str, seed: int = 1) -> Wind:
+        """``SPEED[@FROM_DEG][:TURBULENCE]``, e.g. ``6@270:moderate`` (6 m/s from the west)."""
+        m = re.fullmatch(r"\s*([0-9.]+)(?:@([0-9.]+))?(?::([a-z]+))?\s*", text)
+        if not m:
+            raise UserError(f"--wind {text!r}: expected SPEED[@FROM_DEG][:TURBULENCE], e.g. "
+                            "6@270:moderate")
+        try:
+            speed = float(m.group(1))
+            frm = float(m.group(2) or 0.0)
+        except ValueError:
+            raise UserError(f"--wind {text!r}: speed and direction must be numbers") from None
+        turb = m.group(3) or "none"
+        if turb not in TURBULENCE:
+            raise UserError(f"--wind {text!r}: turbulence must be one of "
+                            f"{', '.join(TURBULENCE)}")
+        if speed > 30.0:
+            raise UserError(f"--wind {text!r}: {speed:g} m/s is more than the 30 m/s simulated")
+        return cls(speed, frm % 360.0, turb, seed)
+
+
+@dataclass
+class FlightReport:
+    """The outcome of a flight: SPEC §3's fields (:meth:`to_json`) plus the flown samples."""
+
+    vehicle: str
+    link: str
+    completed: bool
+    crashed: bool
+    items_reached: int
+    items_total: int
+    sim_time_s: float
+    wall_time_s: float
+    speedup: float
+    min_clearance_m: float | None
+    max_altitude_m: float
+    min_altitude_m: float
+    max_ground_speed_mps: float
+    track_rms_m: float
+    track_max_m: float
+    violations: list[dict] = field(default_factory=list)
+    crash_reason: str | None = None
+    reached: list[tuple[int, float]] = field(default_factory=list)  # (seq, t)
+    samples: np.ndarray = field(default_factory=lambda: np.zeros((0, 11)))  # monitor columns
+    planned: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # ENU polyline
+    final: tuple[float, float, float] = (0.0, 0.0, 0.0)  # ENU position at the end
+
+    JSON_FIELDS = ("vehicle", "link", "completed", "crashed", "items_reached", "items_total",
+                   "sim_time_s", "wall_time_s", "speedup", "min_clearance_m", "max_altitude_m",
+                   "min_altitude_m", "max_ground_speed_mps", "track_rms_m", "track_max_m",
+                   "violations")
+
+    def to_json(self) -> dict:
+        return {k: getattr(self, k) for k in self.JSON_FIELDS}
+
+    @property
+    def ok(self) -> bool:
+        """Completed, not crashed, and no constraint violated."""
+        return self.completed and not self.crashed and not self.violations
+
+
+def vehicle_limits(kind: str, scenario: Scenario) -> Limits:
+    m = scenario.mission
+    if kind == "fixed-wing":
+        return fixed_wing_limits(m.v_max, m.cruise_speed)
+    return Limits(v_max=m.v_max, cruise=min(m.cruise_speed, m.v_max))
+
+
+def make_vehicle(kind: str, scenario: Scenario) -> Vehicle:
+    """A fresh JSBSim vehicle of ``kind`` for the scenario's world (origin, hills, limits)."""
+    if kind not in VEHICLES:
+        raise UserError(f"unknown vehicle {kind!r} (expected one of: {', '.join(VEHICLES)})")
+    w = scenario.world
+    cls = FixedWing if kind == "fixed-wing" else Multirotor
+    return cls(w.origin, vehicle_limits(kind, scenario), terrain=terrain_of(w))
+
+
+def start_pose(mission: fm.Mission, geo: GeoFrame, kind: str) -> tuple[Vec3, float]:
+    """Where the vehicle starts (ENU) and its heading: at the takeoff item (or home), facing
+    the first waypoint; a fixed-wing starts in the air at the first position item's height."""
+    items = sorted(mission.items, key=lambda i: i.seq)
+    pos = [it for it in items if it.is_position and it.command != fm.NAV_RETURN_TO_LAUNCH]
+    take = next((it for it in items if it.command == fm.NAV_TAKEOFF and (it.x or it.y)), None)
+    if take is not None:
+        sx, sy, _ = geo.enu(take.lat, take.lon, geo.origin.alt)
+    else:
+        sx, sy, _ = geo.enu(mission.home[0], mission.home[1], geo.origin.alt)
+    from sim.guidance import item_position
+
+    enu = [item_position(it, geo) for it in pos]
+    ahead = next((p for p in enu if math.hypot(p[0] - sx, p[1] - sy) > 1.0), None)
+    hdg = heading_deg(ahead[0] - sx, ahead[1] - sy) if ahead is not None else 0.0
+    z = 0.0
+    if kind == "fixed-wing" and enu:
+        z = enu[0][2]
+    return (sx, sy, z), hdg
+
+
+class Flight:
+    """One vehicle flying one mission against one scenario, a control cycle per :meth:`tick`.
+
+    ``rate_hz`` is the guidance and monitor rate (the vehicle's own loops run faster).
+    """
+
+    def __init__(self, mission: fm.Mission, scenario: Scenario, kind: str | None = None,
+                 wind: Wind | None = None, *, rate_hz: float = 20.0,
+                 vehicle: Vehicle | None = None) -> None:
+        kind = kind or mission.vehicle or scenario.mission.vehicle
+        self.kind = kind
+        self.scenario = scenario
+        world = scenario.world
+        self.geo = GeoFrame(world.origin)
+        self.vehicle = vehicle or make_vehicle(kind, scenario)
+        v = self.vehicle
+        start, hdg = start_pose(mission, self.geo, kind)
+        v.reset(start, hdg)
+        if wind is not None and (wind.speed > 0 or wind.turbulence != "none"):
+            v.set_wind(wind.east, wind.north, wind.turbulence, wind.seed)
+        s = v.read()
+        self.home = (s.x, s.y, s.z)
+        radius = getattr(v, "turn_radius", 0.0)
+        self.guidance = MissionGuidance(mission.items, self.geo, kind, v.limits,
+                                        home=self.home, turn_radius=radius)
+        terrain = terrain_of(world)
+        cg = 0.155 if kind == "multirotor" else 0.0  # standing on its gear
+
+        def ground(x: float, y: float) -> float:
+            return (terrain(x, y) if terrain is not None else 0.0) + cg
+
+        track = planned_track(self.guidance.steps, self.home, self.home, kind, ground)
+        self.planned = np.array(track, dtype=float).reshape(-1, 3)
+        self.monitor = Monitor(world, scenario.constraints, self.planned,
+                               fences_from_items(mission.fence, self.geo),
+                               alt_tol=ALT_ACCEPT[kind])
+        self.every = max(1, int(round(1.0 / (rate_hz * v.dt))))
+        self._sp: Setpoint | None = None
+        self._count = 0
+        self._end_t: float | None = None
+        self.state: State = s
+        self.done = False
+        self.crash_reason: str | None = None
+        self._cycle(s)
+
+    def tick(self) -> State:
+        """Advance one control cycle; returns the vehicle state (``done`` says when to stop)."""
+        v = self.vehicle
+        v.step(self.every)
+        s = v.read()
+        self._cycle(s)
+        return s
+
+    def _cycle(self, s: State) -> None:
+        v, g, mon = self.vehicle, self.guidance, self.monitor
+        reason = v.health()
+        if reason is not None:
+            mon.sample(s.t, s.x, s.y, s.z, s.ve, s.vn, s.vu, s.roll, s.pitch, s.yaw, False)
+            mon.crash_now(s.t, reason)
+            self._crashed(reason)
+            return
+        sp = g.update(s)
+        if sp is not self._sp:
+            v.command(sp)
+            self._sp = sp
+        mon.sample(s.t, s.x, s.y, s.z, s.ve, s.vn, s.vu, s.roll, s.pitch, s.yaw,
+                   self._in_band(s))
+        self._count += 1
+        if self._count % FLUSH_EVERY == 0:
+            mon.flush()
+            if mon.crash is not None:
+                self._crashed(mon.crash[1])
+                return
+        if g.finished:
+            if v.landed:
+                self.done = True
+            elif self._end_t is None:
+                self._end_t = s.t + LINGER_S
+            elif s.t >= self._end_t:
+                self.done = True
+        self.state = s
+
+    def _in_band(self, s: State) -> bool:
+        """Flying the mission proper (not climbing out, landing or on the ground)."""
+        if s.on_ground:
+            return False
+        g = self.guidance
+        if g.finished:
+            return not g.steps or g.steps[-1].command not in (fm.NAV_LAND,
+                                                              fm.NAV_RETURN_TO_LAUNCH) \
+                or self.kind == "fixed-wing" and g.steps[-1].command == \
+                fm.NAV_RETURN_TO_LAUNCH
+        cmd = g.steps[g.index].command
+        if cmd == fm.NAV_RETURN_TO_LAUNCH:
+            return g.rtl_phase < 2
+        return cmd not in (fm.NAV_TAKEOFF, fm.NAV_LAND)
+
+    def _crashed(self, reason: str) -> None:
+        self.crash_reason = reason
+        self.done = True
+
+    def estimate_duration(self) -> float:
+        """A generous upper bound of the flight time, seconds (for the timeout)."""
+        p = self.planned
+        lim = self.vehicle.limits
+        if len(p) < 2:
+            return 120.0
+        d = np.diff(p, axis=0)
+        horiz = float(np.hypot(d[:, 0], d[:, 1]).sum())
+        vert = float(np.abs(d[:, 2]).sum())
+        speed = max(min(lim.cruise, self.guidance.speed, lim.v_max), 1.0)
+        holds = sum(st.hold for st in self.guidance.steps)
+        loiter = 0.0
+        if self.kind == "fixed-wing":  # turns, altitude loiters and the landing approach
+            loiter = 2 * math.pi * 1.2 * getattr(self.vehicle, "turn_radius", 0.0) / speed * (
+                len(self.guidance.steps) + 2)
+        return 2.0 * (horiz / speed + vert / min(lim.sink, lim.climb, 1.0) + holds) + loiter \
+            + 120.0
+
+    def report(self, link: str = "none", wall_time: float = 0.0,
+               timed_out: bool = False) -> FlightReport:
+        mon, g = self.monitor, self.guidance
+        summ = mon.summary()
+        violations = list(mon.violations)
+        t = float(self.state.t)
+        if timed_out and self.crash_reason is None:
+            violations.append({"t": round(t, 6), "kind": "timeout",
+                               "detail": f"mission not finished after {t:.0f} s (at item "
+                                         f"{g.current}, {len(g.reached)} of {g.items_total} "
+                                         "reached)"})
+        crashed = self.crash_reason is not None
+        s = self.state
+        return FlightReport(
+            vehicle=self.kind, link=link, completed=bool(g.finished and not crashed),
+            crashed=crashed, items_reached=len(g.reached), items_total=g.items_total,
+            sim_time_s=round(t, 6), wall_time_s=round(wall_time, 6),
+            speedup=round(t / wall_time, 3) if wall_time > 0 else 0.0,
+            violations=violations, crash_reason=self.crash_reason,
+            reached=list(g.reached), samples=mon.samples.copy(), planned=self.planned.copy(),
+            final=(s.x, s.y, s.z), **summ)
+
+
+def fly(mission: fm.Mission, scenario: Scenario, vehicle: str | None = None,
+        wind: Wind | None = None, *, link: str = "none", max_time: float | None = None,
+        rate_hz: float = 20.0, progress: Callable[[int, int], None] | None = None
+        ) -> FlightReport:
+    """Fly ``mission`` in the scenario's world straight in JSBSim; the SPEC §3 report.
+
+    ``vehicle`` defaults to the mission's, then the scenario's; ``max_time`` (simulated
+    seconds) defaults to a generous bound from the mission's length.
+    """
+    if link != "none":
+        raise UserError(f"--link {link}: only 'none' flies without the endpoint here")
+    wall0 = time.perf_counter()
+    f = Flight(mission, scenario, vehicle, wind, rate_hz=rate_hz)
+    t_max = max_time if max_time is not None else f.estimate_duration()
+    total = int(math.ceil(t_max))
+    tick = f.tick
+    n = 0
+    while not f.done and f.state.t < t_max:
+        tick()
+        n += 1
+        if progress is not None and n % 200 == 0:
+            progress(min(int(f.state.t), total), total)
+    wall = time.perf_counter() - wall0
+    if progress is not None:
+        progress(total, total)
+    return f.report(link, wall, timed_out=not f.done)

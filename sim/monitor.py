@@ -1,0 +1,349 @@
+"""In-flight checks against the scenario, shared by ``uavtp fly``, the endpoint and replay.
+
+Samples (time, ENU position, velocity, attitude, and whether the vehicle is flying the mission
+proper) are buffered by :meth:`Monitor.sample` (a few scalar stores: cheap in the flight loop)
+and checked in vectorised batches by :meth:`Monitor.flush`, which returns the new violations:
+
+* ``clearance``: closer than d_min to an occupied node (Eq. 19; ``World.clearance_at``);
+* ``altitude``: outside [h_min, h_max] (Eq. 20) by more than the altitude acceptance;
+* ``speed``: ground speed above v_max (Eq. 21) by more than ``speed_tol``;
+* ``geofence``: outside every inclusion fence or inside an exclusion fence (PX4's rule);
+* ``collision``: inside an obstacle (its exact shape, or a blocked map cell) -> crash;
+* ``world``: outside the world's box by more than one node spacing -> crash.
+
+The clearance and altitude checks apply while the mission proper is flown (``band``), not in
+the takeoff climb or the landing descent, which must come close to the ground; the others
+always apply. Each breach is reported once, when it starts, with its worst value filled in
+when it ends. Track error is the distance from each sample to the planned polyline.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from flight import mission as fm
+from planner.lattice import Constraints
+from planner.world import World
+from sim.vehicle import GeoFrame, Vec3
+
+# sample columns
+T, X, Y, Z, VE, VN, VU, ROLL, PITCH, YAW, BAND = range(11)
+NCOL = 11
+
+CRASH_KINDS = ("collision", "world")
+
+
+@dataclass(frozen=True)
+class Fence:
+    """A geofence shape in ENU metres: polygon (vertices) or circle (centre, radius)."""
+
+    inclusion: bool
+    vertices: np.ndarray | None = None  # (K, 2)
+    center: tuple[float, float] | None = None
+    radius: float = 0.0
+
+    def contains(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        if self.vertices is None:
+            cx, cy = self.center
+            return (x - cx) ** 2 + (y - cy) ** 2 <= self.radius ** 2
+        return point_in_polygon(x, y, self.vertices)
+
+
+def point_in_polygon(x: np.ndarray, y: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Even-odd crossing test of points (x, y) against polygon vertices v (K, 2)."""
+    inside = np.zeros(np.shape(x), dtype=bool)
+    for (x1, y1), (x2, y2) in zip(v, np.roll(v, -1, axis=0), strict=True):
+        straddles = (y1 > y) != (y2 > y)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            xc = x1 + (y - y1) * (x2 - x1) / (y2 - y1)
+        inside ^= straddles & (x < xc)
+    return inside
+
+
+def fences_from_items(items: tuple[fm.MissionItem, ...] | list[fm.MissionItem],
+                      geo: GeoFrame) -> list[Fence]:
+    """Geofence items (polygon vertices with param1 = vertex count, circles with param1 =
+    radius) -> :class:`Fence` shapes."""
+    out: list[Fence] = []
+    items = sorted(items, key=lambda i: i.seq)
+    i = 0
+    while i < len(items):
+        it = items[i]
+        c = it.command
+        if c in (fm.NAV_FENCE_CIRCLE_INCLUSION, fm.NAV_FENCE_CIRCLE_EXCLUSION):
+            x, y, _ = geo.enu(it.lat, it.lon, geo.origin.alt)
+            out.append(Fence(c == fm.NAV_FENCE_CIRCLE_INCLUSION, center=(x, y),
+                             radius=float(it.param1)))
+            i += 1
+        elif c in (fm.NAV_FENCE_POLYGON_VERTEX_INCLUSION, fm.NAV_FENCE_POLYGON_VERTEX_EXCLUSION):
+            n = max(int(it.param1), 1)
+            run = items[i:i + n]
+            verts = np.array([geo.enu(v.lat, v.lon, geo.origin.alt)[:2] for v in run])
+            if len(verts) >= 3:
+                out.append(Fence(c == fm.NAV_FENCE_POLYGON_VERTEX_INCLUSION, vertices=verts))
+            i += n
+        else:
+            i += 1
+    return out
+
+
+def track_errors(points: np.ndarray, polyline: np.ndarray,
+                 chunk: int = 4096) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Distance from each point (N, 3) to a polyline (M, 3): (distance, index of the nearest
+    segment, position along that segment as a fraction 0..1)."""
+    p = np.asarray(points, dtype=float).reshape(-1, 3)
+    w = np.asarray(polyline, dtype=float).reshape(-1, 3)
+    if len(w) == 1:
+        return np.linalg.norm(p - w[0], axis=1), np.zeros(len(p), int), np.zeros(len(p))
+    a, b = w[:-1], w[1:]
+    ab = b - a
+    ll = np.einsum("ij,ij->i", ab, ab)
+    ll = np.where(ll > 0, ll, 1.0)
+    dist = np.empty(len(p))
+    seg = np.empty(len(p), dtype=int)
+    frac = np.empty(len(p))
+    for s in range(0, len(p), chunk):
+        q = p[s:s + chunk]
+        t = np.clip(np.einsum("nij,ij->ni", q[:, None, :] - a[None], ab) / ll, 0.0, 1.0)
+        d = np.linalg.norm(a[None] + t[..., None] * ab[None] - q[:, None, :], axis=2)
+        k = np.argmin(d, axis=1)
+        r = np.arange(len(q))
+        dist[s:s + chunk], seg[s:s + chunk], frac[s:s + chunk] = d[r, k], k, t[r, k]
+    return dist, seg, frac
+
+
+class Monitor:
+    """Checks a flight, sample by sample, against the world and the mission's constraints."""
+
+    def __init__(self, world: World, constraints: Constraints, planned: list[Vec3] | np.ndarray,
+                 fences: list[Fence] | None = None, *, alt_tol: float = 0.8,
+                 speed_tol: float = 0.5, capacity: int = 4096) -> None:
+        self.world = world
+        self.c = constraints
+        self.planned = np.asarray(planned, dtype=float).reshape(-1, 3)
+        self.fences = fences or []
+        self.alt_tol = alt_tol
+        self.speed_tol = speed_tol
+        self._buf = np.zeros((capacity, NCOL))
+        self.n = 0  # samples stored
+        self._done = 0  # samples checked
+        self.violations: list[dict] = []
+        self._open: dict[str, tuple[int, float]] = {}  # breach -> (violation index, worst)
+        self.crash: tuple[float, str] | None = None
+        self._occ_map = world.map_occupied
+        self._shapes = world.obstacles
+        self._ext = world.extent
+        self._margin = world.resolution
+
+    # -- collecting ---------------------------------------------------------------------
+    def sample(self, t: float, x: float, y: float, z: float, ve: float, vn: float, vu: float,
+               roll: float = 0.0, pitch: float = 0.0, yaw: float = 0.0,
+               band: bool = True) -> None:
+        """Store one sample (scalars; no checks yet)."""
+        if self.crash is not None:
+            return
+        if self.n == len(self._buf):
+            self._buf = np.concatenate([self._buf, np.zeros_like(self._buf)])
+        r = self._buf[self.n]
+        r[0], r[1], r[2], r[3], r[4], r[5], r[6] = t, x, y, z, ve, vn, vu
+        r[7], r[8], r[9], r[10] = roll, pitch, yaw, band
+        self.n += 1
+
+    def extend(self, rows: np.ndarray) -> None:
+        """Store many samples at once: rows (N, 11) in the column order of this module."""
+        rows = np.asarray(rows, dtype=float).reshape(-1, NCOL)
+        while self.n + len(rows) > len(self._buf):
+            self._buf = np.concatenate([self._buf, np.zeros_like(self._buf)])
+        self._buf[self.n:self.n + len(rows)] = rows
+        self.n += len(rows)
+
+    @property
+    def samples(self) -> np.ndarray:
+        """All samples so far, (N, 11) (a view: copy it to keep it)."""
+        return self._buf[:self.n]
+
+    # -- checking -----------------------------------------------------------------------
+    def flush(self) -> list[dict]:
+        """Check the samples stored since the last flush; return the violations that began."""
+        if self._done >= self.n:
+            return []
+        lo, hi = self._done, self.n
+        s = self._buf[lo:hi]
+        self._done = hi
+        before = len(self.violations)
+        w, c = self.world, self.c
+        t, p, band = s[:, T], s[:, X:Z + 1], s[:, BAND] > 0.5
+        crash_at = self._crash_index(s, p)
+        if crash_at is not None:  # nothing after the crash counts
+            s, t, p, band = s[:crash_at + 1], t[:crash_at + 1], p[:crash_at + 1], \
+                band[:crash_at + 1]
+        q = p[:, :2] if w.ndim == 2 else p
+        clear = w.clearance_at(q)
+        self._episodes("clearance", t, band & (clear < c.d_min), clear, low=True,
+                       text=lambda i, v: self._clearance_text(q[i], v))
+        z = p[:, 2]
+        low = band & (z < c.h_min - self.alt_tol)
+        high = band & (z > c.h_max + self.alt_tol)
+        self._episodes("altitude low", t, low, z, low=True,
+                       text=lambda i, v: f"altitude {v:.2f} m is below h_min {c.h_min:g} m",
+                       kind="altitude")
+        self._episodes("altitude high", t, high, z, low=False,
+                       text=lambda i, v: f"altitude {v:.2f} m is above h_max {c.h_max:g} m",
+                       kind="altitude")
+        gs = np.hypot(s[:, VE], s[:, VN])
+        self._episodes("speed", t, gs > c.v_max + self.speed_tol, gs, low=False,
+                       text=lambda i, v: f"ground speed {v:.2f} m/s is above v_max "
+                                         f"{c.v_max:g} m/s")
+        if self.fences:
+            bad, why = self._fence(p[:, 0], p[:, 1])
+            self._episodes("geofence", t, bad, np.zeros(len(t)), low=False,
+                           text=lambda i, v: f"{why[i]} at ({p[i, 0]:.1f}, {p[i, 1]:.1f})")
+        if crash_at is not None:
+            self._close_all()
+        return self.violations[before:]
+
+    def _crash_index(self, s: np.ndarray, p: np.ndarray) -> int | None:
+        """First sample inside an obstacle or outside the world; records the crash."""
+        w = self.world
+        n = len(p)
+        q = p[:, :2] if w.ndim == 2 else p
+        ext, m = self._ext, self._margin
+        out = np.any((q < -m) | (q > ext + m), axis=1)
+        hit = np.zeros(n, dtype=bool)
+        near = w.clearance_at(q) < w.resolution  # only samples near an occupied node
+        idx = np.flatnonzero(near & ~out)
+        names: dict[int, str] = {}
+        if len(idx):
+            x, y, z = p[idx, 0], p[idx, 1], p[idx, 2]
+            zz = np.full(len(idx), w.altitude or 0.0) if w.ndim == 2 else z
+            for k, ob in enumerate(self._shapes, start=1):
+                inside = np.asarray(ob.contains(x, y, zz), dtype=bool)
+                for j in idx[inside]:
+                    if j not in names:
+                        names[int(j)] = f"obstacle #{k} ({ob.kind}" + \
+                            (f", {ob.name})" if ob.name else ")")
+                hit[idx[inside]] = True
+            if self._occ_map is not None:
+                node = np.rint(q[idx] / w.resolution).astype(np.int64)
+                node = np.clip(node, 0, np.array(w.shape) - 1)
+                blocked = self._occ_map[tuple(node.T)]
+                for j in idx[blocked]:
+                    names.setdefault(int(j), f"the map ({w.map_name})")
+                hit[idx[blocked]] = True
+        bad = np.flatnonzero(hit | out)
+        if not len(bad):
+            return None
+        i = int(bad[0])
+        x, y, z = p[i]
+        where = f"({x:.1f}, {y:.1f}, {z:.1f})"
+        if out[i]:
+            reason = f"left the world at {where}"
+            kind = "world"
+        else:
+            reason = f"collided with {names[i]} at {where}"
+            kind = "collision"
+        self.crash_now(float(s[i, T]), reason, kind)
+        return i
+
+    def crash_now(self, t: float, reason: str, kind: str = "crash") -> None:
+        """Record that the flight ended in a crash at ``t`` (a violation of ``kind``)."""
+        if self.crash is None:
+            self.crash = (t, reason)
+            self.violations.append({"t": _r(t), "kind": kind, "detail": reason})
+
+    def _clearance_text(self, point: np.ndarray, v: float) -> str:
+        _, node = self.world.nearest_occupied(point)
+        what = self.world.obstacle_at(node) if node is not None else "an occupied node"
+        where = ", ".join(f"{c:.1f}" for c in point)
+        return f"{v:.2f} m from {what} at ({where}), d_min is {self.c.d_min:g} m"
+
+    def _fence(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, list[str]]:
+        inc = [f for f in self.fences if f.inclusion]
+        why = [""] * len(x)
+        bad = np.zeros(len(x), dtype=bool)
+        if inc:
+            inside_any = np.zeros(len(x), dtype=bool)
+            for f in inc:
+                inside_any |= f.contains(x, y)
+            for i in np.flatnonzero(~inside_any):
+                why[i] = "outside the inclusion geofence"
+            bad |= ~inside_any
+        for k, f in enumerate(self.fences, start=1):
+            if f.inclusion:
+                continue
+            inside = f.contains(x, y) & ~bad
+            shape = "circle" if f.vertices is None else "polygon"
+            for i in np.flatnonzero(inside):
+                why[i] = f"inside exclusion geofence #{k} ({shape})"
+            bad |= inside
+        return bad, why
+
+    def _episodes(self, key: str, t: np.ndarray, bad: np.ndarray, value: np.ndarray, *,
+                  low: bool, text, kind: str | None = None) -> None:
+        """One violation per breach (a run of bad samples, also across flushes), dated at its
+        start, its detail describing the worst sample so far."""
+        prev = key in self._open
+        if not bad.any():
+            if prev:
+                del self._open[key]
+            return
+        b = bad.astype(np.int8)
+        d = np.diff(np.concatenate([[1 if prev else 0], b]))
+        starts = list(np.flatnonzero(d == 1))
+        ends = list(np.flatnonzero(d == -1))
+        runs = []
+        if prev:
+            runs.append((0, ends.pop(0) if ends else len(b), True))
+        for s0 in starts:
+            e = next((e for e in ends if e > s0), len(b))
+            runs.append((s0, e, False))
+        pick = np.argmin if low else np.argmax
+        for s0, s1, cont in runs:
+            i = s0 + int(pick(value[s0:s1]))
+            v = float(value[i])
+            if cont:
+                j, worst = self._open[key]
+                if (v < worst) if low else (v > worst):
+                    self.violations[j]["detail"] = text(i, v)
+                    self._open[key] = (j, v)
+            else:
+                self.violations.append({"t": _r(float(t[s0])), "kind": kind or key,
+                                        "detail": text(i, v)})
+                self._open[key] = (len(self.violations) - 1, v)
+            if s1 < len(b):
+                del self._open[key]
+
+    def _close_all(self) -> None:
+        self._open.clear()
+
+    # -- summary ------------------------------------------------------------------------
+    def summary(self) -> dict:
+        """Metrics over the samples up to the end (or the crash): SPEC §3's numbers."""
+        self.flush()
+        s = self.samples
+        if self.crash is not None:
+            s = s[s[:, T] <= self.crash[0]]
+        if not len(s):
+            return {"min_clearance_m": None, "max_altitude_m": 0.0, "min_altitude_m": 0.0,
+                    "max_ground_speed_mps": 0.0, "track_rms_m": 0.0, "track_max_m": 0.0}
+        band = s[:, BAND] > 0.5
+        air = s[band] if band.any() else s
+        w = self.world
+        q = air[:, X:Y + 1] if w.ndim == 2 else air[:, X:Z + 1]
+        clear = float(np.min(w.clearance_at(q)))
+        err, _, _ = track_errors(s[:, X:Z + 1], self.planned)
+        return {
+            "min_clearance_m": _r(clear) if math.isfinite(clear) else None,
+            "max_altitude_m": _r(float(air[:, Z].max())),
+            "min_altitude_m": _r(float(air[:, Z].min())),
+            "max_ground_speed_mps": _r(float(np.hypot(s[:, VE], s[:, VN]).max())),
+            "track_rms_m": _r(float(np.sqrt(np.mean(err * err)))),
+            "track_max_m": _r(float(err.max())),
+        }
+
+
+def _r(v: float) -> float:
+    return round(float(v), 6)
