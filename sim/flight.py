@@ -139,7 +139,7 @@ def start_pose(mission: fm.Mission, geo: GeoFrame, kind: str) -> tuple[Vec3, flo
         sx, sy, _ = geo.enu(mission.home[0], mission.home[1], geo.origin.alt)
     from sim.guidance import item_position
 
-    enu = [item_position(it, geo) for it in pos]
+    enu = [item_position(it, geo, mission.home[2]) for it in pos]
     ahead = next((p for p in enu if math.hypot(p[0] - sx, p[1] - sy) > 1.0), None)
     hdg = heading_deg(ahead[0] - sx, ahead[1] - sy) if ahead is not None else 0.0
     z = 0.0
@@ -172,7 +172,8 @@ class Flight:
         self.home = (s.x, s.y, s.z)
         radius = getattr(v, "turn_radius", 0.0)
         self.guidance = MissionGuidance(mission.items, self.geo, kind, v.limits,
-                                        home=self.home, turn_radius=radius)
+                                        home=self.home, home_alt=mission.home[2],
+                                        turn_radius=radius)
         terrain = terrain_of(world)
         cg = 0.155 if kind == "multirotor" else 0.0  # standing on its gear
 

@@ -47,7 +47,6 @@ from sim.vehicle import (
 ACCEPT = {"multirotor": 2.0, "fixed-wing": 50.0}
 ALT_ACCEPT = {"multirotor": 0.8, "fixed-wing": 10.0}
 
-GLOBAL_FRAMES = (fm.FRAME_GLOBAL, fm.FRAME_GLOBAL_INT)
 SUPPORTED = (fm.NAV_WAYPOINT, fm.NAV_LOITER_UNLIM, fm.NAV_RETURN_TO_LAUNCH, fm.NAV_LAND,
              fm.NAV_TAKEOFF, fm.DO_CHANGE_SPEED)
 
@@ -64,19 +63,26 @@ class Step:
     speed: float  # DO_CHANGE_SPEED: m/s (<= 0: unchanged)
 
 
-def item_position(item: fm.MissionItem, geo: GeoFrame) -> Vec3:
-    """The ENU position of a position item (altitude by its frame)."""
-    x, y, _ = geo.enu(item.lat, item.lon, geo.origin.alt)
-    z = item.z - geo.origin.alt if item.frame in GLOBAL_FRAMES else float(item.z)
+def item_position(item: fm.MissionItem, geo: GeoFrame, home_alt: float | None = None) -> Vec3:
+    """The ENU position of a position item. Relative frames count from home (``home_alt``
+    AMSL, default the world origin's), AMSL frames from sea level; terrain frames count from
+    home too (the simulated ground is home's, apart from hills)."""
+    o = geo.origin.alt
+    h = o if home_alt is None else home_alt
+    x, y, _ = geo.enu(item.lat, item.lon, o)
+    if item.frame in fm.AMSL_FRAMES:
+        z = float(item.z) - o
+    else:
+        z = float(item.z) + h - o
     return (x, y, z)
 
 
 def resolve(items: tuple[fm.MissionItem, ...] | list[fm.MissionItem], geo: GeoFrame,
-            kind: str) -> list[Step]:
+            kind: str, home_alt: float | None = None) -> list[Step]:
     """Mission items -> :class:`Step` rows in sequence order."""
     out = []
     for it in sorted(items, key=lambda i: i.seq):
-        pos = item_position(it, geo) if it.is_position and it.command != \
+        pos = item_position(it, geo, home_alt) if it.is_position and it.command != \
             fm.NAV_RETURN_TO_LAUNCH else None
         acc = it.param2 if it.command == fm.NAV_WAYPOINT and _pos(it.param2) else ACCEPT[kind]
         hold = it.param1 if it.command == fm.NAV_WAYPOINT and _pos(it.param1) else 0.0
@@ -128,11 +134,12 @@ class MissionGuidance:
 
     def __init__(self, items: tuple[fm.MissionItem, ...] | list[fm.MissionItem],
                  geo: GeoFrame, kind: str, limits: Limits, *, home: Vec3 = (0.0, 0.0, 0.0),
-                 turn_radius: float = 0.0, start_index: int = 0) -> None:
+                 home_alt: float | None = None, turn_radius: float = 0.0,
+                 start_index: int = 0) -> None:
         self.kind = kind
         self.limits = limits
         self.home = home
-        self.steps = resolve(items, geo, kind)
+        self.steps = resolve(items, geo, kind, home_alt)
         self.turn_radius = turn_radius
         self.alt_accept = ALT_ACCEPT[kind]
         self.speed = min(limits.cruise, limits.v_max)

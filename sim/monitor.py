@@ -25,6 +25,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from flight import mission as fm
+from flight.geofence import Zone
+from planner.errors import UserError
 from planner.lattice import Constraints
 from planner.world import World
 from sim.vehicle import GeoFrame, Vec3
@@ -38,18 +40,20 @@ CRASH_KINDS = ("collision", "world")
 
 @dataclass(frozen=True)
 class Fence:
-    """A geofence shape in ENU metres: polygon (vertices) or circle (centre, radius)."""
+    """A geofence zone with a vectorised membership test (ENU metres)."""
 
-    inclusion: bool
-    vertices: np.ndarray | None = None  # (K, 2)
-    center: tuple[float, float] | None = None
-    radius: float = 0.0
+    zone: Zone
+
+    @property
+    def inclusion(self) -> bool:
+        return self.zone.inclusion
 
     def contains(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        if self.vertices is None:
-            cx, cy = self.center
-            return (x - cx) ** 2 + (y - cy) ** 2 <= self.radius ** 2
-        return point_in_polygon(x, y, self.vertices)
+        z = self.zone
+        if z.center is not None:
+            cx, cy = z.center
+            return (x - cx) ** 2 + (y - cy) ** 2 <= z.radius ** 2 + 1e-9
+        return point_in_polygon(x, y, np.asarray(z.vertices, dtype=float))
 
 
 def point_in_polygon(x: np.ndarray, y: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -65,29 +69,16 @@ def point_in_polygon(x: np.ndarray, y: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 def fences_from_items(items: tuple[fm.MissionItem, ...] | list[fm.MissionItem],
                       geo: GeoFrame) -> list[Fence]:
-    """Geofence items (polygon vertices with param1 = vertex count, circles with param1 =
-    radius) -> :class:`Fence` shapes."""
-    out: list[Fence] = []
-    items = sorted(items, key=lambda i: i.seq)
-    i = 0
-    while i < len(items):
-        it = items[i]
-        c = it.command
-        if c in (fm.NAV_FENCE_CIRCLE_INCLUSION, fm.NAV_FENCE_CIRCLE_EXCLUSION):
-            x, y, _ = geo.enu(it.lat, it.lon, geo.origin.alt)
-            out.append(Fence(c == fm.NAV_FENCE_CIRCLE_INCLUSION, center=(x, y),
-                             radius=float(it.param1)))
-            i += 1
-        elif c in (fm.NAV_FENCE_POLYGON_VERTEX_INCLUSION, fm.NAV_FENCE_POLYGON_VERTEX_EXCLUSION):
-            n = max(int(it.param1), 1)
-            run = items[i:i + n]
-            verts = np.array([geo.enu(v.lat, v.lon, geo.origin.alt)[:2] for v in run])
-            if len(verts) >= 3:
-                out.append(Fence(c == fm.NAV_FENCE_POLYGON_VERTEX_INCLUSION, vertices=verts))
-            i += n
-        else:
-            i += 1
-    return out
+    """Geofence items -> :class:`Fence` zones (``flight.mission.fence_zones`` reads them);
+    malformed fence items are a UserError."""
+    def to_enu(lla: np.ndarray) -> np.ndarray:
+        return np.array([geo.enu(a, b, geo.origin.alt) for a, b, _ in lla]).reshape(-1, 3)
+
+    try:
+        zones = fm.fence_zones(tuple(sorted(items, key=lambda i: i.seq)), to_enu)
+    except ValueError as e:
+        raise UserError(f"geofence: {e}") from None
+    return [Fence(z) for z in zones]
 
 
 def track_errors(points: np.ndarray, polyline: np.ndarray,
@@ -271,13 +262,12 @@ class Monitor:
             for i in np.flatnonzero(~inside_any):
                 why[i] = "outside the inclusion geofence"
             bad |= ~inside_any
-        for k, f in enumerate(self.fences, start=1):
+        for f in self.fences:
             if f.inclusion:
                 continue
             inside = f.contains(x, y) & ~bad
-            shape = "circle" if f.vertices is None else "polygon"
             for i in np.flatnonzero(inside):
-                why[i] = f"inside exclusion geofence #{k} ({shape})"
+                why[i] = f"inside the {f.zone.label} fence"
             bad |= inside
         return bad, why
 

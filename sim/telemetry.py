@@ -1,0 +1,105 @@
+"""A flown flight as a MAVLink telemetry log (``.tlog``), as a PX4 vehicle would have sent it.
+
+pymavlink's tlog format: each MAVLink 2 frame is preceded by its time as an 8-byte big-endian
+count of microseconds; here that is simulated time (t = 0 at the start of the flight), so the
+same flight always gives the same file. Written after the flight from the monitor's samples,
+so recording costs the flight loop nothing. Messages: HEARTBEAT (1 Hz), GLOBAL_POSITION_INT,
+ATTITUDE and VFR_HUD (``rate_hz``), MISSION_CURRENT and MISSION_ITEM_REACHED as items are
+reached, STATUSTEXT for each violation.
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+from pathlib import Path
+
+import numpy as np
+from pymavlink.dialects.v20 import common as mavlink
+
+from flight import mission as fm
+from planner.errors import UserError
+from planner.world import World
+from sim.monitor import PITCH, ROLL, VE, VN, VU, YAW, T, X, Z
+from sim.vehicle import GeoFrame
+
+MAV_TYPE = {"multirotor": mavlink.MAV_TYPE_QUADROTOR, "fixed-wing": mavlink.MAV_TYPE_FIXED_WING}
+PX4_AUTO_MISSION = 0x04040000  # PX4 custom mode: main AUTO (4) << 16 | sub MISSION (4) << 24
+PX4_AUTO_LOITER = 0x03040000
+
+
+def tlog_frames(report, world: World, mission: fm.Mission,
+                rate_hz: float = 10.0) -> list[tuple[int, bytes]]:
+    """(time in microseconds, MAVLink 2 frame) pairs of the flight, in time order."""
+    mav = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
+    geo = GeoFrame(world.origin)
+    s = np.asarray(report.samples)
+    out: list[tuple[int, bytes]] = []
+    if not len(s):
+        return out
+    home_alt = mission.home[2]
+    t_end = float(s[-1, T])
+    finished_at = report.reached[-1][1] if report.completed and report.reached else math.inf
+    step = max(1, int(round(1.0 / (rate_hz * max(np.median(np.diff(s[:, T])), 1e-3))))) \
+        if len(s) > 1 else 1
+
+    def put(t: float, msg) -> None:
+        out.append((int(round(t * 1e6)), msg.pack(mav)))
+
+    mtype = MAV_TYPE.get(report.vehicle, mavlink.MAV_TYPE_GENERIC)
+    t = 0.0
+    while t <= t_end + 1e-9:
+        armed = t < finished_at or not report.completed
+        base = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (
+            mavlink.MAV_MODE_FLAG_SAFETY_ARMED if armed else 0)
+        mode = PX4_AUTO_MISSION if t < finished_at else PX4_AUTO_LOITER
+        state = mavlink.MAV_STATE_ACTIVE if armed else mavlink.MAV_STATE_STANDBY
+        put(t, mav.heartbeat_encode(mtype, mavlink.MAV_AUTOPILOT_PX4, base, mode, state))
+        t += 1.0
+    for row in s[::step]:
+        tt = float(row[T])
+        lat, lon, alt = geo.geodetic(row[X], row[X + 1], row[Z])
+        hdg = int(round(math.degrees(row[YAW]) % 360.0 * 100)) % 36000
+        ms = int(round(tt * 1000))
+        put(tt, mav.global_position_int_encode(
+            ms, _e7(lat), _e7(lon), int(round(alt * 1000)),
+            int(round((alt - home_alt) * 1000)), _cm(row[VN]), _cm(row[VE]), _cm(-row[VU]), hdg))
+        put(tt, mav.attitude_encode(ms, float(row[ROLL]), float(row[PITCH]),
+                                    float(_wrap(row[YAW])), 0.0, 0.0, 0.0))
+        gs = float(math.hypot(row[VE], row[VN]))
+        put(tt, mav.vfr_hud_encode(gs, gs, hdg // 100, 0, float(alt), float(row[VU])))
+    for seq, tt in report.reached:
+        put(tt, mav.mission_item_reached_encode(seq))
+        put(tt, mav.mission_current_encode(seq + 1))
+    for v in report.violations:
+        sev = mavlink.MAV_SEVERITY_CRITICAL if v["kind"] in ("crash", "collision", "world") \
+            else mavlink.MAV_SEVERITY_WARNING
+        text = f"{v['kind']}: {v['detail']}"[:50].encode()
+        put(float(v["t"]), mav.statustext_encode(sev, text))
+    out.sort(key=lambda p: p[0])
+    return out
+
+
+def write_tlog(path: str | Path, report, world: World, mission: fm.Mission,
+               rate_hz: float = 10.0) -> Path:
+    """Write the flight's telemetry to ``path`` in pymavlink's tlog format."""
+    frames = tlog_frames(report, world, mission, rate_hz)
+    data = b"".join(struct.pack(">Q", t) + f for t, f in frames)
+    p = Path(path)
+    try:
+        p.write_bytes(data)
+    except OSError as e:
+        raise UserError(f"{path}: cannot write: {e.strerror or e}") from None
+    return p
+
+
+def _e7(deg: float) -> int:
+    return int(round(deg * 1e7))
+
+
+def _cm(v: float) -> int:
+    return int(max(-32768, min(32767, round(v * 100))))
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2 * math.pi) - math.pi

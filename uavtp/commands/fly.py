@@ -1,0 +1,84 @@
+"""Fly a mission in JSBSim and report how it went (SPEC §3).
+
+--link none (the default) flies the mission straight in the simulator: the F450 quadcopter or
+the c172x, each with PX4-like guidance, in lockstep and far faster than real time. The report
+gives the items reached, sim and wall time, speed-up, the smallest clearance to the
+scenario's obstacles, altitude extremes, top ground speed, the track error against the
+planned legs and every violated constraint. Exit status 1 when the flight crashed, did not
+finish, or violated a constraint.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+LINKS = ("none",)
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("mission", metavar="MISSION.plan", help="QGroundControl .plan (or WPL) file")
+    p.add_argument("--scenario", metavar="SCENARIO", required=True,
+                   help="scenario file (TOML): the world and constraints to fly against")
+    p.add_argument("--vehicle", choices=("multirotor", "fixed-wing"),
+                   help="vehicle (default: the scenario's)")
+    p.add_argument("--link", choices=LINKS, default="none",
+                   help="none: fly straight in JSBSim (default)")
+    p.add_argument("--wind", metavar="SPEED[@FROM][:TURB]",
+                   help="steady wind in m/s blowing from FROM degrees true, with Dryden "
+                        "turbulence none|light|moderate|severe, e.g. 6@270:moderate")
+    p.add_argument("--seed", type=int, default=1, help="turbulence seed (default 1)")
+    p.add_argument("--tlog", metavar="FILE", help="record the flight's telemetry as a .tlog")
+    p.add_argument("--json", metavar="FILE", help="write the report as JSON ('-' for stdout)")
+    p.add_argument("--plot", metavar="FILE.png",
+                   help="draw planned vs flown path, altitude and speed profiles")
+    p.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
+
+
+def run(args: argparse.Namespace) -> int:
+    from flight.plan_file import read_mission
+    from planner.scenario import load_scenario
+    from sim.flight import Wind, fly
+    from uavtp.output import Progress, output_path, write_json
+
+    for target in (args.json, args.plot, args.tlog):
+        if target and target != "-":
+            output_path(target)
+    wind = Wind.parse(args.wind, args.seed) if args.wind else None
+    scenario = load_scenario(args.scenario)
+    mission = read_mission(args.mission)
+    vehicle = args.vehicle or scenario.mission.vehicle
+    with Progress("flying", enabled=not args.quiet) as bar:
+        report = fly(mission, scenario, vehicle, wind, link=args.link, progress=bar)
+    if args.tlog:
+        from sim.telemetry import write_tlog
+
+        write_tlog(args.tlog, report, scenario.world, mission)
+    if args.plot:
+        from sim.plot import flight_figure
+
+        m = scenario.mission
+        flight_figure(scenario.world, report.samples, report.planned, args.plot,
+                      h_min=m.h_min, h_max=m.h_max, v_max=m.v_max,
+                      violations=report.violations,
+                      title=f"{args.mission} ({report.vehicle})")
+    if args.json:
+        write_json(report.to_json(), args.json)
+    if not args.quiet and args.json != "-":
+        _summary(args, report)
+    return 0 if report.ok else 1
+
+
+def _summary(args: argparse.Namespace, r) -> None:
+    verdict = ("crashed: " + (r.crash_reason or "") if r.crashed
+               else "completed" if r.completed else "NOT completed")
+    print(f"{args.mission}: {r.vehicle} over {args.scenario}, link {r.link}: {verdict}")
+    print(f"  items {r.items_reached}/{r.items_total}, {r.sim_time_s:.1f} s simulated in "
+          f"{r.wall_time_s:.2f} s ({r.speedup:.0f}x real time)")
+    clear = "-" if r.min_clearance_m is None else f"{r.min_clearance_m:.2f} m"
+    print(f"  min clearance {clear}, altitude {r.min_altitude_m:.1f}..{r.max_altitude_m:.1f} "
+          f"m, max ground speed {r.max_ground_speed_mps:.2f} m/s")
+    print(f"  track error rms {r.track_rms_m:.2f} m, max {r.track_max_m:.2f} m")
+    for v in r.violations:
+        print(f"  t={v['t']:8.2f} s  {v['kind']:<10} {v['detail']}")
+    print("no violations" if not r.violations else f"{len(r.violations)} violation"
+          f"{'s' * (len(r.violations) != 1)}")
