@@ -55,6 +55,7 @@ FW_T_SINK_MAX = 5.0  # m/s
 FW_LND_ANG = 5.0  # deg
 RTL_RETURN_ALT = 60.0  # m above home
 FW_BANK_DEG = 30.0  # bank the turn-radius check assumes
+POSITION_TOL = 0.02  # m: degE7 coordinates round positions by up to ~7 mm
 
 NAV_LAND_VTOL, NAV_TAKEOFF_VTOL = 85, 84
 TAKEOFFS = {NAV_TAKEOFF, NAV_TAKEOFF_VTOL}
@@ -309,7 +310,7 @@ class _Checker:
             if nd == 2 and w.altitude is not None and abs(z - w.altitude) > 1e-6:
                 self.warn(n, "altitude-plane", f"item {n}: flies at {z:g} m but the 2-D "
                           f"scenario maps its obstacles at {w.altitude:g} m")
-            if not w.in_bounds(q.p[None, :nd])[0]:
+            if np.any(q.p[:nd] < -POSITION_TOL) or np.any(q.p[:nd] > w.extent + POSITION_TOL):
                 self.err(n, "outside-world", f"item {n}: waypoint ({_xy(q.p)}) is outside the "
                          "scenario's world")
             d, node = w.nearest_occupied(q.p[:nd])
@@ -320,7 +321,7 @@ class _Checker:
             d, node = w.segment_clearance(pa[:nd], pb[:nd])
             if d < m.d_min - 1e-9 and node is not None:
                 seg = f"segment {a.item.seq}->{b.item.seq}"
-                how = "passes through" if d <= 1e-9 else f"passes {d:.1f} m from"
+                how = "passes through" if d <= POSITION_TOL else f"passes {d:.1f} m from"
                 self.err(b.item.seq, "segment-clearance", f"item {b.item.seq}: {seg} {how} "
                          f"{w.obstacle_at(node)}, d_min is {m.d_min:g} m")
         rtl = [it for it in items if it.command == NAV_RETURN_TO_LAUNCH]

@@ -330,3 +330,19 @@ def require_verified(t: Transfer) -> Transfer:
     more = f" (and {len(t.differences) - 3} more)" if len(t.differences) > 3 else ""
     raise VerifyError(f"the vehicle's copy differs from the upload: "
                       f"{'; '.join(t.differences[:3])}{more}")
+
+
+def quiet_mavsdk_logs() -> list[str]:
+    """Keep MAVSDK's C++ log lines off stderr (for the command line); returns the list its
+    warnings and errors are collected in. Process-wide, like MAVSDK's logger."""
+    from mavsdk.logging import LogLevel, log_subscribe
+
+    kept: list[str] = []
+
+    def handler(level, message, file, line) -> bool:
+        if level >= LogLevel.WARN:
+            kept.append(message)
+        return True
+
+    log_subscribe(handler)
+    return kept

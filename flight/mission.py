@@ -331,38 +331,39 @@ def zone_items(zones, to_geodetic) -> tuple[MissionItem, ...]:
 
 def fence_zones(items: tuple[MissionItem, ...], to_enu) -> list:
     """ENU zones (:class:`flight.geofence.Zone`) of fence items; ``to_enu`` maps [lat, lon,
-    alt] (N, 3) to ENU (N, 3). Raises ValueError naming the first malformed item."""
+    alt] (N, 3) to ENU (N, 3). Raises ValueError naming the first malformed item (by its
+    position in ``items``)."""
     zones, i = [], 0
     polygon_cmds = (NAV_FENCE_POLYGON_VERTEX_INCLUSION, NAV_FENCE_POLYGON_VERTEX_EXCLUSION)
     while i < len(items):
         it = items[i]
         if it.command in (NAV_FENCE_CIRCLE_INCLUSION, NAV_FENCE_CIRCLE_EXCLUSION):
             if not (math.isfinite(it.param1) and it.param1 > 0):
-                raise ValueError(f"fence item {it.seq}: circle radius must be > 0, "
+                raise ValueError(f"fence item {i}: circle radius must be > 0, "
                                  f"got {it.param1:g}")
             c = to_enu(np.array([[it.lat, it.lon, 0.0]]))[0]
             zones.append(Zone(it.command == NAV_FENCE_CIRCLE_INCLUSION,
                               center=(float(c[0]), float(c[1])), radius=float(it.param1),
-                              first_item=it.seq))
+                              first_item=i))
             i += 1
         elif it.command in polygon_cmds:
             n = it.param1
             if not (math.isfinite(n) and n == int(n) and n >= 3):
-                raise ValueError(f"fence item {it.seq}: polygon vertex count (param1) must be "
+                raise ValueError(f"fence item {i}: polygon vertex count (param1) must be "
                                  f"an integer >= 3, got {n:g}")
             n = int(n)
             group = items[i:i + n]
             if len(group) < n or any(g.command != it.command or g.param1 != it.param1
                                      for g in group):
-                raise ValueError(f"fence item {it.seq}: polygon of {n} vertices is not "
+                raise ValueError(f"fence item {i}: polygon of {n} vertices is not "
                                  f"followed by {n - 1} more vertices of the same kind")
             ll = np.array([[g.lat, g.lon, 0.0] for g in group])
             xy = to_enu(ll)[:, :2]
             zones.append(Zone(it.command == NAV_FENCE_POLYGON_VERTEX_INCLUSION,
-                              tuple((float(a), float(b)) for a, b in xy), first_item=it.seq))
+                              tuple((float(a), float(b)) for a, b in xy), first_item=i))
             i += n
         else:
-            raise ValueError(f"fence item {it.seq}: command {it.command} is not a fence "
+            raise ValueError(f"fence item {i}: command {it.command} is not a fence "
                              "polygon vertex or circle")
     return zones
 

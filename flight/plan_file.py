@@ -40,6 +40,7 @@ from flight.mission import (
     MissionItem,
     resequence,
 )
+from flight.wpl import read_wpl
 
 FILE_VERSION, MISSION_VERSION, FENCE_VERSION, RALLY_VERSIONS = 1, 2, 2, (1, 2)
 FIRMWARE_PX4 = 12
@@ -422,3 +423,15 @@ def _fence_items(rd: _Reader, fence: dict) -> list[MissionItem]:
 
 def _e7(deg: float) -> int:
     return int(round(float(deg) * 1e7))
+
+
+def read_mission(path: str | Path) -> Mission:
+    """A ``.plan`` file, or a ``QGC WPL 110`` file when it starts with that header."""
+    try:
+        with open(path, "rb") as f:
+            head = f.read(16)
+    except OSError:
+        head = b""  # read_plan names the problem
+    if head.startswith(b"QGC WPL"):
+        return read_wpl(path)
+    return read_plan(path)
