@@ -241,41 +241,56 @@ def margin_of(d_min):
 
 @njit(cache=True)
 def segment_clear(occ, clr, shape, res, ax, ay, az, bx, by, bz, d_min):
-    """Whether every point of segment a-b (metres) is more than d_min + margin from every
+    """Whether every point of segment a-b (metres) is at least thr = d_min + margin from every
     occupied node: exact, not sampled.
 
-    The clearance (EDT) is 1-Lipschitz, so a sample q every <= res/2 with nearest node c
-    certifies the segment within h/2 of q when clr[c] - |q - c| - h/2 clears the threshold;
-    elsewhere every occupied node that could be that close is measured against the segment.
+    Sphere tracing on the clearance field (EDT at the nodes, 1-Lipschitz): a point q with
+    nearest node c is at least clr[c] - |q - c| from every occupied node, so the stretch of
+    the segment within clr[c] - |q - c| - thr of q is safe and is skipped. Where that radius
+    is small (near obstacles) a stretch of res/2 is checked exactly instead: every occupied
+    node that could come within thr of it is measured against the segment.
     """
     thr = d_min + margin_of(d_min)
     dx, dy, dz = bx - ax, by - ay, bz - az
     ll = dx * dx + dy * dy + dz * dz
     length = math.sqrt(ll)
-    n = max(2, int(math.ceil(2.0 * length / res)) + 1)
-    h = length / (n - 1)
     nx, ny, nz = shape[0], shape[1], shape[2]
-    for s in range(n):
-        t = s / (n - 1)
+    h = 0.5 * res
+    done = 0.0  # arc length up to which the segment is verified
+    while True:
+        # try to certify a ball around the first unverified point
+        t = done / length if length > 0.0 else 0.0
         qx, qy, qz = ax + t * dx, ay + t * dy, az + t * dz
         ci = min(nx - 1, max(0, int(round(qx / res))))
         cj = min(ny - 1, max(0, int(round(qy / res))))
         ck = min(nz - 1, max(0, int(round(qz / res))))
         off = math.sqrt((qx - ci * res) ** 2 + (qy - cj * res) ** 2 + (qz - ck * res) ** 2)
-        c = (ci * ny + cj) * nz + ck
-        if clr[c] - off - 0.5 * h >= thr:
-            continue
-        reach = thr + off + 0.5 * h
-        w = int(math.ceil(reach / res))
-        for i in range(max(0, ci - w), min(nx, ci + w + 1)):
-            for j in range(max(0, cj - w), min(ny, cj + w + 1)):
-                for k in range(max(0, ck - w), min(nz, ck + w + 1)):
-                    if not occ[(i * ny + j) * nz + k]:
-                        continue
-                    d = _point_segment(i * res, j * res, k * res, ax, ay, az, dx, dy, dz, ll)
-                    if d < thr:
-                        return False
-    return True
+        radius = clr[(ci * ny + cj) * nz + ck] - off - thr
+        if radius >= 0.25 * res:
+            done += radius
+        else:
+            # exact check of the stretch [done, done + h] around its midpoint
+            s1 = min(length, done + h)
+            half = 0.5 * (s1 - done)
+            t = (done + half) / length if length > 0.0 else 0.0
+            qx, qy, qz = ax + t * dx, ay + t * dy, az + t * dz
+            ci = min(nx - 1, max(0, int(round(qx / res))))
+            cj = min(ny - 1, max(0, int(round(qy / res))))
+            ck = min(nz - 1, max(0, int(round(qz / res))))
+            off = math.sqrt((qx - ci * res) ** 2 + (qy - cj * res) ** 2 + (qz - ck * res) ** 2)
+            reach = thr + off + half
+            w = int(math.ceil(reach / res))
+            for i in range(max(0, ci - w), min(nx, ci + w + 1)):
+                for j in range(max(0, cj - w), min(ny, cj + w + 1)):
+                    for k in range(max(0, ck - w), min(nz, ck + w + 1)):
+                        if not occ[(i * ny + j) * nz + k]:
+                            continue
+                        d = _point_segment(i * res, j * res, k * res, ax, ay, az, dx, dy, dz, ll)
+                        if d < thr:
+                            return False
+            done = s1 if s1 > done else done + h
+        if done >= length:
+            return True
 
 
 class SegmentChecker:
