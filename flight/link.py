@@ -183,7 +183,7 @@ class MavsdkLink:
         fn = {MISSION: self.raw.download_mission, FENCE: self.raw.download_geofence,
               RALLY: self.raw.download_rallypoints}[mission_type]
         got = self._run(self._call(f"{MISSION_TYPE_NAMES[mission_type]} download", fn))
-        return tuple(from_raw(r, mission_type) for r in got)
+        return tuple(from_raw(r) for r in got)
 
     def clear(self, mission_type: int) -> None:
         label = f"{MISSION_TYPE_NAMES[mission_type]} clear"
@@ -231,6 +231,16 @@ class MavsdkLink:
             raise LinkError(f"{label}: no acknowledgement after {RETRIES} retries")
         finally:
             task.cancel()
+
+    def import_qgc(self, path: str, home: tuple[float, float, float] = (0.0, 0.0, 0.0)
+                   ) -> Mission:
+        """MAVSDK's own reading of a ``.plan`` file (``import_qgroundcontrol_mission``)."""
+        got = self._run(self._call(f"MAVSDK import of {path}",
+                                   self.raw.import_qgroundcontrol_mission, str(path)))
+        return Mission(home=home,
+                       items=tuple(from_raw(r) for r in got.mission_items),
+                       fence=tuple(from_raw(r) for r in got.geofence_items),
+                       rally=tuple(from_raw(r) for r in got.rally_items))
 
     def close(self) -> None:
         try:

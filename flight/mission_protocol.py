@@ -43,6 +43,7 @@ MISSION_TYPE_ALL = 255
 HANDSHAKE_TIMEOUT_S = 1.5
 ITEM_TIMEOUT_S = 0.25
 RETRIES = 5
+REPEAT_WINDOW_S = 1.0  # how long a copy of a final MISSION_ACK is taken for a repeat
 
 # MAV_MISSION_RESULT
 ACCEPTED, ERROR, UNSUPPORTED_FRAME, UNSUPPORTED, NO_SPACE, INVALID = 0, 1, 2, 3, 4, 5
@@ -244,7 +245,11 @@ class MissionServer:
         tc = getattr(msg, "target_component", 0)
         if ts not in (0, self.system) or tc not in (0, self.component):
             return []
-        return fn(msg, (msg.get_srcSystem(), msg.get_srcComponent()), now)
+        partner = (msg.get_srcSystem(), msg.get_srcComponent())
+        fa = self._final
+        if fa and fa.partner == partner and not name.startswith("MISSION_ITEM"):
+            fa.repeats_left = 0  # the partner moved on, so it has the ACK
+        return fn(msg, partner, now)
 
     def tick(self, now: float) -> list:
         """Timers: re-requests after silence, repeated final ACKs, stale downloads."""
@@ -444,13 +449,23 @@ class MissionClient:
         self.retries = retries
         self.texts = StatusTexts()
         self.resends = 0  # messages sent again (timeouts and re-requests), for statistics
+        self._finals: dict[int, tuple[int, float]] = {}  # mission_type -> (result, time)
 
     # -- plumbing -----------------------------------------------------------------------------
     def _send(self, msg) -> None:
         self.conn.mav.send(msg)
 
-    def _recv(self, types: list[str], mt: int | None, timeout: float):
+    def _repeat_of_final(self, m) -> bool:
+        """Vehicles send the final ACK of an upload more than once; a copy that arrives
+        after we moved on is not an answer to the next request."""
+        f = self._finals.get(int(getattr(m, "mission_type", MISSION)))
+        return f is not None and int(m.type) == f[0] and \
+            time.monotonic() - f[1] < REPEAT_WINDOW_S
+
+    def _recv(self, types: list[str], mt: int | None, timeout: float,
+              final_expected: bool = False):
         """The next message of ``types`` from the target (for ``mt`` where it applies)."""
+        downloading = "MISSION_COUNT" in types or "MISSION_ITEM_INT" in types
         deadline = time.monotonic() + timeout
         while True:
             left = deadline - time.monotonic()
@@ -468,6 +483,9 @@ class MissionClient:
             if ts not in (0, self.conn.mav.srcSystem):
                 continue
             if mt is not None and int(getattr(m, "mission_type", MISSION)) != mt:
+                continue
+            if m.get_type() == "MISSION_ACK" and not final_expected and \
+                    (self._repeat_of_final(m) or (downloading and m.type == ACCEPTED)):
                 continue
             return m
 
@@ -493,7 +511,7 @@ class MissionClient:
         timeout, tries, sent = self.handshake_timeout_s, 0, -1
         while True:
             m = self._recv(["MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK"],
-                           mission_type, timeout)
+                           mission_type, timeout, final_expected=sent == len(items) - 1)
             if m is None:
                 tries += 1
                 if tries > self.retries:
@@ -506,6 +524,8 @@ class MissionClient:
                 self._send(last)
                 continue
             if m.get_type() == "MISSION_ACK":
+                if sent == len(items) - 1:
+                    self._finals[mission_type] = (int(m.type), time.monotonic())
                 if m.type != ACCEPTED:
                     raise self._rejected(label, m.type)
                 if sent < len(items) - 1:
@@ -554,7 +574,7 @@ class MissionClient:
         self.texts.texts.clear()
         m = self._exchange(mav.MAVLink_mission_clear_all_message(tsys, tcomp, mission_type),
                            ["MISSION_ACK"], mission_type, self.handshake_timeout_s,
-                           f"{label}: no acknowledgement")
+                           f"{label}: no acknowledgement", final_expected=True)
         if m.type != ACCEPTED:
             raise self._rejected(label, m.type)
 
@@ -566,7 +586,7 @@ class MissionClient:
                        f"set current item {seq}: no MISSION_CURRENT", want_seq=seq)
 
     def _exchange(self, msg, types: list[str], mt: int | None, timeout: float, what: str,
-                  want_seq: int | None = None):
+                  want_seq: int | None = None, final_expected: bool = False):
         """Send ``msg`` and wait for an answer, resending on timeout up to ``retries`` times."""
         for attempt in range(self.retries + 1):
             if attempt:
@@ -574,7 +594,8 @@ class MissionClient:
             self._send(msg)
             deadline = time.monotonic() + timeout
             while True:
-                m = self._recv(types, mt, max(0.0, deadline - time.monotonic()))
+                m = self._recv(types, mt, max(0.0, deadline - time.monotonic()),
+                               final_expected)
                 if m is None:
                     break
                 if want_seq is not None and m.get_type() != "MISSION_ACK" and \

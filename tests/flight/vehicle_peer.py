@@ -18,11 +18,12 @@ from flight.mission_protocol import MissionServer, mav, mavutil
 
 class VehiclePeer:
     def __init__(self, validator=None, *, drop_out: Callable | None = None,
-                 drop_in: Callable | None = None, heartbeat_hz: float = 5.0) -> None:
+                 drop_in: Callable | None = None, heartbeat_hz: float = 5.0,
+                 **server_options) -> None:
         self.conn = mavutil.mavlink_connection("udpin:127.0.0.1:0", source_system=1,
                                                source_component=1)
         self.port = self.conn.port.getsockname()[1]
-        self.server = MissionServer(validator)
+        self.server = MissionServer(validator, **server_options)
         self.drop_out, self.drop_in = drop_out, drop_in
         self.period = 1.0 / heartbeat_hz
         self.received: list[str] = []  # types of mission-protocol messages that arrived
