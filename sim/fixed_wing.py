@@ -12,6 +12,7 @@ flare, idle power and brakes on the roll-out.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 from planner.shaping import turn_radius
 from planner.world import Origin
@@ -44,6 +45,9 @@ FLARE_TAU = 2.5  # seconds: time constant of the flare
 GEAR_HEIGHT = 1.2  # height of the centre of gravity above the ground on the wheels, metres
 FLARE_FLOAT = 270.0  # metres the flare floats beyond where the glide slope meets the ground
                     # (measured on the model at LAND_AIRSPEED)
+FINAL_HEIGHT = 60.0  # metres above ground where a loiter-down hands over to the final glide
+PATTERN_RADIUS = 220.0  # metres: loiter-down radius (turn radius ~160 m at 30 m/s, 30 deg)
+PATTERN_AIRSPEED = 33.0  # m/s in the loiter-down
 ROLLOUT = 400.0  # metres of runway after the touchdown point the roll-out may use
 
 
@@ -62,6 +66,9 @@ class FixedWing(Vehicle):
     K_L1 = 4.0 * 0.75 ** 2  # PX4: 4 damping^2
     K_CHI = 0.1  # loiter course error -> lateral acceleration (1/s)
     KP_ROLL, KI_ROLL, KD_ROLL = 3.0, 1.0, 0.5  # bank -> ailerons
+    BANK_RATE = math.radians(20.0)  # rad/s: slew of the bank command
+    K_BETA = -3.0  # sideslip -> rudder
+    K_TURN = 0.15  # rad of extra pitch per unit of extra load factor in a turn
     K_ALT = 0.25  # altitude error -> climb rate (1/s)
     K_GAMMA = 0.9  # climb-rate error -> pitch (rad per (m/s) / airspeed)
     KI_PITCH = 0.02
@@ -109,6 +116,8 @@ class FixedWing(Vehicle):
         self._thr = s("fcs/throttle-cmd-norm")
         self._ail = s("fcs/aileron-cmd-norm")
         self._p = g("velocities/p-rad_sec")
+        self._beta = g("aero/beta-rad")
+        self._rud = s("fcs/rudder-cmd-norm")
         self._brake_l, self._brake_r = s("fcs/left-brake-cmd-norm"), s("fcs/right-brake-cmd-norm")
         self._run = self._fdm.run
 
@@ -140,6 +149,7 @@ class FixedWing(Vehicle):
         self._ail(fdm["fcs/aileron-cmd-norm"] + fdm["fcs/roll-trim-cmd-norm"])
         fdm["fcs/roll-trim-cmd-norm"] = 0.0
         self._i_roll = 0.0
+        self._bank_cmd = 0.0
         self._setpoint = Setpoint(LOITER, (position[0], position[1], position[2]))
         self._cruise_hold = (position[0], position[1], position[2], math.radians(heading_deg))
         self._k = 0
@@ -150,6 +160,8 @@ class FixedWing(Vehicle):
         self._theta_sp = self._theta_trim
         self._flare = False
         self._on_runway = False
+        self._landing: LandingPlan | None = None
+        self._land_phase = 1
         self._t0 = self._simt()
         self.read()
         self._setpoint = Setpoint(GOTO, self._ahead(position, heading_deg), position)
@@ -176,6 +188,15 @@ class FixedWing(Vehicle):
                                 (s.x, s.y, tz), speed=setpoint.speed)
         if setpoint.mode != LAND:
             self._flare = False
+            self._landing = None
+        elif self._setpoint.mode != LAND or setpoint.target != self._setpoint.target:
+            s = self.state
+            tx, ty, _ = setpoint.target
+            ground = self.terrain(tx, ty) if self.terrain is not None else 0.0
+            last = setpoint.previous if setpoint.previous is not None else s.enu
+            course = math.atan2(s.ve, s.vn) if s.ground_speed > 1.0 else s.yaw
+            self._landing = landing_plan(last, (tx, ty, ground), course)
+            self._land_phase = 0 if self._landing.loiter is not None else 1
         self._setpoint = setpoint
 
     def read(self) -> State:
@@ -239,7 +260,7 @@ class FixedWing(Vehicle):
         v_sp = min(max(sp.speed or lim.cruise, AIRSPEED_MIN), AIRSPEED_MAX)
         mode = sp.mode
         if mode == LAND:
-            bank, z_sp, v_sp = self._approach(sp, x, y, z, ve, vn, gs)
+            bank, z_sp, v_sp = self._approach(sp, x, y, z, ve, vn, gs, course)
         elif mode == LOITER:
             bank, z_sp = self._circle(sp, x, y, ve, vn, gs, course), sp.target[2]
         else:
@@ -252,11 +273,17 @@ class FixedWing(Vehicle):
             self._brake_l(1.0)
             self._brake_r(1.0)
             return
-        # bank -> ailerons (PID; the integral trims out the engine's torque)
-        e_phi = bank - self._phi()
+        # bank -> ailerons (PID; the integral trims out the engine's torque), the command slewed
+        # as PX4 limits the roll rate; rudder against sideslip keeps the turns coordinated
+        step = self.BANK_RATE * h
+        bank = _clip(bank, self._bank_cmd - step, self._bank_cmd + step)
+        self._bank_cmd = bank
+        phi = self._phi()
+        e_phi = bank - phi
         self._i_roll = _clip(self._i_roll + self.KI_ROLL * e_phi * h, -0.3, 0.3)
         self._ail(_clip(self.KP_ROLL * e_phi - self.KD_ROLL * self._p() + self._i_roll,
                         -1.0, 1.0))
+        self._rud(_clip(self.K_BETA * self._beta(), -1.0, 1.0))
         # altitude -> climb rate -> pitch -> elevator
         if self._flare:  # exponential flare: the sink rate shrinks with the height
             hdot_sp = -max(0.3, (self._hagl() * FT - GEAR_HEIGHT) / FLARE_TAU)
@@ -265,10 +292,13 @@ class FixedWing(Vehicle):
         e_hdot = hdot_sp - vu
         self._i_pitch = _clip(self._i_pitch + self.KI_PITCH * e_hdot * h, -0.15, 0.15)
         theta_sp = self._theta_trim + self.K_GAMMA * e_hdot / max(vt, 10.0) + self._i_pitch
-        theta_sp += (hdot_sp / max(vt, 10.0))
+        theta_sp += hdot_sp / max(vt, 10.0) + self.K_TURN * (1.0 / max(math.cos(phi), 0.5) - 1.0)
         theta_sp = _clip(theta_sp, math.radians(-15), math.radians(20))
         theta = self._theta()
-        ele = self._ele_trim - self.KP_THETA * (theta_sp - theta) + self.KD_Q * self._q()
+        # damp the pitch rate beyond what a level turn needs (q = g sin^2(phi) / (v cos(phi)))
+        cphi = max(math.cos(phi), 0.5)
+        q_turn = G * (1.0 - cphi * cphi) / (max(vt, 10.0) * cphi)
+        ele = self._ele_trim - self.KP_THETA * (theta_sp - theta) + self.KD_Q * (self._q() - q_turn)
         self._ele(_clip(ele, -1.0, 1.0))
         # airspeed -> throttle (with a feed-forward for the climb)
         e_v = v_sp - vt
@@ -325,10 +355,14 @@ class FixedWing(Vehicle):
 
     def _circle(self, sp: Setpoint, x: float, y: float, ve: float, vn: float, gs: float,
                 course: float) -> float:
-        """Bank on a clockwise circle of ``radius`` around the target: the circle's own bank
-        plus a correction toward the course that converges on it."""
-        tx, ty, _ = sp.target
+        """Bank on a clockwise circle of ``radius`` around the target."""
         r = max(sp.radius, 1.2 * self.turn_radius)
+        return self._circle_at(sp.target[0], sp.target[1], r, x, y, ve, vn, gs, course)
+
+    def _circle_at(self, tx: float, ty: float, r: float, x: float, y: float, ve: float,
+                   vn: float, gs: float, course: float) -> float:
+        """Bank on a clockwise circle of radius ``r`` around (tx, ty): the circle's own bank
+        plus a correction toward the course that converges on it."""
         dx, dy = x - tx, y - ty
         d = math.hypot(dx, dy)
         if d < 1e-6:
@@ -341,22 +375,26 @@ class FixedWing(Vehicle):
         return self._bank(G * math.tan(ff) + self.K_CHI * gs * wrap_pi(chi - course))
 
     def _approach(self, sp: Setpoint, x: float, y: float, z: float, ve: float, vn: float,
-                  gs: float) -> tuple[float, float, float]:
-        """Glide slope along previous -> touchdown point, then flare and roll out."""
-        tx, ty, tz = sp.target
-        px, py, pz = sp.previous if sp.previous is not None else self.state.enu
-        dx, dy = tx - px, ty - py
-        length = math.hypot(dx, dy)
-        if length < 1.0:
-            dx, dy, length = math.sin(self._psi()), math.cos(self._psi()), 1.0
-        ux, uy = dx / length, dy / length
-        to_go = (tx - x) * ux + (ty - y) * uy  # distance to touchdown along the leg
+                  gs: float, course: float) -> tuple[float, float, float]:
+        """Loiter down if needed, glide along the final approach, flare and roll out."""
+        plan = self._landing
+        ux, uy = plan.u
+        px, py, pz = plan.start
+        if self._land_phase == 0:  # loiter down to the final approach height
+            cx, cy, cz = plan.loiter
+            bank = self._circle_at(cx, cy, plan.radius, x, y, ve, vn, gs, course)
+            near = math.hypot(x - px, y - py) < 0.4 * plan.radius
+            aligned = abs(wrap_pi(course - math.atan2(ux, uy))) < math.radians(25)
+            if abs(z - cz) < 15.0 and near and aligned:
+                self._land_phase = 1
+            return bank, cz, PATTERN_AIRSPEED
+        tx, ty, tz = plan.touchdown
+        to_go = (tx - x) * ux + (ty - y) * uy  # distance to touchdown along the approach
         bank = self._l1_line(px, py, ux, uy, x, y, ve, vn, gs)
-        h_ground = self._hagl() * FT
         # aim the glide slope short of the point by what the flare floats
         aim = to_go - FLARE_FLOAT
         z_sp = min(tz + max(aim, 0.0) * math.tan(math.radians(GLIDE_DEG)), pz)
-        if h_ground < FLARE_HEIGHT and to_go < 400.0:
+        if self._hagl() * FT < FLARE_HEIGHT and to_go < 600.0:
             self._flare = True
         if self._flare:
             bank = _clip(bank, -0.1, 0.1)  # wings nearly level for the touchdown
@@ -365,18 +403,52 @@ class FixedWing(Vehicle):
         return bank, z_sp, LAND_AIRSPEED
 
 
-def landing_track(last: Vec3, land: Vec3) -> list[Vec3]:
-    """What a landing from ``last`` onto ``land`` (its z: the ground there) flies: level to the
-    glide slope, down it to the touchdown point, then the roll-out along the same line."""
+@dataclass(frozen=True)
+class LandingPlan:
+    """How a landing is flown: the final glide along ``u`` from ``start`` to ``touchdown``,
+    preceded, when the leg in is too short to glide down, by a clockwise loiter around
+    ``loiter`` that descends to the final approach height and is left at ``start``."""
+
+    u: tuple[float, float]
+    start: Vec3
+    touchdown: Vec3
+    loiter: Vec3 | None = None
+    radius: float = 0.0
+
+
+def landing_plan(last: Vec3, land: Vec3, course: float) -> LandingPlan:
+    """The landing from ``last`` onto ``land`` (its z: the ground there); ``course`` (rad)
+    gives the direction when the two points coincide."""
     dx, dy = land[0] - last[0], land[1] - last[1]
     d = math.hypot(dx, dy)
-    if d < 1.0:
-        return [land]
-    ux, uy = dx / d, dy / d
-    glide = max(last[2] - land[2], 0.0) / math.tan(math.radians(GLIDE_DEG)) + FLARE_FLOAT
-    pts = []
-    if d > glide:
-        pts.append((land[0] - glide * ux, land[1] - glide * uy, last[2]))
+    u = (dx / d, dy / d) if d >= 1.0 else (math.sin(course), math.cos(course))
+    tan_g = math.tan(math.radians(GLIDE_DEG))
+    h = max(last[2] - land[2], 0.0)
+    if d >= h / tan_g + FLARE_FLOAT:  # straight in
+        return LandingPlan(u, last, land)
+    hf = min(h, FINAL_HEIGHT)
+    f = hf / tan_g + FLARE_FLOAT
+    tx, ty = land[0] - f * u[0], land[1] - f * u[1]
+    r = PATTERN_RADIUS
+    centre = (tx + r * u[1], ty - r * u[0], land[2] + hf)  # right of the final approach
+    return LandingPlan(u, (tx, ty, land[2] + hf), land, centre, r)
+
+
+def landing_track(last: Vec3, land: Vec3, course: float = 0.0) -> list[Vec3]:
+    """The polyline of a landing from ``last`` onto ``land`` (its z: the ground there): to the
+    final approach (its loiter-down drawn as a vertical drop), down the glide slope to the
+    touchdown point, then the roll-out along the same line."""
+    plan = landing_plan(last, land, course)
+    ux, uy = plan.u
+    tan_g = math.tan(math.radians(GLIDE_DEG))
+    st = plan.start
+    pts: list[Vec3] = []
+    if plan.loiter is not None:
+        pts += [(st[0], st[1], last[2]), st]
+    else:
+        glide = (st[2] - land[2]) / tan_g + FLARE_FLOAT
+        if math.hypot(land[0] - st[0], land[1] - st[1]) > glide:
+            pts.append((land[0] - glide * ux, land[1] - glide * uy, st[2]))
     pts.append(land)
     pts.append((land[0] + ROLLOUT * ux, land[1] + ROLLOUT * uy, land[2]))
     return pts

@@ -117,7 +117,9 @@ def planned_track(steps: list[Step], home: Vec3, start: Vec3, kind: str,
                 pts.append((x, y, last[2]))
                 pts.append((x, y, gz(x, y)))
             else:
-                pts.extend(landing_track(last, (x, y, gz(x, y))))
+                prev = pts[-2] if len(pts) > 1 else last
+                course = math.atan2(last[0] - prev[0], last[1] - prev[1])
+                pts.extend(landing_track(last, (x, y, gz(x, y)), course))
         elif st.command == fm.NAV_RETURN_TO_LAUNCH:
             pts.append((home[0], home[1], last[2]))
             if kind == "multirotor":

@@ -118,6 +118,7 @@ class Multirotor(Vehicle):
         for f in (self._ail, self._ele, self._rud, self._thr):
             f(0.0)
         self._armed = False
+        self._airborne = False  # has left the ground since the last touchdown
         self._setpoint = Setpoint(IDLE)
         self._k = 0
         self._ivx = self._ivy = 0.0
@@ -173,10 +174,14 @@ class Multirotor(Vehicle):
         if abs(s.roll) > math.radians(80) or abs(s.pitch) > math.radians(80):
             return (f"lost attitude control (roll {math.degrees(s.roll):.0f} deg, "
                     f"pitch {math.degrees(s.pitch):.0f} deg)")
-        if s.h_agl < CG_ON_GROUND + 0.05:
+        if s.on_ground or s.h_agl < CG_ON_GROUND + 0.05:
             v = math.sqrt(s.ve * s.ve + s.vn * s.vn + s.vu * s.vu)
             if v > 2.0:
                 return f"hit the ground at {v:.1f} m/s"
+            if self._airborne and self._setpoint.mode in (GOTO, LOITER):
+                return f"flew into the ground at {v:.1f} m/s"
+        elif s.h_agl > CG_ON_GROUND + 0.5:
+            self._airborne = True
         return None
 
     def step(self, n: int = 1) -> None:
@@ -306,6 +311,7 @@ class Multirotor(Vehicle):
             # touched down gently (PX4's land detector): motors off before any thrust on the
             # gear can make it skid
             self._armed = False
+            self._airborne = False
             self._collective = 0.0
             self._thr(0.0)
             s.armed = False
