@@ -234,9 +234,9 @@ def height_above_origin(item: MissionItem, home_alt: float, origin_alt: float) -
 def from_plan(result, scenario, *, end: str = "land") -> Mission:
     """The mission that flies a planner's pruned waypoints in a scenario (SPEC §4).
 
-    Items: NAV_TAKEOFF at the first waypoint to its altitude (the takeoff item *is* waypoint
-    0), DO_CHANGE_SPEED to the scenario's cruise ground speed, one NAV_WAYPOINT per further
-    waypoint (acceptance radius = PX4's NAV_ACC_RAD for the vehicle, in param2), then NAV_LAND
+    Items: NAV_TAKEOFF at the first waypoint to its altitude, DO_CHANGE_SPEED to the
+    scenario's cruise ground speed, one NAV_WAYPOINT per waypoint (acceptance radius = PX4's
+    NAV_ACC_RAD for the vehicle, in param2; waypoint ``i`` is item ``i + 2``), then NAV_LAND
     at the goal (``end="land"``) or NAV_RETURN_TO_LAUNCH (``end="rtl"``). Positions are
     GLOBAL_RELATIVE_ALT_INT, converted through the world's origin, which is also home; a 2-D
     scenario flies at ``scenario.mission.altitude``. An altitude outside [h_min, h_max] is an
@@ -279,7 +279,7 @@ def from_plan(result, scenario, *, end: str = "land") -> Mission:
                          x=int(x[0]), y=int(y[0]), z=float(wp[0, 2])),
              MissionItem(0, FRAME_MISSION, DO_CHANGE_SPEED, param1=float(SPEED_TYPE_GROUND),
                          param2=float(m.cruise_speed), param3=-1.0, param4=0.0)]
-    for i in range(1, len(wp)):
+    for i in range(len(wp)):
         items.append(MissionItem(0, rel, NAV_WAYPOINT, param2=acc, param4=nan,
                                  x=int(x[i]), y=int(y[i]), z=float(wp[i, 2])))
     if end == "land":

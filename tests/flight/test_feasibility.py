@@ -36,12 +36,13 @@ def test_segment_near_an_obstacle():
     scn = box_scenario()  # box nodes span x, y in [40, 60]; d_min 5 m
     m = from_plan(known_result([[0, 62.1, 20], [100, 62.1, 20]]), scn)
     r = check(m, scn)
-    assert errors(r) == [(2, "segment-clearance")]
+    assert errors(r) == [(3, "segment-clearance")]
     assert r.errors[0].message == \
-        "item 2: segment 0->2 passes 2.1 m from obstacle #1 (box), d_min is 5 m"
+        "item 3: segment 2->3 passes 2.1 m from obstacle #1 (box), d_min is 5 m"
     through = check(from_plan(known_result([[0, 50, 20], [100, 50, 20]]), scn), scn)
-    assert errors(through) == [(2, "segment-clearance")]
-    assert "segment 0->2 passes through obstacle #1 (box)" in through.errors[0].message
+    assert errors(through) == [(3, "segment-clearance")]
+    assert "item 3: segment 2->3 passes through obstacle #1 (box)" in \
+        through.errors[0].message
     # the ends alone are far from the box: only the check along the segment finds it
     assert scn.world.clearance_at([[0, 50, 20], [100, 50, 20]]).min() == 40.0
 
@@ -53,21 +54,21 @@ def test_waypoint_too_close():
     assert far.feasible
     m = from_plan(known_result([[0, 0, 20], [37, 37, 20], [0, 100, 20]]), scn)
     r = check(m, scn)
-    assert (2, "clearance") in errors(r)
+    assert (3, "clearance") in errors(r)
     msg = next(f.message for f in r.errors if f.code == "clearance")
-    assert msg == "item 2: waypoint is 4.2 m from obstacle #1 (box), d_min is 5 m"
+    assert msg == "item 3: waypoint is 4.2 m from obstacle #1 (box), d_min is 5 m"
 
 
 def test_above_h_max():
     scn = box_scenario()
     m = from_plan(known_result([[0, 0, 20], [0, 80, 40], [100, 100, 20]]), scn)
     items = list(m.items)
-    items[2] = replace(items[2], z=60.0)
+    items[3] = replace(items[3], z=60.0)
     r = check(replace(m, items=tuple(items)), scn)
-    assert (2, "altitude-high") in errors(r)
-    assert "item 2: altitude 60 m is above h_max 50 m" in [f.message for f in r.errors]
-    items[2] = replace(items[2], z=3.0)
-    assert (2, "altitude-low") in errors(check(replace(m, items=tuple(items)), scn))
+    assert (3, "altitude-high") in errors(r)
+    assert "item 3: altitude 60 m is above h_max 50 m" in [f.message for f in r.errors]
+    items[3] = replace(items[3], z=3.0)
+    assert (3, "altitude-low") in errors(check(replace(m, items=tuple(items)), scn))
 
 
 def test_faster_than_v_max():
@@ -89,12 +90,12 @@ def test_fixed_wing_turn_too_tight():
     path = [[0, 0, 20], [50, 0, 20], [50, 20, 20], [100, 20, 20]]
     fw = box_scenario(vehicle="fixed-wing")
     r = check(from_plan(known_result(path), fw, end="rtl"), fw)
-    assert errors(r) == [(2, "turn-radius"), (3, "turn-radius")]
+    assert errors(r) == [(3, "turn-radius"), (4, "turn-radius")]
     # R = v^2 / (g tan 30 deg) = 100 / (9.80665 * 0.57735) = 17.66 m; a 90 deg turn needs
-    # R tan 45 deg = 17.66 m of leg on each side, and the 20 m leg 2->3 holds two such turns
+    # R tan 45 deg = 17.66 m of leg on each side, and the 20 m leg 3->4 holds two such turns
     assert r.errors[0].message == (
-        "item 2: a 90 deg turn at 10 m/s needs 17.7 m of straight leg before and after it "
-        "(turn radius 17.7 m at 30 deg bank), but segment 2->3 is only 20.0 m long")
+        "item 3: a 90 deg turn at 10 m/s needs 17.7 m of straight leg before and after it "
+        "(turn radius 17.7 m at 30 deg bank), but segment 3->4 is only 20.0 m long")
     mc = box_scenario()
     assert check(from_plan(known_result(path), mc, end="rtl"), mc).feasible
     # a steep bank (60 deg: R = 5.9 m) makes it flyable
@@ -105,10 +106,10 @@ def test_fixed_wing_turn_cuts_a_corner_near_an_obstacle():
     fw = box_scenario(vehicle="fixed-wing", d_min=8.0)
     path = [[0, 70, 20], [70, 70, 20], [70, 0, 20]]
     r = check(from_plan(known_result(path), fw, end="rtl"), fw)
-    assert errors(r) == [(2, "turn-clearance")]
+    assert errors(r) == [(3, "turn-clearance")]
     # the corner (70, 70) is 14.14 m from the box's corner node (60, 60); the fillet of
     # radius 17.66 m passes R (sqrt 2 - 1) = 7.32 m inside it: 6.83 m from the node
-    assert r.errors[0].message == ("item 2: the fixed-wing turn (radius 17.7 m) cuts the "
+    assert r.errors[0].message == ("item 3: the fixed-wing turn (radius 17.7 m) cuts the "
                                    "corner by 7.3 m and passes 6.8 m from obstacle #1 (box), "
                                    "d_min is 8 m")
 
@@ -116,10 +117,10 @@ def test_fixed_wing_turn_cuts_a_corner_near_an_obstacle():
 def test_fixed_wing_climb_and_landing():
     fw = box_scenario(vehicle="fixed-wing")
     r = check(from_plan(known_result([[0, 0, 20], [0, 40, 45], [0, 90, 45]]), fw), fw)
-    assert (2, "climb-angle") in errors(r)
-    assert ("item 2: segment 0->2 climbs at 32.0 deg; at 10 m/s the aircraft climbs at most "
+    assert (3, "climb-angle") in errors(r)
+    assert ("item 3: segment 2->3 climbs at 32.0 deg; at 10 m/s the aircraft climbs at most "
             "30.0 deg (FW_T_CLMB_MAX 5 m/s)") in [f.message for f in r.errors]
-    assert (4, "landing-slope") in errors(r)  # NAV_LAND straight below the last waypoint
+    assert (5, "landing-slope") in errors(r)  # NAV_LAND straight below the last waypoint
 
 
 def test_px4_structure_checks():
@@ -128,12 +129,12 @@ def test_px4_structure_checks():
     no_takeoff = replace(m, items=resequence(m.items[1:]))
     assert errors(check(no_takeoff, scn)) == [(1, "takeoff-first")]
     after_land = resequence(list(m.items) + [m.items[2]])
-    assert (4, "land-not-last") in errors(check(replace(m, items=after_land), scn))
+    assert (5, "land-not-last") in errors(check(replace(m, items=after_land), scn))
     odd = list(m.items)
     odd.insert(2, MissionItem(0, 2, 31000))
-    odd[5] = replace(odd[5], frame=fm.FRAME_GLOBAL_TERRAIN_ALT)
+    odd[6] = replace(odd[6], frame=fm.FRAME_GLOBAL_TERRAIN_ALT)
     assert errors(check(replace(m, items=resequence(odd)), scn)) == \
-        [(2, "unsupported-command"), (5, "unsupported-frame")]
+        [(2, "unsupported-command"), (6, "unsupported-frame")]
     low = list(m.items)
     low[0] = replace(low[0], z=0.5)
     assert (0, "takeoff-altitude") in errors(check(replace(m, items=tuple(low))))
@@ -146,13 +147,14 @@ def test_geofence_waypoints_and_segments():
     around_wp = fm.zone_items([Zone(False, center=(0.0, 80.0), radius=3.0)],
                               scn.world.to_geodetic)
     r = check(replace(m, fence=resequence(m.fence + around_wp, fm.FENCE)))
-    assert errors(r) == [(2, "geofence")]
-    assert r.errors[0].message.startswith("item 2: waypoint is inside the exclusion circle")
+    assert errors(r) == [(3, "geofence")]
+    assert r.errors[0].message.startswith("item 3: waypoint is inside the exclusion circle")
     mid_leg = fm.zone_items([Zone(False, center=(0.0, 40.0), radius=3.0)],
                             scn.world.to_geodetic)
     r = check(replace(m, fence=resequence(m.fence + mid_leg, fm.FENCE)))
-    assert errors(r) == [(2, "geofence")]
-    assert "segment 0->2 crosses the exclusion circle (fence item 8)" in r.errors[0].message
+    assert errors(r) == [(3, "geofence")]
+    assert "item 3: segment 2->3 crosses the exclusion circle (fence item 8)" in \
+        r.errors[0].message
 
 
 def test_qgc_fixture_without_scenario():
@@ -168,11 +170,11 @@ def test_validator_for_the_vehicle():
     scn = box_scenario()
     m = from_plan(known_result([[0, 0, 20], [0, 80, 40], [100, 100, 20]]), scn)
     items = list(m.items)
-    items[2] = replace(items[2], z=60.0)
+    items[3] = replace(items[3], z=60.0)
     v = validator(m.home, scn)
     assert v(fm.MISSION, m.items) == (0, "")
     result, reason = v(fm.MISSION, tuple(items))
-    assert (result, reason) == (12, "item 2: altitude 60 m is above h_max 50 m")
+    assert (result, reason) == (12, "item 3: altitude 60 m is above h_max 50 m")
     assert v(fm.FENCE, m.fence) == (0, "")
     assert v(fm.FENCE, m.fence[:2])[0] == 5
     assert v(fm.MISSION, ()) == (0, "")

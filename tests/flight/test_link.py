@@ -77,7 +77,7 @@ def test_upload_download_round_trip(peer, m3, client):
     t = fl.upload_and_verify(m, peer.url, client, timeout_s=5)
     assert t.ok and t.differences == []
     assert fl.verify(m, stored(peer)) == []
-    assert [len(peer.server.items(k)) for k in fl.TYPES] == [10, 15, 2]
+    assert [len(peer.server.items(k)) for k in fl.TYPES] == [11, 15, 2]
     assert set(t.upload_s) == {"mission", "fence", "rally"}
     assert 0 < sum(t.upload_s.values()) < 5 and 0 < sum(t.download_s.values()) < 5
     # a second upload without rally points clears the vehicle's
@@ -116,7 +116,7 @@ def test_rejected_upload_keeps_the_previous_mission(client):
     scn = box_scenario()
     good = from_plan(known_result([[0, 0, 20], [0, 80, 40], [100, 100, 20]]), scn)
     items = list(good.items)
-    items[2] = replace(items[2], z=60.0)
+    items[3] = replace(items[3], z=60.0)
     bad = replace(good, items=tuple(items))
     with VehiclePeer(validator=validator(good.home, scn)) as peer:
         assert fl.upload_and_verify(good, peer.url, client, timeout_s=5).ok
@@ -125,7 +125,7 @@ def test_rejected_upload_keeps_the_previous_mission(client):
             with pytest.raises(MissionRejected) as e:
                 link.upload(fm.MISSION, bad.items)
             msg = str(e.value)
-            assert msg.endswith(": item 2: altitude 60 m is above h_max 50 m")
+            assert msg.endswith(": item 3: altitude 60 m is above h_max 50 m")
             assert e.value.exit_status == 1 and "\n" not in msg
             if client == "pymavlink":
                 assert e.value.result == 12 and "MAV_MISSION_INVALID_PARAM7" in msg
@@ -144,7 +144,7 @@ def test_slow_repeated_final_acks_and_a_long_mission(client):
     scn = box_scenario()
     path = [[0.0, 0.0, 20.0]] + [[float(k % 2) * 30, 70 + k * 0.15, 20.0] for k in range(200)]
     m = from_plan(known_result(path), scn)
-    assert len(m.items) == 203
+    assert len(m.items) == 204
     with VehiclePeer(ack_interval_s=0.2, ack_repeats=4) as peer:
         t = fl.upload_and_verify(m, peer.url, client, timeout_s=5)
         assert t.ok, t.differences
@@ -202,7 +202,7 @@ def test_pymavlink_clear_and_set_current(peer, m3):
         client.upload(m3.items)
         client.set_current(3)
         assert peer.server.current == 3
-        assert [it.current for it in client.download()] == [0, 0, 0, 1, 0, 0, 0, 0]
+        assert [it.current for it in client.download()] == [0, 0, 0, 1, 0, 0, 0, 0, 0]
         client.clear()
         assert client.download() == ()
     finally:

@@ -22,13 +22,14 @@ def scn3():
 
 def test_items_from_a_known_3d_path(scn3):
     m = from_plan(known_result(PAPER_3D_PATH), scn3)
-    # takeoff (= waypoint 0), speed, 5 further waypoints, land
-    assert len(m.items) == 8
-    assert [it.command for it in m.items] == [22, 178, 16, 16, 16, 16, 16, 21]
-    assert [it.seq for it in m.items] == list(range(8))
-    assert [it.current for it in m.items] == [1, 0, 0, 0, 0, 0, 0, 0]
-    assert [it.frame for it in m.items] == [6, 2, 6, 6, 6, 6, 6, 6]
-    assert [it.z for it in m.items] == [20.0, 0.0, 80.0, 80.0, 120.0, 120.0, 20.0, 0.0]
+    # takeoff, speed, one waypoint per waypoint (waypoint i is item i + 2), land
+    assert len(m.items) == 9
+    assert [it.command for it in m.items] == [22, 178, 16, 16, 16, 16, 16, 16, 21]
+    assert [it.seq for it in m.items] == list(range(9))
+    assert [it.current for it in m.items] == [1, 0, 0, 0, 0, 0, 0, 0, 0]
+    assert [it.frame for it in m.items] == [6, 2, 6, 6, 6, 6, 6, 6, 6]
+    assert [it.z for it in m.items] == [20.0, 0.0, 20.0, 80.0, 80.0, 120.0, 120.0, 20.0, 0.0]
+    assert (m.items[0].x, m.items[0].y) == (m.items[2].x, m.items[2].y)
     speed = m.items[1]
     assert speed.params == (1.0, 10.0, -1.0, 0.0)  # ground speed 10 m/s, throttle unchanged
     assert all(it.param2 == 2.0 for it in m.items if it.command == 16)  # NAV_ACC_RAD, MC
@@ -39,7 +40,7 @@ def test_items_from_a_known_3d_path(scn3):
 
 def test_degE7_back_to_enu_within_a_centimetre(scn3):
     m = from_plan(known_result(PAPER_3D_PATH), scn3)
-    pos = [it for it in m.items if it.command in (22, 16)]
+    pos = [it for it in m.items if it.command == 16]
     lla = np.array([[it.lat, it.lon, scn3.world.origin.alt + it.z] for it in pos])
     back = scn3.world.from_geodetic(lla)
     err = np.linalg.norm(back - np.array(PAPER_3D_PATH, dtype=float), axis=1)
@@ -59,7 +60,7 @@ def test_fixed_wing_radius_and_rtl_end(scn3):
     assert all(it.param2 == 10.0 for it in m.items if it.command == 16)
     assert m.items[0].param1 == 15.0  # takeoff pitch
     assert m.items[-1].frame == 2
-    assert len(m.items) == 8
+    assert len(m.items) == 9
 
 
 def test_2d_scenario_flies_at_its_altitude():
@@ -67,8 +68,8 @@ def test_2d_scenario_flies_at_its_altitude():
     path = [[0, 0], [10, 60], [60, 90], [290, 290]]
     m = from_plan(known_result(path), scn)
     assert scn.mission.altitude == 30.0
-    assert [it.z for it in m.items if it.command in (22, 16)] == [30.0] * 4
-    assert len(m.items) == 2 + 3 + 1
+    assert [it.z for it in m.items if it.command in (22, 16)] == [30.0] * 5
+    assert len(m.items) == 2 + 4 + 1
 
 
 def test_altitude_outside_band_is_an_error_not_clamped(scn3):

@@ -21,7 +21,7 @@ def test_round_trip(tmp_path, m3):
     write_wpl(m3, p)
     back = read_wpl(p)
     assert back.home == m3.home
-    assert len(back.items) == 8
+    assert len(back.items) == 9
     assert all(a.same_as(b) for a, b in zip(m3.items, back.items, strict=True))
 
 
@@ -31,7 +31,7 @@ def test_mavwp_loader_reads_our_file(tmp_path, m3):
     p = tmp_path / "m.waypoints"
     write_wpl(m3, p)
     loader = mavwp.MAVWPLoader()
-    assert loader.load(str(p)) == 9  # home + 8 items
+    assert loader.load(str(p)) == 10  # home + 9 items
     home = loader.wp(0)
     assert (home.seq, home.frame, home.command) == (0, 0, 16)
     assert (home.x, home.y, home.z) == m3.home

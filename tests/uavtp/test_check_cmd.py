@@ -32,7 +32,7 @@ def test_feasible_mission_exits_0(plans, capsys):
     assert main(["check", str(plans / "good.plan"), "--scenario", str(PAPER_3D)]) == 0
     out = capsys.readouterr().out
     assert out.splitlines()[-1] == "feasible (0 errors, 0 warnings)"
-    assert "8 mission items, 14 fence items, 0 rally points (multirotor)" in out
+    assert "9 mission items, 14 fence items, 0 rally points (multirotor)" in out
 
 
 def test_infeasible_mission_exits_1_with_spec_json(plans, tmp_path, capsys):

@@ -33,13 +33,13 @@ def test_upload_and_verify(plan, tmp_path, capsys, client):
         rc = main(["upload", str(plan), "--url", peer.url, "--client", client,
                    "--timeout", "5", "--json", str(js)])
         assert rc == 0
-        assert [len(peer.server.items(t)) for t in (0, 1, 2)] == [8, 14, 0]
+        assert [len(peer.server.items(t)) for t in (0, 1, 2)] == [9, 14, 0]
     out = capsys.readouterr().out
-    assert f"uploaded 8 mission items, 14 fence items, 0 rally points to {peer.url} with " \
+    assert f"uploaded 9 mission items, 14 fence items, 0 rally points to {peer.url} with " \
            f"{client}" in out and out.rstrip().endswith("identical")
     r = json.loads(js.read_text())
     assert r["verified"] is True and r["differences"] == [] and r["client"] == client
-    assert (r["items"], r["fence_items"], r["rally_points"]) == (8, 14, 0)
+    assert (r["items"], r["fence_items"], r["rally_points"]) == (9, 14, 0)
     assert set(r["upload_s"]) == set(r["download_s"]) == {"mission", "fence", "rally"}
 
 
@@ -66,7 +66,7 @@ def test_rejected_upload_exits_1_with_the_reason(tmp_path, capsys, client):
     scn = box_scenario()
     m = from_plan(known_result([[0, 0, 20], [0, 80, 40], [100, 100, 20]]), scn)
     items = list(m.items)
-    items[2] = replace(items[2], z=60.0)
+    items[3] = replace(items[3], z=60.0)
     p = tmp_path / "high.plan"
     write_plan(replace(m, items=tuple(items)), p)
     with VehiclePeer(validator=validator(m.home, scn)) as peer:
@@ -75,7 +75,7 @@ def test_rejected_upload_exits_1_with_the_reason(tmp_path, capsys, client):
     err = capsys.readouterr().err
     assert rc == 1 and err.count("\n") == 1
     assert err.startswith("uavtp upload: mission upload ")
-    assert err.rstrip().endswith("item 2: altitude 60 m is above h_max 50 m")
+    assert err.rstrip().endswith("item 3: altitude 60 m is above h_max 50 m")
 
 
 @pytest.mark.parametrize("client", CLIENTS)
