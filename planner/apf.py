@@ -1,0 +1,219 @@
+"""The artificial potential field of the paper's Sec. 3.2 (Eqs. 8-14) and the ``apf`` planner.
+
+The field is computed once per query for every node of the lattice with array operations:
+one Euclidean distance transform with feature indices gives, for each node q, the distance
+rho = d(q, q_0) to its nearest occupied node q_0 and the unit vector n from q_0 to q; the
+distance and direction to the goal q_g come from broadcasting. Nothing loops over nodes or
+obstacles.
+
+Units: lattice spacings (metres / resolution), so the gains and ranges mean the same on every
+world. Decisions where the paper is open or inconsistent (``notes/paper.md``):
+
+* Eq. (10) sums the repulsion of "n obstacles". On a lattice the obstacles are occupied nodes;
+  summing over every occupied node within d_0 would make a wall push in proportion to its
+  length, so each node is repelled by its nearest occupied node only (n = 1 per point).
+* Eq. (11)'s condition ``d(q, q_g) <= d_0`` is a misprint for ``d(q, q_0) <= d_0`` (note 3),
+  as in Eqs. (9) and (12).
+* Eq. (12), lambda = 2: F_rep1 points from the obstacle to the UAV (along n) and F_rep2 from
+  the UAV toward the goal (note 5): the minus sign of Eq. (12) is that of -grad, whose
+  d^lambda(q, q_g) part pulls toward the goal. Both vanish at the goal.
+* Eq. (13): -grad U_add points *into* the obstacle, contradicting the text ("pointing in the
+  direction of the target"); we keep the magnitude k_add / rho^3 and the text's direction,
+  toward the goal (note 4), within d_a of an obstacle.
+* F_att of Eq. (8) is the vector k_att (q_g - q): magnitude k_att d(q, q_g), toward the goal.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+from planner.api import register
+from planner.lattice import Lattice
+from planner.result import Search
+
+
+@dataclass(frozen=True)
+class FieldParams:
+    """Gains and ranges of Eqs. (8)-(13), distances in lattice spacings.
+
+    ``k_att`` Eq. 8 gain; ``k_rep`` Eqs. 9/11 gain (small, because the improved repulsion is
+    multiplied by d(q, q_g)^lambda, hundreds of spacings squared far from the goal); ``d0``
+    range of the repulsion (two spacings: only nodes next to obstacles are pushed); ``lam``
+    lambda of Eq. 11 (the paper sets 2); ``k_add`` and ``d_a`` Eq. 13's escape force gain and
+    range (one and a half spacings).
+    """
+
+    k_att: float = 1.0
+    k_rep: float = 0.01
+    d0: float = 2.0
+    lam: float = 2.0
+    k_add: float = 1.0
+    d_a: float = 1.5
+
+    def __post_init__(self) -> None:
+        for name in ("k_att", "k_rep", "k_add"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"{name} must be >= 0 (got {getattr(self, name)})")
+        for name in ("d0", "d_a", "lam"):
+            if getattr(self, name) <= 0:
+                raise ValueError(f"{name} must be > 0 (got {getattr(self, name)})")
+
+
+@dataclass(frozen=True)
+class APFParams(FieldParams):
+    """``apf``: the improved field alone; ``max_steps`` 0 means the number of traversable
+    nodes (a descent never revisits a node, so it cannot take more)."""
+
+    max_steps: int = 0
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.max_steps < 0:
+            raise ValueError(f"max_steps must be >= 0 (got {self.max_steps})")
+
+
+# -- the equations, on arrays (rho, d_g: distances; n, u_g: unit vectors, last axis) ---------
+def attraction(q: np.ndarray, goal: np.ndarray, k_att: float) -> np.ndarray:
+    """Eq. (8): F_att = -grad(1/2 k_att d^2(q, q_g)) = k_att (q_g - q)."""
+    return k_att * (np.asarray(goal, dtype=float) - np.asarray(q, dtype=float))
+
+
+def repulsion_classic(rho: np.ndarray, k_rep: float, d0: float) -> np.ndarray:
+    """Eq. (9): |F_rep| = k_rep (1/rho - 1/d0) / rho^2 for 0 < rho <= d0, else 0 (along n)."""
+    rho = np.asarray(rho, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        f = k_rep * (1.0 / rho - 1.0 / d0) / rho ** 2
+    return np.where((rho > 0) & (rho <= d0), f, 0.0)
+
+
+def repulsion_improved(rho: np.ndarray, d_g: np.ndarray, k_rep: float, d0: float,
+                       lam: float = 2.0) -> tuple[np.ndarray, np.ndarray]:
+    """Eq. (12): magnitudes (F_rep1 along n, away from the obstacle; F_rep2 toward the goal).
+
+    F_rep1 = k_rep (1/rho - 1/d0) d_g^lam / rho^2,
+    F_rep2 = lam/2 k_rep (1/rho - 1/d0)^2 d_g^(lam-1), both 0 beyond d0.
+    """
+    rho, d_g = np.asarray(rho, dtype=float), np.asarray(d_g, dtype=float)
+    inside = (rho > 0) & (rho <= d0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = 1.0 / rho - 1.0 / d0
+        f1 = k_rep * t * d_g ** lam / rho ** 2
+        f2 = 0.5 * lam * k_rep * t ** 2 * d_g ** (lam - 1.0)
+    return np.where(inside, f1, 0.0), np.where(inside, f2, 0.0)
+
+
+def escape(rho: np.ndarray, k_add: float, d_a: float) -> np.ndarray:
+    """Eq. (13): |F_add| = k_add / rho^3 within d_a of an obstacle (toward the goal), else 0."""
+    rho = np.asarray(rho, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        f = k_add / rho ** 3
+    return np.where((rho > 0) & (rho <= d_a), f, 0.0)
+
+
+# -- the field over the lattice -------------------------------------------------------------
+def obstacle_geometry(occupied: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per node: distance rho (spacings) to the nearest occupied node and the unit vector n
+    from it to the node (shape + (ndim,)); rho = inf and n = 0 when nothing is occupied."""
+    shape, nd = occupied.shape, occupied.ndim
+    if not occupied.any():
+        return np.full(shape, np.inf), np.zeros(shape + (nd,))
+    rho, idx = ndimage.distance_transform_edt(~occupied, return_indices=True)
+    n = np.empty(shape + (nd,))
+    for ax in range(nd):
+        coord = np.arange(shape[ax]).reshape([-1 if a == ax else 1 for a in range(nd)])
+        n[..., ax] = coord - idx[ax]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        n /= rho[..., None]
+    n[rho == 0] = 0.0
+    return rho, n
+
+
+def goal_geometry(shape: tuple[int, ...], goal: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """Per node: distance d_g (spacings) to the goal and the unit vector toward it (0 there)."""
+    nd = len(shape)
+    g = np.empty(shape + (nd,))
+    for ax in range(nd):
+        coord = np.arange(shape[ax]).reshape([-1 if a == ax else 1 for a in range(nd)])
+        g[..., ax] = goal[ax] - coord
+    d_g = np.sqrt(np.einsum("...i,...i->...", g, g))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        u = g / d_g[..., None]
+    u[d_g == 0] = 0.0
+    return d_g, u
+
+
+def force_field(occupied: np.ndarray, goal: tuple[int, ...], p: FieldParams,
+                improved: bool = True) -> np.ndarray:
+    """F_t at every node (shape + (ndim,), spacings): Eq. (14) when ``improved`` (attraction,
+    improved repulsion of Eq. 12 and escape force of Eq. 13), else Eq. (10)'s classic field
+    (attraction plus the repulsion of Eq. 9)."""
+    rho, n = obstacle_geometry(occupied)
+    d_g, u = goal_geometry(occupied.shape, goal)
+    F = p.k_att * d_g[..., None] * u  # Eq. 8
+    if improved:
+        f1, f2 = repulsion_improved(rho, d_g, p.k_rep, p.d0, p.lam)
+        F += f1[..., None] * n + (f2 + escape(rho, p.k_add, p.d_a))[..., None] * u
+    else:
+        F += repulsion_classic(rho, p.k_rep, p.d0)[..., None] * n
+    return F
+
+
+def normalised(F: np.ndarray, f_ref: float) -> np.ndarray:
+    """F / f_ref with magnitudes capped at 1, so that c**(F cos phi) stays in [1/c, c].
+
+    Note 2: F_att grows with the distance to the goal and the repulsion diverges at
+    obstacles, so c**(F cos phi) of Eq. (15) would overflow; the scale f_ref (the attraction
+    at the start) makes the exponent a pure number and the cap keeps it bounded.
+    """
+    G = F / f_ref
+    mag = np.sqrt(np.einsum("...i,...i->...", G, G))
+    over = mag > 1.0
+    G[over] /= mag[over][..., None]
+    return G
+
+
+def unit_moves(offsets: np.ndarray) -> np.ndarray:
+    """Unit direction of each move (M, ndim)."""
+    o = np.asarray(offsets, dtype=float)
+    return o / np.linalg.norm(o, axis=1, keepdims=True)
+
+
+# -- the planner ----------------------------------------------------------------------------
+_OUTCOME = {1: "no move descends the potential", 2: "the descent circles back on itself",
+            3: "the step limit was reached"}
+
+
+@register("apf", params=APFParams)
+def apf(lattice: Lattice, start: tuple[int, ...], goal: tuple[int, ...], *, seed: int = 1,
+        progress=None, params: APFParams | None = None) -> Search:
+    """Descend the improved field (Eqs. 8-14) on the lattice: from each node take the legal
+    move best aligned with F_t. Deterministic (``seed`` is unused). A local minimum is
+    reported as such, naming the node, its position and the nearest obstacle."""
+    from planner import ants
+
+    p = params or APFParams()
+    world = lattice.world
+    F = force_field(world.occupied, goal, p, improved=True)
+    nd = lattice.ndim
+    field = np.ascontiguousarray(F.reshape(-1, nd))
+    cap = p.max_steps or int(lattice.traversable.sum())
+    path = np.empty(cap + 1, dtype=np.int64)
+    n, outcome = ants.descend(lattice.flat(start), lattice.flat(goal), cap,
+                              lattice.move_mask.ravel(), lattice.strides.astype(np.int64),
+                              unit_moves(lattice.offsets), field, path)
+    nodes = lattice.unflat(path[:n])
+    if progress:
+        progress(1, 1)
+    stats = {"steps": int(n - 1), "outcome": ("at goal", *_OUTCOME.values())[outcome]}
+    if outcome == ants.AT_GOAL:
+        return Search(path=nodes, stats=stats)
+    stuck = tuple(int(v) for v in nodes[-1])
+    where = ", ".join(f"{v:g}" for v in world.coords(np.array([stuck]))[0])
+    _, near = world.nearest_occupied(world.coords(np.array([stuck]))[0])
+    by = f" next to {world.obstacle_at(near)}" if near is not None else ""
+    return Search(message=f"no path: apf stuck in a local minimum at node {stuck} "
+                          f"({where} m){by} after {n - 1} steps: {_OUTCOME[outcome]}",
+                  stats=stats)
