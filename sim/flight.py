@@ -207,8 +207,9 @@ class Flight:
         reason = v.health()
         if reason is not None:
             mon.sample(s.t, s.x, s.y, s.z, s.ve, s.vn, s.vu, s.roll, s.pitch, s.yaw, False)
+            mon.flush()  # what happened before the impact comes first
             mon.crash_now(s.t, reason)
-            self._crashed(reason)
+            self._crashed(mon.crash[1])
             return
         sp = g.update(s)
         if sp is not self._sp:
@@ -280,7 +281,12 @@ class Flight:
                                          f"{g.current}, {len(g.reached)} of {g.items_total} "
                                          "reached)"})
         crashed = self.crash_reason is not None
-        s = self.state
+        last = mon.samples[-1] if mon.n else None
+        if mon.crash is not None and last is not None:  # the flight ended at the impact
+            t = float(last[0])
+            final = (float(last[1]), float(last[2]), float(last[3]))
+        else:
+            final = (self.state.x, self.state.y, self.state.z)
         return FlightReport(
             vehicle=self.kind, link=link, completed=bool(g.finished and not crashed),
             crashed=crashed, items_reached=len(g.reached), items_total=g.items_total,
@@ -288,7 +294,7 @@ class Flight:
             speedup=round(t / wall_time, 3) if wall_time > 0 else 0.0,
             violations=violations, crash_reason=self.crash_reason,
             reached=list(g.reached), samples=mon.samples.copy(), planned=self.planned.copy(),
-            final=(s.x, s.y, s.z), **summ)
+            final=final, **summ)
 
 
 def fly(mission: fm.Mission, scenario: Scenario, vehicle: str | None = None,

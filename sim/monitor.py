@@ -167,10 +167,12 @@ class Monitor:
         before = len(self.violations)
         w, c = self.world, self.c
         t, p, band = s[:, T], s[:, X:Z + 1], s[:, BAND] > 0.5
-        crash_at = self._crash_index(s, p)
-        if crash_at is not None:  # nothing after the crash counts
+        crash = self._crash_index(s, p)
+        crash_at = None if crash is None else crash[0]
+        if crash_at is not None:  # nothing after the crash counts, nor is kept
             s, t, p, band = s[:crash_at + 1], t[:crash_at + 1], p[:crash_at + 1], \
                 band[:crash_at + 1]
+            self.n = self._done = lo + crash_at + 1
         q = p[:, :2] if w.ndim == 2 else p
         clear = w.clearance_at(q)
         self._episodes("clearance", t, band & (clear < c.d_min), clear, low=True,
@@ -192,12 +194,13 @@ class Monitor:
             bad, why = self._fence(p[:, 0], p[:, 1])
             self._episodes("geofence", t, bad, np.zeros(len(t)), low=False,
                            text=lambda i, v: f"{why[i]} at ({p[i, 0]:.1f}, {p[i, 1]:.1f})")
-        if crash_at is not None:
+        if crash is not None:
             self._close_all()
+            self.crash_now(float(t[crash_at]), crash[1], crash[2])
         return self.violations[before:]
 
-    def _crash_index(self, s: np.ndarray, p: np.ndarray) -> int | None:
-        """First sample inside an obstacle or outside the world; records the crash."""
+    def _crash_index(self, s: np.ndarray, p: np.ndarray) -> tuple[int, str, str] | None:
+        """First sample inside an obstacle or outside the world: (index, reason, kind)."""
         w = self.world
         n = len(p)
         q = p[:, :2] if w.ndim == 2 else p
@@ -236,8 +239,7 @@ class Monitor:
         else:
             reason = f"collided with {names[i]} at {where}"
             kind = "collision"
-        self.crash_now(float(s[i, T]), reason, kind)
-        return i
+        return i, reason, kind
 
     def crash_now(self, t: float, reason: str, kind: str = "crash") -> None:
         """Record that the flight ended in a crash at ``t`` (a violation of ``kind``)."""

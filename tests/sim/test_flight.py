@@ -1,0 +1,164 @@
+"""fly(): the SPEC report, determinism, crashes, wind, and a silent, file-free JSBSim."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from flight import mission as fm
+from planner.errors import UserError
+from sim.flight import FlightReport, Wind, fly
+from sim.vehicle import GeoFrame
+from tests.sim.helpers import item, mission, scenario
+
+SHORT = [(20.0, 20.0, 15.0), (90.0, 20.0, 15.0), (90.0, 80.0, 20.0)]
+SPEC_KEYS = ["vehicle", "link", "completed", "crashed", "items_reached", "items_total",
+             "sim_time_s", "wall_time_s", "speedup", "min_clearance_m", "max_altitude_m",
+             "min_altitude_m", "max_ground_speed_mps", "track_rms_m", "track_max_m",
+             "violations"]
+
+
+def _timeless(r: FlightReport) -> dict:
+    d = r.to_json()
+    del d["wall_time_s"], d["speedup"]
+    return d
+
+
+def test_report_has_exactly_the_spec_fields():
+    scn = scenario()
+    r = fly(mission(scn, SHORT), scn)
+    d = r.to_json()
+    assert list(d) == SPEC_KEYS
+    json.dumps(d, allow_nan=False)
+    assert d["vehicle"] == "multirotor" and d["link"] == "none"
+    assert d["completed"] and not d["crashed"] and d["violations"] == []
+    assert d["speedup"] == pytest.approx(d["sim_time_s"] / d["wall_time_s"], rel=1e-3)
+    assert d["max_altitude_m"] == pytest.approx(20.0, abs=0.3)
+    assert d["min_altitude_m"] == pytest.approx(15.0, abs=0.9)  # NAV_MC_ALT_RAD 0.8 m
+    assert d["min_clearance_m"] is None  # no obstacles at all
+
+
+def test_same_mission_twice_is_bit_identical():
+    scn = scenario(obstacles=[{"kind": "cylinder", "center": [60, 60], "radius": 12,
+                               "z": [0, 50]}])
+    m = mission(scn, SHORT)
+    a, b = fly(m, scn), fly(m, scn)
+    assert _timeless(a) == _timeless(b)
+    assert np.array_equal(a.samples, b.samples)
+    assert a.reached == b.reached
+
+
+def test_seeded_turbulence_is_repeatable_and_the_seed_matters():
+    scn = scenario()
+    m = mission(scn, SHORT)
+    w1 = Wind(6.0, 270.0, "moderate", seed=3)
+    a, b = fly(m, scn, wind=w1), fly(m, scn, wind=w1)
+    c = fly(m, scn, wind=Wind(6.0, 270.0, "moderate", seed=4))
+    calm = fly(m, scn)
+    assert np.array_equal(a.samples, b.samples)
+    assert not np.array_equal(a.samples, c.samples)
+    assert not np.array_equal(a.samples, calm.samples)
+    assert a.completed and c.completed
+
+
+def test_wind_parsing():
+    w = Wind.parse("6@270:moderate", seed=5)
+    assert (w.speed, w.from_deg, w.turbulence, w.seed) == (6.0, 270.0, "moderate", 5)
+    # from the west: the air moves east
+    assert w.east == pytest.approx(6.0) and w.north == pytest.approx(0.0, abs=1e-12)
+    assert Wind.parse("4").north == pytest.approx(-4.0)  # from the north
+    for bad in ("fast", "6@west", "6@90:gusty", "45"):
+        with pytest.raises(UserError):
+            Wind.parse(bad)
+
+
+def test_a_mission_into_the_ground_is_a_crash():
+    scn = scenario()
+    geo = GeoFrame(scn.world.origin)
+    m = mission(scn, SHORT)
+    # the second waypoint 30 m below home, in the AMSL frame
+    low = item(geo, 3, fm.NAV_WAYPOINT, (90.0, 20.0, scn.world.origin.alt - 30.0),
+               frame=fm.FRAME_GLOBAL_INT, param2=2.0)
+    items = list(m.items)
+    items[3] = low
+    r = fly(fm.Mission(m.home, tuple(items)), scn)
+    assert r.crashed and not r.completed
+    assert "ground" in r.crash_reason
+    assert r.items_reached == 3  # takeoff, speed, first waypoint
+    assert r.violations[-1]["kind"] == "crash"
+    assert r.sim_time_s < 60.0  # ended at the impact, not at a timeout
+    assert r.samples[-1, 3] < 1.0
+
+
+def test_flying_into_an_obstacle_is_a_collision():
+    scn = scenario(obstacles=[{"kind": "box", "name": "tower", "min": [50, 0, 0],
+                               "max": [60, 40, 40]}], d_min=0.0)
+    r = fly(mission(scn, SHORT), scn)
+    assert r.crashed and not r.completed
+    assert r.crash_reason.startswith("collided with obstacle #1 (box, tower)")
+    kinds = [v["kind"] for v in r.violations]
+    assert kinds[-1] == "collision"
+    # the crash is dated at the first sample inside the box, on the leg x = 20 -> 90
+    x_crash = r.samples[-1, 1]
+    assert 50.0 - 1.0 <= x_crash <= 50.0 + 1.0
+
+
+def test_leaving_the_world_is_a_crash():
+    scn = scenario()
+    r = fly(mission(scn, [(20.0, 20.0, 15.0), (20.0, 200.0, 15.0), (20.0, 420.0, 15.0)],
+                    speed=12.0), scn)
+    assert r.crashed and r.crash_reason.startswith("left the world at (")
+    assert r.violations[-1]["kind"] == "world"
+    # world is 0..300 m; the margin is one node (10 m)
+    assert 310.0 <= r.samples[-1, 2] <= 311.0
+
+
+def test_speed_above_v_max_is_a_violation_but_not_a_crash():
+    scn = scenario(v_max=6.0, cruise_speed=5.0)
+    m = mission(scn, SHORT, speed=5.0)
+    # hand the vehicle a higher limit than the scenario allows: the monitor must notice
+    from sim.flight import Flight
+    from sim.multirotor import Multirotor
+    from sim.vehicle import Limits
+
+    v = Multirotor(scn.world.origin, Limits(v_max=9.0, cruise=9.0))
+    f = Flight(fm.Mission(m.home, tuple(i for i in m.items if i.command != fm.DO_CHANGE_SPEED)),
+               scn, vehicle=v)
+    while not f.done and f.state.t < 200:
+        f.tick()
+    r = f.report()
+    speed = [x for x in r.violations if x["kind"] == "speed"]
+    assert r.completed and not r.crashed
+    assert len(speed) == 2  # one per leg flown too fast
+    assert "above v_max 6 m/s" in speed[0]["detail"]
+    assert r.max_ground_speed_mps == pytest.approx(9.0, abs=0.3)
+
+
+SILENT = """
+import os, sys
+sys.path.insert(0, {root!r})
+from tests.sim.helpers import mission, scenario
+from sim.flight import fly
+scn = scenario()
+r = fly(mission(scn, [(20.0, 20.0, 10.0), (40.0, 20.0, 10.0)]), scn)
+f = scenario({{"size": [41, 41, 6], "resolution": 100.0}}, h_min=50, h_max=500, v_max=55,
+             d_min=0, cruise_speed=40, vehicle="fixed-wing", start=[500, 500, 200],
+             goal=[500, 1500, 200])
+q = fly(mission(f, [(500.0, 500.0, 200.0), (2500.0, 500.0, 200.0)], speed=40,
+                vehicle="fixed-wing", end=None), f, "fixed-wing")
+assert r.completed and q.completed, (r.violations, q.violations)
+"""
+
+
+def test_jsbsim_prints_nothing_and_leaves_no_files(tmp_path):
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    p = subprocess.run([sys.executable, "-c", SILENT.format(root=root)], cwd=tmp_path,
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    assert p.stdout == "" and p.stderr == ""
+    assert list(tmp_path.iterdir()) == []

@@ -1,0 +1,142 @@
+"""`uavtp fly MISSION.plan --scenario S --link none`: report, plot, tlog, exit statuses."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from pymavlink import mavutil
+
+from flight.plan_file import write_plan
+from planner.scenario import load_scenario
+from tests.sim.helpers import mission
+from uavtp.cli import main
+
+ROOT = Path(__file__).resolve().parents[2]
+SPEC_KEYS = ["vehicle", "link", "completed", "crashed", "items_reached", "items_total",
+             "sim_time_s", "wall_time_s", "speedup", "min_clearance_m", "max_altitude_m",
+             "min_altitude_m", "max_ground_speed_mps", "track_rms_m", "track_max_m",
+             "violations"]
+
+SCENARIO = """
+[world]
+size = [31, 31, 8]
+resolution = 10.0
+[[obstacle]]
+kind = "box"
+name = "hangar"
+min = [100, 60, 0]
+max = [140, 90, 30]
+[mission]
+start = [20, 20, 20]
+goal = [200, 200, 20]
+h_min = 5.0
+h_max = 60.0
+v_max = 12.0
+d_min = 8.0
+cruise_speed = 8.0
+"""
+CLEAR = [(20.0, 20.0, 20.0), (200.0, 20.0, 20.0), (200.0, 200.0, 25.0)]
+# along y = 55, 5 m south of the hangar's nodes at y = 60
+CLOSE = [(20.0, 20.0, 20.0), (60.0, 55.0, 20.0), (200.0, 55.0, 20.0), (200.0, 200.0, 25.0)]
+
+
+def _files(tmp_path: Path, waypoints) -> tuple[str, str]:
+    s = tmp_path / "s.toml"
+    s.write_text(SCENARIO)
+    scn = load_scenario(s)
+    p = tmp_path / "m.plan"
+    write_plan(mission(scn, waypoints), p)
+    return str(p), str(s)
+
+
+def test_fly_writes_report_plot_and_tlog(tmp_path, capsys):
+    plan, scn = _files(tmp_path, CLEAR)
+    out, png, tlog = tmp_path / "r.json", tmp_path / "f.png", tmp_path / "f.tlog"
+    rc = main(["fly", plan, "--scenario", scn, "--json", str(out), "--plot", str(png),
+               "--tlog", str(tlog), "--quiet"])
+    assert rc == 0
+    assert capsys.readouterr().out == ""
+    r = json.loads(out.read_text())
+    assert list(r) == SPEC_KEYS
+    assert r["completed"] and not r["crashed"] and r["link"] == "none"
+    assert r["items_reached"] == r["items_total"] == 5
+    assert r["track_rms_m"] <= 1.0 and r["violations"] == []
+    # the hangar's nearest node is (140, 60, 20): 40 m from the first leg at y = 20
+    assert r["min_clearance_m"] == pytest.approx(40.0, abs=0.5)
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # the tlog reads back in pymavlink with the flight in it
+    log = mavutil.mavlink_connection(str(tlog))
+    reached, positions, last = [], 0, None
+    while (m := log.recv_match()) is not None:
+        if m.get_type() == "MISSION_ITEM_REACHED":
+            reached.append(m.seq)
+        elif m.get_type() == "GLOBAL_POSITION_INT":
+            positions += 1
+            last = m
+    assert reached == [0, 1, 2, 3, 4]
+    assert positions == pytest.approx(r["sim_time_s"] * 10, abs=2)
+    assert last.relative_alt < 500  # mm: landed
+
+
+def test_fly_json_to_stdout_only(tmp_path, capsys):
+    plan, scn = _files(tmp_path, CLEAR)
+    assert main(["fly", plan, "--scenario", scn, "--json", "-"]) == 0
+    out = capsys.readouterr().out
+    assert json.loads(out)["completed"] is True
+
+
+def test_violation_exits_1_with_the_reason(tmp_path, capsys):
+    plan, scn = _files(tmp_path, CLOSE)
+    assert main(["fly", plan, "--scenario", scn]) == 1
+    out = capsys.readouterr().out
+    assert "completed" in out.splitlines()[0]
+    assert "clearance" in out and "obstacle #1 (box, hangar)" in out and "d_min is 8 m" in out
+
+
+def test_seeded_wind_on_the_command_line_is_deterministic(tmp_path):
+    plan, scn = _files(tmp_path, CLEAR)
+    runs = []
+    for n in (1, 2):
+        out = tmp_path / f"w{n}.json"
+        assert main(["fly", plan, "--scenario", scn, "--wind", "5@200:light", "--seed", "9",
+                     "--json", str(out), "--quiet"]) == 0
+        r = json.loads(out.read_text())
+        del r["wall_time_s"], r["speedup"]
+        runs.append(r)
+    assert runs[0] == runs[1]
+
+
+def test_fixed_wing_in_the_shipped_valley(tmp_path):
+    scn_path = ROOT / "missions" / "fixed_wing_valley.toml"
+    scn = load_scenario(scn_path)
+    p = tmp_path / "fw.plan"
+    write_plan(mission(scn, [(1000.0, 1000.0, 200.0), (3500.0, 1000.0, 200.0)], speed=40.0,
+                       accept=10.0, vehicle="fixed-wing", land_at=(7500.0, 1000.0)), p)
+    out = tmp_path / "fw.json"
+    assert main(["fly", str(p), "--scenario", str(scn_path), "--json", str(out),
+                 "--quiet"]) == 0
+    r = json.loads(out.read_text())
+    assert r["vehicle"] == "fixed-wing" and r["completed"] and r["items_reached"] == 4
+    assert r["max_ground_speed_mps"] < 45.0 and r["violations"] == []
+
+
+def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys):
+    plan, scn = _files(tmp_path, CLEAR)
+    assert main(["fly", str(tmp_path / "none.plan"), "--scenario", scn]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("uavtp fly: ") and "no such file" in err[0]
+    assert main(["fly", plan, "--scenario", scn, "--wind", "gale"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--wind 'gale'" in err[0]
+    assert main(["fly", plan, "--scenario", scn, "--json", str(tmp_path / "no" / "x.json")]) \
+        == 2
+    assert "does not exist" in capsys.readouterr().err
+
+
+def test_fly_needs_a_scenario(tmp_path, capsys):
+    plan, _ = _files(tmp_path, CLEAR)
+    with pytest.raises(SystemExit) as e:
+        main(["fly", plan])
+    assert e.value.code == 2
