@@ -5,7 +5,9 @@ It starts airborne and trimmed (JSBSim's simple trim). Lateral: PX4's L1 guidanc
 sets the turn radius R = v^2 / (g tan 30 deg) -> a roll PID on the ailerons (the shipped
 heading hold lags by seconds). Longitudinal: altitude -> climb rate -> pitch -> elevator in
 Python (the shipped altitude hold oscillates by +-15 m) and airspeed by a throttle PI (the
-shipped ``ap/airspeed_hold`` does nothing). Landing: a glide slope to the touchdown point, a
+shipped ``ap/airspeed_hold`` does nothing); a rudder loop against sideslip keeps turns
+coordinated. The loops run at 20 Hz (``outer_every`` = 6 steps of 1/120 s). Landing: a glide
+slope to the touchdown point (after a loiter-down when the leg in is too short to glide), a
 flare, idle power and brakes on the roll-out.
 """
 
@@ -76,7 +78,7 @@ class FixedWing(Vehicle):
     KP_THR, KI_THR = 0.08, 0.02  # airspeed -> throttle
 
     def __init__(self, origin: Origin | None = None, limits: Limits | None = None,
-                 dt: float = 1.0 / 120.0, outer_every: int = 3,
+                 dt: float = 1.0 / 120.0, outer_every: int = 6,
                  terrain: Terrain | None = None) -> None:
         self.origin = origin or Origin()
         self.geo = GeoFrame(self.origin)
@@ -162,6 +164,7 @@ class FixedWing(Vehicle):
         self._on_runway = False
         self._landing: LandingPlan | None = None
         self._land_phase = 1
+        self._land_z0 = position[2]
         self._t0 = self._simt()
         self.read()
         self._setpoint = Setpoint(GOTO, self._ahead(position, heading_deg), position)
@@ -196,6 +199,7 @@ class FixedWing(Vehicle):
             last = setpoint.previous if setpoint.previous is not None else s.enu
             course = math.atan2(s.ve, s.vn) if s.ground_speed > 1.0 else s.yaw
             self._landing = landing_plan(last, (tx, ty, ground), course)
+            self._land_z0 = last[2]
             self._land_phase = 0 if self._landing.loiter is not None else 1
         self._setpoint = setpoint
 
@@ -383,6 +387,8 @@ class FixedWing(Vehicle):
         if self._land_phase == 0:  # loiter down to the final approach height
             cx, cy, cz = plan.loiter
             bank = self._circle_at(cx, cy, plan.radius, x, y, ve, vn, gs, course)
+            if math.hypot(x - cx, y - cy) > 1.5 * plan.radius:  # not on the circle yet
+                return bank, max(cz, self._land_z0), PATTERN_AIRSPEED
             near = math.hypot(x - px, y - py) < 0.4 * plan.radius
             aligned = abs(wrap_pi(course - math.atan2(ux, uy))) < math.radians(25)
             if abs(z - cz) < 15.0 and near and aligned:
@@ -436,15 +442,21 @@ def landing_plan(last: Vec3, land: Vec3, course: float) -> LandingPlan:
 
 def landing_track(last: Vec3, land: Vec3, course: float = 0.0) -> list[Vec3]:
     """The polyline of a landing from ``last`` onto ``land`` (its z: the ground there): to the
-    final approach (its loiter-down drawn as a vertical drop), down the glide slope to the
-    touchdown point, then the roll-out along the same line."""
+    final approach (through one descending turn of the loiter-down, if there is one), down the
+    glide slope to the touchdown point, then the roll-out along the same line."""
     plan = landing_plan(last, land, course)
     ux, uy = plan.u
     tan_g = math.tan(math.radians(GLIDE_DEG))
     st = plan.start
     pts: list[Vec3] = []
-    if plan.loiter is not None:
-        pts += [(st[0], st[1], last[2]), st]
+    if plan.loiter is not None:  # one clockwise turn of the loiter-down, from and back to start
+        cx, cy, _ = plan.loiter
+        b0 = math.atan2(st[0] - cx, st[1] - cy)
+        n = 24
+        for k in range(n + 1):
+            b = b0 + 2.0 * math.pi * k / n
+            z = last[2] + (st[2] - last[2]) * k / n
+            pts.append((cx + plan.radius * math.sin(b), cy + plan.radius * math.cos(b), z))
     else:
         glide = (st[2] - land[2]) / tan_g + FLARE_FLOAT
         if math.hypot(land[0] - st[0], land[1] - st[1]) > glide:

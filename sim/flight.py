@@ -30,6 +30,7 @@ from sim.vehicle import GeoFrame, Limits, Setpoint, State, Vec3, Vehicle, headin
 VEHICLES = ("multirotor", "fixed-wing")
 LINGER_S = 3.0  # seconds flown after the last item when the mission ends in the air
 FLUSH_EVERY = 64  # monitor samples between vectorised checks
+RATE_HZ = {"multirotor": 20.0, "fixed-wing": 10.0}  # guidance and monitor rates
 
 
 @dataclass(frozen=True)
@@ -151,13 +152,14 @@ def start_pose(mission: fm.Mission, geo: GeoFrame, kind: str) -> tuple[Vec3, flo
 class Flight:
     """One vehicle flying one mission against one scenario, a control cycle per :meth:`tick`.
 
-    ``rate_hz`` is the guidance and monitor rate (the vehicle's own loops run faster).
+    ``rate_hz`` is the guidance and monitor rate (the vehicle's own loops run faster); by
+    default 20 Hz for the multirotor and 10 Hz for the fixed-wing (4 m per sample at 40 m/s).
     """
 
     def __init__(self, mission: fm.Mission, scenario: Scenario, kind: str | None = None,
-                 wind: Wind | None = None, *, rate_hz: float = 20.0,
+                 wind: Wind | None = None, *, rate_hz: float | None = None,
                  vehicle: Vehicle | None = None) -> None:
-        kind = kind or mission.vehicle or scenario.mission.vehicle
+        kind = kind or scenario.mission.vehicle
         self.kind = kind
         self.scenario = scenario
         world = scenario.world
@@ -185,6 +187,7 @@ class Flight:
         self.monitor = Monitor(world, scenario.constraints, self.planned,
                                fences_from_items(mission.fence, self.geo),
                                alt_tol=ALT_ACCEPT[kind])
+        rate_hz = rate_hz or RATE_HZ[kind]
         self.every = max(1, int(round(1.0 / (rate_hz * v.dt))))
         self._sp: Setpoint | None = None
         self._count = 0
@@ -299,12 +302,12 @@ class Flight:
 
 def fly(mission: fm.Mission, scenario: Scenario, vehicle: str | None = None,
         wind: Wind | None = None, *, link: str = "none", max_time: float | None = None,
-        rate_hz: float = 20.0, progress: Callable[[int, int], None] | None = None
+        rate_hz: float | None = None, progress: Callable[[int, int], None] | None = None
         ) -> FlightReport:
     """Fly ``mission`` in the scenario's world straight in JSBSim; the SPEC §3 report.
 
-    ``vehicle`` defaults to the mission's, then the scenario's; ``max_time`` (simulated
-    seconds) defaults to a generous bound from the mission's length.
+    ``vehicle`` defaults to the scenario's; ``max_time`` (simulated seconds) defaults to a
+    generous bound from the mission's length.
     """
     if link != "none":
         raise UserError(f"--link {link}: only 'none' flies without the endpoint here")

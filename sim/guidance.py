@@ -153,6 +153,7 @@ class MissionGuidance:
         self._hold_until: float | None = None
         self._rtl_phase = 0
         self._latch: Vec3 | None = None
+        self._leg: tuple[Vec3 | None, float] | None = None
         self._rtl_from: Vec3 = home
         self._final: Setpoint | None = None
 
@@ -193,6 +194,7 @@ class MissionGuidance:
         self.index += 1
         self._hold_until = None
         self._latch = None
+        self._leg = None
         self._rtl_phase = 0
         if self.index >= len(self.steps):
             self.finished = True
@@ -229,10 +231,13 @@ class MissionGuidance:
     def _waypoint(self, st: Step, s: State) -> Setpoint | None:
         tgt = st.position
         prev = self._last
-        nxt = self._next_position()
-        accept = st.accept
-        if self.kind == "fixed-wing" and nxt is not None and st.command == fm.NAV_WAYPOINT:
-            accept = max(accept, self._switch_distance(prev, tgt, nxt))
+        if self._leg is None:  # what stays fixed while flying to this waypoint
+            nxt = self._next_position()
+            accept = st.accept
+            if self.kind == "fixed-wing" and nxt is not None and st.command == fm.NAV_WAYPOINT:
+                accept = max(accept, self._switch_distance(prev, tgt, nxt))
+            self._leg = (nxt, accept)
+        nxt, accept = self._leg
         if self._hold_until is not None:  # holding at the waypoint (param1 seconds)
             if s.t >= self._hold_until:
                 self._advance(st, s)
