@@ -38,15 +38,16 @@ from sim.vehicle import (
 )
 
 FT = jsb.FT
-BANK_DEG = 30.0  # the model's heading-hold bank limit
+BANK_DEG = 30.0  # bank limit (the same as the model's own heading hold)
 AIRSPEED_MIN, AIRSPEED_MAX = 28.0, 55.0  # m/s true airspeed kept in flight (stall ~ 24 m/s)
 LAND_AIRSPEED = 30.0  # m/s on final approach
-GLIDE_DEG = 4.0  # final approach path angle
+GLIDE_DEG = 5.0  # final approach path angle (PX4 FW_LND_ANG)
 FLARE_HEIGHT = 8.0  # metres above ground where the flare starts
 FLARE_TAU = 2.5  # seconds: time constant of the flare
 GEAR_HEIGHT = 1.2  # height of the centre of gravity above the ground on the wheels, metres
-FLARE_FLOAT = 270.0  # metres the flare floats beyond where the glide slope meets the ground
-                    # (measured on the model at LAND_AIRSPEED)
+# metres the flare floats beyond where the glide slope meets the ground (measured on the model
+# at LAND_AIRSPEED): the glide slope aims this far short of the touchdown point
+FLARE_FLOAT = 292.0
 FINAL_HEIGHT = 60.0  # metres above ground where a loiter-down hands over to the final glide
 PATTERN_RADIUS = 220.0  # metres: loiter-down radius (turn radius ~160 m at 30 m/s, 30 deg)
 PATTERN_AIRSPEED = 33.0  # m/s in the loiter-down

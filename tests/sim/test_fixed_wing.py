@@ -11,7 +11,7 @@ from planner.shaping import turn_radius
 from sim.fixed_wing import BANK_DEG, FLARE_FLOAT, GLIDE_DEG, FixedWing, landing_plan
 from sim.flight import fly
 from sim.guidance import MissionGuidance
-from sim.monitor import BAND, ROLL, VE, VN, T, X, Z, track_errors
+from sim.monitor import BAND, ROLL, VE, VN, VU, T, X, Z, track_errors
 from sim.vehicle import GOTO, LOITER, Setpoint
 from tests.sim.helpers import mission, scenario
 
@@ -35,7 +35,11 @@ def test_four_legs_reach_every_item_and_land(four_legs):
     assert r.completed and not r.crashed, (r.crash_reason, r.violations)
     assert r.items_reached == r.items_total == 7
     assert r.violations == []
-    # touched down on the runway line and stopped within the roll-out
+    # touched down near the landing point, on the runway line, and stopped within the roll-out
+    s = r.samples
+    touch = s[np.flatnonzero(s[:, Z] < 1.5)[0]]
+    assert abs(touch[X + 1] - 500.0) < 100.0 and abs(touch[X] - 1000.0) < 15.0
+    assert -5.0 < touch[VU] < 0.0  # a gentle sink rate
     assert abs(r.final[0] - 1000.0) < 15.0
     assert 0.0 < 500.0 - r.final[1] < 400.0
     assert r.max_ground_speed_mps < 45.0
