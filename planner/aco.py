@@ -29,7 +29,14 @@ list of the nodes they entered. Decisions where the paper is open or inconsisten
   (weight 1), which measured a little better than best-so-far alone (note 15).
 * Eq. (3): M defaults to d(s, e), so nodes on the start-goal line start at 2 tau0' and nodes
   far from it near tau0'. Distances are in lattice spacings throughout.
-* Eq. (4): tau_min = 0.1, tau_max = 10 (ratio 0.01; 0.005-0.02 worked, 0.1 was bad: note 15).
+* Eq. (4): tau_max = 2 (Eq. 3 starts nodes at 1-2). A fixed tau_min cannot suit every
+  world: an ant keeps to a converged trail of n nodes only if leaving it is rare per step, so
+  a long path needs a far lower bound than a short one (measured: a ratio 0.05 was best on
+  30 x 30 maps, and let almost no ant finish on 500 x 500). Unless ``tau_min`` is given, it
+  follows Stuetzle and Hoos' MAX-MIN rule from the best path's n nodes: a converged colony
+  builds the best path with probability ``p_best`` = 0.05, i.e. (tau_min/tau_max)^alpha =
+  (1 - p_best^(1/n)) / ((avg - 1) p_best^(1/n)), avg = half the mean number of legal moves
+  (:func:`min_pheromone`). The bound only rises as the best path shortens.
 * Eq. (5): theta is the turning angle between the previous move and the next one (0 going
   straight), so s = 1 - cos(theta) penalises turns; at the start there is no turn (s = 0).
 * Eq. (6) with a + b = 1 (a = 0.6 on distance, b = 0.4 on direction). Taken literally
@@ -92,6 +99,14 @@ def clamp(tau: np.ndarray, tau_min: float, tau_max: float) -> np.ndarray:
     return np.clip(tau, tau_min, tau_max)
 
 
+def min_pheromone(tau_max: float, n: float, avg: float, p_best: float, alpha: float) -> float:
+    """Eq. (4)'s tau_min by the MAX-MIN rule: (tau_min / tau_max)^alpha =
+    (1 - p_best^(1/n)) / ((avg - 1) p_best^(1/n)) for a best path of n nodes, avg choices."""
+    root = p_best ** (1.0 / max(n, 1.0))
+    f = (1.0 - root) / (max(avg - 1.0, 1e-9) * root)
+    return tau_max * min(1.0, f) ** (1.0 / alpha if alpha > 0 else 1.0)
+
+
 def direction_factor(d_prev: np.ndarray, d_next: np.ndarray) -> np.ndarray:
     """Eq. (5): s = 1 - cos(theta), theta the turning angle between moves f->i' and i'->j'."""
     a, b = np.asarray(d_prev, dtype=float), np.asarray(d_next, dtype=float)
@@ -150,7 +165,10 @@ class AntSystem:
 
     ``tau0`` initial pheromone; ``Q`` deposit constant in metres (None: the straight-line
     start-goal distance); ``step_cap`` moves per ant (0: automatic, see the module);
-    ``shortcut`` / ``shortcut_window`` the local shortcut pass; ``threads`` 0 = all cores.
+    ``shortcut`` / ``shortcut_window`` the local shortcut pass; ``threads`` ants walk on this
+    many cores (0 = all; the answer is the same). One by default: the walk is one parallel
+    region per iteration, and on a machine shared with other busy processes each region waits
+    for a descheduled worker, which measured several times slower than one thread.
     """
 
     ants: int = 80
@@ -163,7 +181,7 @@ class AntSystem:
     step_cap: int = 0
     shortcut: bool = False
     shortcut_window: int = 16
-    threads: int = 0
+    threads: int = 1
 
     def __post_init__(self) -> None:
         _check(self.ants >= 1, f"ants must be >= 1 (got {self.ants})")
@@ -210,7 +228,8 @@ class MaxMinAntSystem(AntSystem):
 class ImprovedACO(AntSystem):
     """``aco-improved`` (Sec. 3.1). ``rho`` is Eq. (7)'s peak r; ``rho_min``/``rho_max`` its
     clip; ``a``/``b`` Eq. (6)'s weights (a + b = 1); ``M`` Eq. (3) (None: d(s, e) in
-    spacings); ``tau0`` Eq. (3)'s tau0'; ``tau_min``/``tau_max`` Eq. (4); ``heuristic``
+    spacings); ``tau0`` Eq. (3)'s tau0'; ``tau_min``/``tau_max`` Eq. (4) (``tau_min`` None:
+    the MAX-MIN rule with ``p_best``, see the module); ``heuristic``
     "detour" (default) or "paper" (Eq. 6 literally); ``eps`` the detour form's floor."""
 
     rho_min: float = 0.05
@@ -218,8 +237,9 @@ class ImprovedACO(AntSystem):
     a: float = 0.6
     b: float = 0.4
     M: float | None = None
-    tau_min: float = 0.1
+    tau_min: float | None = None
     tau_max: float = 2.0
+    p_best: float = 0.05
     heuristic: str = "detour"
     eps: float = 0.2
     prune: float = 1.2
@@ -232,8 +252,9 @@ class ImprovedACO(AntSystem):
         _check(self.a >= 0 and self.b >= 0 and abs(self.a + self.b - 1) < 1e-9,
                f"a and b must be >= 0 with a + b = 1 (got {self.a} + {self.b})")
         _check(self.M is None or self.M >= 0, f"M must be >= 0 (got {self.M})")
-        _check(0 < self.tau_min < self.tau_max,
+        _check(self.tau_max > 0 and (self.tau_min is None or 0 < self.tau_min < self.tau_max),
                f"need 0 < tau_min < tau_max (got {self.tau_min}, {self.tau_max})")
+        _check(0 < self.p_best < 1, f"p_best must be in (0, 1) (got {self.p_best})")
         _check(self.heuristic in HEURISTICS,
                f"heuristic must be one of {', '.join(HEURISTICS)} (got {self.heuristic!r})")
         _check(self.eps > 0, f"eps must be > 0 (got {self.eps})")
@@ -387,19 +408,21 @@ def _colony(lattice: Lattice, start: tuple[int, ...], goal: tuple[int, ...],
     if improved:
         hmode = ants.H_DETOUR if p.heuristic == "detour" else ants.H_PAPER
     # distance to the goal: Eq. 6's d_je, and the lower bound used to drop hopeless ants
-    goal_dist = np.ascontiguousarray(apf_mod.goal_geometry(shape, goal)[0].ravel())
+    goal_dist = np.ascontiguousarray(apf_mod.goal_distance(shape, goal).ravel())
     prune = p.prune if improved else math.inf
     stab = turn_table(offsets)
     gmode, gtab, field = ants.G_NONE, np.zeros(1, dtype=np.float32), np.zeros((1, nd))
     lnc = 0.0
     if isinstance(p, ACOAPF | APFACO):
         F = apf_mod.force_field(world.occupied, goal, p.field(), improved=isinstance(p, ACOAPF))
-        field = np.ascontiguousarray(apf_mod.normalised(F.reshape(-1, nd), p.k_att * d_se))
+        F = F.reshape(-1, nd)
+        field = np.ascontiguousarray(apf_mod.normalised(F, p.k_att * d_se))
         del F
         lnc = math.log(p.c)
         if n_nodes * n_moves <= FORCE_TABLE_MAX:
             gmode = ants.G_TABLE
-            gtab = np.exp(lnc * (field @ unit.T)).astype(np.float32).ravel()
+            gtab = field.astype(np.float32) @ (lnc * unit.T).astype(np.float32)
+            gtab = np.exp(gtab, out=gtab).ravel()  # float32 throughout: N x M is the big one
             field = np.zeros((1, nd))
         else:
             gmode = ants.G_FIELD
@@ -410,12 +433,21 @@ def _colony(lattice: Lattice, start: tuple[int, ...], goal: tuple[int, ...],
         tau = _Pheromone(np.full(n_nodes, t_max), p.alpha, t_max * p.tau_ratio, t_max)
     elif improved:
         grids = np.meshgrid(*[np.arange(n) for n in shape], indexing="ij", sparse=True)
-        d_si = np.sqrt(sum((g - s) ** 2.0 for g, s in zip(grids, start, strict=True)))
-        d_ie = np.sqrt(sum((g - e) ** 2.0 for g, e in zip(grids, goal, strict=True)))
+        t0 = np.sqrt(sum((g - s) ** 2.0 for g, s in zip(grids, start, strict=True)))
+        t0 += np.sqrt(sum((g - e) ** 2.0 for g, e in zip(grids, goal, strict=True)))
         M = d_se if p.M is None else p.M
-        t0 = p.tau0 * (1.0 + M / (d_si + d_ie))  # Eq. 3 on the whole lattice
-        tau = _Pheromone(t0.ravel(), p.alpha, p.tau_min, p.tau_max)
-        del d_si, d_ie, t0
+        t0 = p.tau0 * (1.0 + M / t0)  # Eq. 3 on the whole lattice: d_si + d_ie above
+        bits = lattice.move_mask[lattice.traversable]
+        avg = 0.5 * float(sum(((bits >> np.uint32(m)) & 1).sum() for m in range(n_moves))
+                          / max(1, len(bits)))
+
+        def floor_for(n_nodes_path: float) -> float:
+            if p.tau_min is not None:
+                return p.tau_min
+            return min_pheromone(p.tau_max, n_nodes_path, avg, p.p_best, p.alpha)
+
+        tau = _Pheromone(t0.ravel(), p.alpha, floor_for(max(2.0, free)), p.tau_max)
+        del t0
     else:
         tau = _Pheromone(np.full(n_nodes, p.tau0), p.alpha, 0.0, math.inf)
 
@@ -459,10 +491,14 @@ def _colony(lattice: Lattice, start: tuple[int, ...], goal: tuple[int, ...],
             fp[ants.FP_DELTA], fp[ants.FP_SCALE], fp[ants.FP_FLOOR] = delta, tau.scale, tau.floor
             fp[ants.FP_BOUND] = prune * best_len
             t0 = time.perf_counter()
-            with numba.parallel_chunksize(1):
-                ants.walk_colony(it, seed64, s_flat, g_flat, cap, stamps, mask, strides,
-                                 mlen, tau.x, goal_dist, stab, gtab, field, unit, hmode, gmode,
-                                 fp, paths, moves, plen, lengths, counters)
+            args = (it, seed64, s_flat, g_flat, cap, stamps, mask, strides, mlen, tau.x,
+                    goal_dist, stab, gtab, field, unit, hmode, gmode, fp, paths, moves, plen,
+                    lengths, counters)
+            if threads == 1:
+                ants.walk_colony_serial(*args)
+            else:
+                with numba.parallel_chunksize(1):
+                    ants.walk_colony(*args)
             walk_s += time.perf_counter() - t0
             totals["ant_steps"] += int(counters[:, 0].sum())
             totals["backtracks"] += int(counters[:, 1].sum())
@@ -488,6 +524,8 @@ def _colony(lattice: Lattice, start: tuple[int, ...], goal: tuple[int, ...],
             new_best = it_path is not None and it_len < best_len - 1e-9
             if new_best:
                 best_len, best_path = it_len, it_path
+                if improved:
+                    tau.tau_min = max(tau.tau_min, floor_for(len(best_path)))
 
             # Eq. 2 (evaporation, deposit) and Eq. 4 (bounds)
             rho = (adaptive_rho(it, p.iterations, p.rho, p.rho_min, p.rho_max) if improved
@@ -519,6 +557,7 @@ def _colony(lattice: Lattice, start: tuple[int, ...], goal: tuple[int, ...],
                     cap = min(cap_open, 2 * cap)  # nobody arrived yet: let them walk farther
                 want = min(cap, n_trav) + 1
                 if want > paths.shape[1] or 4 * want < paths.shape[1]:
+                    paths = moves = None
                     paths, moves = buffers(cap)
             history.append(best_len * res)
             if progress:

@@ -212,6 +212,17 @@ def walk_colony(it, seed, start, goal, cap, stamps, mask, strides, mlen, tau_x, 
 
 
 @njit(cache=True)
+def walk_colony_serial(it, seed, start, goal, cap, stamps, mask, strides, mlen, tau_x,
+                       goal_dist, stab, gtab, field, unit, hmode, gmode, fp, paths, moves, plen,
+                       lengths, counters):
+    """:func:`walk_colony` on one thread (same results: each ant has its own stream)."""
+    for k in range(paths.shape[0]):
+        _walk_one(k, it, seed, start, goal, cap, stamps[0], mask, strides, mlen, tau_x,
+                  goal_dist, stab, gtab, field, unit, hmode, gmode, fp, paths, moves, plen,
+                  lengths, counters)
+
+
+@njit(cache=True)
 def deposit(tau_x, scale, floor, alpha, tau_min, tau_max, nodes, amount):
     """Eq. (2)'s deposit ``amount`` on ``nodes`` (repeats deposit twice), then Eq. (4)'s clamp.
 

@@ -114,50 +114,54 @@ def escape(rho: np.ndarray, k_add: float, d_a: float) -> np.ndarray:
 
 
 # -- the field over the lattice -------------------------------------------------------------
-def obstacle_geometry(occupied: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Per node: distance rho (spacings) to the nearest occupied node and the unit vector n
-    from it to the node (shape + (ndim,)); rho = inf and n = 0 when nothing is occupied."""
-    shape, nd = occupied.shape, occupied.ndim
-    if not occupied.any():
-        return np.full(shape, np.inf), np.zeros(shape + (nd,))
-    rho, idx = ndimage.distance_transform_edt(~occupied, return_indices=True)
-    n = np.empty(shape + (nd,))
-    for ax in range(nd):
-        coord = np.arange(shape[ax]).reshape([-1 if a == ax else 1 for a in range(nd)])
-        n[..., ax] = coord - idx[ax]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        n /= rho[..., None]
-    n[rho == 0] = 0.0
-    return rho, n
+def _axis(shape: tuple[int, ...], ax: int) -> np.ndarray:
+    """Node index along axis ``ax``, broadcastable over ``shape``."""
+    return np.arange(shape[ax], dtype=float).reshape([-1 if a == ax else 1
+                                                      for a in range(len(shape))])
 
 
-def goal_geometry(shape: tuple[int, ...], goal: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
-    """Per node: distance d_g (spacings) to the goal and the unit vector toward it (0 there)."""
-    nd = len(shape)
-    g = np.empty(shape + (nd,))
-    for ax in range(nd):
-        coord = np.arange(shape[ax]).reshape([-1 if a == ax else 1 for a in range(nd)])
-        g[..., ax] = goal[ax] - coord
-    d_g = np.sqrt(np.einsum("...i,...i->...", g, g))
-    with np.errstate(invalid="ignore", divide="ignore"):
-        u = g / d_g[..., None]
-    u[d_g == 0] = 0.0
-    return d_g, u
+def goal_distance(shape: tuple[int, ...], goal: tuple[int, ...]) -> np.ndarray:
+    """d(q, q_g) in spacings at every node."""
+    d2 = sum((_axis(shape, ax) - goal[ax]) ** 2 for ax in range(len(shape)))
+    return np.sqrt(np.broadcast_to(d2, shape))
 
 
 def force_field(occupied: np.ndarray, goal: tuple[int, ...], p: FieldParams,
                 improved: bool = True) -> np.ndarray:
     """F_t at every node (shape + (ndim,), spacings): Eq. (14) when ``improved`` (attraction,
     improved repulsion of Eq. 12 and escape force of Eq. 13), else Eq. (10)'s classic field
-    (attraction plus the repulsion of Eq. 9)."""
-    rho, n = obstacle_geometry(occupied)
-    d_g, u = goal_geometry(occupied.shape, goal)
-    F = p.k_att * d_g[..., None] * u  # Eq. 8
-    if improved:
-        f1, f2 = repulsion_improved(rho, d_g, p.k_rep, p.d0, p.lam)
-        F += f1[..., None] * n + (f2 + escape(rho, p.k_add, p.d_a))[..., None] * u
-    else:
-        F += repulsion_classic(rho, p.k_rep, p.d0)[..., None] * n
+    (attraction plus the repulsion of Eq. 9).
+
+    Every force is a scalar times one of two unit vectors, n (from the nearest occupied node,
+    found by a distance transform with feature indices) or u (toward the goal), so the field
+    is assembled axis by axis from two coefficient arrays.
+    """
+    shape, nd = occupied.shape, occupied.ndim
+    d_g = goal_distance(shape, goal)
+    along_u = p.k_att * d_g  # Eq. 8: k_att d(q, q_g) toward the goal
+    near = idx = along_n = None
+    if occupied.any():
+        rho, idx = ndimage.distance_transform_edt(~occupied, return_indices=True)
+        reach = max(p.d0, p.d_a) if improved else p.d0
+        near = np.nonzero((rho > 0) & (rho <= reach))  # the repulsion is 0 everywhere else
+        r, dg = rho[near], d_g[near]
+        del rho
+        if improved:
+            f1, f2 = repulsion_improved(r, dg, p.k_rep, p.d0, p.lam)
+            along_u[near] += f2 + escape(r, p.k_add, p.d_a)
+        else:
+            f1 = repulsion_classic(r, p.k_rep, p.d0)
+        along_n = f1 / r  # n = (q - q_0) / rho below
+    with np.errstate(divide="ignore", invalid="ignore"):
+        along_u /= d_g  # u = (q_g - q) / d_g below
+    along_u[d_g == 0] = 0.0
+    del d_g
+    F = np.empty(shape + (nd,))
+    for ax in range(nd):
+        q = _axis(shape, ax)
+        F[..., ax] = along_u * (goal[ax] - q)
+        if near is not None:
+            F[..., ax][near] += along_n * (np.broadcast_to(q, shape)[near] - idx[ax][near])
     return F
 
 
@@ -170,7 +174,7 @@ def normalised(F: np.ndarray, f_ref: float) -> np.ndarray:
     """
     G = F / f_ref
     mag = np.sqrt(np.einsum("...i,...i->...", G, G))
-    over = mag > 1.0
+    over = np.nonzero(mag > 1.0)
     G[over] /= mag[over][..., None]
     return G
 

@@ -1,0 +1,163 @@
+"""Eqs. (1)-(7) and (15)-(18) of the paper against hand computations, and the compiled step
+weights against the same formulas."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from planner import PlanningError, ants, plan
+from planner import aco as A
+from planner.world import World
+
+S2 = math.sqrt(2.0)
+
+
+def test_eq3_initial_pheromone_larger_near_the_start_goal_line():
+    start, goal = (0.0, 0.0), (4.0, 0.0)
+    pts = np.array([[2.0, 0.0], [2.0, 1.5], [0.0, 3.0]])
+    # d_si + d_ie = 4, 5, 8 with tau0' = 1, M = 4
+    np.testing.assert_allclose(A.initial_pheromone(pts, start, goal, 1.0, 4.0),
+                               [2.0, 1.8, 1.5], rtol=1e-12)
+    np.testing.assert_allclose(A.initial_pheromone(pts, start, goal, 0.5, 4.0),
+                               [1.0, 0.9, 0.75], rtol=1e-12)
+
+
+def test_eq4_clamp():
+    np.testing.assert_array_equal(A.clamp(np.array([0.05, 1.0, 7.0]), 0.1, 5.0),
+                                  [0.1, 1.0, 5.0])
+
+
+def test_eq5_direction_factor_of_known_turns():
+    prev = np.array([1, 0])
+    turns = np.array([[1, 0], [1, 1], [0, 1], [-1, 1], [-1, 0]])
+    np.testing.assert_allclose(A.direction_factor(prev, turns),
+                               [0.0, 1 - S2 / 2, 1.0, 1 + S2 / 2, 2.0], atol=1e-12)
+    # 3-D: (1,0,0) then (1,1,1): cos = 1/sqrt(3)
+    assert A.direction_factor([1, 0, 0], [1, 1, 1]) == pytest.approx(1 - 1 / math.sqrt(3))
+
+
+def test_eq6_heuristic_for_a_45_degree_turn():
+    s = 1 - S2 / 2  # a 45 degree turn
+    assert A.heuristic_paper(5.0, s, 0.6, 0.4) == pytest.approx(1 / (3.0 + 0.4 * 0.2928932),
+                                                                rel=1e-6)
+    assert A.heuristic_paper(5.0, s, 0.6, 0.4) == pytest.approx(0.320805, rel=1e-5)
+
+
+def test_detour_heuristic_is_largest_straight_toward_the_goal():
+    # from (0,0) toward the goal (10,0): diagonal move to (1,1), detour sqrt2 + sqrt82 - 10
+    eta = A.heuristic_detour(S2, math.sqrt(82), 10.0, 0.0, 0.6, 0.4, 0.2)
+    assert eta == pytest.approx(1 / (0.2 + 0.6 * 0.4695985), rel=1e-6)
+    assert eta == pytest.approx(2.07573, rel=1e-5)
+    straight = A.heuristic_detour(1.0, 9.0, 10.0, 0.0, 0.6, 0.4, 0.2)
+    assert straight == pytest.approx(5.0)  # zero detour, no turn: 1 / eps
+
+
+def test_eq7_adaptive_evaporation_peaks_at_r_in_mid_run():
+    assert A.adaptive_rho(200, 400, 0.5, 0.01, 0.9) == pytest.approx(0.5, rel=1e-12)
+    assert A.adaptive_rho(100, 400, 0.5, 0.01, 0.9) == pytest.approx(0.5 * math.exp(-0.5))
+    assert A.adaptive_rho(0, 400, 0.5, 0.01, 0.9) == pytest.approx(0.5 * math.exp(-2.0))
+    assert A.adaptive_rho(0, 400, 0.5, 0.1, 0.9) == 0.1  # clipped to rho_min
+    assert A.adaptive_rho(200, 400, 0.95, 0.1, 0.9) == 0.9  # clipped to rho_max
+
+
+def test_eq17_regulation_factor_and_its_floor():
+    assert A.regulation_factor(0, 400, 0.1) == 1.0
+    assert A.regulation_factor(100, 400, 0.1) == pytest.approx(0.75)
+    assert A.regulation_factor(380, 400, 0.1) == 0.1  # 0.05 is floored
+
+
+def test_eqs15_16_force_influence_really_decays_with_the_iteration():
+    # taken literally, delta multiplies every candidate alike and cancels in Eq. 18; our
+    # eta_F = (1 - delta) + delta c^(F cos phi) must change the choice as delta falls
+    c = 2.0
+    f_cos = np.array([1.0, -1.0])  # one move along the force, one against it
+    contrast = []
+    for n_c in (0, 200, 399):
+        delta = A.regulation_factor(n_c, 400, 0.1)
+        f = A.force_factor(f_cos, c, delta)
+        contrast.append(f[0] / f[1])
+    np.testing.assert_allclose(contrast, [4.0, 1.5 / 0.75, 1.1 / 0.95], rtol=1e-12)
+    p_early = A.probabilities([1, 1], A.force_factor(f_cos, c, 1.0), 1.5, 2.0)
+    p_late = A.probabilities([1, 1], A.force_factor(f_cos, c, 0.1), 1.5, 2.0)
+    np.testing.assert_allclose(p_early, [16 / 17, 1 / 17], rtol=1e-12)
+    assert p_late[0] == pytest.approx(1.1 ** 2 / (1.1 ** 2 + 0.95 ** 2))
+
+
+def test_eq1_probabilities():
+    p = A.probabilities([1.0, 4.0], [2.0, 1.0], 1.5, 2.0)  # weights 4 and 8
+    np.testing.assert_allclose(p, [1 / 3, 2 / 3], rtol=1e-12)
+
+
+def test_max_min_lower_bound_rule():
+    # n = 10 nodes, avg = 4 choices, p_best = 0.05, alpha = 1
+    root = 0.05 ** 0.1
+    expected = (1 - root) / (3 * root)
+    assert A.min_pheromone(2.0, 10, 4.0, 0.05, 1.0) == pytest.approx(2.0 * expected)
+    assert A.min_pheromone(2.0, 10, 4.0, 0.05, 1.5) == pytest.approx(
+        2.0 * expected ** (1 / 1.5))
+    # a longer best path needs a lower bound (ants must keep to a longer trail)
+    assert A.min_pheromone(2.0, 1000, 4.0, 0.05, 1.5) < A.min_pheromone(2.0, 50, 4.0, 0.05, 1.5)
+
+
+def test_step_weights_are_eq18_numerators():
+    """The compiled weights of every open move at a known node equal
+    tau_j^alpha (eta_ds)^beta from the Python equations (detour and paper forms, with the
+    force factor), and a tabu target gets none."""
+    world = World(occupied=np.zeros((5, 5), dtype=bool), resolution=1.0, altitude=10.0)
+    from planner.lattice import Constraints, Lattice
+
+    lat = Lattice(world, Constraints())
+    goal = (4, 2)
+    cur = lat.flat((2, 2))
+    offsets = lat.offsets
+    gd = np.array([math.dist(lat.unflat(i), goal) for i in range(25)])
+    tau = np.linspace(0.5, 2.0, 25)
+    alpha, beta, delta, c = 1.5, 2.0, 0.6, 2.0
+    force = np.array([0.3, -0.4])  # F_t at the current node (normalised units)
+    unit = offsets / np.linalg.norm(offsets, axis=1, keepdims=True)
+    gtab = np.zeros((25, 8), dtype=np.float32)
+    gtab[cur] = c ** (unit @ force)
+    stab = A.turn_table(offsets)
+    prev = 7  # arrived by move (1, 1)
+    stamp = np.zeros(25, dtype=np.int32)
+    tabu = lat.flat((3, 2))
+    stamp[tabu] = 9
+    for hmode, form in ((ants.H_DETOUR, "detour"), (ants.H_PAPER, "paper")):
+        fp = np.zeros(ants.N_FP)
+        fp[[ants.FP_A, ants.FP_B, ants.FP_EPS, ants.FP_BETA, ants.FP_DELTA]] = [
+            0.6, 0.4, 0.2, beta, delta]
+        fp[ants.FP_SCALE], fp[ants.FP_FLOOR] = 1.0, 0.0
+        cand = np.zeros(8, dtype=np.int64)
+        cm = np.zeros(8, dtype=np.int64)
+        w = np.zeros(8)
+        n, total = ants.step_weights(cur, prev, gd, stamp, 9, lat.move_mask.ravel(),
+                                     lat.strides.astype(np.int64), np.linalg.norm(offsets, axis=1),
+                                     tau ** alpha, stab, gtab.ravel(), np.zeros((1, 2)), unit,
+                                     hmode, ants.G_TABLE, fp, cand, cm, w)
+        assert n == 7 and tabu not in cand[:n]
+        for q in range(n):
+            m, j = cm[q], cand[q]
+            s = A.direction_factor(offsets[prev], offsets[m])
+            if form == "detour":
+                eta = A.heuristic_detour(np.linalg.norm(offsets[m]), gd[j], gd[cur], s,
+                                         0.6, 0.4, 0.2)
+            else:
+                eta = A.heuristic_paper(gd[j], s, 0.6, 0.4)
+            eta_f = A.force_factor(unit[m] @ force, c, delta)
+            assert w[q] == pytest.approx(tau[j] ** alpha * (eta * eta_f) ** beta, rel=1e-6)
+        assert total == pytest.approx(w[:n].sum())
+
+
+def test_parameters_are_checked():
+    world = World(occupied=np.zeros((4, 4), dtype=bool), resolution=1.0, altitude=10.0)
+    with pytest.raises(PlanningError, match="a \\+ b = 1"):
+        plan(world, (0, 0), (3, 3), "aco-apf", a=0.5, b=0.6)
+    with pytest.raises(PlanningError, match="heuristic"):
+        plan(world, (0, 0), (3, 3), "aco-improved", heuristic="straight")
+    with pytest.raises(PlanningError, match="unknown option 'k_add'"):
+        plan(world, (0, 0), (3, 3), "aco", k_add=1.0)
+    p = A.ACOAPF()
+    assert (p.ants, p.iterations, p.alpha, p.beta, p.rho) == (80, 400, 1.5, 2.0, 0.5)

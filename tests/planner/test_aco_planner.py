@@ -1,0 +1,195 @@
+"""The ant colonies as planners: optimal on small maps (against scipy's Dijkstra), legal paths
+that keep d_min, repeatable seeds, honest failures, and the bookkeeping of a run."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from planner import aco as A
+from planner import ants, plan, plan_scenario
+from planner.dijkstra import distances
+from planner.lattice import Constraints, Lattice
+from planner.scenario import load_scenario
+from planner.world import World
+from tests.planner.random_worlds import cases
+
+COLONIES = ("aco", "eaco", "mmas", "aco-improved", "apf-aco", "aco-apf")
+QUICK = {"ants": 20, "iterations": 12}
+
+
+def optimum(lattice: Lattice, start, goal) -> float:
+    return float(distances(lattice, start)[0][goal])
+
+
+def legal(result, lattice: Lattice) -> None:
+    assert result.found, result.message
+    assert lattice.check_path(result.grid_path) is None
+    assert result.unsafe_points == 0
+
+
+def wall_world() -> World:
+    """20 x 14 nodes, a wall with two gaps of different detours, clearance matters."""
+    occ = np.zeros((20, 14), dtype=bool)
+    occ[9:11, 0:11] = True
+    occ[3:5, 4:14] = True
+    occ[14:16, 3:14] = True
+    return World(occupied=occ, resolution=5.0, altitude=20.0)
+
+
+@pytest.mark.parametrize("name", ["maze_30", "paper_grid_30", "paper_3d"])
+def test_aco_apf_reaches_the_optimum_on_the_papers_small_maps(name):
+    scn = load_scenario(f"missions/{name}.toml")
+    lat = Lattice(scn.world, scn.constraints)
+    opt = optimum(lat, scn.start_node, scn.goal_node)
+    r = plan_scenario(scn, "aco-apf", seed=1)  # the paper's 80 ants x 400 iterations
+    legal(r, lat)
+    assert tuple(r.grid_path[-1]) == scn.goal_node
+    assert r.length_m == pytest.approx(opt, rel=1e-9) or name == "paper_grid_30"
+    assert r.length_m <= 1.02 * opt  # paper_grid_30 has a second route 1.2 % longer
+
+
+def test_aco_apf_is_optimal_on_a_wall_world_keeping_d_min():
+    w = wall_world()
+    c = Constraints(d_min=5.0)
+    lat = Lattice(w, c)
+    r = plan(w, (0, 0), (19, 13), "aco-apf", constraints=c, seed=2, iterations=40)
+    legal(r, lat)
+    assert r.length_m == pytest.approx(optimum(lat, (0, 0), (19, 13)), rel=1e-9)
+    assert np.all(w.clearance[tuple(r.grid_path.T)] >= 5.0)
+
+
+@pytest.mark.parametrize("name", COLONIES)
+def test_every_colony_gives_legal_paths_on_random_worlds(name):
+    for case in cases(4, 2) + cases(3, 3, first_seed=50):
+        lat = case.lattice
+        r = plan(case.world, case.start, case.goal, name, constraints=case.constraints,
+                 seed=case.seed, **QUICK)
+        legal(r, lat)
+        assert tuple(r.grid_path[-1]) == case.goal
+        assert r.length_m >= optimum(lat, case.start, case.goal) - 1e-6
+        assert len(r.history) == QUICK["iterations"]
+
+
+def test_same_seed_same_path_different_seeds_differ():
+    scn = load_scenario("missions/maze_100.toml")
+    a, b, c = (plan_scenario(scn, "aco", seed=s, ants=10, iterations=3) for s in (1, 1, 2))
+    np.testing.assert_array_equal(a.grid_path, b.grid_path)
+    assert a.history == b.history
+    assert a.grid_path.shape != c.grid_path.shape or np.any(a.grid_path != c.grid_path)
+    assert a.history != c.history
+
+
+def test_threads_do_not_change_the_answer():
+    scn = load_scenario("missions/maze_30.toml")
+    one = plan_scenario(scn, "aco-apf", seed=5, iterations=15, threads=1)
+    two = plan_scenario(scn, "aco-apf", seed=5, iterations=15, threads=2)
+    np.testing.assert_array_equal(one.grid_path, two.grid_path)
+    assert one.history == two.history
+    assert one.stats["ant_steps"] == two.stats["ant_steps"]
+
+
+def test_disconnected_goal_is_reported_without_searching():
+    occ = np.zeros((40, 40), dtype=bool)
+    occ[20, :] = True
+    w = World(occupied=occ, resolution=1.0, altitude=20.0)
+    for name in ("aco-apf", "aco", "apf"):
+        r = plan(w, (0, 0), (39, 39), name)
+        assert not r.found
+        assert r.message == "no path: the goal is not reachable from the start"
+        assert r.history == [] and r.length_m == 0.0
+
+
+def test_step_cap_ends_walks_and_no_ant_arriving_is_not_found():
+    w = wall_world()
+    r = plan(w, (0, 0), (19, 13), "aco", step_cap=5, **QUICK)
+    assert not r.found
+    assert r.message.startswith("no path: no ant reached the goal in 12 iterations")
+    assert r.history == [math.inf] * 12 and r.converged_iteration == 0
+    assert r.stats["capped"] == 20 * 12 and r.stats["reached"] == 0
+    assert r.stats["ant_steps"] == 5 * 20 * 12
+
+
+def test_backtracking_out_of_dead_ends_is_counted():
+    # a comb of dead-end teeth toward the goal: greedy ants walk in and must step back
+    occ = np.zeros((23, 12), dtype=bool)
+    occ[1:22, 6] = True
+    for x in range(2, 22, 2):
+        occ[x, 1:6] = True
+    w = World(occupied=occ, resolution=1.0, altitude=20.0)
+    r = plan(w, (1, 0), (11, 11), "aco-improved", shortcut=False, **QUICK)
+    assert r.found
+    s = r.stats
+    assert s["backtracks"] > 0
+    assert s["reached"] + s["capped"] + s["exhausted"] + s["pruned"] == 20 * 12
+    assert s["ant_steps"] >= s["backtracks"]
+
+
+def test_history_and_convergence_bookkeeping():
+    scn = load_scenario("missions/maze_30.toml")
+    r = plan_scenario(scn, "aco", seed=3, ants=15, iterations=25)
+    h = np.array(r.history)
+    assert len(h) == 25
+    finite = h[np.isfinite(h)]
+    assert np.all(np.diff(finite) <= 0)  # best-so-far never gets worse
+    assert h[r.converged_iteration - 1] == pytest.approx(h[-1])
+    assert r.converged_iteration == 1 or h[r.converged_iteration - 2] > h[-1]
+    assert r.length_m == pytest.approx(h[-1], rel=1e-12)
+    assert r.to_json()["history"][0] == pytest.approx(h[0])
+
+
+def test_paper_heuristic_and_no_shortcut_are_switchable():
+    scn = load_scenario("missions/maze_30.toml")
+    lat = Lattice(scn.world, scn.constraints)
+    paper = plan_scenario(scn, "aco-apf", heuristic="paper", shortcut=False, iterations=20)
+    legal(paper, lat)
+    assert paper.stats["heuristic"] == "paper" and paper.stats["shortcut"] is False
+    assert paper.length_m == pytest.approx(paper.stats["colony_length_m"])
+
+
+def test_shortcut_pass_never_lengthens_and_stays_legal():
+    for case in cases(30, 2, first_seed=200) + cases(15, 3, first_seed=300):
+        lat = case.lattice
+        r = plan(case.world, case.start, case.goal, "aco", constraints=case.constraints,
+                 ants=5, iterations=2, seed=case.seed)
+        coords = r.grid_path.astype(np.int64)
+        cst = np.array([int(np.prod(lat.shape[i + 1:])) for i in range(lat.ndim)])
+        out = ants.shortcut(coords, lat.move_mask.ravel(), cst, 16, 50)
+        assert lat.check_path(out) is None
+        assert tuple(out[0]) == case.start and tuple(out[-1]) == case.goal
+        before = np.linalg.norm(np.diff(coords, axis=0), axis=1).sum()
+        after = np.linalg.norm(np.diff(out, axis=0), axis=1).sum()
+        assert after <= before + 1e-9
+
+
+def test_erase_detours_is_the_shortest_way_through_the_walks_own_nodes():
+    # an ant that snaked through a 6 x 6 room: the shortest chain through those nodes is
+    # the diagonal
+    w = World(occupied=np.zeros((6, 6), dtype=bool), resolution=1.0, altitude=20.0)
+    lat = Lattice(w, Constraints())
+    snake = [(x if y % 2 == 0 else 5 - x, y) for y in range(6) for x in range(6)]
+    flat = np.array([lat.flat(n) for n in snake], dtype=np.int32)
+    local = np.full(36, -1, dtype=np.int32)
+    out = ants.erase_detours(flat, lat.move_mask.ravel(), lat.strides.astype(np.int64),
+                             np.linalg.norm(lat.offsets, axis=1), local)
+    nodes = lat.unflat(out)
+    assert tuple(nodes[0]) == (0, 0) and tuple(nodes[-1]) == snake[-1]
+    assert lat.check_path(nodes) is None
+    assert np.linalg.norm(np.diff(nodes, axis=0), axis=1).sum() == pytest.approx(
+        optimum(lat, (0, 0), snake[-1]))
+    assert np.all(local == -1)
+
+
+def test_pheromone_store_reads_like_clamping_at_every_evaporation():
+    tau = A._Pheromone(np.array([1.0, 1.0, 2.0]), 1.5, 0.2, 2.0)
+    nodes = np.array([2], dtype=np.int32)
+    ref = np.array([1.0, 1.0, 2.0])
+    for k in range(12):
+        tau.evaporate(0.3)
+        ref = np.maximum(ref * 0.7, 0.2)
+        if k % 3 == 0:
+            tau.deposit(nodes, 0.5)
+            ref[2] = min(2.0, ref[2] + 0.5)
+        np.testing.assert_allclose(tau.values(), ref, rtol=1e-12)

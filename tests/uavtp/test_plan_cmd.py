@@ -1,0 +1,116 @@
+"""``uavtp plan``: the SPEC §3 JSON, defaults from the file, failures as one line with the
+right exit status, the picture, and the mission files."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from planner import load_scenario
+from planner.lattice import Lattice
+from uavtp.cli import main
+from uavtp.commands.plan import parse_option
+
+ROOT = Path(__file__).resolve().parents[2]
+MAZE = str(ROOT / "missions/maze_30.toml")
+KEYS = {"algorithm", "seed", "found", "grid_path", "waypoints", "length_m",
+        "waypoint_length_m", "cells", "turns", "unsafe_points", "converged_iteration",
+        "history", "time_s", "peak_rss_mb"}
+
+WALLED = """
+[world]
+size = [10, 10]
+resolution = 10.0
+[[obstacle]]
+kind = "box"
+min = [40, -10]
+max = [50, 100]
+[mission]
+start = [0.0, 0.0]
+goal = [90.0, 90.0]
+altitude = 30.0
+h_min = 10.0
+h_max = 120.0
+[planner]
+algorithm = "aco-apf"
+iterations = 5
+"""
+
+
+def test_plan_json_to_stdout_is_only_the_spec_object(capsys):
+    assert main(["plan", MAZE, "--json", "-", "--iterations", "20", "--seed", "4"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert KEYS <= set(out)
+    assert out["algorithm"] == "aco-apf" and out["seed"] == 4 and out["found"] is True
+    assert len(out["history"]) == 20 and out["unsafe_points"] == 0
+    scn = load_scenario(MAZE)
+    lat = Lattice(scn.world, scn.constraints)
+    path = np.array(out["grid_path"])
+    assert lat.check_path(path) is None
+    assert out["cells"] == len(path)
+    assert out["waypoints"][0] == [0.0, 0.0, 30.0] and out["waypoints"][-1] == [290.0, 290.0,
+                                                                                 30.0]
+    assert out["length_m"] == pytest.approx(out["history"][-1])
+    assert 1 <= out["converged_iteration"] <= 20
+
+
+def test_file_defaults_and_overrides(tmp_path, capsys):
+    out = tmp_path / "r.json"
+    assert main(["plan", MAZE, "-a", "mmas", "--ants", "7", "--iterations", "3",
+                 "--option", "tau_ratio=0.02", "--json", str(out), "--quiet"]) == 0
+    r = json.loads(out.read_text())
+    assert r["algorithm"] == "mmas" and r["seed"] == 1 and len(r["history"]) == 3
+    text = capsys.readouterr().out
+    assert "mmas (seed 1): path of" in text and "3 iterations" in text
+    # dijkstra takes none of the file's colony settings, and that is fine
+    assert main(["plan", MAZE, "-a", "dijkstra", "--json", str(out)]) == 0
+    assert json.loads(out.read_text())["history"] == []
+
+
+def test_no_path_is_exit_1_with_one_line(tmp_path, capsys):
+    scn = tmp_path / "walled.toml"
+    scn.write_text(WALLED)
+    out = tmp_path / "r.json"
+    assert main(["plan", str(scn), "--json", str(out)]) == 1
+    err = capsys.readouterr().err.strip()
+    assert err == "uavtp plan: no path: the goal is not reachable from the start"
+    r = json.loads(out.read_text())
+    assert r["found"] is False and r["grid_path"] == []
+
+
+def test_bad_options_are_exit_2(capsys):
+    assert main(["plan", MAZE, "--option", "beta"]) == 2
+    assert "expected KEY=VALUE" in capsys.readouterr().err
+    assert main(["plan", MAZE, "-a", "dijkstra", "--ants", "4"]) == 2
+    assert "dijkstra: takes no options" in capsys.readouterr().err
+    assert main(["plan", MAZE, "-o", "rho=2"]) == 2
+    assert "rho must be in (0, 1]" in capsys.readouterr().err
+    assert main(["plan", MAZE, "-a", "nope"]) == 2
+    assert "unknown algorithm 'nope'" in capsys.readouterr().err
+
+
+def test_parse_option_types():
+    assert parse_option("ants=12") == ("ants", 12)
+    assert parse_option("rho=0.25") == ("rho", 0.25)
+    assert parse_option("shortcut=False") == ("shortcut", False)
+    assert parse_option("M=none") == ("M", None)
+    assert parse_option(" heuristic = paper ") == ("heuristic", "paper")
+
+
+def test_plot_plan_and_wpl(tmp_path, capsys):
+    from flight.mission import NAV_WAYPOINT
+    from flight.plan_file import read_plan
+    from flight.wpl import read_wpl
+
+    png, plan, wpl, js = (tmp_path / n for n in ("p.png", "m.plan", "m.wpl", "r.json"))
+    assert main(["plan", MAZE, "--iterations", "10", "--plot", str(png), "--plan", str(plan),
+                 "--wpl", str(wpl), "--json", str(js)]) == 0
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    r = json.loads(js.read_text())
+    for mission in (read_plan(plan), read_wpl(wpl)):
+        wps = [it for it in mission.items if it.command == NAV_WAYPOINT]
+        assert len(wps) == len(r["waypoints"])
+        assert all(it.z == pytest.approx(30.0) for it in wps)

@@ -1,0 +1,140 @@
+"""Plan a path through a scenario with one of the planners (default: the file's [planner]).
+
+The scenario's [planner] table gives the defaults; --algorithm, --seed, --ants, --iterations
+and --option KEY=VALUE (any parameter of the algorithm, e.g. --option heuristic=paper)
+override them. Prints a summary, or with --json the SPEC §3 object. --plan / --wpl write the
+mission (QGroundControl .plan, QGC WPL 110); --plot draws the world, the path and the
+convergence curve. Exit status 1 when no path is found.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+from planner.errors import UserError
+
+
+class NoPath(UserError):
+    """The planner ran and found no path."""
+
+    exit_status = 1
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("scenario", metavar="SCENARIO", help="scenario file (TOML)")
+    p.add_argument("--algorithm", "-a", metavar="A",
+                   help="planner (default: the scenario's [planner] algorithm)")
+    p.add_argument("--seed", type=int, metavar="N", help="random seed")
+    p.add_argument("--ants", type=int, metavar="N", help="ants per iteration (ant colonies)")
+    p.add_argument("--iterations", type=int, metavar="N", help="iterations (ant colonies)")
+    p.add_argument("--option", "-o", action="append", default=[], metavar="KEY=VALUE",
+                   help="any other parameter of the algorithm (repeatable)")
+    p.add_argument("--json", metavar="FILE", help="write the result as JSON ('-' for stdout)")
+    p.add_argument("--plan", metavar="FILE", help="write the mission as a QGroundControl .plan")
+    p.add_argument("--wpl", metavar="FILE", help="write the mission as a QGC WPL 110 file")
+    p.add_argument("--plot", metavar="FILE.png", help="draw the world, path and convergence")
+    p.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
+
+
+def parse_option(text: str) -> tuple[str, object]:
+    """``KEY=VALUE`` -> (key, value): int, float, true/false, none, else the string."""
+    key, sep, raw = text.partition("=")
+    key = key.strip()
+    if not sep or not key:
+        raise UserError(f"--option {text!r}: expected KEY=VALUE")
+    raw = raw.strip()
+    low = raw.lower()
+    if low in ("true", "false"):
+        return key, low == "true"
+    if low in ("none", "null"):
+        return key, None
+    for conv in (int, float):
+        try:
+            return key, conv(raw)
+        except ValueError:
+            pass
+    return key, raw
+
+
+def options(args: argparse.Namespace) -> dict[str, object]:
+    """The algorithm options given on the command line."""
+    opts: dict[str, object] = {}
+    for text in args.option:
+        k, v = parse_option(text)
+        opts[k] = v
+    for name in ("ants", "iterations"):
+        if getattr(args, name) is not None:
+            opts[name] = getattr(args, name)
+    return opts
+
+
+def summary(result, scenario) -> list[str]:
+    """The human summary of a plan."""
+    r = result
+    head = f"{scenario.source}: {r.algorithm} (seed {r.seed})"
+    if not r.found:
+        return [f"{head}: {r.message or 'no path found'}"]
+    lines = [f"{head}: path of {r.length_m:.1f} m through {r.cells} nodes, {r.turns} turns, "
+             f"{r.unsafe_points} unsafe points",
+             f"  {len(r.waypoints)} waypoints after line-of-sight pruning, "
+             f"{r.waypoint_length_m:.1f} m"]
+    if r.history:
+        first = next((i for i, h in enumerate(r.history, 1) if math.isfinite(h)), None)
+        lines.append(f"  {len(r.history)} iterations: first path at iteration {first}, best "
+                     f"from iteration {r.converged_iteration}")
+    lines.append(f"  {r.time_s:.2f} s, peak RSS {r.peak_rss_mb:.0f} MB")
+    return lines
+
+
+def plot(target: str, result, scenario) -> None:
+    import numpy as np
+
+    from planner.plot import world_figure
+
+    w, m = scenario.world, scenario.mission
+    paths = {}
+    if result.found:
+        paths[f"{result.algorithm} grid path"] = w.coords(result.grid_path)
+        paths["waypoints"] = np.asarray(result.waypoints)[:, :w.ndim]
+    history = None
+    if result.history:
+        history = {result.algorithm: [h if math.isfinite(h) else None for h in result.history]}
+    world_figure(w, target, start=m.start, goal=m.goal, paths=paths, history=history,
+                 title=f"{scenario.source}: {result.algorithm}")
+
+
+def run(args: argparse.Namespace) -> int:
+    from planner import plan_scenario
+    from planner.scenario import load_scenario
+    from uavtp.output import Progress, output_path, write_json
+
+    for target in (args.json, args.plan, args.wpl, args.plot):
+        if target and target != "-":
+            output_path(target)
+    opts = options(args)
+    scenario = load_scenario(args.scenario)
+    label = f"{args.algorithm or scenario.planner.algorithm}"
+    with Progress(label, enabled=not args.quiet) as bar:
+        result = plan_scenario(scenario, args.algorithm, args.seed, progress=bar, **opts)
+    if args.json:
+        write_json(result.to_json(), args.json)
+    if args.plot:
+        plot(args.plot, result, scenario)
+    if not result.found:
+        raise NoPath(result.message or "no path found")
+    if args.plan or args.wpl:
+        from flight.mission import from_plan
+
+        mission = from_plan(result, scenario)
+        if args.plan:
+            from flight.plan_file import write_plan
+
+            write_plan(mission, args.plan)
+        if args.wpl:
+            from flight.wpl import write_wpl
+
+            write_wpl(mission, args.wpl)
+    if args.json != "-":
+        print("\n".join(summary(result, scenario)))
+    return 0
