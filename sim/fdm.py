@@ -8,11 +8,13 @@ model is loaded, before the first ``run()`` could open them.
 
 from __future__ import annotations
 
+import math
 import threading
 
 import jsbsim
 
 FT = 0.3048  # metres per foot
+TURBULENCE = {"none": 0, "light": 3, "moderate": 4, "severe": 6}  # MIL-F-8785C severity index
 KT = 1852.0 / 3600.0  # metres per second per knot
 
 
@@ -76,3 +78,19 @@ class Nodes:
         if node is None:
             raise KeyError(f"JSBSim has no property {path!r}")
         return node
+
+
+def set_wind(fdm: jsbsim.FGFDMExec, east: float, north: float, turbulence: str, seed: int) -> None:
+    """Steady wind (m/s toward east and north) plus MIL-F-8785C Dryden turbulence (JSBSim
+    turb-type 3) of a severity in :data:`TURBULENCE`, from a seeded generator."""
+    if turbulence not in TURBULENCE:
+        raise ValueError(f"turbulence must be one of {', '.join(TURBULENCE)}")
+    fdm["atmosphere/wind-east-fps"] = east / FT
+    fdm["atmosphere/wind-north-fps"] = north / FT
+    fdm["atmosphere/wind-down-fps"] = 0.0
+    sev = TURBULENCE[turbulence]
+    fdm["simulation/randomseed"] = float(seed)
+    fdm["atmosphere/randomseed"] = float(seed)
+    fdm["atmosphere/turb-type"] = 3.0 if sev else 0.0
+    fdm["atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps"] = math.hypot(east, north) / FT
+    fdm["atmosphere/turbulence/milspec/severity"] = float(sev)

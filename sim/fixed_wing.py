@@ -19,7 +19,6 @@ from dataclasses import dataclass
 from planner.shaping import turn_radius
 from planner.world import Origin
 from sim import fdm as jsb
-from sim.multirotor import _clip, _set_wind
 from sim.vehicle import (
     GOTO,
     IDLE,
@@ -34,6 +33,7 @@ from sim.vehicle import (
     Terrain,
     Vec3,
     Vehicle,
+    clip,
     wrap_pi,
 )
 
@@ -91,6 +91,7 @@ class FixedWing(Vehicle):
         self.state = State()
         self._fdm = jsb.load("c172x", dt)
         self._bind()
+        self._fresh = True
         self._setpoint = Setpoint(IDLE)
 
     @property
@@ -127,6 +128,10 @@ class FixedWing(Vehicle):
     def reset(self, position: Vec3 = (0.0, 0.0, 100.0), heading_deg: float = 0.0) -> State:
         """Fly level and trimmed at ENU ``position`` (its z is the altitude above home),
         heading ``heading_deg`` at the cruise airspeed."""
+        if not self._fresh:  # a new executive: a used one does not repeat itself bit for bit
+            self._fdm = jsb.load("c172x", self.dt)
+            self._bind()
+        self._fresh = False
         fdm = self._fdm
         lat, lon, _ = self.geo.geodetic(position[0], position[1], 0.0)
         fdm["ic/lat-geod-deg"] = lat
@@ -178,7 +183,7 @@ class FixedWing(Vehicle):
 
     def set_wind(self, east: float, north: float, turbulence: str = "none",
                  seed: int = 0) -> None:
-        _set_wind(self._fdm, east, north, turbulence, seed)
+        jsb.set_wind(self._fdm, east, north, turbulence, seed)
 
     # -- interface -------------------------------------------------------------------------
     def command(self, setpoint: Setpoint) -> None:
@@ -272,7 +277,7 @@ class FixedWing(Vehicle):
             bank, z_sp = self._line(sp, x, y, ve, vn, gs)
         h = self.dt * self.outer_every
         if self._on_runway:  # rolling out: wings level, idle, brakes
-            self._ail(_clip(-2.0 * self._phi(), -1.0, 1.0))
+            self._ail(clip(-2.0 * self._phi(), -1.0, 1.0))
             self._thr(0.0)
             self._ele(0.0)
             self._brake_l(1.0)
@@ -281,37 +286,37 @@ class FixedWing(Vehicle):
         # bank -> ailerons (PID; the integral trims out the engine's torque), the command slewed
         # as PX4 limits the roll rate; rudder against sideslip keeps the turns coordinated
         step = self.BANK_RATE * h
-        bank = _clip(bank, self._bank_cmd - step, self._bank_cmd + step)
+        bank = clip(bank, self._bank_cmd - step, self._bank_cmd + step)
         self._bank_cmd = bank
         phi = self._phi()
         e_phi = bank - phi
-        self._i_roll = _clip(self._i_roll + self.KI_ROLL * e_phi * h, -0.3, 0.3)
-        self._ail(_clip(self.KP_ROLL * e_phi - self.KD_ROLL * self._p() + self._i_roll,
+        self._i_roll = clip(self._i_roll + self.KI_ROLL * e_phi * h, -0.3, 0.3)
+        self._ail(clip(self.KP_ROLL * e_phi - self.KD_ROLL * self._p() + self._i_roll,
                         -1.0, 1.0))
-        self._rud(_clip(self.K_BETA * self._beta(), -1.0, 1.0))
+        self._rud(clip(self.K_BETA * self._beta(), -1.0, 1.0))
         # altitude -> climb rate -> pitch -> elevator
         if self._flare:  # exponential flare: the sink rate shrinks with the height
             hdot_sp = -max(0.3, (self._hagl() * FT - GEAR_HEIGHT) / FLARE_TAU)
         else:
-            hdot_sp = _clip(self.K_ALT * (z_sp - z), -lim.sink, lim.climb)
+            hdot_sp = clip(self.K_ALT * (z_sp - z), -lim.sink, lim.climb)
         e_hdot = hdot_sp - vu
-        self._i_pitch = _clip(self._i_pitch + self.KI_PITCH * e_hdot * h, -0.15, 0.15)
+        self._i_pitch = clip(self._i_pitch + self.KI_PITCH * e_hdot * h, -0.15, 0.15)
         theta_sp = self._theta_trim + self.K_GAMMA * e_hdot / max(vt, 10.0) + self._i_pitch
         theta_sp += hdot_sp / max(vt, 10.0) + self.K_TURN * (1.0 / max(math.cos(phi), 0.5) - 1.0)
-        theta_sp = _clip(theta_sp, math.radians(-15), math.radians(20))
+        theta_sp = clip(theta_sp, math.radians(-15), math.radians(20))
         theta = self._theta()
         # damp the pitch rate beyond what a level turn needs (q = g sin^2(phi) / (v cos(phi)))
         cphi = max(math.cos(phi), 0.5)
         q_turn = G * (1.0 - cphi * cphi) / (max(vt, 10.0) * cphi)
         ele = self._ele_trim - self.KP_THETA * (theta_sp - theta) + self.KD_Q * (self._q() - q_turn)
-        self._ele(_clip(ele, -1.0, 1.0))
+        self._ele(clip(ele, -1.0, 1.0))
         # airspeed -> throttle (with a feed-forward for the climb)
         e_v = v_sp - vt
-        self._i_thr = _clip(self._i_thr + self.KI_THR * e_v * h, -0.5, 0.5)
+        self._i_thr = clip(self._i_thr + self.KI_THR * e_v * h, -0.5, 0.5)
         thr = self._thr_trim + self.KP_THR * e_v + self._i_thr + 0.05 * hdot_sp
         if self._flare:
             thr = 0.0
-        self._thr(_clip(thr, 0.0, 1.0))
+        self._thr(clip(thr, 0.0, 1.0))
 
     def _line(self, sp: Setpoint, x: float, y: float, ve: float, vn: float,
               gs: float) -> tuple[float, float]:
@@ -325,7 +330,7 @@ class FixedWing(Vehicle):
         along = ((x - px) * dx + (y - py) * dy) / length
         bank = self._l1_line(px, py, dx / length, dy / length, x, y, ve, vn, gs)
         # the planned leg is a 3-D line: follow its height a little ahead of the aircraft
-        f = _clip((along + 3.0 * gs) / length, 0.0, 1.0)
+        f = clip((along + 3.0 * gs) / length, 0.0, 1.0)
         return bank, pz + f * (tz - pz)
 
     def _l1_line(self, px: float, py: float, ux: float, uy: float, x: float, y: float,
@@ -341,8 +346,8 @@ class FixedWing(Vehicle):
             # far behind the start of the leg: head for it first
             return self._l1_point(px, py, x, y, ve, vn, gs)
         eta2 = math.atan2(ve * uy - vn * ux, ve * ux + vn * uy)  # velocity right of the line
-        eta1 = math.asin(_clip(xtrack / l1, -0.7071, 0.7071))
-        eta = _clip(-(eta1 + eta2), -math.pi / 2, math.pi / 2)
+        eta1 = math.asin(clip(xtrack / l1, -0.7071, 0.7071))
+        eta = clip(-(eta1 + eta2), -math.pi / 2, math.pi / 2)
         return self._bank(self.K_L1 * v * v / l1 * math.sin(eta))
 
     def _l1_point(self, tx: float, ty: float, x: float, y: float, ve: float, vn: float,
@@ -350,13 +355,13 @@ class FixedWing(Vehicle):
         """Bank to head straight for (tx, ty)."""
         bearing = math.atan2(tx - x, ty - y)
         course = math.atan2(ve, vn) if gs > 1.0 else self._psi()
-        eta = _clip(wrap_pi(bearing - course), -math.pi / 2, math.pi / 2)
+        eta = clip(wrap_pi(bearing - course), -math.pi / 2, math.pi / 2)
         v = max(gs, 1.0)
         return self._bank(self.K_L1 * v * v / (self.L1_RATIO * v) * math.sin(eta))
 
     def _bank(self, a_lat: float) -> float:
         lim = self._bank_max
-        return _clip(math.atan(a_lat / G), -lim, lim)
+        return clip(math.atan(a_lat / G), -lim, lim)
 
     def _circle(self, sp: Setpoint, x: float, y: float, ve: float, vn: float, gs: float,
                 course: float) -> float:
@@ -404,7 +409,7 @@ class FixedWing(Vehicle):
         if self._hagl() * FT < FLARE_HEIGHT and to_go < 600.0:
             self._flare = True
         if self._flare:
-            bank = _clip(bank, -0.1, 0.1)  # wings nearly level for the touchdown
+            bank = clip(bank, -0.1, 0.1)  # wings nearly level for the touchdown
             if self._wow() > 0.5:
                 self._on_runway = True
         return bank, z_sp, LAND_AIRSPEED

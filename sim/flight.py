@@ -21,10 +21,11 @@ import numpy as np
 from flight import mission as fm
 from planner.errors import UserError
 from planner.scenario import Scenario
+from sim.fdm import TURBULENCE
 from sim.fixed_wing import FixedWing, fixed_wing_limits
 from sim.guidance import ALT_ACCEPT, MissionGuidance, planned_track
 from sim.monitor import Monitor, fences_from_items
-from sim.multirotor import TURBULENCE, Multirotor
+from sim.multirotor import Multirotor
 from sim.vehicle import GeoFrame, Limits, Setpoint, State, Vec3, Vehicle, heading_deg, terrain_of
 
 VEHICLES = ("multirotor", "fixed-wing")

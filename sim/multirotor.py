@@ -31,6 +31,7 @@ from sim.vehicle import (
     Terrain,
     Vec3,
     Vehicle,
+    clip,
     wrap_pi,
 )
 
@@ -39,7 +40,6 @@ RATE_PER_UNIT = 0.75  # rad/s of body rate per unit of the model's stick inputs
 HOVER_THROTTLE = 0.417  # collective that holds 1 g, measured on the model
 THRUST_EXPONENT = 0.6  # collective ~ hover * (thrust / weight) ** 0.6, measured on the model
 CG_ON_GROUND = 0.155  # height of the centre of gravity when standing on the gear, metres
-TURBULENCE = {"none": 0, "light": 3, "moderate": 4, "severe": 6}  # MIL-F-8785C severity index
 
 
 class Multirotor(Vehicle):
@@ -76,6 +76,7 @@ class Multirotor(Vehicle):
         self.state = State()
         self._fdm = jsb.load("F450", dt)
         self._bind()
+        self._fresh = True
         self._setpoint = Setpoint(IDLE)
         self._armed = False
 
@@ -102,6 +103,10 @@ class Multirotor(Vehicle):
 
     def reset(self, position: Vec3 = (0.0, 0.0, 0.0), heading_deg: float = 0.0) -> State:
         """Stand on the ground below ``position``, disarmed, heading ``heading_deg``."""
+        if not self._fresh:  # a new executive: a used one does not repeat itself bit for bit
+            self._fdm = jsb.load("F450", self.dt)
+            self._bind()
+        self._fresh = False
         fdm = self._fdm
         lat, lon, _ = self.geo.geodetic(position[0], position[1], 0.0)
         fdm["ic/lat-geod-deg"] = lat
@@ -127,21 +132,22 @@ class Multirotor(Vehicle):
         self._roll_sp = self._pitch_sp = 0.0
         self._yaw_sp = math.radians(heading_deg)
         self._collective = 0.0
-        self._hold = None  # latched (x, y) for takeoff and landing
+        self._takeoff_xy: tuple[float, float] | None = None  # where the climb started
+        self._land_z: float | None = None  # the altitude the landing started at
         self._land_phase = 0
         self._t0 = self._simt()
         return self.read()
 
     def set_wind(self, east: float, north: float, turbulence: str = "none",
                  seed: int = 0) -> None:
-        _set_wind(self._fdm, east, north, turbulence, seed)
+        jsb.set_wind(self._fdm, east, north, turbulence, seed)
 
     # -- interface -------------------------------------------------------------------------
     def command(self, setpoint: Setpoint) -> None:
         old = self._setpoint
         self._setpoint = setpoint
         if setpoint.mode != old.mode or setpoint.target != old.target:
-            self._hold = None
+            self._takeoff_xy = self._land_z = None
             self._land_phase = 0
         if setpoint.mode == GOTO:
             self._legc = self._leg_geometry(setpoint)
@@ -220,11 +226,11 @@ class Multirotor(Vehicle):
         mode = sp.mode
         tx, ty, tz = sp.target
         if mode == TAKEOFF:
-            if self._hold is None:
-                self._hold = (x, y)
-            hx, hy = self._hold
+            if self._takeoff_xy is None:
+                self._takeoff_xy = (x, y)
+            hx, hy = self._takeoff_xy
             vsx, vsy = self.KP_XY * (hx - x), self.KP_XY * (hy - y)
-            vsz = _clip(self.KP_Z * (tz - z), -lim.sink, sp.speed or lim.takeoff_speed)
+            vsz = clip(self.KP_Z * (tz - z), -lim.sink, sp.speed or lim.takeoff_speed)
         elif mode == LAND:
             vsx, vsy, vsz = self._land(x, y, z, tx, ty)
         elif mode == GOTO:
@@ -237,7 +243,7 @@ class Multirotor(Vehicle):
         vcap = min(lim.v_max, sp.speed or lim.cruise) if mode == GOTO else lim.v_max
         if vh > vcap:
             vsx, vsy = vsx * vcap / vh, vsy * vcap / vh
-        vsz = _clip(vsz, -lim.sink, lim.climb)
+        vsz = clip(vsz, -lim.sink, lim.climb)
         self._velocity(vsx, vsy, vsz, vx, vy, vz)
 
     def _leg_geometry(self, sp: Setpoint) -> tuple:
@@ -250,7 +256,7 @@ class Multirotor(Vehicle):
         dx, dy, dz = tx - px, ty - py, tz - pz
         length = math.sqrt(dx * dx + dy * dy + dz * dz)
         if length < 1e-6:
-            return (px, py, pz, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+            return (px, py, pz, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
         ux, uy, uz = dx / length, dy / length, dz / length
         v_leg = min(lim.v_max, sp.speed or lim.cruise)
         uh = math.hypot(ux, uy)
@@ -295,12 +301,12 @@ class Multirotor(Vehicle):
     def _land(self, x: float, y: float, z: float, tx: float,
               ty: float) -> tuple[float, float, float]:
         lim = self.limits
-        if self._hold is None:
-            self._hold = (z,)
+        if self._land_z is None:
+            self._land_z = z
             self._land_phase = 0
         vsx, vsy = self.KP_XY * (tx - x), self.KP_XY * (ty - y)
         if self._land_phase == 0:  # go above the landing point first
-            vsz = self.KP_Z * (self._hold[0] - z)
+            vsz = self.KP_Z * (self._land_z - z)
             if math.hypot(tx - x, ty - y) < self.ACCEPT_XY:
                 self._land_phase = 1
             return vsx, vsy, vsz
@@ -335,10 +341,10 @@ class Multirotor(Vehicle):
         if sat:
             ax, ay = ax * a_max / ah, ay * a_max / ah
         else:  # integrate only while unsaturated (anti-windup)
-            self._ivx = _clip(self._ivx + self.KI_XY * evx * h, -2.0, 2.0)
-            self._ivy = _clip(self._ivy + self.KI_XY * evy * h, -2.0, 2.0)
-        self._ivz = _clip(self._ivz + self.KI_Z * evz * h, -4.0, 4.0)
-        az = _clip(az, -0.7 * G, 1.5 * G)
+            self._ivx = clip(self._ivx + self.KI_XY * evx * h, -2.0, 2.0)
+            self._ivy = clip(self._ivy + self.KI_XY * evy * h, -2.0, 2.0)
+        self._ivz = clip(self._ivz + self.KI_Z * evz * h, -4.0, 4.0)
+        az = clip(az, -0.7 * G, 1.5 * G)
         # tilt in the heading frame: forward (psi) and right
         psi = self._psi()
         sps, cps = math.sin(psi), math.cos(psi)
@@ -348,11 +354,11 @@ class Multirotor(Vehicle):
         pitch = -math.atan2(af, gz)
         roll = math.atan2(ar * math.cos(pitch), gz)
         tmax = self._tilt_max
-        self._pitch_sp = _clip(pitch, -tmax, tmax)
-        self._roll_sp = _clip(roll, -tmax, tmax)
+        self._pitch_sp = clip(pitch, -tmax, tmax)
+        self._roll_sp = clip(roll, -tmax, tmax)
         # collective: thrust / weight along the body axis, through the measured thrust curve
         ratio = math.sqrt(ax * ax + ay * ay + gz * gz) / G
-        self._collective = _clip(HOVER_THROTTLE * ratio ** THRUST_EXPONENT, 0.05, 1.0)
+        self._collective = clip(HOVER_THROTTLE * ratio ** THRUST_EXPONENT, 0.05, 1.0)
         self._thr(self._collective)
         # yaw: face along the horizontal velocity setpoint when moving
         if math.hypot(vsx, vsy) > 1.0 and self._setpoint.mode == GOTO:
@@ -361,25 +367,6 @@ class Multirotor(Vehicle):
 
     def _yaw(self) -> None:
         """Yaw P loop -> the model's yaw-rate input (roll and pitch are in :meth:`step`)."""
-        r = _clip(self.KP_YAW * wrap_pi(self._yaw_sp - self._psi()), -self.YAW_RATE,
+        r = clip(self.KP_YAW * wrap_pi(self._yaw_sp - self._psi()), -self.YAW_RATE,
                   self.YAW_RATE)
-        self._rud(_clip(r * math.cos(self._phi()) / RATE_PER_UNIT, -1.0, 1.0))
-
-
-def _clip(v: float, lo: float, hi: float) -> float:
-    return lo if v < lo else hi if v > hi else v
-
-
-def _set_wind(fdm, east: float, north: float, turbulence: str, seed: int) -> None:
-    """Steady wind plus MIL-F-8785C Dryden turbulence (JSBSim turb-type 3), seeded."""
-    if turbulence not in TURBULENCE:
-        raise ValueError(f"turbulence must be one of {', '.join(TURBULENCE)}")
-    fdm["atmosphere/wind-east-fps"] = east / FT
-    fdm["atmosphere/wind-north-fps"] = north / FT
-    fdm["atmosphere/wind-down-fps"] = 0.0
-    sev = TURBULENCE[turbulence]
-    fdm["simulation/randomseed"] = float(seed)
-    fdm["atmosphere/randomseed"] = float(seed)
-    fdm["atmosphere/turb-type"] = 3.0 if sev else 0.0
-    fdm["atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps"] = math.hypot(east, north) / FT
-    fdm["atmosphere/turbulence/milspec/severity"] = float(sev)
+        self._rud(clip(r * math.cos(self._phi()) / RATE_PER_UNIT, -1.0, 1.0))

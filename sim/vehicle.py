@@ -229,6 +229,11 @@ def heading_deg(dx: float, dy: float) -> float:
     return math.degrees(math.atan2(dx, dy)) % 360.0
 
 
+def clip(v: float, lo: float, hi: float) -> float:
+    """v limited to [lo, hi] (scalar, for the control loops)."""
+    return lo if v < lo else hi if v > hi else v
+
+
 def wrap_pi(a: float) -> float:
     """Angle wrapped to [-pi, pi)."""
     return (a + math.pi) % (2.0 * math.pi) - math.pi

@@ -162,3 +162,33 @@ def test_jsbsim_prints_nothing_and_leaves_no_files(tmp_path):
     assert p.returncode == 0, p.stderr
     assert p.stdout == "" and p.stderr == ""
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_reused_vehicle_repeats_its_flight_exactly():
+    # the endpoint keeps one vehicle and resets it for every flight
+    from sim.flight import Flight, make_vehicle
+
+    scn = scenario()
+    m = mission(scn, SHORT)
+    v = make_vehicle("multirotor", scn)
+    runs = []
+    for _ in range(2):
+        f = Flight(m, scn, vehicle=v)
+        while not f.done:
+            f.tick()
+        runs.append(f.report().samples.copy())
+    assert np.array_equal(runs[0], runs[1])
+
+
+def test_a_zero_length_leg_holds_position():
+    from sim.multirotor import Multirotor
+    from sim.vehicle import GOTO, TAKEOFF, Setpoint
+
+    v = Multirotor()
+    v.reset((0.0, 0.0, 0.0))
+    v.command(Setpoint(TAKEOFF, (0.0, 0.0, 10.0)))
+    v.step(120 * 12)
+    v.command(Setpoint(GOTO, (3.0, 4.0, 10.0), (3.0, 4.0, 10.0)))
+    v.step(120 * 15)
+    s = v.read()
+    assert abs(s.x - 3.0) < 0.1 and abs(s.y - 4.0) < 0.1 and abs(s.z - 10.0) < 0.1
