@@ -23,9 +23,9 @@ from planner.errors import UserError
 from planner.scenario import Scenario
 from sim.fdm import TURBULENCE
 from sim.fixed_wing import FixedWing, fixed_wing_limits
-from sim.guidance import ALT_ACCEPT, MissionGuidance, planned_track
+from sim.guidance import ALT_ACCEPT, MissionGuidance, item_position, planned_track
 from sim.monitor import Monitor, fences_from_items
-from sim.multirotor import Multirotor
+from sim.multirotor import CG_ON_GROUND, Multirotor
 from sim.vehicle import GeoFrame, Limits, Setpoint, State, Vec3, Vehicle, heading_deg, terrain_of
 
 VEHICLES = ("multirotor", "fixed-wing")
@@ -139,8 +139,6 @@ def start_pose(mission: fm.Mission, geo: GeoFrame, kind: str) -> tuple[Vec3, flo
         sx, sy, _ = geo.enu(take.lat, take.lon, geo.origin.alt)
     else:
         sx, sy, _ = geo.enu(mission.home[0], mission.home[1], geo.origin.alt)
-    from sim.guidance import item_position
-
     enu = [item_position(it, geo, mission.home[2]) for it in pos]
     ahead = next((p for p in enu if math.hypot(p[0] - sx, p[1] - sy) > 1.0), None)
     hdg = heading_deg(ahead[0] - sx, ahead[1] - sy) if ahead is not None else 0.0
@@ -178,7 +176,7 @@ class Flight:
                                         home=self.home, home_alt=mission.home[2],
                                         turn_radius=radius)
         terrain = terrain_of(world)
-        cg = 0.155 if kind == "multirotor" else 0.0  # standing on its gear
+        cg = CG_ON_GROUND if kind == "multirotor" else 0.0  # standing on its gear
 
         def ground(x: float, y: float) -> float:
             return (terrain(x, y) if terrain is not None else 0.0) + cg
@@ -208,6 +206,7 @@ class Flight:
 
     def _cycle(self, s: State) -> None:
         v, g, mon = self.vehicle, self.guidance, self.monitor
+        self.state = s
         reason = v.health()
         if reason is not None:
             mon.sample(s.t, s.x, s.y, s.z, s.ve, s.vn, s.vu, s.roll, s.pitch, s.yaw, False)
@@ -234,18 +233,16 @@ class Flight:
                 self._end_t = s.t + LINGER_S
             elif s.t >= self._end_t:
                 self.done = True
-        self.state = s
 
     def _in_band(self, s: State) -> bool:
         """Flying the mission proper (not climbing out, landing or on the ground)."""
         if s.on_ground:
             return False
         g = self.guidance
-        if g.finished:
-            return not g.steps or g.steps[-1].command not in (fm.NAV_LAND,
-                                                              fm.NAV_RETURN_TO_LAUNCH) \
-                or self.kind == "fixed-wing" and g.steps[-1].command == \
-                fm.NAV_RETURN_TO_LAUNCH
+        if g.finished:  # holding or loitering after the last item, unless that was a landing
+            last = g.steps[-1].command if g.steps else None
+            return not (last == fm.NAV_LAND or last == fm.NAV_RETURN_TO_LAUNCH
+                        and self.kind == "multirotor")
         cmd = g.steps[g.index].command
         if cmd == fm.NAV_RETURN_TO_LAUNCH:
             return g.rtl_phase < 2

@@ -186,6 +186,17 @@ class MissionGuidance:
             return self._sp
         return self._end(s)
 
+    def set_current(self, seq: int, s: State) -> None:
+        """Fly item ``seq`` next (MISSION_SET_CURRENT), from where the vehicle is now."""
+        idx = next((i for i, st in enumerate(self.steps) if st.seq == seq), None)
+        if idx is None:
+            raise ValueError(f"no mission item {seq}")
+        self.index = idx
+        self.finished = False
+        self._last = s.enu
+        self._hold_until = self._latch = self._leg = self._final = None
+        self._rtl_phase = 0
+
     # -- items --------------------------------------------------------------------------
     def _advance(self, st: Step, s: State, last: Vec3 | None = None) -> None:
         self.reached.append((st.seq, s.t))
@@ -280,12 +291,7 @@ class MissionGuidance:
         for st in self.steps[self.index + 1:]:
             if st.command == fm.DO_CHANGE_SPEED:
                 continue
-            if st.command in (fm.NAV_WAYPOINT, fm.NAV_LOITER_UNLIM):
-                return st.position
-            if st.command == fm.NAV_LAND and st.position is not None and \
-                    self.kind == "fixed-wing":
-                return None
-            return None
+            return st.position if st.command in (fm.NAV_WAYPOINT, fm.NAV_LOITER_UNLIM) else None
         return None
 
     def _rtl(self, st: Step, s: State) -> Setpoint | None:

@@ -167,14 +167,14 @@ class Monitor:
         before = len(self.violations)
         w, c = self.world, self.c
         t, p, band = s[:, T], s[:, X:Z + 1], s[:, BAND] > 0.5
-        crash = self._crash_index(s, p)
-        crash_at = None if crash is None else crash[0]
-        if crash_at is not None:  # nothing after the crash counts, nor is kept
-            s, t, p, band = s[:crash_at + 1], t[:crash_at + 1], p[:crash_at + 1], \
-                band[:crash_at + 1]
-            self.n = self._done = lo + crash_at + 1
         q = p[:, :2] if w.ndim == 2 else p
         clear = w.clearance_at(q)
+        crash = self._crash_index(p, q, clear)
+        crash_at = None if crash is None else crash[0]
+        if crash_at is not None:  # nothing after the crash counts, nor is kept
+            k = crash_at + 1
+            s, t, p, q, band, clear = s[:k], t[:k], p[:k], q[:k], band[:k], clear[:k]
+            self.n = self._done = lo + k
         self._episodes("clearance", t, band & (clear < c.d_min), clear, low=True,
                        text=lambda i, v: self._clearance_text(q[i], v))
         z = p[:, 2]
@@ -199,15 +199,15 @@ class Monitor:
             self.crash_now(float(t[crash_at]), crash[1], crash[2])
         return self.violations[before:]
 
-    def _crash_index(self, s: np.ndarray, p: np.ndarray) -> tuple[int, str, str] | None:
-        """First sample inside an obstacle or outside the world: (index, reason, kind)."""
+    def _crash_index(self, p: np.ndarray, q: np.ndarray,
+                     clear: np.ndarray) -> tuple[int, str, str] | None:
+        """First sample inside an obstacle or outside the world: (index, reason, kind).
+        ``q`` is ``p`` in the world's dimensions, ``clear`` its clearance."""
         w = self.world
-        n = len(p)
-        q = p[:, :2] if w.ndim == 2 else p
         ext, m = self._ext, self._margin
         out = np.any((q < -m) | (q > ext + m), axis=1)
-        hit = np.zeros(n, dtype=bool)
-        near = w.clearance_at(q) < w.resolution  # only samples near an occupied node
+        hit = np.zeros(len(p), dtype=bool)
+        near = clear < w.resolution  # only samples near an occupied node can be inside one
         idx = np.flatnonzero(near & ~out)
         names: dict[int, str] = {}
         if len(idx):

@@ -144,3 +144,17 @@ def test_planned_track_adds_the_climb_and_the_descent():
     pts = np.array(planned_track(g.steps, (2.0, 0.0, 0.0), (2.0, 0.0, 0.0), "multirotor"))
     want = [(2, 0, 0), (2, 0, 15), (60, 0, 20), (60, 40, 20), (60, 40, 0)]
     assert pts == pytest.approx(np.array(want, dtype=float), abs=0.02)
+
+
+def test_set_current_restarts_from_where_the_vehicle_is():
+    items = _items((fm.NAV_WAYPOINT, (100.0, 0.0, 20.0), {}),
+                   (fm.NAV_WAYPOINT, (100.0, 100.0, 20.0), {}),
+                   (fm.NAV_WAYPOINT, (0.0, 100.0, 20.0), {}))
+    g = MissionGuidance(items, GEO, "multirotor", Limits())
+    g.update(_state(0.0, 0.0, 20.0))
+    g.set_current(2, _state(40.0, 10.0, 20.0))
+    sp = g.update(_state(40.0, 10.0, 20.0))
+    assert g.current == 2 and sp.previous == (40.0, 10.0, 20.0)
+    assert sp.target == pytest.approx((0.0, 100.0, 20.0), abs=0.02)
+    with pytest.raises(ValueError):
+        g.set_current(7, _state(0.0, 0.0, 20.0))
