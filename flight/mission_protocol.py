@@ -43,7 +43,13 @@ MISSION_TYPE_ALL = 255
 HANDSHAKE_TIMEOUT_S = 1.5
 ITEM_TIMEOUT_S = 0.25
 RETRIES = 5
-REPEAT_WINDOW_S = 1.0  # how long a copy of a final MISSION_ACK is taken for a repeat
+REPEAT_WINDOW_S = 2.5  # how long a copy of a final MISSION_ACK is taken for a repeat
+# Vehicle: a lost final ACK is repeated after this long. MAVSDK never re-sends its last item
+# (so it needs the repeat) and takes ANY MISSION_ACK as the answer to its current upload or
+# clear, whatever its mission_type: a repeat must come after MAVSDK's own 0.5 s re-send of
+# the next transfer's first message, which stops the repeats, so that a stale ACK reaches it
+# only when that message is lost twice.
+ACK_REPEAT_S = 0.75
 
 # MAV_MISSION_RESULT
 ACCEPTED, ERROR, UNSUPPORTED_FRAME, UNSUPPORTED, NO_SPACE, INVALID = 0, 1, 2, 3, 4, 5
@@ -183,7 +189,9 @@ class MissionServer:
 
     ``handle(msg, now)`` and ``tick(now)`` return lists of pymavlink messages to send (the
     caller packs them with its own system/component id). ``now`` is any monotonic clock in
-    seconds. ``validator(mission_type, items) -> (MAV_MISSION_RESULT, reason)`` decides on a
+    seconds. The final ACK goes out ``ack_repeats`` times, ``ack_interval_s`` apart, until
+    the partner sends anything else. ``validator(mission_type, items) -> (MAV_MISSION_RESULT,
+    reason)`` decides on a
     complete upload; a rejected upload leaves the stored list untouched, and a non-empty reason
     goes out as a STATUSTEXT before the MISSION_ACK. ``on_change(mission_type, items)`` is
     called after a list is replaced or cleared.
@@ -192,7 +200,7 @@ class MissionServer:
     def __init__(self, validator: Validator | None = None, *, system: int = 1,
                  component: int = 1, capacity: int = 10_000,
                  rerequest_s: float = ITEM_TIMEOUT_S, retries: int = RETRIES,
-                 ack_repeats: int = 3, ack_interval_s: float = 0.05,
+                 ack_repeats: int = 3, ack_interval_s: float = ACK_REPEAT_S,
                  on_change: Callable[[int, tuple[MissionItem, ...]], None] | None = None
                  ) -> None:
         self.validator = validator
@@ -334,7 +342,8 @@ class MissionServer:
             out += self._text(reason)
         out.append(self._ack(up.partner, result, up.mission_type))
         self._final = _FinalAck(up.partner, up.mission_type, up.count, result,
-                                self.ack_repeats - 1, now + self.ack_interval_s, now + 3.0)
+                                self.ack_repeats - 1, now + self.ack_interval_s,
+                                now + self.ack_interval_s * self.ack_repeats + 1.0)
         return out
 
     # -- download, clear, set current ---------------------------------------------------------

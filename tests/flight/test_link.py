@@ -112,6 +112,23 @@ def test_lost_item_and_lost_final_ack(m3, client):
 
 
 @pytest.mark.parametrize("client", CLIENTS)
+def test_lost_first_message_of_the_next_transfer(m3, client):
+    """MAVSDK takes any MISSION_ACK as the answer to its upload: a repeated final ACK of the
+    mission must not land while the fence upload's lost MISSION_COUNT is being re-sent."""
+    lost = []
+
+    def drop_in(msg):
+        if msg.get_type() == "MISSION_COUNT" and msg.mission_type == fm.FENCE and not lost:
+            lost.append(msg)
+            return True
+        return False
+
+    with VehiclePeer(drop_in=drop_in) as peer:
+        assert fl.upload_and_verify(m3, peer.url, client, timeout_s=5).ok
+        assert len(lost) == 1 and peer.received.count("MISSION_COUNT") == 2
+
+
+@pytest.mark.parametrize("client", CLIENTS)
 def test_rejected_upload_keeps_the_previous_mission(client):
     scn = box_scenario()
     good = from_plan(known_result([[0, 0, 20], [0, 80, 40], [100, 100, 20]]), scn)

@@ -52,8 +52,9 @@ def test_upload_accepted_with_repeated_final_ack():
     assert names(out) == ["MISSION_ACK"] and out[0].type == mp.ACCEPTED
     assert (out[0].target_system, out[0].target_component) == GCS
     assert all(a.same_as(b) for a, b in zip(s.items(MISSION), its, strict=True))
-    acks = s.tick(0.06) + s.tick(0.2) + s.tick(5.0)
-    assert names(acks) == ["MISSION_ACK", "MISSION_ACK"]  # three in all
+    assert s.tick(0.5) == []
+    acks = s.tick(0.76) + s.tick(1.0) + s.tick(1.51) + s.tick(5.0)
+    assert names(acks) == ["MISSION_ACK", "MISSION_ACK"]  # three in all, 0.75 s apart
     assert s.next_deadline() is None
 
 
@@ -120,7 +121,7 @@ def test_final_ack_repeats_stop_once_the_partner_moves_on():
     upload(s, items(2))
     out = s.handle(wire(mav.MAVLink_mission_request_list_message(1, 1, MISSION)), 0.01)
     assert names(out) == ["MISSION_COUNT"]
-    assert s.tick(0.06) + s.tick(0.2) == []  # no stale ACK in the middle of the download
+    assert s.tick(0.8) + s.tick(1.6) == []  # no stale ACK in the middle of the download
 
 
 def test_one_transfer_at_a_time_and_no_space():
