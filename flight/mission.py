@@ -240,7 +240,10 @@ def from_plan(result, scenario, *, end: str = "land") -> Mission:
     at the goal (``end="land"``) or NAV_RETURN_TO_LAUNCH (``end="rtl"``). Positions are
     GLOBAL_RELATIVE_ALT_INT, converted through the world's origin, which is also home; a 2-D
     scenario flies at ``scenario.mission.altitude``. An altitude outside [h_min, h_max] is an
-    error, never clamped. The geofence comes from the world (:func:`world_fence`).
+    error, never clamped. The geofence comes from the world (:func:`world_fence`), its
+    inclusion polygon being the world's bounds grown by the acceptance radius (waypoints may
+    lie on the edge); ``meta["fence_notes"]`` names obstacles left unfenced because the path
+    flies over them.
     """
     m, world = scenario.mission, scenario.world
     src = getattr(scenario, "source", "<scenario>")

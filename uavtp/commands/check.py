@@ -45,6 +45,8 @@ def run(args: argparse.Namespace) -> int:
         against = f" against {args.scenario}" if args.scenario else ""
         print(f"{args.mission}: {len(mission.items)} mission items, {len(mission.fence)} fence "
               f"items, {len(mission.rally)} rally points ({report.vehicle}){against}")
+        for note in mission.meta.get("notes", []):
+            print(f"  note    {note}")
         for f in report.findings:
             print(f"  {f.severity:<7} {f.code:<24} {f.message}")
         ne, nw = len(report.errors), len(report.warnings)
