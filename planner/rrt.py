@@ -322,8 +322,8 @@ def _run(lattice: Lattice, start: tuple[int, ...], goal: tuple[int, ...], seed: 
     sh = gs.shape3(lattice)
     d_min = float(c.d_min)
     # the start may see the goal straight away (plain RRT is then done)
-    if np.linalg.norm(V[0] - V[1]) <= step and gs.segment_clear(occ, clr, sh, res, *V[0], *V[1],
-                                                                d_min):
+    if np.linalg.norm(V[0] - V[1]) <= step and gs.SegmentChecker(lattice).ok(V[0, :nd],
+                                                                             V[1, :nd]):
         seen[0], state[1], state[2] = 0, 0, 1
     done = 0
     if star or state[2] == 0:

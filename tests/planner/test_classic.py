@@ -14,6 +14,7 @@ from scipy.sparse.csgraph import dijkstra as cs_dijkstra
 from planner import plan
 from planner.astar import astar
 from planner.dijkstra import dijkstra, distances
+from planner.graph_search import SegmentChecker
 from planner.jps import forced, jps, tables
 from planner.lattice import Constraints, Lattice
 from planner.metrics import polyline_length
@@ -152,3 +153,25 @@ def test_plan_runs_every_graph_planner_on_a_scenario():
     # hand value: nodes exactly d_min from the block are allowed, so the way round is along
     # y = 25 (10 above the start, one nearer than y = 4): 18 diagonals, 11 + 2 axis moves
     assert lengths["dijkstra"] == pytest.approx(10.0 * (18 * math.sqrt(2) + 13), rel=1e-12)
+
+
+def test_numba_segment_check_agrees_with_lattice_segment_ok():
+    # the planners' fast exact check may only refuse what clears d_min by less than 1e-9
+    rng = np.random.default_rng(5)
+    agree = total = 0
+    for case in CASES_2D[:60] + CASES_3D[:60]:
+        lat, w = case.lattice, case.world
+        fast = SegmentChecker(lat)
+        lo = np.zeros(w.ndim)
+        for _ in range(40):
+            a, b = rng.uniform(lo, w.extent), rng.uniform(lo, w.extent)
+            if rng.random() < 0.5:  # node to node, where ties with d_min happen
+                a, b = np.rint(a / w.resolution) * w.resolution, np.rint(b / w.resolution) * \
+                    w.resolution
+            mine, ref = fast.ok(a, b), lat.segment_ok(a, b)
+            assert not mine or ref, (case.seed, a, b)
+            if ref and not mine:  # refused: then it clears d_min by a hair at most
+                assert w.segment_clearance(a, b)[0] <= case.constraints.d_min * (1 + 1e-8) + 1e-8
+            agree += mine == ref
+            total += 1
+    assert agree >= 0.97 * total
