@@ -8,7 +8,8 @@ and checked in vectorised batches by :meth:`Monitor.flush`, which returns the ne
 * ``altitude``: outside [h_min, h_max] (Eq. 20) by more than the altitude acceptance;
 * ``speed``: ground speed above v_max (Eq. 21) by more than ``speed_tol``;
 * ``geofence``: outside every inclusion fence or inside an exclusion fence (PX4's rule);
-* ``collision``: inside an obstacle (its exact shape, or a blocked map cell) -> crash;
+* ``collision``: inside an obstacle (its exact shape; for a map's blocked node, closer than
+  half the node spacing) -> crash;
 * ``world``: outside the world's box by more than one node spacing -> crash.
 
 The clearance and altitude checks apply while the mission proper is flown (``band``), not in
@@ -221,9 +222,11 @@ class Monitor:
                             (f", {ob.name})" if ob.name else ")")
                 hit[idx[inside]] = True
             if self._occ_map is not None:
+                # a map has no shapes, only blocked nodes: hitting one is coming closer to it
+                # than half the node spacing (nearer to it than to any neighbour)
                 node = np.rint(q[idx] / w.resolution).astype(np.int64)
                 node = np.clip(node, 0, np.array(w.shape) - 1)
-                blocked = self._occ_map[tuple(node.T)]
+                blocked = self._occ_map[tuple(node.T)] & (clear[idx] < w.resolution / 2)
                 for j in idx[blocked]:
                     names.setdefault(int(j), f"the map ({w.map_name})")
                 hit[idx[blocked]] = True

@@ -132,3 +132,21 @@ def test_point_in_polygon_matches_a_hand_square():
     f = Fence(Zone(False, center=(0.0, 0.0), radius=5.0))
     assert list(f.contains(np.array([3.0, 4.0, 4.0]), np.array([4.0, 3.0, 3.1]))) == \
         [True, True, False]
+
+
+def test_map_cells_are_hit_within_half_a_node():
+    from planner.lattice import Constraints
+    from planner.world import World
+
+    occ = np.zeros((10, 10), dtype=bool)
+    occ[5, 5] = True  # node (50, 50) at 10 m
+    w = World(occ, 10.0, altitude=20.0, map_name="t.map", map_occupied=occ.copy())
+    mon = Monitor(w, Constraints(5.0, 60.0, 6.0, 12.0), np.array([[0.0, 50.0, 20.0]]))
+    _fly(mon, [(40.0, 50.0, 20.0), (44.9, 50.0, 20.0), (44.0, 50.0, 20.0)])
+    mon.flush()
+    assert mon.crash is None  # 5.1 m from the blocked node: close (d_min 6) but not a hit
+    assert [v["kind"] for v in mon.violations] == ["clearance"]
+    assert mon.violations[0]["detail"].startswith("5.10 m from the map (t.map)")
+    mon.sample(0.3, 45.2, 50.0, 20.0, 0, 0, 0)
+    mon.flush()
+    assert mon.crash == (pytest.approx(0.3), "collided with the map (t.map) at (45.2, 50.0, 20.0)")
