@@ -374,9 +374,11 @@ def _threads(requested: int) -> int:
 
 
 def turn_table(offsets: np.ndarray) -> np.ndarray:
-    """Eq. (5)'s s for every (previous move, next move) pair, (M, M)."""
+    """Eq. (5)'s s for every (previous move, next move) pair, (M + 1, M); row M (no previous
+    move, at the start) is 0."""
     o = np.asarray(offsets, dtype=float)
-    return direction_factor(o[:, None, :], o[None, :, :])
+    s = direction_factor(o[:, None, :], o[None, :, :])
+    return np.vstack([s, np.zeros((1, len(o)))])
 
 
 def _colony(lattice: Lattice, start: tuple[int, ...], goal: tuple[int, ...],

@@ -63,11 +63,11 @@ def step_weights(cur, prev, goal_dist, stamp, sv, mask, strides, mlen, tau_x, st
     """Eqs. (1)/(18) numerators [tau_j]^alpha [eta]^beta of the moves open to an ant at ``cur``.
 
     ``prev`` is the move that led to ``cur`` (-1 at the start: no turn). A move is open when
-    it is legal and its target is not on the ant's tabu list (``stamp[j] == sv``). Fills
-    ``cand`` (targets), ``cmove`` (moves) and ``w`` (weights); returns (count, sum).
+    it is legal and its target is not on the ant's tabu list (``stamp[j] == sv``). Fills ``cand`` (targets), ``cmove`` (moves) and ``w`` (weights) of
+    the open moves; returns (count, sum).
 
     eta by ``hmode``: ``1 / d_ij`` (Eq. 1); ``1 / (a d_je + b s)`` (Eq. 6, s of Eq. 5 from
-    ``stab[prev, m]``); ``1 / (eps + a (d_ij + d_je - d_ie) + b s)`` (detour form). The
+    ``stab[prev, m]``, whose row M is all 0); ``1 / (eps + a (d_ij + d_je - d_ie) + b s)`` (detour form). The
     force factor (Eqs. 15-17, ``gmode``) multiplies eta: ``(1 - delta) + delta * g`` with
     ``g = c**(F cos phi)`` from ``gtab[cur, m]`` or from ``field[cur] . unit[m]``.
     """
@@ -75,7 +75,8 @@ def step_weights(cur, prev, goal_dist, stamp, sv, mask, strides, mlen, tau_x, st
     bits = mask[cur]
     a, b, eps, beta = fp[FP_A], fp[FP_B], fp[FP_EPS], fp[FP_BETA]
     delta, scale, floor, lnc = fp[FP_DELTA], fp[FP_SCALE], fp[FP_FLOOR], fp[FP_LNC]
-    d_cur = goal_dist[cur] if hmode != H_INV_D else 0.0
+    d_cur = goal_dist[cur]
+    row = prev if prev >= 0 else n_moves  # the last row of ``stab`` is 0: no turn yet
     n = 0
     total = 0.0
     for m in range(n_moves):
@@ -87,7 +88,7 @@ def step_weights(cur, prev, goal_dist, stamp, sv, mask, strides, mlen, tau_x, st
         t = tau_x[j] * scale
         if t < floor:
             t = floor
-        s = stab[prev, m] if prev >= 0 else 0.0
+        s = stab[row, m]
         if hmode == H_INV_D:
             x = mlen[m]
         elif hmode == H_PAPER:
