@@ -16,6 +16,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import jsbsim
+
 from planner.shaping import turn_radius
 from planner.world import Origin
 from sim import fdm as jsb
@@ -148,7 +150,10 @@ class FixedWing(Vehicle):
         fdm["fcs/throttle-cmd-norm"] = 0.7
         self._ele(0.0)
         fdm.run()
-        fdm["simulation/do_simple_trim"] = 1
+        try:
+            fdm["simulation/do_simple_trim"] = 1
+        except jsbsim.TrimFailureError:
+            pass  # untrimmed: the loops below find the trim themselves, a little later
         self._thr_trim = fdm["fcs/throttle-cmd-norm"]
         self._ele_trim = fdm["fcs/elevator-cmd-norm"] + fdm["fcs/pitch-trim-cmd-norm"]
         fdm["fcs/pitch-trim-cmd-norm"] = 0.0
@@ -158,14 +163,9 @@ class FixedWing(Vehicle):
         fdm["fcs/roll-trim-cmd-norm"] = 0.0
         self._i_roll = 0.0
         self._bank_cmd = 0.0
-        self._setpoint = Setpoint(LOITER, (position[0], position[1], position[2]))
-        self._cruise_hold = (position[0], position[1], position[2], math.radians(heading_deg))
         self._k = 0
         self._i_pitch = 0.0
         self._i_thr = 0.0
-        self._z_sp = position[2]
-        self._v_sp = self.limits.cruise
-        self._theta_sp = self._theta_trim
         self._flare = False
         self._on_runway = False
         self._landing: LandingPlan | None = None
@@ -173,6 +173,7 @@ class FixedWing(Vehicle):
         self._land_z0 = position[2]
         self._t0 = self._simt()
         self.read()
+        # until told otherwise: straight on at this altitude
         self._setpoint = Setpoint(GOTO, self._ahead(position, heading_deg), position)
         return self.state
 
