@@ -19,6 +19,9 @@ def turns(points: np.ndarray) -> int:
     if len(p) < 3:
         return 0
     d = np.diff(p, axis=0)
+    d = d[np.linalg.norm(d, axis=1) > 0]  # a repeated point is no move, hence no turn
+    if len(d) < 2:
+        return 0
     d = d / np.linalg.norm(d, axis=1, keepdims=True)
     return int(np.sum(np.linalg.norm(d[1:] - d[:-1], axis=1) > 1e-9))
 
