@@ -10,15 +10,17 @@ on when the vehicle has reached it:
   early enough to turn onto the next leg on its turn radius (R tan(turn / 2)), and a waypoint
   it overflies counts when it passes it at the right altitude.
 * NAV_LOITER_UNLIM: go there and hold for good.
-* DO_CHANGE_SPEED: the new speed (param2, m/s; capped at v_max) for the following legs.
+* DO_CHANGE_SPEED: the new speed (param2, m/s; capped at v_max) for the following legs (a
+  fixed-wing takes it as its airspeed, within what the airframe flies).
 * NAV_LAND: multirotor: go above the point, descend, touch down; fixed-wing: glide slope from
-  the previous waypoint to the touchdown point. Reached when landed.
+  the previous waypoint to the touchdown point (after a loiter-down when that leg is too short
+  to glide). Reached when landed.
 * NAV_RETURN_TO_LAUNCH: back to home at the present altitude, then land (multirotor) or
   loiter over home (fixed-wing).
 * After the last item: hold (multirotor) or loiter (fixed-wing) at the last position.
 
-Altitudes: relative-altitude and terrain frames are metres above home (the ground is flat at
-home's altitude), global frames are AMSL.
+Altitudes: relative-altitude frames are metres above home, global frames AMSL; terrain frames
+are taken as relative (the simulated ground is home's altitude plus the scenario's hills).
 """
 
 from __future__ import annotations
