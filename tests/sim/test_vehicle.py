@@ -59,3 +59,23 @@ def test_nodes_are_cached_properties():
     assert get_thr() == 0.25 and f["fcs/throttle-cmd-norm"] == 0.25
     with pytest.raises(KeyError):
         n.get("no/such/property")
+
+
+@pytest.mark.parametrize("cls", ["multirotor", "fixed-wing"])
+def test_health_names_the_failure(cls):
+    from sim.fixed_wing import FixedWing
+    from sim.multirotor import Multirotor
+
+    v = Multirotor() if cls == "multirotor" else FixedWing()
+    v.reset((0.0, 0.0, 0.0 if cls == "multirotor" else 300.0))
+    s = v.read()
+    assert v.health() is None
+    s.roll = math.radians(85.0)
+    assert v.health().startswith("lost attitude control (roll 85 deg")
+    s.roll = 0.0
+    s.vu = float("nan")
+    assert v.health() == "non-finite state (the dynamics diverged)"
+    if cls == "fixed-wing":
+        s.vu = 0.0
+        s.airspeed = 15.0
+        assert v.health() == "stalled (airspeed 15.0 m/s)"
