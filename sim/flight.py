@@ -151,13 +151,18 @@ def start_pose(mission: fm.Mission, geo: GeoFrame, kind: str) -> tuple[Vec3, flo
 class Flight:
     """One vehicle flying one mission against one scenario, a control cycle per :meth:`tick`.
 
+    The vehicle is reset at the mission's start unless ``reset`` is False (a mission started
+    from where an existing ``vehicle`` already is, e.g. hovering after a commanded takeoff);
+    ``home`` (ENU) is where RTL returns to, by default where the flight starts.
+
     ``rate_hz`` is the guidance and monitor rate (the vehicle's own loops run faster); by
     default 20 Hz for the multirotor and 10 Hz for the fixed-wing (4 m per sample at 40 m/s).
     """
 
     def __init__(self, mission: fm.Mission, scenario: Scenario, kind: str | None = None,
                  wind: Wind | None = None, *, rate_hz: float | None = None,
-                 vehicle: Vehicle | None = None) -> None:
+                 vehicle: Vehicle | None = None, reset: bool = True,
+                 home: Vec3 | None = None) -> None:
         kind = kind or scenario.mission.vehicle
         self.kind = kind
         self.scenario = scenario
@@ -165,12 +170,13 @@ class Flight:
         self.geo = GeoFrame(world.origin)
         self.vehicle = vehicle or make_vehicle(kind, scenario)
         v = self.vehicle
-        start, hdg = start_pose(mission, self.geo, kind)
-        v.reset(start, hdg)
+        if reset:  # at the mission's takeoff point (a fixed-wing: in the air, facing it)
+            start, hdg = start_pose(mission, self.geo, kind)
+            v.reset(start, hdg)
         if wind is not None and (wind.speed > 0 or wind.turbulence != "none"):
             v.set_wind(wind.east, wind.north, wind.turbulence, wind.seed)
         s = v.read()
-        self.home = (s.x, s.y, s.z)
+        self.home = home if home is not None else (s.x, s.y, s.z)  # where RTL returns to
         radius = getattr(v, "turn_radius", 0.0)
         self.guidance = MissionGuidance(mission.items, self.geo, kind, v.limits,
                                         home=self.home, home_alt=mission.home[2],
@@ -181,7 +187,7 @@ class Flight:
         def ground(x: float, y: float) -> float:
             return (terrain(x, y) if terrain is not None else 0.0) + cg
 
-        track = planned_track(self.guidance.steps, self.home, self.home, kind, ground)
+        track = planned_track(self.guidance.steps, self.home, (s.x, s.y, s.z), kind, ground)
         self.planned = np.array(track, dtype=float).reshape(-1, 3)
         self.monitor = Monitor(world, scenario.constraints, self.planned,
                                fences_from_items(mission.fence, self.geo),

@@ -192,3 +192,23 @@ def test_a_zero_length_leg_holds_position():
     v.step(120 * 15)
     s = v.read()
     assert abs(s.x - 3.0) < 0.1 and abs(s.y - 4.0) < 0.1 and abs(s.z - 10.0) < 0.1
+
+
+def test_a_mission_started_in_the_air_flies_on_from_there():
+    from sim.flight import Flight, make_vehicle
+    from sim.vehicle import TAKEOFF, Setpoint
+
+    scn = scenario()
+    v = make_vehicle("multirotor", scn)
+    v.reset((50.0, 50.0, 0.0))
+    v.command(Setpoint(TAKEOFF, (50.0, 50.0, 15.0)))  # a commanded takeoff, then the mission
+    v.step(120 * 15)
+    m = mission(scn, [(50.0, 50.0, 15.0), (120.0, 50.0, 15.0)], end="rtl")
+    f = Flight(m, scn, vehicle=v, reset=False, home=(50.0, 50.0, 0.0))
+    assert f.state.z == pytest.approx(15.0, abs=0.3)
+    while not f.done:
+        f.tick()
+    r = f.report()
+    assert r.completed and r.items_reached == 4
+    assert abs(r.final[0] - 50.0) < 0.5 and abs(r.final[1] - 50.0) < 0.5  # back home, landed
+    assert r.samples[0, 3] == pytest.approx(15.0, abs=0.3)  # no reset to the ground
