@@ -43,7 +43,7 @@ list of the nodes they entered. Decisions where the paper is open or inconsisten
   (``heuristic="paper"``) it is nearly flat far from the goal: 1/(a d_je + b s) barely changes
   between neighbours when d_je is hundreds of spacings (note 12). The default
   ``heuristic="detour"`` measures each step by its detour d_ij + d_je - d_ie (0 for a step
-  straight toward the goal): eta = 1 / (eps + a detour + b s), eps = 0.1.
+  straight toward the goal): eta = 1 / (eps + a detour + b s), eps = 0.2.
 * Eq. (7): R = r sqrt(2 pi) sigma makes the Gaussian's peak r at N_c = N_max / 2; r is the
   Table's ``rho`` (0.5), and rho' is clipped to [rho_min, rho_max] = [0.05, 0.9] (note 7).
   N_c counts iterations from 0.
@@ -57,14 +57,21 @@ list of the nodes they entered. Decisions where the paper is open or inconsisten
   at i'. ``apf-aco`` uses the same factor with delta = 1 on the classic field.
 * Dead ends: the ant steps back to the previous node (backtracking, note 13); the dead node
   stays tabu. An ant ends at the goal, when it backtracks to the start with nothing left, or
-  at the step cap (moves plus backtracks). The cap is ``step_cap`` when given; otherwise twice
-  the traversable nodes until an ant first succeeds (a backtracking walk always ends by then)
-  and then max(4 x the best path's nodes, 4 x the obstacle-free length). Ants that do not
-  reach the goal deposit nothing. Counted in ``Search.stats``.
+  at the step cap (moves plus backtracks). The cap is ``step_cap`` when given; otherwise
+  max(1000, 10 x the obstacle-free length), doubled after every iteration in which no ant
+  arrived and some hit it (never above twice the traversable nodes, by which a backtracking
+  walk always ends), and once a path is known max(4 x its nodes, 4 x the obstacle-free
+  length). Ants that do not reach the goal deposit nothing. Counted in ``Search.stats``.
+* ``aco-improved`` / ``aco-apf`` drop an ant as soon as its length so far plus its straight
+  distance to the goal exceeds ``prune`` (1.1) x the best-so-far length: it could no longer
+  come near the best, and only the best paths deposit. Counted as ``pruned``.
 * Local shortcut pass (``shortcut``, on by default for ``aco-improved`` and ``aco-apf``, off
-  for the baselines): each iteration's best path has sub-paths of up to ``shortcut_window``
-  moves replaced by shorter straight chains of legal moves before it deposits and competes
-  for the best-so-far (note 14).
+  for the baselines; note 14): each iteration's best path is first reduced to the shortest
+  chain of legal moves through its own nodes (a tabu walk fills open space with snakes and
+  loops, :func:`planner.ants.erase_detours`), then sub-paths of up to ``shortcut_window``
+  moves are replaced by shorter straight chains of legal moves
+  (:func:`planner.ants.shortcut`), before it deposits and competes for the best-so-far.
+  ``colony_length_m`` in the stats is the best path before the pass.
 """
 
 from __future__ import annotations
@@ -242,7 +249,7 @@ class ImprovedACO(AntSystem):
     p_best: float = 0.05
     heuristic: str = "detour"
     eps: float = 0.2
-    prune: float = 1.2
+    prune: float = 1.1
     shortcut: bool = True
 
     def __post_init__(self) -> None:
@@ -387,6 +394,9 @@ def _colony(lattice: Lattice, start: tuple[int, ...], goal: tuple[int, ...],
 
     from planner import ants
 
+    if tuple(start) == tuple(goal):  # nothing to search (and d(s, e) = 0 scales everything)
+        return Search(path=np.array([start]), history=[0.0] * p.iterations,
+                      converged_iteration=1)
     world = lattice.world
     res = world.resolution
     nd = lattice.ndim

@@ -63,13 +63,15 @@ def step_weights(cur, prev, goal_dist, stamp, sv, mask, strides, mlen, tau_x, st
     """Eqs. (1)/(18) numerators [tau_j]^alpha [eta]^beta of the moves open to an ant at ``cur``.
 
     ``prev`` is the move that led to ``cur`` (-1 at the start: no turn). A move is open when
-    it is legal and its target is not on the ant's tabu list (``stamp[j] == sv``). Fills ``cand`` (targets), ``cmove`` (moves) and ``w`` (weights) of
-    the open moves; returns (count, sum).
+    it is legal and its target is not on the ant's tabu list (``stamp[j] == sv``). Fills
+    ``cand`` (targets), ``cmove`` (moves) and ``w`` (weights) of the open moves; returns
+    (count, sum).
 
     eta by ``hmode``: ``1 / d_ij`` (Eq. 1); ``1 / (a d_je + b s)`` (Eq. 6, s of Eq. 5 from
-    ``stab[prev, m]``, whose row M is all 0); ``1 / (eps + a (d_ij + d_je - d_ie) + b s)`` (detour form). The
-    force factor (Eqs. 15-17, ``gmode``) multiplies eta: ``(1 - delta) + delta * g`` with
-    ``g = c**(F cos phi)`` from ``gtab[cur, m]`` or from ``field[cur] . unit[m]``.
+    ``stab[prev, m]``, whose row M is all 0); ``1 / (eps + a (d_ij + d_je - d_ie) + b s)``
+    (the detour form). The force factor (Eqs. 15-17, ``gmode``) multiplies eta:
+    ``(1 - delta) + delta * g`` with ``g = c**(F cos phi)`` from ``gtab[cur, m]`` or from
+    ``field[cur] . unit[m]``.
     """
     n_moves = strides.shape[0]
     bits = mask[cur]
