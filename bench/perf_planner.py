@@ -13,8 +13,9 @@ includes numba's compiler and the interpreter itself). numba's compile time is m
 separately: once with an empty cache directory (a cold compile of every kernel) and once
 with the warm cache every later run uses; the runs themselves always start warm.
 
-Variants: ``aco-apf`` (the defaults: detour heuristic, shortcut pass, one thread),
-``no-shortcut``, ``paper-eta`` (Eq. 6 literally), ``2-threads``. Targets on a 2-core machine:
+Variants: ``aco-apf`` (the defaults: detour heuristic, detour erasure and shortcut pass of
+each iteration's best path, one thread), ``no-shortcut`` (erasure only), ``raw`` (neither:
+the colony alone), ``paper-eta`` (Eq. 6 literally), ``2-threads``. Targets on a 2-core machine:
 maze_500 <= 2 s and <= 200 MB, maze_100 <= 0.3 s, mean length / optimum <= 1.03.
 """
 
@@ -35,6 +36,7 @@ MAPS = ("maze_30", "maze_100", "maze_500", "paper_3d")
 VARIANTS = {
     "aco-apf": {},
     "no-shortcut": {"shortcut": False},
+    "raw": {"shortcut": False, "erase": False},
     "paper-eta": {"heuristic": "paper"},
     "2-threads": {"threads": 2},
 }

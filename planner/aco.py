@@ -54,7 +54,10 @@ list of the nodes they entered. Decisions where the paper is open or inconsisten
 * c^(F_t cos phi) overflows for large forces (note 2): F_t is divided by the attraction at the
   start, k_att d(s, e), and capped at magnitude 1 (:func:`planner.apf.normalised`), so
   c^(F cos phi) lies in [1/c, c]; c = 2. phi is the angle between the move i' -> j' and F_t
-  at i'. ``apf-aco`` uses the same factor with delta = 1 on the classic field.
+  at i'. The ants read c^x from a 256-point table (:func:`force_lut`): x is rounded to
+  the nearest point (by at most 1/255, so c^x is off by < 0.3 % for c = 2), stored as one
+  byte per (node, move) (:func:`force_codes`), so no exponential is taken per step.
+  ``apf-aco`` uses the same factor with delta = 1 on the classic field.
 * Dead ends: the ant steps back to the previous node (backtracking, note 13); the dead node
   stays tabu. An ant ends at the goal, when it backtracks to the start with nothing left, or
   at the step cap (moves plus backtracks). The cap is ``step_cap`` when given; otherwise
@@ -65,13 +68,14 @@ list of the nodes they entered. Decisions where the paper is open or inconsisten
 * ``aco-improved`` / ``aco-apf`` drop an ant as soon as its length so far plus its straight
   distance to the goal exceeds ``prune`` (1.1) x the best-so-far length: it could no longer
   come near the best, and only the best paths deposit. Counted as ``pruned``.
-* Local shortcut pass (``shortcut``, on by default for ``aco-improved`` and ``aco-apf``, off
-  for the baselines; note 14): each iteration's best path is first reduced to the shortest
-  chain of legal moves through its own nodes (a tabu walk fills open space with snakes and
-  loops, :func:`planner.ants.erase_detours`), then sub-paths of up to ``shortcut_window``
-  moves are replaced by shorter straight chains of legal moves
-  (:func:`planner.ants.shortcut`), before it deposits and competes for the best-so-far.
-  ``colony_length_m`` in the stats is the best path before the pass.
+* Each iteration's best path (by raw length) is improved before it deposits and competes
+  for the best-so-far, in two switchable steps, on by default for ``aco-improved`` and
+  ``aco-apf`` and off for the baselines. ``erase``: loop elimination, generalised: the
+  shortest chain of legal moves through the path's own nodes (a tabu walk fills open space
+  with snakes and loops; :func:`planner.ants.erase_detours`). ``shortcut`` (note 14):
+  sub-paths of up to ``shortcut_window`` moves become shorter straight chains of legal
+  moves (:func:`planner.ants.shortcut`). ``colony_length_m`` in the stats is the best raw
+  path.
 """
 
 from __future__ import annotations
@@ -88,7 +92,7 @@ from planner.lattice import Lattice
 from planner.result import Search
 
 HEURISTICS = ("detour", "paper")
-FORCE_TABLE_MAX = 8_000_000  # per-move force factors stored when N x M is at most this
+LUT_SIZE = 256  # points of c^x on [-1, 1] for the force factor: one byte per move
 
 
 # -- the equations ----------------------------------------------------------------------------
@@ -153,6 +157,26 @@ def force_factor(f_cos: np.ndarray, c: float, delta: float) -> np.ndarray:
     return (1.0 - delta) + delta * np.power(c, np.asarray(f_cos, dtype=float))
 
 
+def force_lut(c: float, size: int = LUT_SIZE) -> np.ndarray:
+    """c^x at x = -1 .. 1 in ``size`` even steps: the kernel rounds F cos phi to the nearest."""
+    return np.power(float(c), np.linspace(-1.0, 1.0, size))
+
+
+def force_codes(field: np.ndarray, unit: np.ndarray, size: int = LUT_SIZE) -> np.ndarray:
+    """Per (node, move): the index into :func:`force_lut` nearest to x = F cos phi =
+    field[node] . unit[move], flat uint8 (N * M); the same rounding as the kernel's."""
+    n, nd = field.shape
+    half = 0.5 * (size - 1)
+    out = np.empty((n, len(unit)), dtype=np.uint8)
+    f = field.astype(np.float64)
+    for m, u in enumerate(np.asarray(unit, dtype=np.float64)):
+        x = f[:, 0] * u[0]
+        for ax in range(1, nd):
+            x += f[:, ax] * u[ax]  # summed axis by axis, as the kernel does
+        out[:, m] = np.clip(np.floor((x + 1.0) * half + 0.5), 0, size - 1)
+    return out.ravel()
+
+
 def probabilities(tau: np.ndarray, eta: np.ndarray, alpha: float, beta: float) -> np.ndarray:
     """Eqs. (1)/(18): P_j = tau_j^alpha eta_j^beta / sum over the allowed j."""
     w = np.asarray(tau, dtype=float) ** alpha * np.asarray(eta, dtype=float) ** beta
@@ -172,7 +196,8 @@ class AntSystem:
 
     ``tau0`` initial pheromone; ``Q`` deposit constant in metres (None: the straight-line
     start-goal distance); ``step_cap`` moves per ant (0: automatic, see the module);
-    ``shortcut`` / ``shortcut_window`` the local shortcut pass; ``threads`` ants walk on this
+    ``erase`` detour erasure and ``shortcut`` / ``shortcut_window`` the local shortcut pass
+    of each iteration's best path (see the module); ``threads`` ants walk on this
     many cores (0 = all; the answer is the same). One by default: the walk is one parallel
     region per iteration, and on a machine shared with other busy processes each region waits
     for a descheduled worker, which measured several times slower than one thread.
@@ -186,6 +211,7 @@ class AntSystem:
     tau0: float = 1.0
     Q: float | None = None
     step_cap: int = 0
+    erase: bool = False
     shortcut: bool = False
     shortcut_window: int = 16
     threads: int = 1
@@ -250,6 +276,7 @@ class ImprovedACO(AntSystem):
     heuristic: str = "detour"
     eps: float = 0.2
     prune: float = 1.1
+    erase: bool = True
     shortcut: bool = True
 
     def __post_init__(self) -> None:
@@ -423,21 +450,15 @@ def _colony(lattice: Lattice, start: tuple[int, ...], goal: tuple[int, ...],
     goal_dist = np.ascontiguousarray(apf_mod.goal_distance(shape, goal).ravel())
     prune = p.prune if improved else math.inf
     stab = turn_table(offsets)
-    gmode, gtab, field = ants.G_NONE, np.zeros(1, dtype=np.float32), np.zeros((1, nd))
-    lnc = 0.0
+    gmode, lut, codes = ants.G_NONE, np.ones(2), np.zeros(1, dtype=np.uint8)
     if isinstance(p, ACOAPF | APFACO):
         F = apf_mod.force_field(world.occupied, goal, p.field(), improved=isinstance(p, ACOAPF))
         F = F.reshape(-1, nd)
-        field = np.ascontiguousarray(apf_mod.normalised(F, p.k_att * d_se))
+        field = np.ascontiguousarray(apf_mod.normalised(F, p.k_att * d_se), dtype=np.float32)
         del F
-        lnc = math.log(p.c)
-        if n_nodes * n_moves <= FORCE_TABLE_MAX:
-            gmode = ants.G_TABLE
-            gtab = field.astype(np.float32) @ (lnc * unit.T).astype(np.float32)
-            gtab = np.exp(gtab, out=gtab).ravel()  # float32 throughout: N x M is the big one
-            field = np.zeros((1, nd))
-        else:
-            gmode = ants.G_FIELD
+        gmode, lut = ants.G_CODES, force_lut(p.c)
+        codes = force_codes(field, unit, len(lut))
+        del field
 
     # pheromone
     if isinstance(p, MaxMinAntSystem):
@@ -480,10 +501,10 @@ def _colony(lattice: Lattice, start: tuple[int, ...], goal: tuple[int, ...],
     fp = np.zeros(ants.N_FP)
     fp[ants.FP_A], fp[ants.FP_B] = (p.a, p.b) if improved else (0.0, 0.0)
     fp[ants.FP_EPS] = p.eps if improved else 0.0
-    fp[ants.FP_BETA], fp[ants.FP_LNC] = p.beta, lnc
+    fp[ants.FP_BETA] = p.beta
     cstrides = np.array([int(np.prod(shape[i + 1:])) for i in range(nd)], dtype=np.int64)
     seed64 = int(seed) & 0xFFFFFFFFFFFFFFFF
-    local_id = np.full(n_nodes if p.shortcut else 1, -1, dtype=np.int32)
+    local_id = np.full(n_nodes if p.erase else 1, -1, dtype=np.int32)
 
     best_len, best_path, best_raw = math.inf, None, math.inf
     history: list[float] = []
@@ -504,7 +525,7 @@ def _colony(lattice: Lattice, start: tuple[int, ...], goal: tuple[int, ...],
             fp[ants.FP_BOUND] = prune * best_len
             t0 = time.perf_counter()
             args = (it, seed64, s_flat, g_flat, cap, stamps, mask, strides, mlen, tau.x,
-                    goal_dist, stab, gtab, field, unit, hmode, gmode, fp, paths, moves, plen,
+                    goal_dist, stab, lut, codes, hmode, gmode, fp, paths, moves, plen,
                     lengths, counters)
             if threads == 1:
                 ants.walk_colony_serial(*args)
@@ -525,13 +546,13 @@ def _colony(lattice: Lattice, start: tuple[int, ...], goal: tuple[int, ...],
             it_path = paths[k, :plen[k]].copy() if math.isfinite(it_len) else None
             if it_path is not None:
                 best_raw = min(best_raw, it_len)
-                if p.shortcut:
+                if p.erase or p.shortcut:
                     if memo is not None and np.array_equal(memo[0], it_path):
                         it_path, it_len = memo[1], memo[2]
                     else:
                         raw = it_path
-                        it_path, it_len = _shortcut(lattice, raw, mask, strides, mlen,
-                                                    cstrides, local_id, p.shortcut_window)
+                        it_path, it_len = _improve(lattice, raw, mask, strides, mlen, cstrides,
+                                                   local_id, p)
                         memo = (raw, it_path, it_len)
             new_best = it_path is not None and it_len < best_len - 1e-9
             if new_best:
@@ -579,7 +600,7 @@ def _colony(lattice: Lattice, start: tuple[int, ...], goal: tuple[int, ...],
 
     stats = {**totals, "step_cap": int(cap), "threads": threads,
              "walk_s": round(walk_s, 6), "colony_length_m": best_raw * res,
-             "shortcut": bool(p.shortcut)}
+             "erase": bool(p.erase), "shortcut": bool(p.shortcut)}
     if improved:
         stats["heuristic"] = p.heuristic
     if best_path is None:
@@ -592,14 +613,18 @@ def _colony(lattice: Lattice, start: tuple[int, ...], goal: tuple[int, ...],
                   stats=stats)
 
 
-def _shortcut(lattice: Lattice, flat_path: np.ndarray, mask: np.ndarray, strides: np.ndarray,
-              mlen: np.ndarray, cstrides: np.ndarray, local_id: np.ndarray,
-              window: int) -> tuple[np.ndarray, float]:
+def _improve(lattice: Lattice, flat_path: np.ndarray, mask: np.ndarray, strides: np.ndarray,
+             mlen: np.ndarray, cstrides: np.ndarray, local_id: np.ndarray,
+             p: AntSystem) -> tuple[np.ndarray, float]:
+    """An iteration-best path after detour erasure and/or the shortcut pass, and its length
+    in spacings."""
     from planner import ants
 
-    flat_path = ants.erase_detours(flat_path, mask, strides, mlen, local_id)
-    coords = np.ascontiguousarray(lattice.unflat(flat_path).astype(np.int64))
-    out = ants.shortcut(coords, mask, cstrides, window, 50)
+    if p.erase:
+        flat_path = ants.erase_detours(flat_path, mask, strides, mlen, local_id)
+    out = np.ascontiguousarray(lattice.unflat(flat_path).astype(np.int64))
+    if p.shortcut:
+        out = ants.shortcut(out, mask, cstrides, p.shortcut_window, 50)
     steps = np.diff(out, axis=0)
     return (out @ cstrides).astype(np.int32), float(np.linalg.norm(steps, axis=1).sum())
 

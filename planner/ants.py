@@ -22,10 +22,10 @@ import numpy as np
 from numba import get_thread_id, njit, prange
 
 # float parameters of a step, packed so that the kernels keep a short signature
-FP_A, FP_B, FP_EPS, FP_BETA, FP_DELTA, FP_SCALE, FP_FLOOR, FP_LNC, FP_BOUND = range(9)
-N_FP = 9
+FP_A, FP_B, FP_EPS, FP_BETA, FP_DELTA, FP_SCALE, FP_FLOOR, FP_BOUND = range(8)
+N_FP = 8
 H_INV_D, H_PAPER, H_DETOUR = 0, 1, 2  # heuristic: 1/d_ij (Eq. 1), Eq. 6, detour form
-G_NONE, G_TABLE, G_FIELD = 0, 1, 2  # force factor: none, per-move table, from the field
+G_NONE, G_CODES = 0, 1  # force factor: none, or from per-move codes into a table of c^x
 # outcome of one ant (column 2 of ``counters``)
 REACHED, CAPPED, EXHAUSTED, PRUNED = 1, 2, 3, 4
 # outcome of a field descent
@@ -58,8 +58,8 @@ def _uniform(state):
 
 
 @njit(cache=True)
-def step_weights(cur, prev, goal_dist, stamp, sv, mask, strides, mlen, tau_x, stab, gtab,
-                 field, unit, hmode, gmode, fp, cand, cmove, w):
+def step_weights(cur, prev, goal_dist, stamp, sv, mask, strides, mlen, tau_x, stab, lut,
+                 codes, hmode, gmode, fp, cand, cmove, w):
     """Eqs. (1)/(18) numerators [tau_j]^alpha [eta]^beta of the moves open to an ant at ``cur``.
 
     ``prev`` is the move that led to ``cur`` (-1 at the start: no turn). A move is open when
@@ -70,13 +70,15 @@ def step_weights(cur, prev, goal_dist, stamp, sv, mask, strides, mlen, tau_x, st
     eta by ``hmode``: ``1 / d_ij`` (Eq. 1); ``1 / (a d_je + b s)`` (Eq. 6, s of Eq. 5 from
     ``stab[prev, m]``, whose row M is all 0); ``1 / (eps + a (d_ij + d_je - d_ie) + b s)``
     (the detour form). The force factor (Eqs. 15-17, ``gmode``) multiplies eta:
-    ``(1 - delta) + delta * g`` with ``g = c**(F cos phi)`` from ``gtab[cur, m]`` or from
-    ``field[cur] . unit[m]``.
+    ``(1 - delta) + delta * g``, ``g = lut[codes[cur * M + m]]`` = c**x for x = F cos phi
+    rounded to the nearest table point (``planner.aco.force_codes``). (Computing x here from
+    the field instead measured a third slower even when unused: it costs the loop its
+    optimisation.)
     """
     n_moves = strides.shape[0]
     bits = mask[cur]
     a, b, eps, beta = fp[FP_A], fp[FP_B], fp[FP_EPS], fp[FP_BETA]
-    delta, scale, floor, lnc = fp[FP_DELTA], fp[FP_SCALE], fp[FP_FLOOR], fp[FP_LNC]
+    delta, scale, floor = fp[FP_DELTA], fp[FP_SCALE], fp[FP_FLOOR]
     d_cur = goal_dist[cur]
     row = prev if prev >= 0 else n_moves  # the last row of ``stab`` is 0: no turn yet
     n = 0
@@ -100,13 +102,8 @@ def step_weights(cur, prev, goal_dist, stamp, sv, mask, strides, mlen, tau_x, st
         if x < 1e-12:
             x = 1e-12  # the goal itself under Eq. 6 with no turn (d_je = s = 0)
         h = 1.0 / x
-        if gmode == G_TABLE:
-            h *= (1.0 - delta) + delta * gtab[cur * n_moves + m]
-        elif gmode == G_FIELD:
-            fc = 0.0
-            for ax in range(unit.shape[1]):
-                fc += field[cur, ax] * unit[m, ax]
-            h *= (1.0 - delta) + delta * np.exp(lnc * fc)
+        if gmode == G_CODES:
+            h *= (1.0 - delta) + delta * lut[codes[cur * n_moves + m]]
         if beta == 2.0:
             h = h * h
         elif beta != 1.0:
@@ -122,7 +119,7 @@ def step_weights(cur, prev, goal_dist, stamp, sv, mask, strides, mlen, tau_x, st
 
 @njit(cache=True)
 def _walk_one(k, it, seed, start, goal, cap, stamp, mask, strides, mlen, tau_x, goal_dist,
-              stab, gtab, field, unit, hmode, gmode, fp, paths, moves, plen, lengths,
+              stab, lut, codes, hmode, gmode, fp, paths, moves, plen, lengths,
               counters):
     """One ant from ``start``: roulette steps, backtracking out of dead ends, at most ``cap``
     steps (moves and backtracks) and a path that fits its row of ``paths``. The ant is
@@ -152,7 +149,7 @@ def _walk_one(k, it, seed, start, goal, cap, stamp, mask, strides, mlen, tau_x, 
         if steps >= cap or depth + 1 >= paths.shape[1]:
             break
         n, total = step_weights(cur, moves[k, depth], goal_dist, stamp, sv, mask, strides,
-                                mlen, tau_x, stab, gtab, field, unit, hmode, gmode, fp,
+                                mlen, tau_x, stab, lut, codes, hmode, gmode, fp,
                                 cand, cmove, w)
         steps += 1
         if n == 0:
@@ -201,7 +198,7 @@ def _walk_one(k, it, seed, start, goal, cap, stamp, mask, strides, mlen, tau_x, 
 
 @njit(cache=True, parallel=True)
 def walk_colony(it, seed, start, goal, cap, stamps, mask, strides, mlen, tau_x, goal_dist,
-                stab, gtab, field, unit, hmode, gmode, fp, paths, moves, plen, lengths,
+                stab, lut, codes, hmode, gmode, fp, paths, moves, plen, lengths,
                 counters):
     """Every ant of one iteration; ant k writes row k of ``paths``/``moves`` (node, move that
     entered it), ``plen``, ``lengths`` and ``counters``. ``stamps`` holds one tabu array per
@@ -210,18 +207,18 @@ def walk_colony(it, seed, start, goal, cap, stamps, mask, strides, mlen, tau_x, 
     the iteration."""
     for k in prange(paths.shape[0]):
         _walk_one(k, it, seed, start, goal, cap, stamps[get_thread_id()], mask, strides,
-                  mlen, tau_x, goal_dist, stab, gtab, field, unit, hmode, gmode, fp, paths,
+                  mlen, tau_x, goal_dist, stab, lut, codes, hmode, gmode, fp, paths,
                   moves, plen, lengths, counters)
 
 
 @njit(cache=True)
 def walk_colony_serial(it, seed, start, goal, cap, stamps, mask, strides, mlen, tau_x,
-                       goal_dist, stab, gtab, field, unit, hmode, gmode, fp, paths, moves, plen,
-                       lengths, counters):
+                       goal_dist, stab, lut, codes, hmode, gmode, fp, paths, moves,
+                       plen, lengths, counters):
     """:func:`walk_colony` on one thread (same results: each ant has its own stream)."""
     for k in range(paths.shape[0]):
         _walk_one(k, it, seed, start, goal, cap, stamps[0], mask, strides, mlen, tau_x,
-                  goal_dist, stab, gtab, field, unit, hmode, gmode, fp, paths, moves, plen,
+                  goal_dist, stab, lut, codes, hmode, gmode, fp, paths, moves, plen,
                   lengths, counters)
 
 

@@ -113,18 +113,20 @@ def test_step_weights_are_eq18_numerators():
     goal = (4, 2)
     cur = lat.flat((2, 2))
     offsets = lat.offsets
-    gd = np.array([math.dist(lat.unflat(i), goal) for i in range(25)])
+    gd = np.array([math.dist(lat.unflat(i), goal) for i in range(25)], dtype=np.float32)
     tau = np.linspace(0.5, 2.0, 25)
     alpha, beta, delta, c = 1.5, 2.0, 0.6, 2.0
     force = np.array([0.3, -0.4])  # F_t at the current node (normalised units)
     unit = offsets / np.linalg.norm(offsets, axis=1, keepdims=True)
-    gtab = np.zeros((25, 8), dtype=np.float32)
-    gtab[cur] = c ** (unit @ force)
+    field = np.zeros((25, 2), dtype=np.float32)
+    field[cur] = force
+    lut = A.force_lut(c)
     stab = A.turn_table(offsets)
     prev = 7  # arrived by move (1, 1)
     stamp = np.zeros(25, dtype=np.int32)
     tabu = lat.flat((3, 2))
     stamp[tabu] = 9
+    codes = A.force_codes(field, unit)
     for hmode, form in ((ants.H_DETOUR, "detour"), (ants.H_PAPER, "paper")):
         fp = np.zeros(ants.N_FP)
         fp[[ants.FP_A, ants.FP_B, ants.FP_EPS, ants.FP_BETA, ants.FP_DELTA]] = [
@@ -135,20 +137,37 @@ def test_step_weights_are_eq18_numerators():
         w = np.zeros(8)
         n, total = ants.step_weights(cur, prev, gd, stamp, 9, lat.move_mask.ravel(),
                                      lat.strides.astype(np.int64), np.linalg.norm(offsets, axis=1),
-                                     tau ** alpha, stab, gtab.ravel(), np.zeros((1, 2)), unit,
-                                     hmode, ants.G_TABLE, fp, cand, cm, w)
+                                     tau ** alpha, stab, lut, codes, hmode, ants.G_CODES, fp,
+                                     cand, cm, w)
         assert n == 7 and tabu not in cand[:n]
         for q in range(n):
             m, j = cm[q], cand[q]
             s = A.direction_factor(offsets[prev], offsets[m])
+            d_je, d_ie = float(gd[j]), float(gd[cur])
             if form == "detour":
-                eta = A.heuristic_detour(np.linalg.norm(offsets[m]), gd[j], gd[cur], s,
+                eta = A.heuristic_detour(np.linalg.norm(offsets[m]), d_je, d_ie, s,
                                          0.6, 0.4, 0.2)
             else:
-                eta = A.heuristic_paper(gd[j], s, 0.6, 0.4)
-            eta_f = A.force_factor(unit[m] @ force, c, delta)
-            assert w[q] == pytest.approx(tau[j] ** alpha * (eta * eta_f) ** beta, rel=1e-6)
+                eta = A.heuristic_paper(d_je, s, 0.6, 0.4)
+            # the table holds c^x at x = -1 .. 1 in 255 steps; x is rounded to the nearest
+            x = unit[m] @ field[cur].astype(float)
+            xq = np.round((x + 1) * 127.5) / 127.5 - 1
+            assert abs(xq - x) <= 1 / 255 + 1e-12
+            eta_f = A.force_factor(xq, c, delta)
+            assert w[q] == pytest.approx(tau[j] ** alpha * (eta * eta_f) ** beta, rel=1e-9)
+            exact = A.force_factor(x, c, delta)
+            assert w[q] == pytest.approx(tau[j] ** alpha * (eta * exact) ** beta, rel=5e-3)
         assert total == pytest.approx(w[:n].sum())
+
+
+def test_force_table_ends_and_middle():
+    lut = A.force_lut(2.0)
+    assert len(lut) == 256
+    assert lut[0] == pytest.approx(0.5) and lut[-1] == pytest.approx(2.0)
+    assert np.sqrt(lut[127] * lut[128]) == pytest.approx(1.0)  # x = -+1/255 around 0
+    codes = A.force_codes(np.array([[1.0, 0.0], [0.0, 0.0]], dtype=np.float32),
+                          np.array([[1.0, 0.0], [-1.0, 0.0]]))
+    np.testing.assert_array_equal(codes, [255, 0, 128, 128])
 
 
 def test_parameters_are_checked():

@@ -119,7 +119,7 @@ def test_backtracking_out_of_dead_ends_is_counted():
     for x in range(2, 22, 2):
         occ[x, 1:6] = True
     w = World(occupied=occ, resolution=1.0, altitude=20.0)
-    r = plan(w, (1, 0), (11, 11), "aco-improved", shortcut=False, **QUICK)
+    r = plan(w, (1, 0), (11, 11), "aco-improved", erase=False, shortcut=False, **QUICK)
     assert r.found
     s = r.stats
     assert s["backtracks"] > 0
@@ -140,13 +140,18 @@ def test_history_and_convergence_bookkeeping():
     assert r.to_json()["history"][0] == pytest.approx(h[0])
 
 
-def test_paper_heuristic_and_no_shortcut_are_switchable():
-    scn = load_scenario("missions/maze_30.toml")
+def test_paper_heuristic_erasure_and_shortcut_are_switchable():
+    scn = load_scenario("missions/maze_100.toml")
     lat = Lattice(scn.world, scn.constraints)
-    paper = plan_scenario(scn, "aco-apf", heuristic="paper", shortcut=False, iterations=20)
-    legal(paper, lat)
-    assert paper.stats["heuristic"] == "paper" and paper.stats["shortcut"] is False
-    assert paper.length_m == pytest.approx(paper.stats["colony_length_m"])
+    raw = plan_scenario(scn, "aco-apf", heuristic="paper", erase=False, shortcut=False,
+                        iterations=8)
+    legal(raw, lat)
+    s = raw.stats
+    assert (s["heuristic"], s["erase"], s["shortcut"]) == ("paper", False, False)
+    assert raw.length_m == pytest.approx(s["colony_length_m"])
+    erased = plan_scenario(scn, "aco-apf", heuristic="paper", shortcut=False, iterations=8)
+    legal(erased, lat)
+    assert erased.length_m < erased.stats["colony_length_m"]  # tabu walks snake and loop
 
 
 def test_shortcut_pass_never_lengthens_and_stays_legal():
