@@ -210,6 +210,20 @@ class Flight:
         self._cycle(s)
         return s
 
+    def resume(self, seq: int | None = None) -> None:
+        """Fly on from item ``seq`` (default: the current one) from where the vehicle is now,
+        e.g. after something else flew it for a while (MISSION_SET_CURRENT, pause and
+        resume in the MAVLink endpoint)."""
+        g = self.guidance
+        if seq is None:
+            seq = g.current if g.current is not None else g.steps[-1].seq
+        s = self.vehicle.read()
+        g.set_current(seq, s)
+        self._sp = None  # command the vehicle again, whatever flew it meanwhile
+        self._end_t = None
+        self.done = False
+        self.state = s
+
     def _cycle(self, s: State) -> None:
         v, g, mon = self.vehicle, self.guidance, self.monitor
         self.state = s

@@ -1,7 +1,12 @@
 """Fly a mission in JSBSim and report how it went (SPEC §3).
 
---link none (the default) flies the mission straight in the simulator: the F450 quadcopter or
-the c172x, each with PX4-like guidance, in lockstep and far faster than real time. The report
+--link mavsdk (the default) or pymavlink flies it the way a ground station does: the mock
+PX4 endpoint starts in this process, the client uploads the mission, fence and rally points
+(the endpoint checks them against the scenario and refuses an infeasible mission, exit 1),
+downloads them to compare, arms, starts the mission and follows it to landing and disarm;
+--tlog then records every MAVLink message in and out. --link none flies the mission
+straight in the simulator. Either way it is the F450 quadcopter or the c172x, each with
+PX4-like guidance, in lockstep and far faster than real time, and the same flight. The report
 gives the items reached, sim and wall time, speed-up, the smallest clearance to the
 scenario's obstacles, altitude extremes, top ground speed, the track error against the
 planned legs and every violated constraint. Exit status 1 when the flight crashed, did not
@@ -12,7 +17,7 @@ from __future__ import annotations
 
 import argparse
 
-LINKS = ("none",)
+LINKS = ("mavsdk", "pymavlink", "none")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -21,8 +26,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="scenario file (TOML): the world and constraints to fly against")
     p.add_argument("--vehicle", choices=("multirotor", "fixed-wing"),
                    help="vehicle (default: the scenario's)")
-    p.add_argument("--link", choices=LINKS, default="none",
-                   help="none: fly straight in JSBSim (default)")
+    p.add_argument("--link", choices=LINKS, default="mavsdk",
+                   help="mavsdk (default) or pymavlink: through the mock PX4 endpoint with "
+                        "that client; none: straight in JSBSim")
     p.add_argument("--wind", metavar="SPEED[@FROM][:TURB]",
                    help="steady wind in m/s blowing from FROM degrees true, with Dryden "
                         "turbulence none|light|moderate|severe, e.g. 6@270:moderate")
@@ -47,12 +53,23 @@ def run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     mission = read_mission(args.mission)
     vehicle = args.vehicle or scenario.mission.vehicle
-    with Progress("flying", enabled=not args.quiet) as bar:
-        report = fly(mission, scenario, vehicle, wind, link=args.link, progress=bar)
-    if args.tlog:
-        from sim.telemetry import write_tlog
+    if args.link == "none":
+        with Progress("flying", enabled=not args.quiet) as bar:
+            report = fly(mission, scenario, vehicle, wind, link=args.link, progress=bar)
+        if args.tlog:
+            from sim.telemetry import write_tlog
 
-        write_tlog(args.tlog, report, scenario.world, mission)
+            write_tlog(args.tlog, report, scenario.world, mission)
+    else:
+        from sim.endpoint_gcs import fly_through_endpoint
+
+        if args.link == "mavsdk":
+            from flight.link import quiet_mavsdk_logs
+
+            quiet_mavsdk_logs()
+        with Progress("flying", enabled=not args.quiet) as bar:
+            report, _ = fly_through_endpoint(mission, scenario, args.link, vehicle=vehicle,
+                                             wind=wind, tlog=args.tlog, progress=bar)
     if args.plot:
         from sim.plot import flight_figure
 

@@ -1,0 +1,275 @@
+"""A mission flown through the endpoint the way a ground station flies it, with a real
+client (MAVSDK 4 or our pymavlink client): connect, upload the mission, fence and rally
+points, download them and compare, arm, start the mission, follow its progress to the last
+item and, for a mission that lands, to landed and disarmed.
+
+:func:`fly_through_endpoint` is ``uavtp fly --link mavsdk|pymavlink``: it starts an
+:class:`sim.endpoint.Endpoint` in a thread of this process (it shares the loaded scenario
+and JSBSim, and costs no second interpreter; the client sleeps in its own I/O while the
+simulation runs), flies, and returns the endpoint's SPEC §3 report with what the client saw.
+Every wait has a timeout.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from flight import mission as fm
+from flight.errors import LinkError, VerifyError
+from flight.link import download_mission, open_link, upload_mission, verify
+from flight.mission_protocol import mav
+from planner.scenario import Scenario
+from sim.flight import FlightReport, Wind
+
+HANDSHAKE_S = 10.0  # connect, arm, start
+POLL_S = 0.02
+GRACE_S = 1.0  # after stop(): time for the last messages (the disarm) to arrive
+
+
+@dataclass
+class GcsRun:
+    """What the ground station did and saw."""
+
+    client: str
+    url: str
+    upload_s: dict[str, float] = field(default_factory=dict)
+    download_s: dict[str, float] = field(default_factory=dict)
+    reached: int = 0  # items completed as the client saw them
+    total: int = 0
+    finished: bool = False  # the client saw the last item completed
+    landed: bool = False  # ... and then the vehicle landed and disarmed
+    texts: list[str] = field(default_factory=list)  # STATUSTEXTs received
+    wall_s: float = 0.0  # from the start command to the end of the flight
+
+    def to_json(self) -> dict:
+        return {"client": self.client, "url": self.url,
+                "upload_s": {k: round(v, 6) for k, v in self.upload_s.items()},
+                "download_s": {k: round(v, 6) for k, v in self.download_s.items()},
+                "reached": self.reached, "total": self.total, "finished": self.finished,
+                "landed": self.landed, "wall_s": round(self.wall_s, 6)}
+
+
+def ends_on_ground(mission: fm.Mission) -> bool:
+    """The mission's last item lands (NAV_LAND, or RTL for a multirotor)."""
+    if not mission.items:
+        return False
+    last = max(mission.items, key=lambda i: i.seq).command
+    return last == fm.NAV_LAND or (last == fm.NAV_RETURN_TO_LAUNCH
+                                   and mission.vehicle == "multirotor")
+
+
+def _transfer(link, mission: fm.Mission, run: GcsRun) -> None:
+    run.upload_s = upload_mission(link, mission)
+    got, run.download_s = download_mission(link, mission.home)
+    diffs = verify(mission, got)
+    if diffs:
+        raise VerifyError(f"the vehicle's copy differs from the upload: {'; '.join(diffs[:3])}")
+
+
+def fly_mission(url: str, mission: fm.Mission, client: str = "mavsdk", *,
+                flight_timeout_s: float = 600.0, progress: Callable[[int, int], None] | None = None,
+                stop: Callable[[], bool] | None = None) -> GcsRun:
+    """Upload, verify, arm, start and follow ``mission`` on the vehicle at ``url``.
+
+    Returns when the client has seen the last item completed (and, for a landing mission,
+    the vehicle disarmed), when the vehicle disarms early (a crash), when ``stop()`` says so,
+    or after ``flight_timeout_s`` wall seconds (a LinkError)."""
+    run = GcsRun(client, url, total=len(mission.items))
+    link = open_link(url, client, timeout_s=HANDSHAKE_S)
+    try:
+        _transfer(link, mission, run)
+        follow = _follow_mavsdk if client == "mavsdk" else _follow_pymavlink
+        follow(link, mission, run, flight_timeout_s, progress, stop or (lambda: False))
+    finally:
+        link.close()
+    return run
+
+
+# -- MAVSDK -------------------------------------------------------------------------------
+def _follow_mavsdk(link, mission, run, timeout_s, progress, stop) -> None:
+    coro = _mavsdk_flight(link, mission, run, timeout_s, progress, stop)
+    try:
+        link.loop.run_until_complete(asyncio.wait_for(coro, timeout_s + 2 * HANDSHAKE_S))
+    except TimeoutError:
+        raise LinkError(f"MAVSDK: the flight did not end within {timeout_s:.0f} s") from None
+
+
+async def _mavsdk_flight(link, mission, run, timeout_s, progress, stop) -> None:
+    from mavsdk.asyncio.plugins.action import ActionAsync
+    from mavsdk.asyncio.plugins.mission_raw import MissionRawError
+    from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
+    from mavsdk.plugins.action import ActionError
+
+    action, raw, tel = ActionAsync(link.system), link.raw, TelemetryAsync(link.system)
+    seen = {"armed": False, "disarmed": False, "current": 0, "total": 0}
+
+    async def watch_progress() -> None:
+        async for p in raw.subscribe_mission_progress():
+            seen["current"], seen["total"] = int(p.current), int(p.total)
+            if progress is not None and p.total > 0:
+                progress(min(int(p.current), int(p.total)), int(p.total))
+
+    async def watch_armed() -> None:
+        async for a in tel.subscribe_armed():
+            if a:
+                seen["armed"] = True
+            elif seen["armed"]:
+                seen["disarmed"] = True
+
+    tasks = [asyncio.ensure_future(watch_progress()), asyncio.ensure_future(watch_armed())]
+    await asyncio.sleep(0)
+    try:
+        try:
+            await asyncio.wait_for(action.arm(), HANDSHAKE_S)
+            t0 = time.perf_counter()
+            await asyncio.wait_for(raw.start_mission(), HANDSHAKE_S)
+        except (ActionError, MissionRawError) as e:
+            await asyncio.sleep(0.05)  # the STATUSTEXT that says why
+            why = link.texts[-1] if link.texts else ""
+            raise LinkError(f"MAVSDK: {e.origin if hasattr(e, 'origin') else 'command'} "
+                            f"failed: {e.result.name}" + (f": {why}" if why else "")) from None
+        except TimeoutError:
+            raise LinkError("MAVSDK: no answer to arm / start mission") from None
+        landing = ends_on_ground(mission)
+        deadline, grace = t0 + timeout_s, math.inf
+        while True:
+            total = seen["total"] or len(mission.items)
+            run.reached = min(seen["current"], total)
+            run.finished = run.finished or seen["current"] >= total > 0
+            run.landed = seen["disarmed"]
+            if run.finished and (seen["disarmed"] or not landing):
+                break
+            now = time.perf_counter()
+            if seen["disarmed"] or now > grace:
+                break
+            if stop() and grace == math.inf:
+                grace = now + GRACE_S
+            if now > deadline:
+                raise LinkError(f"MAVSDK: the flight did not end within {timeout_s:.0f} s "
+                                f"(at item {seen['current']} of {total})")
+            await asyncio.sleep(POLL_S)
+        run.wall_s = time.perf_counter() - t0
+    finally:
+        for t in tasks:
+            t.cancel()
+        await asyncio.gather(*tasks, return_exceptions=True)
+        run.texts = list(link.texts)
+
+
+# -- pymavlink ----------------------------------------------------------------------------
+def _command(conn, target, texts, command: int, *params: float, retries: int = 3) -> None:
+    """COMMAND_LONG with retries; a LinkError unless the vehicle ACCEPTED it."""
+    p = list(params) + [0.0] * (7 - len(params))
+    for attempt in range(retries + 1):
+        conn.mav.command_long_send(target[0], target[1], command, attempt, *p)
+        deadline = time.monotonic() + 1.0
+        while (left := deadline - time.monotonic()) > 0:
+            m = conn.recv_match(type=["COMMAND_ACK", "STATUSTEXT"], blocking=True,
+                                timeout=left)
+            if m is None:
+                break
+            if m.get_type() == "STATUSTEXT":
+                texts.add(m)
+            elif m.command == command:
+                if m.result != mav.MAV_RESULT_ACCEPTED:
+                    why = texts.texts[-1] if texts.texts else ""
+                    name = mav.enums["MAV_RESULT"][m.result].name
+                    raise LinkError(f"command {command} refused: {name}"
+                                    + (f": {why}" if why else ""))
+                return
+    raise LinkError(f"command {command}: no COMMAND_ACK after {retries} retries")
+
+
+def _follow_pymavlink(link, mission, run, timeout_s, progress, stop) -> None:
+    conn, client = link.conn, link.client
+    target, texts = client.target, client.texts
+    texts.texts.clear()
+    _command(conn, target, texts, mav.MAV_CMD_COMPONENT_ARM_DISARM, 1.0)
+    t0 = time.perf_counter()
+    _command(conn, target, texts, mav.MAV_CMD_DO_SET_MODE,
+             float(mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED), 4.0, 4.0)  # AUTO.MISSION
+    total, landing = len(mission.items), ends_on_ground(mission)
+    armed, disarmed, beat = False, False, 0.0
+    deadline, grace = t0 + timeout_s, math.inf
+    while True:
+        now = time.perf_counter()
+        if now > beat:  # a ground station's heartbeat, 1 Hz
+            conn.mav.heartbeat_send(mav.MAV_TYPE_GCS, mav.MAV_AUTOPILOT_INVALID, 0, 0,
+                                    mav.MAV_STATE_ACTIVE)
+            beat = now + 1.0
+        m = conn.recv_match(type=["MISSION_ITEM_REACHED", "HEARTBEAT", "STATUSTEXT"],
+                            blocking=True, timeout=POLL_S)
+        if m is not None and (m.get_srcSystem(), m.get_srcComponent()) == target:
+            name = m.get_type()
+            if name == "STATUSTEXT":
+                texts.add(m)
+            elif name == "MISSION_ITEM_REACHED":
+                run.reached = max(run.reached, int(m.seq) + 1)
+                if progress is not None:
+                    progress(min(run.reached, total), total)
+            elif name == "HEARTBEAT":
+                now_armed = bool(m.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED)
+                disarmed = disarmed or (armed and not now_armed)
+                armed = armed or now_armed
+        run.finished = run.reached >= total
+        run.landed = disarmed
+        if run.finished and (disarmed or not landing):
+            break
+        now = time.perf_counter()
+        if disarmed or now > grace:
+            break
+        if stop() and grace == math.inf:
+            grace = now + GRACE_S
+        if now > deadline:
+            raise LinkError(f"pymavlink: the flight did not end within {timeout_s:.0f} s "
+                            f"(at item {run.reached} of {total})")
+    run.wall_s = time.perf_counter() - t0
+    run.texts = list(texts.texts)
+
+
+# -- in process ---------------------------------------------------------------------------
+def sim_time_bound(mission: fm.Mission, scenario: Scenario) -> float:
+    """A generous bound of the mission's flight time (seconds), from its legs at 1 m/s."""
+    w = scenario.world
+    pts = [it for it in sorted(mission.items, key=lambda i: i.seq) if it.is_position]
+    if not pts:
+        return 300.0
+    lla = np.array([[it.lat, it.lon, w.origin.alt] for it in pts])
+    p = w.from_geodetic(lla)
+    p[:, 2] = [fm.height_above_origin(it, mission.home[2], w.origin.alt) for it in pts]
+    p = np.nan_to_num(p)
+    return 300.0 + float(np.abs(np.diff(p, axis=0)).sum())
+
+
+def fly_through_endpoint(mission: fm.Mission, scenario: Scenario, client: str = "mavsdk", *,
+                         vehicle: str | None = None, wind: Wind | None = None,
+                         tlog: str | None = None, speedup: float = math.inf,
+                         progress: Callable[[int, int], None] | None = None
+                         ) -> tuple[FlightReport, GcsRun]:
+    """Fly ``mission`` in ``scenario`` through an in-process endpoint with ``client``; the
+    endpoint's report (SPEC §3, ``link`` = the client) and the ground station's view."""
+    from sim.endpoint import Endpoint
+
+    ep = Endpoint(scenario, vehicle=vehicle, speedup=speedup, tlog=tlog, wind=wind)
+    ap = ep.autopilot
+    mission = replace(mission, vehicle=ap.kind)
+    wall_s = 60.0 + sim_time_bound(mission, scenario) / min(speedup, 20.0)
+    try:
+        ep.start()
+        run = fly_mission(ep.url, mission, client, flight_timeout_s=wall_s,
+                          progress=progress, stop=lambda: ap.mission_done or not ep.alive)
+        deadline = time.monotonic() + wall_s
+        while not ap.mission_done and ep.alive and time.monotonic() < deadline:
+            time.sleep(POLL_S)  # a mission ending in the air ends LINGER_S later
+    finally:
+        ep.close()
+    report = ap.report(client)
+    if report is None:
+        raise LinkError("the endpoint did not finish the mission")
+    return report, run

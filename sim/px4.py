@@ -1,0 +1,511 @@
+"""A PX4-like autopilot around the simulator, without I/O: arming, flight modes, the stored
+mission, fence and rally lists, and the flights that modes and commands start.
+
+:class:`Autopilot` is what :mod:`sim.endpoint` plays to ground stations. Uploads go through
+:class:`flight.mission_protocol.MissionServer` with the feasibility validator of
+:mod:`flight.feasibility` against the scenario (atomic: a rejected upload keeps the old
+list). The vehicle is flown by :class:`sim.flight.Flight`:
+
+* AUTO.MISSION while armed flies the stored mission. From the ground this is a fresh
+  simulation at the mission's takeoff point, so a mission flies bit for bit as
+  ``uavtp fly --link none`` flies it; in the air it resumes at the current item.
+* AUTO.TAKEOFF / NAV_TAKEOFF climbs where the vehicle stands, then holds (AUTO.LOITER).
+* AUTO.LOITER holds (a multirotor hovers, a fixed-wing circles); AUTO.LAND lands where the
+  vehicle is; AUTO.RTL returns to where it took off (and lands, multirotor); DO_REPOSITION
+  flies to a point and holds there.
+
+Home is the scenario's origin (the frame relative altitudes count from). A fixed-wing cannot
+take off from the ground in the simulator: it starts in the air at the takeoff altitude, as
+in ``uavtp fly``. The vehicle disarms by itself after landing (PX4's COM_DISARM_LAND).
+Each in-flight monitor breach is a STATUSTEXT warning; the report of the last mission flown
+is :meth:`Autopilot.report`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import deque
+from collections.abc import Callable
+from dataclasses import replace
+
+import numpy as np
+
+from flight import mission as fm
+from flight.feasibility import validator
+from flight.mission_protocol import MissionServer, mav, statustext_msgs
+from planner.scenario import Scenario
+from sim.flight import Flight, FlightReport, Wind, make_vehicle, start_pose
+from sim.multirotor import CG_ON_GROUND
+from sim.vehicle import GeoFrame, State, Vec3, terrain_of
+
+# PX4 custom modes (px4_custom_mode.h): custom_mode = main << 16 | sub << 24
+MAIN_AUTO = 4
+AUTO_SUB = {"AUTO.TAKEOFF": 2, "AUTO.LOITER": 3, "AUTO.MISSION": 4, "AUTO.RTL": 5,
+            "AUTO.LAND": 6}
+MODES = tuple(AUTO_SUB)
+
+# MAV_LANDED_STATE
+ON_GROUND, IN_AIR, TAKING_OFF, LANDING = 1, 2, 3, 4
+# MISSION_STATE of MISSION_CURRENT
+NO_MISSION, NOT_STARTED, ACTIVE, PAUSED, COMPLETE = 1, 2, 3, 4, 5
+
+ACCEPTED = mav.MAV_RESULT_ACCEPTED
+DENIED = mav.MAV_RESULT_DENIED
+TEMPORARILY_REJECTED = mav.MAV_RESULT_TEMPORARILY_REJECTED
+
+TAKEOFF_ALT = 10.0  # m above home when a takeoff gives none (kept inside [h_min, h_max])
+OUTBOX = 4096  # messages waiting to go out; the oldest are dropped beyond this
+
+
+def custom_mode(name: str) -> int:
+    """PX4's custom_mode word of a mode name (``AUTO.MISSION`` -> 0x04040000)."""
+    return MAIN_AUTO << 16 | AUTO_SUB[name] << 24
+
+
+def mode_name(main: int, sub: int) -> str | None:
+    """The mode name of PX4 main and sub modes, or None for one not simulated."""
+    if main != MAIN_AUTO:
+        return None
+    return next((k for k, v in AUTO_SUB.items() if v == sub), None)
+
+
+class Autopilot:
+    """The vehicle's state machine (see the module docstring). ``t`` is the simulated clock
+    (seconds since the autopilot started); :meth:`step` advances it by one control cycle of
+    the vehicle being flown, :meth:`idle` while nothing needs simulating. Messages to send
+    (MISSION_ITEM_REACHED, MISSION_CURRENT, STATUSTEXT, ...) collect in :attr:`outbox`."""
+
+    def __init__(self, scenario: Scenario, kind: str | None = None, wind: Wind | None = None,
+                 *, clock: Callable[[], float] = time.perf_counter) -> None:
+        self.scenario = scenario
+        self.kind = kind or scenario.mission.vehicle
+        self.wind = wind
+        self.clock = clock
+        w = scenario.world
+        o = w.origin
+        self.home = (o.lat, o.lon, o.alt)
+        self.geo = GeoFrame(o)
+        self.server = MissionServer(validator(self.home, scenario, self.kind),
+                                    on_change=self._lists_changed)
+        self.vehicle = make_vehicle(self.kind, scenario)
+        self._terrain = terrain_of(w)
+        self.outbox: deque = deque(maxlen=OUTBOX)
+        self.t = 0.0
+        self.mode = "AUTO.LOITER"
+        self.armed = False
+        self.flight: Flight | None = None  # what is being simulated, if anything
+        self.activity = "parked"  # parked | mission | takeoff | hold | land | rtl | reposition
+        self.mission_flight: Flight | None = None  # the mission being flown (or paused)
+        self.mission_state = NO_MISSION
+        self.crashed: str | None = None
+        self.flights = 0  # missions flown to the end (or the crash)
+        self.launch: Vec3 = (0.0, 0.0, 0.0)  # where the vehicle last took off: RTL goes there
+        self._report: FlightReport | None = None
+        self._wall0 = 0.0
+        self._t_max = math.inf
+        self._seen = (0, 0)  # reached items and violations of self.flight already reported
+        self._text_id = 0
+        sx, sy = scenario.mission.start[0], scenario.mission.start[1]
+        self.parked = self._parked_state(sx, sy, 0.0)
+
+    # -- what telemetry shows -----------------------------------------------------------
+    @property
+    def state(self) -> State:
+        return self.flight.state if self.flight is not None else self.parked
+
+    @property
+    def simulating(self) -> bool:
+        """Something is being flown: the clock must advance by steps of the vehicle."""
+        return self.flight is not None
+
+    @property
+    def busy(self) -> bool:
+        """The vehicle is on its way somewhere or a mission has not ended (not holding with
+        nothing left to do): the clock may run as fast as the machine allows."""
+        f = self.flight
+        return f is not None and (not f.guidance.finished or
+                                  self.activity == "mission" and not f.done)
+
+    @property
+    def on_ground(self) -> bool:
+        f = self.flight
+        if f is None:
+            return True
+        s = f.state
+        return bool(s.on_ground) and s.ground_speed < 1.0 and abs(s.vu) < 0.5
+
+    @property
+    def landed_state(self) -> int:
+        f = self.flight
+        if f is None or f.state.on_ground:
+            return ON_GROUND
+        g = f.guidance
+        if g.finished:
+            return IN_AIR
+        cmd = g.steps[g.index].command
+        if cmd == fm.NAV_TAKEOFF:
+            return TAKING_OFF
+        if cmd == fm.NAV_LAND or (cmd == fm.NAV_RETURN_TO_LAUNCH and g.rtl_phase == 2):
+            return LANDING
+        return IN_AIR
+
+    @property
+    def items(self) -> tuple[fm.MissionItem, ...]:
+        return self.server.items(fm.MISSION)
+
+    def report(self, link: str = "mavsdk") -> FlightReport | None:
+        """The report (SPEC §3) of the last mission flown to its end, or None."""
+        return None if self._report is None else replace(self._report, link=link)
+
+    @property
+    def mission_done(self) -> bool:
+        """The last mission started has ended (finished, crashed or timed out)."""
+        return self._report is not None and self.mission_flight is None
+
+    # -- time ---------------------------------------------------------------------------
+    def step(self) -> None:
+        """One control cycle of the flight being simulated."""
+        f = self.flight
+        assert f is not None
+        t0 = f.state.t
+        f.tick()
+        self.t += f.state.t - t0
+        self._after_cycle(f)
+
+    def idle(self, dt: float) -> None:
+        """Advance the clock by ``dt`` seconds with nothing to simulate."""
+        if dt > 0:
+            self.t += dt
+            self.parked.t = self.t
+
+    # -- commands: each returns (MAV_RESULT, reason) ------------------------------------
+    def arm(self) -> tuple[int, str]:
+        if self.armed:
+            return ACCEPTED, ""
+        if not self.items:
+            return DENIED, "Arming denied: no valid mission (upload one first)"
+        self.armed = True
+        self._text("Armed", mav.MAV_SEVERITY_INFO)
+        if self.mode == "AUTO.MISSION":
+            return self._fly_mission()
+        if self.mode == "AUTO.TAKEOFF":
+            return self.takeoff()
+        return ACCEPTED, ""
+
+    def disarm(self) -> tuple[int, str]:
+        if not self.armed:
+            return ACCEPTED, ""
+        if not self.on_ground:
+            return DENIED, "Disarming denied: not landed"
+        self._park()
+        return ACCEPTED, ""
+
+    def set_mode(self, name: str) -> tuple[int, str]:
+        if name not in AUTO_SUB:
+            return DENIED, f"mode {name} is not simulated (modes: {', '.join(MODES)})"
+        if name == "AUTO.MISSION" and not self.items:
+            return DENIED, "Mission mode denied: no valid mission"
+        if name == "AUTO.MISSION":
+            self.mode = name
+            return self._fly_mission() if self.armed else (ACCEPTED, "")
+        if name == "AUTO.TAKEOFF" and self.armed and self.flight is None:
+            return self.takeoff()
+        if name == "AUTO.LAND" and not self.on_ground:
+            return self.land()
+        if name == "AUTO.RTL" and not self.on_ground:
+            return self.rtl()
+        self.mode = name
+        if name == "AUTO.LOITER" and self.flight is not None:
+            if self.on_ground:
+                self._stop_on_ground()
+            else:
+                self._hold()
+        return ACCEPTED, ""
+
+    def takeoff(self, alt_amsl: float = math.nan) -> tuple[int, str]:
+        if not self.armed:
+            return DENIED, "Takeoff denied: disarmed"
+        if not self.on_ground:
+            return DENIED, "Takeoff denied: already flying"
+        m = self.scenario.mission
+        z = alt_amsl - self.home[2] if math.isfinite(alt_amsl) else TAKEOFF_ALT
+        z = min(max(z, m.h_min), m.h_max)
+        s = self.state
+        item = self._item(fm.NAV_TAKEOFF, s.x, s.y, z)
+        self.mode = "AUTO.TAKEOFF"
+        self._start([item], "takeoff")
+        return ACCEPTED, ""
+
+    def land(self, lat: float = math.nan, lon: float = math.nan) -> tuple[int, str]:
+        if self.on_ground:
+            return DENIED, "Land denied: on the ground"
+        s = self.state
+        x, y = s.x, s.y
+        if math.isfinite(lat) and math.isfinite(lon) and (lat or lon):
+            x, y, _ = self.geo.enu(lat, lon, self.home[2])
+        self.mode = "AUTO.LAND"
+        self._start([self._item(fm.NAV_LAND, x, y, 0.0)], "land")
+        return ACCEPTED, ""
+
+    def rtl(self) -> tuple[int, str]:
+        if self.on_ground:
+            return DENIED, "RTL denied: on the ground"
+        self.mode = "AUTO.RTL"
+        self._start([fm.MissionItem(0, fm.FRAME_MISSION, fm.NAV_RETURN_TO_LAUNCH)], "rtl")
+        return ACCEPTED, ""
+
+    def reposition(self, x: float, y: float, z: float, speed: float = math.nan
+                   ) -> tuple[int, str]:
+        """Fly to ENU (x, y, z) and hold there; refused when that leg leaves the world or the
+        altitude band or comes closer than d_min to an obstacle."""
+        if self.on_ground:
+            return DENIED, "Reposition denied: on the ground"
+        why = self._leg_problem(np.array(self.state.enu), np.array([x, y, z]))
+        if why:
+            return DENIED, f"Reposition denied: {why}"
+        self.mode = "AUTO.LOITER"
+        self._start([self._item(fm.NAV_WAYPOINT, x, y, z)], "reposition")
+        if math.isfinite(speed) and speed > 0:
+            self.change_speed(speed)
+        return ACCEPTED, ""
+
+    def change_speed(self, speed: float) -> tuple[int, str]:
+        """DO_CHANGE_SPEED: the speed of the legs flown now, capped at v_max."""
+        if not (math.isfinite(speed) and speed > 0):
+            return ACCEPTED, ""  # -1 / -2: no change
+        v_max = self.scenario.mission.v_max
+        capped = min(speed, v_max)
+        if self.flight is not None:
+            self.flight.guidance.speed = min(capped, self.vehicle.limits.v_max)
+        if capped < speed:
+            return ACCEPTED, f"speed {speed:g} m/s capped at v_max {v_max:g} m/s"
+        return ACCEPTED, ""
+
+    def mission_start(self, first: int = 0) -> tuple[int, str]:
+        n = len(self.items)
+        if not n:
+            return DENIED, "Mission start denied: no valid mission"
+        if not 0 <= first < n:
+            return DENIED, f"Mission start denied: no mission item {first} (mission has {n})"
+        self._set_current(first)
+        return self.set_mode("AUTO.MISSION")
+
+    def set_current(self, seq: int) -> tuple[int, str]:
+        n = len(self.items)
+        if not 0 <= seq < n:
+            return DENIED, f"set current: no mission item {seq} (mission has {n})"
+        self._set_current(seq)
+        return ACCEPTED, ""
+
+    # -- mission protocol ---------------------------------------------------------------
+    def handle_mission(self, msg, wall: float) -> list:
+        """A mission-protocol message (upload, download, clear, set current)."""
+        out = self.server.handle(msg, wall)
+        if msg.get_type() == "MISSION_SET_CURRENT" and out and \
+                out[0].get_type() == "MISSION_CURRENT":  # accepted
+            self._set_current(self.server.current, answer=False)
+        return out
+
+    def _set_current(self, seq: int, answer: bool = True) -> None:
+        if answer:
+            self.outbox.extend(self.server.set_current(seq))
+        self.server.current = seq
+        if self.mission_state == COMPLETE:
+            self.mission_state = NOT_STARTED
+        f = self.mission_flight
+        if f is not None and self.activity == "mission":
+            f.resume(seq)
+            self._seen = (len(f.guidance.reached), self._seen[1])
+
+    def _lists_changed(self, mission_type: int, items: tuple) -> None:
+        if mission_type != fm.MISSION:
+            return
+        self.mission_state = NOT_STARTED if items else NO_MISSION
+        if self.mission_flight is not None:
+            self.mission_flight = None
+            if self.activity == "mission":
+                self._text("mission changed: holding", mav.MAV_SEVERITY_WARNING)
+                self.mode = "AUTO.LOITER"
+                if self.on_ground:
+                    self._stop_on_ground()
+                else:
+                    self._hold()
+        if self.flight is None and items:  # stand where the new mission starts
+            (x, y, _), hdg = start_pose(self._mission(), self.geo, self.kind)
+            self.parked = self._parked_state(x, y, hdg)
+
+    # -- flights ------------------------------------------------------------------------
+    def _mission(self) -> fm.Mission:
+        s = self.server
+        return fm.Mission(self.home, s.items(fm.MISSION), s.items(fm.FENCE), s.items(fm.RALLY),
+                          vehicle=self.kind)
+
+    def _fly_mission(self) -> tuple[int, str]:
+        """Start the mission (from the ground) or resume it at the current item (in the air)."""
+        if self.mission_state == COMPLETE:
+            self.server.current = 0
+        seq = self.server.current
+        f = self.mission_flight
+        if f is not None and self.flight is not None and not self.on_ground:
+            self._switch(f, "mission")
+            f.resume(seq)
+            self._seen = (len(f.guidance.reached), 0)
+            self.mission_state = ACTIVE
+            self._current_changed()
+            return ACCEPTED, ""
+        if self.flight is not None and not self.on_ground:
+            f = Flight(self._mission(), self.scenario, self.kind, vehicle=self.vehicle,
+                       reset=False, home=self.launch)
+        else:
+            f = self._new_flight(self._mission())
+        self._switch(f, "mission")
+        self.mission_flight = f
+        self._report = None
+        self._wall0 = self.clock()
+        self._t_max = f.state.t + f.estimate_duration()
+        if seq:
+            f.resume(seq)
+        self._seen = (len(f.guidance.reached), 0)
+        self.mission_state = ACTIVE
+        self._text(f"Mission started ({len(self.items)} items)", mav.MAV_SEVERITY_INFO)
+        self._current_changed()
+        return ACCEPTED, ""
+
+    def _new_flight(self, mission: fm.Mission) -> Flight:
+        """A flight from the ground: a fresh simulation at the mission's start."""
+        f = Flight(mission, self.scenario, self.kind, self.wind, vehicle=self.vehicle)
+        s = f.state
+        self.launch = (s.x, s.y, s.z)
+        self.crashed = None
+        return f
+
+    def _start(self, items: list[fm.MissionItem], activity: str) -> None:
+        m = fm.Mission(self.home, fm.resequence(items, fm.MISSION),
+                       self.server.items(fm.FENCE), vehicle=self.kind)
+        if self.flight is None:
+            f = self._new_flight(m)
+        else:
+            f = Flight(m, self.scenario, self.kind, vehicle=self.vehicle, reset=False,
+                       home=self.launch)
+        self._pause_mission()
+        self._switch(f, activity)
+
+    def _hold(self) -> None:
+        s = self.state
+        self._start([self._item(fm.NAV_LOITER_UNLIM, s.x, s.y, s.z)], "hold")
+
+    def _switch(self, f: Flight, activity: str) -> None:
+        self.flight = f
+        self.activity = activity
+        self._seen = (len(f.guidance.reached), len(f.monitor.violations))
+
+    def _pause_mission(self) -> None:
+        if self.activity == "mission" and self.mission_flight is not None:
+            self.mission_state = PAUSED
+
+    def _stop_on_ground(self) -> None:
+        """Armed on the ground with nothing to do: stop simulating until the next flight."""
+        f = self.flight
+        if f is not None:
+            self.parked = replace(f.state, t=self.t)
+        self._pause_mission()
+        self.flight = None
+        self.activity = "parked"
+
+    def _park(self) -> None:
+        """Disarmed where the vehicle is: nothing more to simulate."""
+        f = self.flight
+        if f is not None:
+            self.parked = replace(f.state, armed=False, t=self.t)
+        if self.mission_flight is not None:  # flown to its end, or left for good
+            self._finish_mission(timed_out=False)
+        self.flight = None
+        self.activity = "parked"
+        self.armed = False
+        self._text("Disarmed", mav.MAV_SEVERITY_INFO)
+
+    def _finish_mission(self, timed_out: bool) -> None:
+        f = self.mission_flight
+        assert f is not None
+        self._report = f.report("mavsdk", self.clock() - self._wall0, timed_out=timed_out)
+        self.mission_flight = None
+        self.flights += 1
+        self.mission_state = COMPLETE if f.guidance.finished else PAUSED
+
+    def _after_cycle(self, f: Flight) -> None:
+        g, mon = f.guidance, f.monitor
+        n_reached, n_viol = self._seen
+        if len(g.reached) > n_reached:
+            if self.activity == "mission":
+                for seq, _ in g.reached[n_reached:]:
+                    self.outbox.append(mav.MAVLink_mission_item_reached_message(seq))
+                self.server.current = g.current if g.current is not None else g.reached[-1][0]
+                self._current_changed()
+            n_reached = len(g.reached)
+        if len(mon.violations) > n_viol:
+            for v in mon.violations[n_viol:]:
+                crash = v["kind"] in ("crash", "collision", "world")
+                self._text(f"{v['kind']}: {v['detail']}", mav.MAV_SEVERITY_EMERGENCY if crash
+                           else mav.MAV_SEVERITY_WARNING)
+            n_viol = len(mon.violations)
+        self._seen = (n_reached, n_viol)
+        if f.crash_reason is not None:
+            self.crashed = f.crash_reason
+            self._park()
+            return
+        mission = self.activity == "mission"
+        if mission and f.state.t > self._t_max:
+            self._text(f"mission timed out at item {g.current}", mav.MAV_SEVERITY_WARNING)
+            self._finish_mission(timed_out=True)
+            self._hold()
+            return
+        if not g.finished:
+            return
+        if self.vehicle.landed:  # PX4 disarms after landing
+            if mission:
+                self._text("Mission finished, landed", mav.MAV_SEVERITY_INFO)
+            self._park()
+        elif mission and f.done:  # finished in the air: hold there
+            self._text("Mission finished, holding", mav.MAV_SEVERITY_INFO)
+            self._finish_mission(timed_out=False)
+            self._hold()
+        elif self.activity in ("takeoff", "reposition"):
+            self.mode = "AUTO.LOITER"
+            self.activity = "hold"
+
+    def _current_changed(self) -> None:
+        n = len(self.items)
+        self.outbox.append(mav.MAVLink_mission_current_message(
+            self.server.current, n, self.mission_state, int(self.mode == "AUTO.MISSION")))
+
+    # -- helpers ------------------------------------------------------------------------
+    def _item(self, command: int, x: float, y: float, z: float) -> fm.MissionItem:
+        lat, lon, _ = self.geo.geodetic(x, y, 0.0)
+        return fm.MissionItem(0, fm.FRAME_GLOBAL_RELATIVE_ALT_INT, command, param4=math.nan,
+                              x=round(lat * 1e7), y=round(lon * 1e7), z=float(z))
+
+    def _parked_state(self, x: float, y: float, hdg: float) -> State:
+        ground = self._terrain(x, y) if self._terrain is not None else 0.0
+        z = ground + (CG_ON_GROUND if self.kind == "multirotor" else 0.0)
+        lat, lon, alt = self.geo.geodetic(x, y, z)
+        return State(t=self.t, x=x, y=y, z=z, lat=lat, lon=lon, alt=alt,
+                     yaw=math.radians(hdg), h_agl=z - ground, on_ground=True)
+
+    def _leg_problem(self, a: np.ndarray, b: np.ndarray) -> str:
+        w, m = self.scenario.world, self.scenario.mission
+        q = b[:2] if w.ndim == 2 else b
+        if not w.in_bounds(q)[0]:
+            return f"({', '.join(f'{v:.1f}' for v in b)}) is outside the world"
+        if not m.h_min <= b[2] <= m.h_max:
+            return f"altitude {b[2]:.1f} m is outside [{m.h_min:g}, {m.h_max:g}] m"
+        pa = a[:2] if w.ndim == 2 else a
+        d, node = w.segment_clearance(pa, q)
+        if d < m.d_min:
+            what = w.obstacle_at(node) if node is not None else "an obstacle"
+            return f"the leg passes {d:.1f} m from {what}, d_min is {m.d_min:g} m"
+        return ""
+
+    def _text(self, text: str, severity: int) -> None:
+        self._text_id = self._text_id % 65535 + 1
+        self.outbox.extend(statustext_msgs(text, severity, self._text_id))
