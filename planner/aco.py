@@ -68,14 +68,17 @@ list of the nodes they entered. Decisions where the paper is open or inconsisten
 * ``aco-improved`` / ``aco-apf`` drop an ant as soon as its length so far plus its straight
   distance to the goal exceeds ``prune`` (1.1) x the best-so-far length: it could no longer
   come near the best, and only the best paths deposit. Counted as ``pruned``.
-* Each iteration's best path (by raw length) is improved before it deposits and competes
-  for the best-so-far, in two switchable steps, on by default for ``aco-improved`` and
-  ``aco-apf`` and off for the baselines. ``erase``: loop elimination, generalised: the
-  shortest chain of legal moves through the path's own nodes (a tabu walk fills open space
-  with snakes and loops; :func:`planner.ants.erase_detours`). ``shortcut`` (note 14):
-  sub-paths of up to ``shortcut_window`` moves become shorter straight chains of legal
-  moves (:func:`planner.ants.shortcut`). ``colony_length_m`` in the stats is the best raw
-  path.
+* Each iteration's best path is improved before it deposits and competes for the
+  best-so-far, in two switchable steps, on by default for ``aco-improved`` and ``aco-apf``
+  and off for the baselines. ``erase``: loop elimination, generalised to the colony: the
+  shortest chain of legal moves from the start to the goal through the nodes of every walk
+  of the iteration (those that arrived and those dropped on the way) and of the best-so-far
+  path (:func:`planner.ants.erase_detours`). A tabu walk fills open space with snakes and
+  loops, and dropped ants have explored side routes: this joins the good pieces, and the
+  result can only be a chain the ants walked. ``shortcut`` (note 14): sub-paths of up to
+  ``shortcut_window`` moves become shorter straight chains of legal moves
+  (:func:`planner.ants.shortcut`). ``colony_length_m`` in the stats is the best single
+  walk, before either step.
 """
 
 from __future__ import annotations
@@ -510,7 +513,7 @@ def _colony(lattice: Lattice, start: tuple[int, ...], goal: tuple[int, ...],
     history: list[float] = []
     totals = {"ant_steps": 0, "backtracks": 0, "reached": 0, "capped": 0, "exhausted": 0,
               "pruned": 0}
-    memo: tuple[np.ndarray, np.ndarray, float] | None = None  # last shortcut: in, out, length
+    memo = None  # the last shortcut pass without erasure: (in, out, length)
     walk_s = 0.0
     old_threads = numba.get_num_threads()
     numba.set_num_threads(threads)
@@ -546,14 +549,18 @@ def _colony(lattice: Lattice, start: tuple[int, ...], goal: tuple[int, ...],
             it_path = paths[k, :plen[k]].copy() if math.isfinite(it_len) else None
             if it_path is not None:
                 best_raw = min(best_raw, it_len)
-                if p.erase or p.shortcut:
-                    if memo is not None and np.array_equal(memo[0], it_path):
-                        it_path, it_len = memo[1], memo[2]
-                    else:
-                        raw = it_path
-                        it_path, it_len = _improve(lattice, raw, mask, strides, mlen, cstrides,
-                                                   local_id, p)
-                        memo = (raw, it_path, it_len)
+            if p.erase:
+                # every walk of this iteration, arrived or not, and the best-so-far path
+                parts = [paths[a, :plen[a]] for a in range(p.ants)]
+                parts += [best_path] if best_path is not None else []
+                union = np.concatenate(parts + [np.array([g_flat], dtype=np.int32)])
+                joined = ants.erase_detours(union, mask, strides, mlen, local_id)
+                if len(joined):
+                    it_path, it_len = _shortcut(lattice, joined, mask, cstrides, p)
+            elif p.shortcut and it_path is not None:
+                if memo is None or not np.array_equal(memo[0], it_path):
+                    memo = (it_path, *_shortcut(lattice, it_path, mask, cstrides, p))
+                it_path, it_len = memo[1], memo[2]
             new_best = it_path is not None and it_len < best_len - 1e-9
             if new_best:
                 best_len, best_path = it_len, it_path
@@ -613,15 +620,11 @@ def _colony(lattice: Lattice, start: tuple[int, ...], goal: tuple[int, ...],
                   stats=stats)
 
 
-def _improve(lattice: Lattice, flat_path: np.ndarray, mask: np.ndarray, strides: np.ndarray,
-             mlen: np.ndarray, cstrides: np.ndarray, local_id: np.ndarray,
-             p: AntSystem) -> tuple[np.ndarray, float]:
-    """An iteration-best path after detour erasure and/or the shortcut pass, and its length
-    in spacings."""
+def _shortcut(lattice: Lattice, flat_path: np.ndarray, mask: np.ndarray, cstrides: np.ndarray,
+              p: AntSystem) -> tuple[np.ndarray, float]:
+    """A path after the shortcut pass (when on) and its length in spacings."""
     from planner import ants
 
-    if p.erase:
-        flat_path = ants.erase_detours(flat_path, mask, strides, mlen, local_id)
     out = np.ascontiguousarray(lattice.unflat(flat_path).astype(np.int64))
     if p.shortcut:
         out = ants.shortcut(out, mask, cstrides, p.shortcut_window, 50)

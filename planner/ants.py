@@ -255,25 +255,36 @@ def deposit_all(tau_x, scale, floor, alpha, tau_min, tau_max, paths, plen, amoun
 @njit(cache=True)
 def erase_detours(path, mask, strides, mlen, local_id):
     """The shortest chain of legal moves from the first to the last node of ``path`` that
-    uses only the path's own nodes (flat indices): loops and space-filling snakes of a tabu
-    walk collapse to their shortest way through. ``local_id`` is an int32 scratch array over
-    all nodes, -1 everywhere on entry and on return. Dijkstra on the path's induced subgraph.
+    uses only nodes of ``path`` (flat indices; repeats allowed): loops and space-filling
+    snakes of a tabu walk collapse to their shortest way through, and the walks of many
+    ants, concatenated, recombine. Empty when the two are not joined within ``path``.
+
+    Dijkstra on the induced subgraph of the distinct nodes. (A* toward the last node finds
+    paths as short, but its ties fall the same way every time, and measured: a colony fed
+    those stalled at its first path on maze_100.) ``local_id`` is an int32 scratch array
+    over all nodes, -1 everywhere on entry and on return.
     """
     n = path.shape[0]
+    nodes = np.empty(n, dtype=np.int64)
+    k = 0
     for t in range(n):
-        local_id[path[t]] = t
-    dist = np.full(n, np.inf)
-    prev = np.full(n, -1, dtype=np.int64)
-    dist[0] = 0.0
-    heap = [(0.0, 0)]
+        if local_id[path[t]] < 0:
+            local_id[path[t]] = k
+            nodes[k] = path[t]
+            k += 1
+    source = np.int64(local_id[path[0]])
     target = np.int64(local_id[path[n - 1]])
+    dist = np.full(k, np.inf)
+    prev = np.full(k, -1, dtype=np.int64)
+    dist[source] = 0.0
+    heap = [(0.0, source)]
     while len(heap) > 0:
         d, u = heapq.heappop(heap)
-        if d > dist[u]:
-            continue
         if u == target:
             break
-        node = path[u]
+        if d > dist[u]:
+            continue  # a stale entry
+        node = nodes[u]
         bits = mask[node]
         for m in range(strides.shape[0]):
             if (bits >> np.uint32(m)) & np.uint32(1) == 0:
@@ -286,17 +297,19 @@ def erase_detours(path, mask, strides, mlen, local_id):
                 dist[v] = nd
                 prev[v] = u
                 heapq.heappush(heap, (nd, v))
-    for t in range(n):
-        local_id[path[t]] = -1
+    for t in range(k):
+        local_id[nodes[t]] = -1
+    if not np.isfinite(dist[target]):
+        return np.empty(0, dtype=path.dtype)
     count = 1
     u = target
-    while u != 0:
+    while u != source:
         u = prev[u]
         count += 1
     out = np.empty(count, dtype=path.dtype)
     u = target
     for r in range(count - 1, -1, -1):
-        out[r] = path[u]
+        out[r] = nodes[u]
         u = prev[u]
     return out
 

@@ -198,3 +198,25 @@ def test_pheromone_store_reads_like_clamping_at_every_evaporation():
             tau.deposit(nodes, 0.5)
             ref[2] = min(2.0, ref[2] + 0.5)
         np.testing.assert_allclose(tau.values(), ref, rtol=1e-12)
+
+
+def test_erasure_recombines_the_walks_of_several_ants():
+    w = World(occupied=np.zeros((6, 6), dtype=bool), resolution=1.0, altitude=20.0)
+    lat = Lattice(w, Constraints())
+    a = [(0, 0), (1, 1), (2, 2), (3, 3), (2, 4), (1, 5), (2, 5), (3, 5), (4, 5), (5, 5)]
+    b = [(0, 0), (1, 0), (2, 0), (3, 0), (4, 1), (4, 2), (4, 3), (4, 4), (5, 5)]
+    args = (lat.move_mask.ravel(), lat.strides.astype(np.int64),
+            np.linalg.norm(lat.offsets, axis=1), np.full(36, -1, dtype=np.int32))
+
+    def through(*walks):
+        flat = np.array([lat.flat(n) for walk in walks for n in walk], dtype=np.int32)
+        nodes = lat.unflat(ants.erase_detours(flat, *args))
+        return nodes, np.linalg.norm(np.diff(nodes, axis=0), axis=1).sum()
+
+    assert through(a)[1] == pytest.approx(5 * np.sqrt(2) + 2)
+    assert through(b)[1] == pytest.approx(6 + 2 * np.sqrt(2))
+    nodes, length = through(a, b)
+    assert length == pytest.approx(5 * np.sqrt(2))  # the diagonal, half from each walk
+    assert lat.check_path(nodes) is None
+    # nothing joins the start to a goal that no walk touches
+    assert len(ants.erase_detours(np.array([0, 1, 35], dtype=np.int32), *args)) == 0
