@@ -513,7 +513,7 @@ def _colony(lattice: Lattice, start: tuple[int, ...], goal: tuple[int, ...],
     history: list[float] = []
     totals = {"ant_steps": 0, "backtracks": 0, "reached": 0, "capped": 0, "exhausted": 0,
               "pruned": 0}
-    memo = None  # the last shortcut pass without erasure: (in, out, length)
+    memo = None  # the last shortcut pass: (in, out, length)
     walk_s = 0.0
     old_threads = numba.get_num_threads()
     numba.set_num_threads(threads)
@@ -555,9 +555,8 @@ def _colony(lattice: Lattice, start: tuple[int, ...], goal: tuple[int, ...],
                 parts += [best_path] if best_path is not None else []
                 union = np.concatenate(parts + [np.array([g_flat], dtype=np.int32)])
                 joined = ants.erase_detours(union, mask, strides, mlen, local_id)
-                if len(joined):
-                    it_path, it_len = _shortcut(lattice, joined, mask, cstrides, p)
-            elif p.shortcut and it_path is not None:
+                it_path = joined if len(joined) else None
+            if it_path is not None and (p.erase or p.shortcut):
                 if memo is None or not np.array_equal(memo[0], it_path):
                     memo = (it_path, *_shortcut(lattice, it_path, mask, cstrides, p))
                 it_path, it_len = memo[1], memo[2]
