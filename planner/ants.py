@@ -16,8 +16,6 @@ Pheromone lives on nodes and is stored as ``tau**alpha / scale`` (see :mod:`plan
 
 from __future__ import annotations
 
-import heapq
-
 import numpy as np
 from numba import get_thread_id, njit, prange
 
@@ -259,7 +257,9 @@ def erase_detours(path, mask, strides, mlen, local_id):
     snakes of a tabu walk collapse to their shortest way through, and the walks of many
     ants, concatenated, recombine. Empty when the two are not joined within ``path``.
 
-    Dijkstra on the induced subgraph of the distinct nodes. (A* toward the last node finds
+    Dijkstra on the induced subgraph of the distinct nodes, with a bucket queue (Dial's
+    algorithm; buckets one spacing wide, the shortest move, so a node is final when its
+    bucket comes up; first in, first out within a bucket). (A* toward the last node finds
     paths as short, but its ties fall the same way every time, and measured: a colony fed
     those stalled at its first path on maze_100.) ``local_id`` is an int32 scratch array
     over all nodes, -1 everywhere on entry and on return.
@@ -276,27 +276,57 @@ def erase_detours(path, mask, strides, mlen, local_id):
     target = np.int64(local_id[path[n - 1]])
     dist = np.full(k, np.inf)
     prev = np.full(k, -1, dtype=np.int64)
+    cap = k * strides.shape[0] + 1  # every entry strictly lowers a distance
+    e_node = np.empty(cap, dtype=np.int64)
+    e_next = np.empty(cap, dtype=np.int64)
+    head = np.full(3, -1, dtype=np.int64)
+    tail = np.full(3, -1, dtype=np.int64)
+    ne = 0
     dist[source] = 0.0
-    heap = [(0.0, source)]
-    while len(heap) > 0:
-        d, u = heapq.heappop(heap)
-        if u == target:
-            break
-        if d > dist[u]:
-            continue  # a stale entry
-        node = nodes[u]
-        bits = mask[node]
-        for m in range(strides.shape[0]):
-            if (bits >> np.uint32(m)) & np.uint32(1) == 0:
-                continue
-            v = np.int64(local_id[node + strides[m]])
-            if v < 0:
-                continue
-            nd = d + mlen[m]
-            if nd < dist[v] - 1e-12:
-                dist[v] = nd
-                prev[v] = u
-                heapq.heappush(heap, (nd, v))
+    e_node[0], e_next[0] = source, -1
+    head[0] = tail[0] = 0
+    ne = 1
+    b = 0
+    live = 1
+    done = False
+    while live > 0 and not done:
+        slot = b % 3
+        while head[slot] >= 0:
+            e = head[slot]
+            head[slot] = e_next[e]
+            if head[slot] < 0:
+                tail[slot] = -1
+            live -= 1
+            u = e_node[e]
+            if int(dist[u]) != b:
+                continue  # stale: settled in an earlier bucket
+            if u == target:
+                done = True
+                break
+            d = dist[u]
+            node = nodes[u]
+            bits = mask[node]
+            for m in range(strides.shape[0]):
+                if (bits >> np.uint32(m)) & np.uint32(1) == 0:
+                    continue
+                v = np.int64(local_id[node + strides[m]])
+                if v < 0:
+                    continue
+                nd = d + mlen[m]
+                if nd < dist[v] - 1e-12:
+                    dist[v] = nd
+                    prev[v] = u
+                    ts = int(nd) % 3
+                    e_node[ne] = v
+                    e_next[ne] = -1
+                    if tail[ts] >= 0:
+                        e_next[tail[ts]] = ne
+                    else:
+                        head[ts] = ne
+                    tail[ts] = ne
+                    ne += 1
+                    live += 1
+        b += 1
     for t in range(k):
         local_id[nodes[t]] = -1
     if not np.isfinite(dist[target]):
