@@ -80,6 +80,9 @@ def fly_mission(url: str, mission: fm.Mission, client: str = "mavsdk", *,
     Returns when the client has seen the last item completed (and, for a landing mission,
     the vehicle disarmed), when the vehicle disarms early (a crash), when ``stop()`` says so,
     or after ``flight_timeout_s`` wall seconds (a LinkError)."""
+    if mission.items and not any(it.current for it in mission.items):
+        # as QGroundControl does (MAVSDK refuses a mission without a current item)
+        mission = replace(mission, items=fm.resequence(mission.items, fm.MISSION))
     run = GcsRun(client, url, total=len(mission.items))
     link = open_link(url, client, timeout_s=HANDSHAKE_S)
     try:

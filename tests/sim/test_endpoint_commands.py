@@ -197,15 +197,25 @@ def test_manual_flight_takeoff_speed_reposition_land(ep, gcs, scn):
     assert ext is not None and ap.state.h_agl < 0.5
 
 
-def test_rtl_and_mission_start_with_mission_current(ep, gcs, scn):
+@pytest.mark.parametrize("speedup", [40.0])  # slow enough to send RTL mid-mission
+def test_rtl_and_mission_start_with_mission_current(scn, speedup):
+    with Endpoint(scn, speedup=speedup) as ep:
+        gcs = Gcs(ep.url)
+        try:
+            _rtl_and_mission_start(ep, gcs, scn)
+        finally:
+            gcs.close()
+
+
+def _rtl_and_mission_start(ep, gcs, scn):
     ap = ep.autopilot
     gcs.upload(mission(scn, OPEN))
     assert gcs.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1.0).result == 0
     # MISSION_START from item 2 (the first waypoint after takeoff and speed)
     assert gcs.command(mav.MAV_CMD_MISSION_START, 2.0, 0.0).result == 0
+    assert gcs.wait("MISSION_ITEM_REACHED", lambda m: m.seq == 2, timeout=10) is not None
     cur = gcs.wait("MISSION_CURRENT", lambda m: m.seq == 3 and m.mission_state == 3)
     assert cur is not None and cur.total == 5
-    gcs.wait("MISSION_ITEM_REACHED", lambda m: m.seq == 3, timeout=10)
     # RTL (a mode change, as MAVSDK sends it): back to the launch point and land
     assert gcs.command(mav.MAV_CMD_DO_SET_MODE, 1.0, 4.0, 5.0).result == 0
     hb = gcs.wait("HEARTBEAT", lambda m: not armed(m), timeout=20)
@@ -213,7 +223,7 @@ def test_rtl_and_mission_start_with_mission_current(ep, gcs, scn):
     assert math.hypot(ap.state.x - ap.launch[0], ap.state.y - ap.launch[1]) < 1.0
     # the paused mission's report says where it was left
     r = ap.report("pymavlink")
-    assert r is not None and not r.completed and [s for s, _ in r.reached][:2] == [2, 3]
+    assert r is not None and not r.completed and [s for s, _ in r.reached] == [2]
 
 
 def test_signing_refuses_unsigned_commands_and_uploads(scn):

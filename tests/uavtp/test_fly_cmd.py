@@ -1,4 +1,5 @@
-"""`uavtp fly MISSION.plan --scenario S --link none`: report, plot, tlog, exit statuses."""
+"""`uavtp fly MISSION.plan --scenario S [--link mavsdk|pymavlink|none]`: report, plot, tlog,
+exit statuses; the three links fly the same flight."""
 
 from __future__ import annotations
 
@@ -51,16 +52,17 @@ def _files(tmp_path: Path, waypoints) -> tuple[str, str]:
     return str(p), str(s)
 
 
-def test_fly_writes_report_plot_and_tlog(tmp_path, capsys):
+@pytest.mark.parametrize("link", ["none", "mavsdk", "pymavlink"])
+def test_fly_writes_report_plot_and_tlog(tmp_path, capsys, link):
     plan, scn = _files(tmp_path, CLEAR)
     out, png, tlog = tmp_path / "r.json", tmp_path / "f.png", tmp_path / "f.tlog"
     rc = main(["fly", plan, "--scenario", scn, "--json", str(out), "--plot", str(png),
-               "--tlog", str(tlog), "--quiet"])
+               "--tlog", str(tlog), "--quiet", "--link", link])
     assert rc == 0
     assert capsys.readouterr().out == ""
     r = json.loads(out.read_text())
     assert list(r) == SPEC_KEYS
-    assert r["completed"] and not r["crashed"] and r["link"] == "none"
+    assert r["completed"] and not r["crashed"] and r["link"] == link
     assert r["items_reached"] == r["items_total"] == 5
     assert r["track_rms_m"] <= 1.0 and r["violations"] == []
     # the hangar's nearest node is (140, 60, 20): 40 m from the first leg at y = 20
@@ -80,19 +82,36 @@ def test_fly_writes_report_plot_and_tlog(tmp_path, capsys):
     assert last.relative_alt < 500  # mm: landed
 
 
-def test_fly_json_to_stdout_only(tmp_path, capsys):
+def test_fly_json_to_stdout_only_and_the_links_fly_the_same_flight(tmp_path, capsys):
     plan, scn = _files(tmp_path, CLEAR)
-    assert main(["fly", plan, "--scenario", scn, "--json", "-"]) == 0
-    out = capsys.readouterr().out
-    assert json.loads(out)["completed"] is True
+    reports = {}
+    for link in ("mavsdk", "none"):
+        args = ["fly", plan, "--scenario", scn, "--json", "-"]
+        assert main(args + (["--link", link] if link != "mavsdk" else [])) == 0
+        reports[link] = json.loads(capsys.readouterr().out)  # nothing else on stdout
+        assert reports[link]["completed"] is True and reports[link]["link"] == link
+        for k in ("link", "wall_time_s", "speedup"):
+            del reports[link][k]
+    assert reports["mavsdk"] == reports["none"]
 
 
 def test_violation_exits_1_with_the_reason(tmp_path, capsys):
     plan, scn = _files(tmp_path, CLOSE)
-    assert main(["fly", plan, "--scenario", scn]) == 1
+    assert main(["fly", plan, "--scenario", scn, "--link", "none"]) == 1
     out = capsys.readouterr().out
     assert "completed" in out.splitlines()[0]
     assert "clearance" in out and "obstacle #1 (box, hangar)" in out and "d_min is 8 m" in out
+
+
+@pytest.mark.parametrize("link", ["mavsdk", "pymavlink"])
+def test_the_endpoint_refuses_an_infeasible_plan_at_upload(tmp_path, capsys, link):
+    plan, scn = _files(tmp_path, CLOSE)
+    assert main(["fly", plan, "--scenario", scn, "--link", link]) == 1
+    cap = capsys.readouterr()
+    err = cap.err.strip().splitlines()
+    assert cap.out == "" and len(err) == 1 and err[0].startswith("uavtp fly: mission upload")
+    assert "item 3: " in err[0] and "obstacle #1 (box, hangar)" in err[0] and \
+        "d_min is 8 m" in err[0]
 
 
 def test_seeded_wind_on_the_command_line_is_deterministic(tmp_path):
@@ -101,7 +120,7 @@ def test_seeded_wind_on_the_command_line_is_deterministic(tmp_path):
     for n in (1, 2):
         out = tmp_path / f"w{n}.json"
         assert main(["fly", plan, "--scenario", scn, "--wind", "5@200:light", "--seed", "9",
-                     "--json", str(out), "--quiet"]) == 0
+                     "--json", str(out), "--quiet", "--link", "none"]) == 0
         r = json.loads(out.read_text())
         del r["wall_time_s"], r["speedup"]
         runs.append(r)
