@@ -85,23 +85,24 @@ def step_weights(cur, prev, goal_dist, stamp, sv, mask, strides, mlen, tau_x, st
         if (bits >> np.uint32(m)) & np.uint32(1) == 0:
             continue
         j = cur + strides[m]
-        if stamp[j] == sv:
+        ju = np.uint64(j)  # an unsigned index skips numba's negative-index wraparound
+        if stamp[ju] == sv:
             continue
-        t = tau_x[j] * scale
+        t = tau_x[ju] * scale
         if t < floor:
             t = floor
         s = stab[row, m]
         if hmode == H_INV_D:
             x = mlen[m]
         elif hmode == H_PAPER:
-            x = a * goal_dist[j] + b * s
+            x = a * goal_dist[ju] + b * s
         else:
-            x = eps + a * (mlen[m] + goal_dist[j] - d_cur) + b * s
+            x = eps + a * (mlen[m] + goal_dist[ju] - d_cur) + b * s
         if x < 1e-12:
             x = 1e-12  # the goal itself under Eq. 6 with no turn (d_je = s = 0)
         h = 1.0 / x
         if gmode == G_CODES:
-            h *= (1.0 - delta) + delta * lut[codes[cur * n_moves + m]]
+            h *= (1.0 - delta) + delta * lut[codes[np.uint64(cur * n_moves + m)]]
         if beta == 2.0:
             h = h * h
         elif beta != 1.0:
