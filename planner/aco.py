@@ -66,7 +66,7 @@ list of the nodes they entered. Decisions where the paper is open or inconsisten
   walk always ends), and once a path is known max(4 x its nodes, 4 x the obstacle-free
   length). Ants that do not reach the goal deposit nothing. Counted in ``Search.stats``.
 * ``aco-improved`` / ``aco-apf`` drop an ant as soon as its length so far plus its straight
-  distance to the goal exceeds ``prune`` (1.1) x the best-so-far length: it could no longer
+  distance to the goal exceeds ``prune`` (1.05) x the best-so-far length: it could no longer
   come near the best, and only the best paths deposit. Counted as ``pruned``.
 * Each iteration's best path is improved before it deposits and competes for the
   best-so-far, in two switchable steps, on by default for ``aco-improved`` and ``aco-apf``
@@ -278,7 +278,7 @@ class ImprovedACO(AntSystem):
     p_best: float = 0.05
     heuristic: str = "detour"
     eps: float = 0.2
-    prune: float = 1.1
+    prune: float = 1.05
     erase: bool = True
     shortcut: bool = True
 
@@ -558,7 +558,8 @@ def _colony(lattice: Lattice, start: tuple[int, ...], goal: tuple[int, ...],
                 it_path = joined if len(joined) else None
             if it_path is not None and (p.erase or p.shortcut):
                 if memo is None or not np.array_equal(memo[0], it_path):
-                    memo = (it_path, *_shortcut(lattice, it_path, mask, cstrides, p))
+                    memo = (it_path, *_shortcut(lattice, it_path, mask, cstrides, p,
+                                                best_len))
                 it_path, it_len = memo[1], memo[2]
             new_best = it_path is not None and it_len < best_len - 1e-9
             if new_best:
@@ -620,15 +621,20 @@ def _colony(lattice: Lattice, start: tuple[int, ...], goal: tuple[int, ...],
 
 
 def _shortcut(lattice: Lattice, flat_path: np.ndarray, mask: np.ndarray, cstrides: np.ndarray,
-              p: AntSystem) -> tuple[np.ndarray, float]:
-    """A path after the shortcut pass (when on) and its length in spacings."""
+              p: AntSystem, best: float) -> tuple[np.ndarray, float]:
+    """A path after the shortcut pass (when on) and its length in spacings. The pass is
+    skipped for a path that does not beat ``best`` by recombination alone: the best-so-far
+    had the pass already, and ties gain nothing from it."""
     from planner import ants
 
     out = np.ascontiguousarray(lattice.unflat(flat_path).astype(np.int64))
-    if p.shortcut:
+    if p.shortcut and (not p.erase or _length(out) < best - 1e-9):
         out = ants.shortcut(out, mask, cstrides, p.shortcut_window, 50)
-    steps = np.diff(out, axis=0)
-    return (out @ cstrides).astype(np.int32), float(np.linalg.norm(steps, axis=1).sum())
+    return (out @ cstrides).astype(np.int32), _length(out)
+
+
+def _length(nodes: np.ndarray) -> float:
+    return float(np.linalg.norm(np.diff(nodes, axis=0), axis=1).sum())
 
 
 def _entry(kind: str, default: type):
