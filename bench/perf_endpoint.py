@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import tempfile
 import time
 
 from bench.perf_sim import _items, multirotor_case
@@ -43,12 +44,15 @@ def flight_row(runs: int) -> dict:
             best_ep = (e, run, total)
     e, run, total = best_ep
     ratio = e.speedup / best_none.speedup
+    with tempfile.TemporaryDirectory() as d:  # what recording a tlog costs
+        logged, _ = fly_through_endpoint(m, scn, "mavsdk", tlog=f"{d}/f.tlog")
     return {"case": "F450 survey, MAVSDK, --speedup max", "sim_time_s": e.sim_time_s,
             "completed": e.completed and run.finished and run.landed,
             "same_flight": e.sim_time_s == best_none.sim_time_s,
             "endpoint_wall_s": e.wall_time_s, "endpoint_speedup": round(e.speedup, 1),
             "none_wall_s": best_none.wall_time_s, "none_speedup": round(best_none.speedup, 1),
             "ratio": round(ratio, 3), "session_wall_s": round(total, 3),
+            "with_tlog_speedup": round(logged.speedup, 1),
             "upload_s": round(sum(run.upload_s.values()), 4),
             "meets_target": e.speedup >= TARGET_X and ratio >= TARGET_RATIO}
 
@@ -113,7 +117,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{f['case']}: {f['sim_time_s']:.1f} s simulated in {f['endpoint_wall_s']:.3f} s "
               f"= {f['endpoint_speedup']:.0f}x; --link none {f['none_speedup']:.0f}x; ratio "
               f"{f['ratio']:.2f} (targets {TARGET_X:.0f}x, {TARGET_RATIO:.0%}): "
-              f"{'ok' if f['meets_target'] else 'MISSED'}; same flight: {f['same_flight']}")
+              f"{'ok' if f['meets_target'] else 'MISSED'}; same flight: {f['same_flight']}; "
+              f"with --tlog {f['with_tlog_speedup']:.0f}x")
         u = upload
         print(f"{u['case']}: {u['upload_s']:.3f} s (feasibility check "
               f"{u['feasibility_check_s']:.3f} s; target {TARGET_UPLOAD_S:g} s): "

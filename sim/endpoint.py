@@ -387,7 +387,7 @@ class Endpoint:
         if msg_id in UNSIGNED_OK:
             return True
         cls = mav.mavlink_map.get(msg_id)
-        self.refused[cls.msgname if cls is not None else f"UNKNOWN_{msg_id}"] += 1
+        self.refused[cls.msgname if cls is not None else "UNKNOWN"] += 1  # bounded keys
         return False
 
     # -- output -------------------------------------------------------------------------

@@ -13,6 +13,7 @@ Every wait has a timeout.
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import math
 import time
 from collections.abc import Callable
@@ -97,10 +98,16 @@ def fly_mission(url: str, mission: fm.Mission, client: str = "mavsdk", *,
 # -- MAVSDK -------------------------------------------------------------------------------
 def _follow_mavsdk(link, mission, run, timeout_s, progress, stop) -> None:
     coro = _mavsdk_flight(link, mission, run, timeout_s, progress, stop)
+    task = link.loop.create_task(asyncio.wait_for(coro, timeout_s + 2 * HANDSHAKE_S))
     try:
-        link.loop.run_until_complete(asyncio.wait_for(coro, timeout_s + 2 * HANDSHAKE_S))
+        link.loop.run_until_complete(task)
     except TimeoutError:
         raise LinkError(f"MAVSDK: the flight did not end within {timeout_s:.0f} s") from None
+    except BaseException:  # Ctrl-C: let the subscriptions end before the loop closes
+        task.cancel()
+        with contextlib.suppress(BaseException):
+            link.loop.run_until_complete(task)
+        raise
 
 
 async def _mavsdk_flight(link, mission, run, timeout_s, progress, stop) -> None:

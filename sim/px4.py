@@ -403,6 +403,7 @@ class Autopilot:
     def _pause_mission(self) -> None:
         if self.activity == "mission" and self.mission_flight is not None:
             self.mission_state = PAUSED
+            self._current_changed()
 
     def _stop_on_ground(self) -> None:
         """Armed on the ground with nothing to do: stop simulating until the next flight."""

@@ -96,6 +96,9 @@ def test_a_planned_mission_flies_through_the_endpoint(paper, client, tmp_path):
     assert kinds[(1, "MISSION_REQUEST_INT")] >= 9 and kinds[(1, "COMMAND_ACK")] >= 2
     # telemetry at its nominal 10 Hz of simulated time, whatever the speed-up
     assert kinds[(1, "GLOBAL_POSITION_INT")] == pytest.approx(10 * t_prev, rel=0.05)
+    for name in ("HEARTBEAT", "LOCAL_POSITION_NED", "ATTITUDE", "VFR_HUD", "SYS_STATUS",
+                 "EXTENDED_SYS_STATE", "HOME_POSITION", "MISSION_CURRENT", "STATUSTEXT"):
+        assert kinds.get((1, name), 0) > 0, name
 
 
 @pytest.mark.parametrize("client", CLIENTS)

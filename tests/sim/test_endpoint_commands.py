@@ -226,6 +226,37 @@ def _rtl_and_mission_start(ep, gcs, scn):
     assert r is not None and not r.completed and [s for s, _ in r.reached] == [2]
 
 
+def test_pause_resume_and_jump_to_an_item(scn):
+    with Endpoint(scn, speedup=40.0) as ep:
+        gcs = Gcs(ep.url)
+        try:
+            ap = ep.autopilot
+            gcs.upload(mission(scn, OPEN))
+            assert gcs.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1.0).result == 0
+            assert gcs.command(mav.MAV_CMD_DO_SET_MODE, 1.0, 4.0, 4.0).result == 0
+            assert gcs.wait("MISSION_ITEM_REACHED", lambda m: m.seq == 1) is not None
+            # HOLD (AUTO.LOITER) pauses where the vehicle is
+            assert gcs.command(mav.MAV_CMD_DO_SET_MODE, 1.0, 4.0, 3.0).result == 0
+            cur = gcs.wait("MISSION_CURRENT", lambda m: m.mission_state == 4, timeout=3)
+            assert cur is not None and cur.seq == 2  # paused before item 2
+            time.sleep(0.1)
+            a = ap.state.enu
+            time.sleep(0.3)  # 12 s simulated
+            assert math.dist(a, ap.state.enu) < 1.0 and ap.activity == "hold"
+            # AUTO.MISSION resumes at item 2; then jump to the landing (224)
+            assert gcs.command(mav.MAV_CMD_DO_SET_MODE, 1.0, 4.0, 4.0).result == 0
+            assert gcs.wait("MISSION_ITEM_REACHED", lambda m: m.seq == 2) is not None
+            ack = gcs.command(mav.MAV_CMD_DO_SET_MISSION_CURRENT, 4.0)
+            assert ack.result == 0
+            assert gcs.wait("HEARTBEAT", lambda m: not armed(m), timeout=15) is not None
+            r = ap.report("pymavlink")
+            assert [s for s, _ in r.reached] == [0, 1, 2, 4] and r.completed
+            assert gcs.command(mav.MAV_CMD_DO_SET_MISSION_CURRENT, 9.0).result == \
+                mav.MAV_RESULT_DENIED
+        finally:
+            gcs.close()
+
+
 def test_signing_refuses_unsigned_commands_and_uploads(scn):
     with Endpoint(scn, signing_key=KEY) as ep:
         plain, signed = Gcs(ep.url, sysid=250), Gcs(ep.url, key=KEY, sysid=251)

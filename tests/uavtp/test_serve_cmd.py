@@ -40,7 +40,8 @@ def test_serve_flies_a_mission_and_stops_cleanly_on_ctrl_c(tmp_path):
     try:
         banner = _first_line(proc)
         assert "PX4 multirotor (sysid 1) on udpin:127.0.0.1:" in banner
-        url = banner.split("connect with ")[1].split(";")[0]
+        url = banner.split("connect with ")[1].split(" (MAVSDK: ")[0]
+        assert f"(MAVSDK: udpout://{url.split(':', 1)[1]})" in banner
         conn, target = connect(url, timeout_s=10)
         try:
             scn = load_scenario(SCENARIO)

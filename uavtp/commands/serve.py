@@ -39,6 +39,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from flight.link import mavsdk_url
     from planner.scenario import load_scenario
     from sim.endpoint import Endpoint, parse_key, parse_listen, parse_speedup
     from sim.flight import Wind
@@ -57,7 +58,8 @@ def run(args: argparse.Namespace) -> int:
     pace = "as fast as possible" if speedup == float("inf") else f"{speedup:g}x real time"
     print(f"uavtp serve: {args.scenario}: PX4 {ap.kind} (sysid 1) on {ep.listen}, {pace}"
           + (", signing required" if key else "") + f"; ground stations connect with "
-          f"{ep.url}; Ctrl-C stops", file=sys.stderr, flush=True)
+          f"{ep.url} (MAVSDK: {mavsdk_url(ep.url)}); Ctrl-C stops", file=sys.stderr,
+          flush=True)
 
     def stop(signum, frame) -> None:
         ep.stop()
