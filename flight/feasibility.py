@@ -463,7 +463,10 @@ def check(mission: Mission, scenario=None, vehicle: str | None = None, *,
 RESULT_OF_CODE = {"unsupported-command": 3, "unsupported-frame": 2, "altitude-high": 12,
                   "altitude-low": 12, "altitude-unknown": 12, "takeoff-altitude": 12,
                   "speed": 7, "speed-stall": 7, "bad-position": 10, "outside-world": 10,
-                  "mission-type": 5}
+                  "mission-type": 5,
+                  # safety breaches: the vehicle refuses to fly them (MAV_MISSION_DENIED)
+                  "clearance": 14, "segment-clearance": 14, "turn-clearance": 14,
+                  "geofence": 14}
 
 
 def validator(home: tuple[float, float, float], scenario=None, vehicle: str | None = None
