@@ -73,7 +73,7 @@ list of the nodes they entered. Decisions where the paper is open or inconsisten
   and off for the baselines. ``erase``: loop elimination, generalised to the colony: the
   shortest chain of legal moves from the start to the goal through the nodes of every walk
   of the iteration (those that arrived and those dropped on the way) and of the best-so-far
-  path (:func:`planner.ants.erase_detours`). A tabu walk fills open space with snakes and
+  path (:func:`planner.ants.join_walks`). A tabu walk fills open space with snakes and
   loops, and dropped ants have explored side routes: this joins the good pieces, and the
   result can only be a chain the ants walked. ``shortcut`` (note 14): sub-paths of up to
   ``shortcut_window`` moves become shorter straight chains of legal moves
@@ -491,11 +491,10 @@ def _colony(lattice: Lattice, start: tuple[int, ...], goal: tuple[int, ...],
     cap_open = 2 * n_trav + 1  # a backtracking ant always ends within this many steps
     cap = p.step_cap or min(cap_open, max(1000, int(10 * free)))
 
-    def buffers(cap: int):
-        n = min(cap, n_trav) + 1  # a path holds distinct nodes
-        return (np.zeros((p.ants, n), dtype=np.int32), np.zeros((p.ants, n), dtype=np.int8))
+    def buffer(cap: int) -> np.ndarray:
+        return np.zeros((p.ants, min(cap, n_trav) + 1), dtype=np.int32)  # distinct nodes
 
-    paths, moves = buffers(cap)
+    paths = buffer(cap)
     plen = np.zeros(p.ants, dtype=np.int64)
     lengths = np.zeros(p.ants)
     counters = np.zeros((p.ants, 3), dtype=np.int64)
@@ -528,8 +527,8 @@ def _colony(lattice: Lattice, start: tuple[int, ...], goal: tuple[int, ...],
             fp[ants.FP_BOUND] = prune * best_len
             t0 = time.perf_counter()
             args = (it, seed64, s_flat, g_flat, cap, stamps, mask, strides, mlen, tau.x,
-                    goal_dist, stab, lut, codes, hmode, gmode, fp, paths, moves, plen,
-                    lengths, counters)
+                    goal_dist, stab, lut, codes, hmode, gmode, fp, paths, plen, lengths,
+                    counters)
             if threads == 1:
                 ants.walk_colony_serial(*args)
             else:
@@ -551,10 +550,10 @@ def _colony(lattice: Lattice, start: tuple[int, ...], goal: tuple[int, ...],
                 best_raw = min(best_raw, it_len)
             if p.erase:
                 # every walk of this iteration, arrived or not, and the best-so-far path
-                parts = [paths[a, :plen[a]] for a in range(p.ants)]
-                parts += [best_path] if best_path is not None else []
-                union = np.concatenate(parts + [np.array([g_flat], dtype=np.int32)])
-                joined = ants.erase_detours(union, mask, strides, mlen, local_id)
+                extra = np.array([g_flat], dtype=np.int32)
+                if best_path is not None:
+                    extra = np.concatenate([best_path, extra])
+                joined = ants.join_walks(paths, plen, extra, mask, strides, mlen, local_id)
                 it_path = joined if len(joined) else None
             if it_path is not None and (p.erase or p.shortcut):
                 if memo is None or not np.array_equal(memo[0], it_path):
@@ -597,8 +596,8 @@ def _colony(lattice: Lattice, start: tuple[int, ...], goal: tuple[int, ...],
                     cap = min(cap_open, 2 * cap)  # nobody arrived yet: let them walk farther
                 want = min(cap, n_trav) + 1
                 if want > paths.shape[1] or 4 * want < paths.shape[1]:
-                    paths = moves = None
-                    paths, moves = buffers(cap)
+                    paths = None
+                    paths = buffer(cap)
             history.append(best_len * res)
             if progress:
                 progress(it + 1, p.iterations)

@@ -117,9 +117,17 @@ def step_weights(cur, prev, goal_dist, stamp, sv, mask, strides, mlen, tau_x, st
 
 
 @njit(cache=True)
+def _move_of(strides, step):
+    """The move whose flat offset is ``step``."""
+    for m in range(strides.shape[0]):
+        if strides[m] == step:
+            return m
+    return -1
+
+
+@njit(cache=True)
 def _walk_one(k, it, seed, start, goal, cap, stamp, mask, strides, mlen, tau_x, goal_dist,
-              stab, lut, codes, hmode, gmode, fp, paths, moves, plen, lengths,
-              counters):
+              stab, lut, codes, hmode, gmode, fp, paths, plen, lengths, counters):
     """One ant from ``start``: roulette steps, backtracking out of dead ends, at most ``cap``
     steps (moves and backtracks) and a path that fits its row of ``paths``. The ant is
     dropped once its length plus ``goal_dist`` (a lower bound of the rest) exceeds
@@ -134,7 +142,7 @@ def _walk_one(k, it, seed, start, goal, cap, stamp, mask, strides, mlen, tau_x, 
     cur = start
     stamp[cur] = sv
     paths[k, 0] = cur
-    moves[k, 0] = -1
+    prev = -1  # the move that entered ``cur``
     depth = 0
     steps = 0
     back = 0
@@ -147,18 +155,18 @@ def _walk_one(k, it, seed, start, goal, cap, stamp, mask, strides, mlen, tau_x, 
             break
         if steps >= cap or depth + 1 >= paths.shape[1]:
             break
-        n, total = step_weights(cur, moves[k, depth], goal_dist, stamp, sv, mask, strides,
-                                mlen, tau_x, stab, lut, codes, hmode, gmode, fp,
-                                cand, cmove, w)
+        n, total = step_weights(cur, prev, goal_dist, stamp, sv, mask, strides, mlen, tau_x,
+                                stab, lut, codes, hmode, gmode, fp, cand, cmove, w)
         steps += 1
         if n == 0:
             # dead end: step back; the dead node stays tabu so it is never entered again
             if depth == 0:
                 outcome = EXHAUSTED
                 break
-            length -= mlen[moves[k, depth]]
+            length -= mlen[prev]
             depth -= 1
             cur = paths[k, depth]
+            prev = _move_of(strides, cur - paths[k, depth - 1]) if depth > 0 else -1
             back += 1
             continue
         state, u = _uniform(state)
@@ -175,10 +183,10 @@ def _walk_one(k, it, seed, start, goal, cap, stamp, mask, strides, mlen, tau_x, 
             q = min(n - 1, int(u * n))
         depth += 1
         cur = cand[q]
+        prev = cmove[q]
         paths[k, depth] = cur
-        moves[k, depth] = cmove[q]
         stamp[cur] = sv
-        length += mlen[cmove[q]]
+        length += mlen[prev]
         if length + goal_dist[cur] > bound:
             outcome = PRUNED
             break
@@ -187,9 +195,9 @@ def _walk_one(k, it, seed, start, goal, cap, stamp, mask, strides, mlen, tau_x, 
     counters[k, 1] = back
     counters[k, 2] = outcome
     if outcome == REACHED:
-        length = 0.0
+        length = 0.0  # summed afresh: backtracking added and took away
         for d in range(1, depth + 1):
-            length += mlen[moves[k, d]]
+            length += mlen[_move_of(strides, paths[k, d] - paths[k, d - 1])]
         lengths[k] = length
     else:
         lengths[k] = np.inf
@@ -197,28 +205,26 @@ def _walk_one(k, it, seed, start, goal, cap, stamp, mask, strides, mlen, tau_x, 
 
 @njit(cache=True, parallel=True)
 def walk_colony(it, seed, start, goal, cap, stamps, mask, strides, mlen, tau_x, goal_dist,
-                stab, lut, codes, hmode, gmode, fp, paths, moves, plen, lengths,
-                counters):
-    """Every ant of one iteration; ant k writes row k of ``paths``/``moves`` (node, move that
-    entered it), ``plen``, ``lengths`` and ``counters``. ``stamps`` holds one tabu array per
-    worker thread (row), reused across ants through distinct stamp values. Call it with a
-    small parallel chunk size so that a worker slowed by other processes does not hold up
-    the iteration."""
+                stab, lut, codes, hmode, gmode, fp, paths, plen, lengths, counters):
+    """Every ant of one iteration; ant k writes row k of ``paths`` (its nodes), ``plen``,
+    ``lengths`` and ``counters``. ``stamps`` holds one tabu array per worker thread (row),
+    reused across ants through distinct stamp values. Call it with a small parallel chunk
+    size so that a worker slowed by other processes does not hold up the iteration."""
     for k in prange(paths.shape[0]):
         _walk_one(k, it, seed, start, goal, cap, stamps[get_thread_id()], mask, strides,
-                  mlen, tau_x, goal_dist, stab, lut, codes, hmode, gmode, fp, paths,
-                  moves, plen, lengths, counters)
+                  mlen, tau_x, goal_dist, stab, lut, codes, hmode, gmode, fp, paths, plen,
+                  lengths, counters)
 
 
 @njit(cache=True)
 def walk_colony_serial(it, seed, start, goal, cap, stamps, mask, strides, mlen, tau_x,
-                       goal_dist, stab, lut, codes, hmode, gmode, fp, paths, moves,
-                       plen, lengths, counters):
+                       goal_dist, stab, lut, codes, hmode, gmode, fp, paths, plen, lengths,
+                       counters):
     """:func:`walk_colony` on one thread (same results: each ant has its own stream)."""
     for k in range(paths.shape[0]):
         _walk_one(k, it, seed, start, goal, cap, stamps[0], mask, strides, mlen, tau_x,
-                  goal_dist, stab, lut, codes, hmode, gmode, fp, paths, moves, plen,
-                  lengths, counters)
+                  goal_dist, stab, lut, codes, hmode, gmode, fp, paths, plen, lengths,
+                  counters)
 
 
 @njit(cache=True)
@@ -252,43 +258,46 @@ def deposit_all(tau_x, scale, floor, alpha, tau_min, tau_max, paths, plen, amoun
 
 # -- local shortcut pass -----------------------------------------------------------------------
 @njit(cache=True)
-def erase_detours(path, mask, strides, mlen, local_id):
-    """The shortest chain of legal moves from the first to the last node of ``path`` that
-    uses only nodes of ``path`` (flat indices; repeats allowed): loops and space-filling
-    snakes of a tabu walk collapse to their shortest way through, and the walks of many
-    ants, concatenated, recombine. Empty when the two are not joined within ``path``.
+def join_walks(walks, lengths, extra, mask, strides, mlen, local_id):
+    """The shortest chain of legal moves from ``walks[0, 0]`` to ``extra[-1]`` that uses only
+    nodes of the walks (rows of ``walks``, the first ``lengths[r]`` of each) and of
+    ``extra`` (flat indices; repeats allowed). Empty when the two are not joined so.
 
     Dijkstra on the induced subgraph of the distinct nodes, with a bucket queue (Dial's
     algorithm; buckets one spacing wide, the shortest move, so a node is final when its
-    bucket comes up; first in, first out within a bucket). (A* toward the last node finds
+    bucket comes up; first in, first out within a bucket). (A* toward the target finds
     paths as short, but its ties fall the same way every time, and measured: a colony fed
     those stalled at its first path on maze_100.) ``local_id`` is an int32 scratch array
     over all nodes, -1 everywhere on entry and on return.
     """
-    n = path.shape[0]
-    nodes = np.empty(n, dtype=np.int64)
+    nodes = np.empty(min(local_id.shape[0], lengths.sum() + extra.shape[0]), dtype=np.int32)
     k = 0
-    for t in range(n):
-        if local_id[path[t]] < 0:
-            local_id[path[t]] = k
-            nodes[k] = path[t]
+    for r in range(walks.shape[0]):
+        for t in range(lengths[r]):
+            if local_id[walks[r, t]] < 0:
+                local_id[walks[r, t]] = k
+                nodes[k] = walks[r, t]
+                k += 1
+    for t in range(extra.shape[0]):
+        if local_id[extra[t]] < 0:
+            local_id[extra[t]] = k
+            nodes[k] = extra[t]
             k += 1
-    source = np.int64(local_id[path[0]])
-    target = np.int64(local_id[path[n - 1]])
+    source = np.int64(local_id[walks[0, 0]])
+    target = np.int64(local_id[extra[extra.shape[0] - 1]])
     dist = np.full(k, np.inf)
-    prev = np.full(k, -1, dtype=np.int64)
+    prev = np.full(k, -1, dtype=np.int32)
     cap = k * strides.shape[0] + 1  # every entry strictly lowers a distance
-    e_node = np.empty(cap, dtype=np.int64)
-    e_next = np.empty(cap, dtype=np.int64)
+    e_node = np.empty(cap, dtype=np.int32)
+    e_next = np.empty(cap, dtype=np.int32)
     head = np.full(3, -1, dtype=np.int64)
     tail = np.full(3, -1, dtype=np.int64)
-    ne = 0
     dist[source] = 0.0
     e_node[0], e_next[0] = source, -1
     head[0] = tail[0] = 0
     ne = 1
-    b = 0
     live = 1
+    b = 0
     done = False
     while live > 0 and not done:
         slot = b % 3
@@ -298,7 +307,7 @@ def erase_detours(path, mask, strides, mlen, local_id):
             if head[slot] < 0:
                 tail[slot] = -1
             live -= 1
-            u = e_node[e]
+            u = np.int64(e_node[e])
             if int(dist[u]) != b:
                 continue  # stale: settled in an earlier bucket
             if u == target:
@@ -331,18 +340,26 @@ def erase_detours(path, mask, strides, mlen, local_id):
     for t in range(k):
         local_id[nodes[t]] = -1
     if not np.isfinite(dist[target]):
-        return np.empty(0, dtype=path.dtype)
+        return np.empty(0, dtype=np.int32)
     count = 1
     u = target
     while u != source:
         u = prev[u]
         count += 1
-    out = np.empty(count, dtype=path.dtype)
+    out = np.empty(count, dtype=np.int32)
     u = target
     for r in range(count - 1, -1, -1):
         out[r] = nodes[u]
         u = prev[u]
     return out
+
+
+@njit(cache=True)
+def erase_detours(path, mask, strides, mlen, local_id):
+    """:func:`join_walks` of one walk: its loops and space-filling snakes collapse to the
+    shortest way through its own nodes from its first to its last node."""
+    lengths = np.full(1, path.shape[0], dtype=np.int64)
+    return join_walks(path.reshape(1, -1), lengths, path[-1:], mask, strides, mlen, local_id)
 
 
 @njit(cache=True)
