@@ -8,8 +8,10 @@ time) and length / Dijkstra optimum, each the mean over the seeds. Dijkstra (sci
 csgraph) is the baseline measured in the same run: its time on each map is printed beside
 ours, and its length is the optimum.
 
-Every (map, variant) runs in a fresh interpreter, so the peak RSS is that run's own (it
-includes numba's compiler and the interpreter itself). numba's compile time is measured
+Every (map, variant) runs in a fresh interpreter; the peak RSS is the interpreter's after
+its first seed (one planning run, including the interpreter, numpy, scipy and numba's
+compiler, about 170 MB before any world is loaded), and ``RSS all`` after every seed (the
+allocator does not give all memory back between runs). numba's compile time is measured
 separately: once with an empty cache directory (a cold compile of every kernel) and once
 with the warm cache every later run uses; the runs themselves always start warm.
 
@@ -54,7 +56,7 @@ def _child(name: str, options: dict, seeds: list[int], optimum: float) -> dict:
     scn = load_scenario(ROOT / "missions" / f"{name}.toml")
     # load the compiled kernels (numba's cache) before the clock starts
     plan_scenario(scn, "aco-apf", seed=0, **{**options, "ants": 2, "iterations": 1})
-    runs = []
+    runs, first_rss = [], None
     for seed in seeds:
         t0 = time.perf_counter()
         r = plan_scenario(scn, "aco-apf", seed=seed, **options)
@@ -66,8 +68,10 @@ def _child(name: str, options: dict, seeds: list[int], optimum: float) -> dict:
                      "ant_steps": st.get("ant_steps", 0), "walk_s": st.get("walk_s", 0.0),
                      "converged_iteration": r.converged_iteration,
                      "unsafe_points": r.unsafe_points})
+        if first_rss is None:
+            first_rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-    return {"runs": runs, "peak_rss_mb": rss}
+    return {"runs": runs, "peak_rss_mb": first_rss, "peak_rss_all_mb": rss}
 
 
 def _baseline(name: str) -> tuple[float, float]:
@@ -132,7 +136,7 @@ def table(res: dict) -> str:
     c = res["compile"]
     lines = [f"numba: cold compile {c['cold_s']:.1f} s, warm cache load {c['warm_s']:.2f} s "
              "(tiny plans, fresh interpreters; the runs below start warm)", "",
-             f"{'map':<9} {'variant':<12} {'wall s':>7} {'(sd)':>6} {'RSS MB':>7} "
+             f"{'map':<9} {'variant':<12} {'wall s':>7} {'(sd)':>6} {'RSS MB':>7} {'(all)':>5} "
              f"{'Msteps/s':>8} {'len/opt':>8} {'(max)':>6} {'colony':>7} {'conv':>5} "
              f"{'found':>5} {'vs dijkstra':>11}"]
     for name, e in res["maps"].items():
@@ -147,10 +151,11 @@ def table(res: dict) -> str:
             conv = _mean([r["converged_iteration"] for r in runs])
             lines.append(
                 f"{name:<9} {v:<12} {_mean(wall):7.2f} {sd:6.2f} {d['peak_rss_mb']:7.0f} "
+                f"{d['peak_rss_all_mb']:5.0f} "
                 f"{rate / 1e6:8.1f} {_mean(ratios):8.4f} {max(ratios, default=float('nan')):6.3f} "
                 f"{_mean(colony):7.3f} {conv:5.0f} {found:>2}/{len(runs):<2} "
                 f"{_mean(wall) / e['dijkstra_s']:10.0f}x")
-        lines.append(f"{'':<9} {'dijkstra':<12} {e['dijkstra_s']:7.3f} {'':>6} {'':>7} "
+        lines.append(f"{'':<9} {'dijkstra':<12} {e['dijkstra_s']:7.3f} {'':>6} {'':>7} {'':>5} "
                      f"{'':>8} {1.0:8.4f}   (optimum {e['optimum_m']:.1f} m"
                      + (f"; the paper's ACO-APF took {PAPER_TIME_S[name]:.2f} s"
                         if name in PAPER_TIME_S else "") + ")")

@@ -64,7 +64,9 @@ list of the nodes they entered. Decisions where the paper is open or inconsisten
   max(1000, 10 x the obstacle-free length), doubled after every iteration in which no ant
   arrived and some hit it (never above twice the traversable nodes, by which a backtracking
   walk always ends), and once a path is known max(4 x its nodes, 4 x the obstacle-free
-  length). Ants that do not reach the goal deposit nothing. Counted in ``Search.stats``.
+  length). A walk also ends when it holds ``WALK_BUFFER`` / ants nodes (2 M nodes for the
+  colony in all, unless the first cap needs more), which bounds the memory on huge worlds.
+  Ants that do not reach the goal deposit nothing. Counted in ``Search.stats``.
 * ``aco-improved`` / ``aco-apf`` drop an ant as soon as its length so far plus its straight
   distance to the goal exceeds ``prune`` (1.05) x the best-so-far length: it could no longer
   come near the best, and only the best paths deposit. Counted as ``pruned``.
@@ -95,6 +97,7 @@ from planner.lattice import Lattice
 from planner.result import Search
 
 HEURISTICS = ("detour", "paper")
+WALK_BUFFER = 1 << 21  # nodes of all walks of an iteration kept at most (8 MB), see the cap
 LUT_SIZE = 256  # points of c^x on [-1, 1] for the force factor: one byte per move
 
 
@@ -450,7 +453,8 @@ def _colony(lattice: Lattice, start: tuple[int, ...], goal: tuple[int, ...],
     if improved:
         hmode = ants.H_DETOUR if p.heuristic == "detour" else ants.H_PAPER
     # distance to the goal: Eq. 6's d_je, and the lower bound used to drop hopeless ants
-    goal_dist = np.ascontiguousarray(apf_mod.goal_distance(shape, goal).ravel())
+    goal_dist = np.ascontiguousarray(apf_mod.goal_distance(shape, goal).ravel(),
+                                     dtype=np.float32)
     prune = p.prune if improved else math.inf
     stab = turn_table(offsets)
     gmode, lut, codes = ants.G_NONE, np.ones(2), np.zeros(1, dtype=np.uint8)
@@ -491,8 +495,13 @@ def _colony(lattice: Lattice, start: tuple[int, ...], goal: tuple[int, ...],
     cap_open = 2 * n_trav + 1  # a backtracking ant always ends within this many steps
     cap = p.step_cap or min(cap_open, max(1000, int(10 * free)))
 
+    row_max = max(min(cap, n_trav), WALK_BUFFER // p.ants)
+
+    def row(cap: int) -> int:
+        return min(cap, n_trav, row_max) + 1  # a walk holds distinct nodes
+
     def buffer(cap: int) -> np.ndarray:
-        return np.zeros((p.ants, min(cap, n_trav) + 1), dtype=np.int32)  # distinct nodes
+        return np.zeros((p.ants, row(cap)), dtype=np.int32)
 
     paths = buffer(cap)
     plen = np.zeros(p.ants, dtype=np.int64)
@@ -594,7 +603,7 @@ def _colony(lattice: Lattice, start: tuple[int, ...], goal: tuple[int, ...],
                     cap = min(cap_open, max(4 * len(best_path), int(4 * free) + 4))
                 elif (outcome == ants.CAPPED).any():
                     cap = min(cap_open, 2 * cap)  # nobody arrived yet: let them walk farther
-                want = min(cap, n_trav) + 1
+                want = row(cap)
                 if want > paths.shape[1] or 4 * want < paths.shape[1]:
                     paths = None
                     paths = buffer(cap)

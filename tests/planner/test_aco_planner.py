@@ -209,8 +209,12 @@ def test_erasure_recombines_the_walks_of_several_ants():
             np.linalg.norm(lat.offsets, axis=1), np.full(36, -1, dtype=np.int32))
 
     def through(*walks):
-        flat = np.array([lat.flat(n) for walk in walks for n in walk], dtype=np.int32)
-        nodes = lat.unflat(ants.erase_detours(flat, *args))
+        rows = np.zeros((len(walks), 12), dtype=np.int32)
+        for r, walk in enumerate(walks):
+            rows[r, :len(walk)] = [lat.flat(n) for n in walk]
+        lengths = np.array([len(walk) for walk in walks])
+        goal = np.array([lat.flat((5, 5))], dtype=np.int32)
+        nodes = lat.unflat(ants.join_walks(rows, lengths, goal, *args))
         return nodes, np.linalg.norm(np.diff(nodes, axis=0), axis=1).sum()
 
     assert through(a)[1] == pytest.approx(5 * np.sqrt(2) + 2)
