@@ -268,8 +268,10 @@ class ImprovedACO(AntSystem):
     """``aco-improved`` (Sec. 3.1). ``rho`` is Eq. (7)'s peak r; ``rho_min``/``rho_max`` its
     clip; ``a``/``b`` Eq. (6)'s weights (a + b = 1); ``M`` Eq. (3) (None: d(s, e) in
     spacings); ``tau0`` Eq. (3)'s tau0'; ``tau_min``/``tau_max`` Eq. (4) (``tau_min`` None:
-    the MAX-MIN rule with ``p_best``, see the module); ``heuristic``
-    "detour" (default) or "paper" (Eq. 6 literally); ``eps`` the detour form's floor."""
+    the MAX-MIN rule with ``p_best``, see the module); ``heuristic`` "detour" (default) or
+    "paper" (Eq. 6 literally); ``eps`` the detour form's floor; ``prune`` drops an ant
+    beyond that multiple of the best length; ``erase`` / ``shortcut`` improve each
+    iteration's best path (see the module)."""
 
     rho_min: float = 0.05
     rho_max: float = 0.9
