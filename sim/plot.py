@@ -23,26 +23,39 @@ def _pyplot():
 def flight_figure(world: World, samples: np.ndarray, planned: np.ndarray, path: str | Path, *,
                   h_min: float | None = None, h_max: float | None = None,
                   v_max: float | None = None, violations: list[dict] | None = None,
-                  title: str = "") -> Path:
+                  title: str = "", view: str = "top") -> Path:
     """Draw the world with the planned (dashed) and flown paths, and beside it the altitude
-    and ground-speed profiles with the scenario's limits; violations are red marks."""
+    and ground-speed profiles with the scenario's limits; violations are red marks.
+
+    A 3-D world is seen from above (``view="top"``, obstacle tops coloured by height) or in
+    perspective (``view="3d"``, obstacles as voxels, paths at their altitude)."""
     plt = _pyplot()
     fig = plt.figure(figsize=(13, 6.5))
     grid = fig.add_gridspec(2, 2, width_ratios=(1.1, 1.0))
-    ax = fig.add_subplot(grid[:, 0])
+    three = world.ndim == 3 and view == "3d"
+    ax = fig.add_subplot(grid[:, 0], projection="3d" if three else None)
     if world.ndim == 2:
         draw_world(ax, world)
+    elif three:
+        _columns_3d(ax, world)
     else:
         _top_view(ax, world)
     s = np.asarray(samples, dtype=float)
     p = np.asarray(planned, dtype=float).reshape(-1, 3)
-    draw_path(ax, p[:, :2], "planned", 2, linestyle="--", linewidth=1.6, color="tab:blue")
+    nd = 3 if three else 2
+    draw_path(ax, p[:, :nd], "planned", nd, linestyle="--", linewidth=1.6, color="tab:blue",
+              zorder=10)
     if len(s):
-        draw_path(ax, s[:, X:Y + 1], "flown", 2, linewidth=1.3, color="tab:orange")
-        ax.scatter(s[0, X], s[0, Y], marker="o", s=50, color="tab:green", zorder=5,
-                   label="start")
-        ax.scatter(s[-1, X], s[-1, Y], marker="*", s=90, color="tab:red", zorder=5,
-                   label="end")
+        draw_path(ax, s[:, X:X + nd], "flown", nd, linewidth=1.3, color="tab:orange",
+                  zorder=11)
+        for row, mark, size, color, label in ((s[0], "o", 50, "tab:green", "start"),
+                                              (s[-1], "*", 90, "tab:red", "end")):
+            if three:
+                ax.scatter(row[X], row[Y], row[Z], marker=mark, s=size, color=color,
+                           label=label, depthshade=False, zorder=12)
+            else:
+                ax.scatter(row[X], row[Y], marker=mark, s=size, color=color, zorder=5,
+                           label=label)
     ax.legend(loc="upper left", fontsize=8)
     ax.set_title(title or "flight")
     alt = fig.add_subplot(grid[0, 1])
@@ -89,3 +102,30 @@ def _top_view(ax, world: World) -> None:
     ax.set_xlabel("x east (m)")
     ax.set_ylabel("y north (m)")
     ax.set_aspect("equal")
+
+
+def _columns_3d(ax, world: World) -> None:
+    """A 3-D world in perspective: each column of nodes raised to its highest occupied node,
+    as one stepped surface (quick to draw, unlike one voxel per node); the paths are drawn
+    over it rather than hidden behind it."""
+    occ = world.occupied
+    r = world.resolution
+    top = np.where(occ.any(axis=2), (occ.shape[2] - 1 - np.argmax(occ[:, :, ::-1], axis=2)) * r,
+                   0.0)
+    nx, ny = top.shape
+    # every cell as a flat square: edge coordinates doubled, heights repeated
+    ex = np.repeat(np.arange(nx + 1) * r - r / 2, 2)[1:-1]
+    ey = np.repeat(np.arange(ny + 1) * r - r / 2, 2)[1:-1]
+    zz = np.repeat(np.repeat(top, 2, axis=0), 2, axis=1)
+    gx, gy = np.meshgrid(ex, ey, indexing="ij")
+    ax.computed_zorder = False
+    ax.plot_surface(gx, gy, zz, cmap="terrain", vmin=-0.2 * max(float(top.max()), r),
+                    vmax=1.2 * max(float(top.max()), r), rstride=1, cstride=1, linewidth=0.1,
+                    edgecolor=(0.2, 0.2, 0.2, 0.25), alpha=0.75, antialiased=False, zorder=1)
+    ext = world.extent
+    ax.set_xlim(0, ext[0])
+    ax.set_ylim(0, ext[1])
+    ax.set_zlim(0, max(ext[2], r))
+    ax.set_xlabel("x east (m)")
+    ax.set_ylabel("y north (m)")
+    ax.set_zlabel("z up (m)")

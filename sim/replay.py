@@ -1,0 +1,622 @@
+"""A recorded flight (``.tlog``) checked again, offline, against a scenario (``uavtp replay``).
+
+:func:`read_tlog` reads a pymavlink telemetry log: ours (``uavtp fly --tlog``, with or without
+the endpoint) or any PX4 / ArduPilot tlog with GLOBAL_POSITION_INT. The vehicle is the system
+that sent the most positions; its HEARTBEATs give the armed intervals and the airframe, its
+MISSION_ITEM_REACHED (or, failing those, MISSION_CURRENT) the items reached, and the last
+complete mission, fence and rally transfers in the log (uploads or downloads) the mission.
+
+:func:`replay` rebuilds the flight from the first arming to the next disarm in the scenario's
+ENU frame and runs :class:`sim.monitor.Monitor`'s checks again (clearance, altitude band,
+ground speed, geofence, collision, world bounds, track error against the planned legs),
+checks that the items were reached in order, and adds a row per leg. The result is the
+``uavtp fly --json`` report (SPEC §3, ``link`` = ``"replay"``) plus ``legs``.
+
+Clearance between fixes: the vehicle is taken to fly straight from one fix to the next.
+Clearance is 1-Lipschitz, so a segment of length L whose ends have clearances c_a and c_b
+comes no closer than (c_a + c_b - L) / 2 to an occupied node. Every segment for which that
+bound is below d_min, the node spacing or the smallest clearance sampled gets the exact search
+(``World.segment_clearance``), and where the segment comes closer than both its ends, its
+closest point becomes an extra (interpolated) sample. The monitor therefore sees the exact
+minimum of the piecewise-linear path: a breach between two fixes cannot be missed, whatever
+their spacing (exact, unlike sampling at a finer spacing, which only bounds the miss).
+
+Band (where clearance and altitude limits apply): as in the flight, the mission proper, not
+the takeoff climb nor the landing descent (from the current item, which the reached items
+give), nor the descent of a multirotor's return to launch.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from flight import mission as fm
+from flight.mission_protocol import item_from_msg, mav, mavutil
+from planner.errors import UserError
+from planner.scenario import Scenario
+from sim.flight import FlightReport
+from sim.guidance import ACCEPT, ALT_ACCEPT, Step, planned_track, resolve
+from sim.monitor import (
+    BAND,
+    NCOL,
+    PITCH,
+    ROLL,
+    VE,
+    VN,
+    VU,
+    YAW,
+    Monitor,
+    T,
+    X,
+    Y,
+    Z,
+    fences_from_items,
+    track_errors,
+)
+from sim.multirotor import CG_ON_GROUND
+from sim.vehicle import GeoFrame, terrain_of
+
+MULTIROTOR_TYPES = frozenset({mav.MAV_TYPE_QUADROTOR, mav.MAV_TYPE_COAXIAL,
+                              mav.MAV_TYPE_HELICOPTER, mav.MAV_TYPE_HEXAROTOR,
+                              mav.MAV_TYPE_OCTOROTOR, mav.MAV_TYPE_TRICOPTER,
+                              mav.MAV_TYPE_DODECAROTOR})
+FIXED_WING_TYPES = frozenset({mav.MAV_TYPE_FIXED_WING})
+COMMAND_NAMES = {fm.NAV_TAKEOFF: "takeoff", fm.NAV_WAYPOINT: "waypoint",
+                 fm.NAV_LOITER_UNLIM: "loiter", fm.NAV_LAND: "land",
+                 fm.NAV_RETURN_TO_LAUNCH: "rtl", fm.DO_CHANGE_SPEED: "change-speed"}
+# the simulator's own words for a crash in its STATUSTEXTs (sim.telemetry, sim.px4)
+CRASH_TEXTS = ("crash", "collision", "world:")
+POS_COLS = 8  # t, lat, lon, alt (AMSL m), vn, ve, vd (m/s), heading (deg, NaN unknown)
+
+
+@dataclass
+class Tlog:
+    """What a telemetry log says about one vehicle (times are the log's, in seconds)."""
+
+    path: str
+    system: tuple[int, int]  # (sysid, compid) of the vehicle
+    vehicle: str | None  # "multirotor" | "fixed-wing" from its HEARTBEAT, None if unknown
+    pos: np.ndarray  # (N, POS_COLS) GLOBAL_POSITION_INT, time order
+    att: np.ndarray  # (M, 4) t, roll, pitch, yaw (rad)
+    heartbeats: np.ndarray  # (K, 3) t, armed, emergency
+    reached: list[tuple[float, int]]  # MISSION_ITEM_REACHED (t, seq)
+    current: list[tuple[float, int, int]]  # MISSION_CURRENT (t, seq, mission_state)
+    texts: list[tuple[float, int, str]]  # STATUSTEXT (t, severity, text)
+    home: tuple[float, float, float] | None  # HOME_POSITION (lat, lon, alt AMSL)
+    lists: dict[int, tuple[fm.MissionItem, ...]]  # mission type -> last complete transfer
+    messages: int = 0
+    bad_bytes: int = 0
+
+    @property
+    def mission(self) -> fm.Mission | None:
+        """The mission found in the log (None when no complete transfer was logged)."""
+        items = self.lists.get(fm.MISSION)
+        if not items:
+            return None
+        home = self.home or (0.0, 0.0, 0.0)
+        return fm.Mission(home, items, self.lists.get(fm.FENCE, ()),
+                          self.lists.get(fm.RALLY, ()), vehicle=self.vehicle or "multirotor")
+
+
+@dataclass
+class Replay:
+    """The replay's verdict: the SPEC §3 report plus a row per leg and reading notes."""
+
+    report: FlightReport
+    legs: list[dict] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+    mission_source: str = "log"
+
+    def to_json(self) -> dict:
+        return {**self.report.to_json(), "legs": self.legs}
+
+    @property
+    def ok(self) -> bool:
+        return self.report.ok
+
+
+# -- reading ----------------------------------------------------------------------------------
+class _Transfers:
+    """Mission / fence / rally transfers seen in the log, either way (upload or download)."""
+
+    def __init__(self) -> None:
+        self.pending: dict[tuple, tuple[int, dict[int, fm.MissionItem]]] = {}
+        self.done: dict[tuple, tuple[float, tuple[fm.MissionItem, ...]]] = {}
+
+    @staticmethod
+    def key(m, mission_type: int) -> tuple:
+        # a transfer is between two systems; which one is the vehicle is decided later
+        return mission_type, frozenset({m.get_srcSystem(), int(m.target_system)})
+
+    def count(self, m, t: float) -> None:
+        k = self.key(m, int(getattr(m, "mission_type", fm.MISSION)))
+        self.pending[k] = (int(m.count), {})
+        if m.count == 0:
+            self.done[k] = (t, ())
+
+    def clear(self, m, t: float) -> None:
+        k = self.key(m, int(getattr(m, "mission_type", fm.MISSION)))
+        self.pending.pop(k, None)
+        self.done[k] = (t, ())
+
+    def item(self, m, t: float) -> None:
+        k = self.key(m, int(getattr(m, "mission_type", fm.MISSION)))
+        if k not in self.pending:
+            return
+        n, got = self.pending[k]
+        if 0 <= m.seq < n:
+            got[int(m.seq)] = item_from_msg(m)  # a re-sent item replaces the first copy
+            if len(got) == n:
+                self.done[k] = (t, tuple(got[i] for i in range(n)))
+                del self.pending[k]
+
+    def for_system(self, sysid: int) -> dict[int, tuple[fm.MissionItem, ...]]:
+        out: dict[int, tuple[float, tuple]] = {}
+        for (mtype, pair), (t, items) in self.done.items():
+            if sysid in pair and (mtype not in out or t >= out[mtype][0]):
+                out[mtype] = (t, items)
+        return {k: v for k, (_, v) in out.items()}
+
+
+def read_tlog(path: str | Path) -> Tlog:
+    """Read a pymavlink tlog (8-byte big-endian microsecond stamp + MAVLink frame, repeated).
+
+    Bad input is a UserError naming the cause: no such file, empty, not MAVLink, truncated
+    (the file ends inside a frame), or no GLOBAL_POSITION_INT to replay."""
+    p = Path(path)
+    if not p.exists():
+        raise UserError(f"{path}: no such file")
+    if p.is_dir():
+        raise UserError(f"{path}: is a directory, not a telemetry log")
+    size = p.stat().st_size
+    if size == 0:
+        raise UserError(f"{path}: empty file, not a telemetry log")
+    try:
+        log = mavutil.mavlogfile(str(p))
+    except OSError as e:
+        raise UserError(f"{path}: cannot read: {e.strerror or e}") from None
+    pos: list[tuple] = []
+    att: list[tuple] = []
+    beats: list[tuple] = []
+    reached: list[tuple] = []
+    current: list[tuple] = []
+    texts: list[tuple] = []
+    homes: dict[int, tuple] = {}
+    xfer = _Transfers()
+    good = good_bytes = 0
+    end = 0
+    try:
+        while True:
+            try:
+                m = log.recv_msg()
+            except Exception as e:  # pymavlink raises bare errors on some broken frames
+                raise UserError(f"{path}: unreadable MAVLink near byte {log.f.tell()}: "
+                                f"{e}") from None
+            if m is None:
+                break
+            end = log.f.tell()
+            name = m.get_type()
+            if name == "BAD_DATA":
+                continue
+            good += 1
+            good_bytes += 8 + len(m.get_msgbuf())
+            t = float(m._timestamp)
+            src = (m.get_srcSystem(), m.get_srcComponent())
+            if name == "GLOBAL_POSITION_INT":
+                if m.lat == 0 and m.lon == 0:  # no fix yet (ArduPilot sends zeros)
+                    continue
+                hdg = m.hdg / 100.0 if m.hdg != 65535 else math.nan
+                pos.append((src, t, m.lat / 1e7, m.lon / 1e7, m.alt / 1000.0, m.vx / 100.0,
+                            m.vy / 100.0, m.vz / 100.0, hdg))
+            elif name == "ATTITUDE":
+                att.append((src, t, m.roll, m.pitch, m.yaw))
+            elif name == "HEARTBEAT":
+                beats.append((src, t, m.type, bool(m.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED),
+                              m.system_status == mav.MAV_STATE_EMERGENCY))
+            elif name == "MISSION_ITEM_REACHED":
+                reached.append((src[0], t, int(m.seq)))
+            elif name == "MISSION_CURRENT":
+                current.append((src[0], t, int(m.seq), int(getattr(m, "mission_state", 0))))
+            elif name == "STATUSTEXT":
+                text = m.text if isinstance(m.text, str) else bytes(m.text).decode(
+                    "utf-8", "replace")
+                texts.append((src[0], t, int(m.severity), text.rstrip("\0")))
+            elif name == "HOME_POSITION":
+                homes[src[0]] = (m.latitude / 1e7, m.longitude / 1e7, m.altitude / 1000.0)
+            elif name == "MISSION_COUNT":
+                xfer.count(m, t)
+            elif name == "MISSION_CLEAR_ALL":
+                xfer.clear(m, t)
+            elif name in ("MISSION_ITEM_INT", "MISSION_ITEM"):
+                xfer.item(m, t)
+    finally:
+        log.close()
+    left = max(size - end, len(log.mav.buf) - log.mav.buf_index)
+    if good == 0:
+        raise UserError(f"{path}: not a MAVLink telemetry log (no MAVLink message in "
+                        f"{size} bytes)")
+    if good_bytes < size / 2:  # random bytes make a valid frame now and then
+        raise UserError(f"{path}: not a MAVLink telemetry log (only {good_bytes} of {size} "
+                        "bytes are MAVLink messages)")
+    if left > 0:
+        raise UserError(f"{path}: truncated: the file ends inside a record (the last {left} "
+                        "bytes are not a whole MAVLink message)")
+    if not pos:
+        raise UserError(f"{path}: no GLOBAL_POSITION_INT in the log: no flight to replay")
+    vehicle = Counter(r[0] for r in pos).most_common(1)[0][0]
+    sysid = vehicle[0]
+    posa = np.array([r[1:] for r in pos if r[0] == vehicle], dtype=float).reshape(-1, POS_COLS)
+    posa = posa[np.argsort(posa[:, 0], kind="stable")]
+    atta = np.array([r[1:] for r in att if r[0] == vehicle], dtype=float).reshape(-1, 4)
+    atta = atta[np.argsort(atta[:, 0], kind="stable")]
+    own = [b for b in beats if b[0] == vehicle] or [b for b in beats if b[0][0] == sysid
+                                                     and b[2] != mav.MAV_TYPE_GCS]
+    types = Counter(b[2] for b in own)
+    kind = None
+    if types:
+        mtype = types.most_common(1)[0][0]
+        kind = "multirotor" if mtype in MULTIROTOR_TYPES else \
+            "fixed-wing" if mtype in FIXED_WING_TYPES else None
+    hb = np.array([(b[1], b[3], b[4]) for b in own], dtype=float).reshape(-1, 3)
+    return Tlog(
+        path=str(path), system=vehicle, vehicle=kind, pos=posa, att=atta, heartbeats=hb,
+        reached=[(t, s) for sid, t, s in reached if sid == sysid],
+        current=[(t, s, st) for sid, t, s, st in current if sid == sysid],
+        texts=[(t, sev, x) for sid, t, sev, x in texts if sid == sysid],
+        home=homes.get(sysid), lists=xfer.for_system(sysid), messages=good,
+        bad_bytes=size - good_bytes)
+
+
+# -- replaying --------------------------------------------------------------------------------
+def replay(log: Tlog | str | Path, scenario: Scenario, mission: fm.Mission | None = None, *,
+           vehicle: str | None = None) -> Replay:
+    """Check the flight recorded in ``log`` against ``scenario`` and ``mission`` (default:
+    the mission found in the log). ``vehicle`` defaults to the log's airframe, else the
+    scenario's. See the module docstring."""
+    wall0 = time.perf_counter()
+    if not isinstance(log, Tlog):
+        log = read_tlog(log)
+    world, notes = scenario.world, []
+    o = world.origin
+    kind = vehicle or log.vehicle or scenario.mission.vehicle
+    if log.vehicle and kind != log.vehicle:
+        notes.append(f"the log's vehicle is a {log.vehicle}; replayed as a {kind}")
+    mission, source = _mission(log, mission, (o.lat, o.lon, o.alt), notes)
+    geo = GeoFrame(o)
+    steps = resolve(mission.items, geo, kind, mission.home[2])
+    fences = fences_from_items(mission.fence, geo)
+
+    t_arm, t_stop = _window(log, notes)
+    pos = log.pos[(log.pos[:, 0] >= t_arm) & (log.pos[:, 0] <= t_stop)]
+    if not len(pos):
+        raise UserError(f"{log.path}: no position fix between arming and disarming")
+    enu = world.from_geodetic(pos[:, 1:4])
+    _in_world(log.path, scenario, enu)
+    t_crash, why = _logged_crash(log, t_arm, t_stop)
+    rows = _rows(pos, enu, log.att, t_arm)
+    if t_crash is not None:
+        rows = rows[rows[:, T] <= t_crash - t_arm + 1e-9]
+        enu = rows[:, X:Z + 1]
+
+    reached_at, seq_violations = _reached(log, steps, t_arm, t_stop, notes)
+    cur = _current(log, steps, rows[:, T], t_arm, t_stop)
+    launch = (float(enu[0, 0]), float(enu[0, 1]), float(enu[0, 2]))
+    band = _band(steps, cur, rows, launch, kind)
+    rows[:, BAND] = band
+    n = len(steps)
+    leg = np.where(cur < n, cur, -1)
+
+    terrain = terrain_of(world)
+    cg = CG_ON_GROUND if kind == "multirotor" else 0.0
+
+    def ground(x: float, y: float) -> float:
+        return (terrain(x, y) if terrain is not None else 0.0) + cg
+
+    planned = np.array(planned_track(steps, launch, launch, kind, ground), dtype=float)
+    rows, leg = continuous(world, rows, leg, scenario.constraints.d_min)
+    mon = Monitor(world, scenario.constraints, planned, fences, alt_tol=ALT_ACCEPT[kind])
+    mon.extend(rows)
+    mon.flush()
+    if mon.crash is None and t_crash is not None:
+        mon.crash_now(t_crash - t_arm, why)
+    summ = mon.summary()
+    samples = mon.samples.copy()
+    crashed = mon.crash is not None
+    finished = n > 0 and len(reached_at) == n
+    if crashed:
+        t_end = float(mon.crash[0])
+    else:  # the last fix, or the last item reached (a landing) when that came later
+        t_end = max([float(samples[-1, T])] + [t - t_arm for t in reached_at.values()])
+    violations = sorted(mon.violations + seq_violations, key=lambda v: v["t"])
+    wall = time.perf_counter() - wall0
+    report = FlightReport(
+        vehicle=kind, link="replay", completed=finished and not crashed, crashed=crashed,
+        items_reached=len(reached_at), items_total=n, sim_time_s=round(t_end, 6),
+        wall_time_s=round(wall, 6), speedup=round(t_end / wall, 3) if wall > 0 else 0.0,
+        violations=violations, crash_reason=mon.crash[1] if crashed else None,
+        reached=sorted(((s, round(t - t_arm, 6)) for s, t in reached_at.items()),
+                       key=lambda r: r[1]),
+        samples=samples, planned=planned,
+        final=tuple(float(v) for v in samples[-1, X:Z + 1]), **summ)
+    legs = leg_rows(world, steps, samples, leg[:len(samples)], planned, launch, kind, ground,
+                    {s: t - t_arm for s, t in reached_at.items()}, t_end)
+    return Replay(report, legs, notes, source)
+
+
+def _mission(log: Tlog, given: fm.Mission | None, origin: tuple[float, float, float],
+             notes: list[str]) -> tuple[fm.Mission, str]:
+    logged = log.mission
+    if given is None:
+        if logged is None:
+            raise UserError(f"{log.path}: no mission in the log (no complete mission "
+                            "transfer was recorded); give it with --mission")
+        if log.home is None:
+            logged = fm.Mission(origin, logged.items, logged.fence, logged.rally,
+                                vehicle=logged.vehicle)
+        return logged, "log"
+    if logged is not None:
+        diff = fm.mission_differences(given, logged, home=False, compare_current=False)
+        if diff:
+            notes.append(f"the mission in the log differs from the one given ({diff[0]}"
+                         f"{f' and {len(diff) - 1} more' if len(diff) > 1 else ''}); "
+                         "replayed against the one given")
+    return given, "given"
+
+
+def _window(log: Tlog, notes: list[str]) -> tuple[float, float]:
+    """(first arming, the disarm after it) in log time; the whole log when never armed."""
+    hb = log.heartbeats
+    armed = np.flatnonzero(hb[:, 1] > 0.5) if len(hb) else np.zeros(0, int)
+    if not len(armed):
+        notes.append("no armed HEARTBEAT from the vehicle: every position fix is replayed")
+        return float(log.pos[0, 0]), math.inf
+    i = int(armed[0])
+    off = np.flatnonzero(hb[i:, 1] < 0.5)
+    if not len(off):
+        return float(hb[i, 0]), math.inf
+    j = i + int(off[0])
+    again = np.flatnonzero(hb[j:, 1] > 0.5)
+    if len(again):
+        notes.append(f"the vehicle armed again {hb[j + int(again[0]), 0] - hb[i, 0]:.1f} s "
+                     "after the first arming: only the first flight is replayed")
+    return float(hb[i, 0]), float(hb[j, 0])
+
+
+def _in_world(path: str, scenario: Scenario, enu: np.ndarray) -> None:
+    w = scenario.world
+    q = enu[:, :w.ndim]
+    m = w.resolution
+    if not np.any(np.all((q >= -m) & (q <= w.extent + m), axis=1)):
+        x, y, z = enu[0]
+        raise UserError(f"{path}: the flight is not in the world of {scenario.source}: its "
+                        f"first fix is {math.hypot(x, y) / 1000:.1f} km from the origin "
+                        f"(ENU {x:.0f}, {y:.0f}, {z:.0f} m)")
+
+
+def _logged_crash(log: Tlog, t0: float, t1: float) -> tuple[float | None, str]:
+    """The first crash the vehicle itself reported (an EMERGENCY heartbeat, or the
+    simulator's crash STATUSTEXT) within [t0, t1]."""
+    t_hb = next((float(t) for t, _, em in log.heartbeats if em > 0.5 and t0 <= t <= t1), None)
+    for t, sev, text in log.texts:
+        if t0 <= t <= t1 and sev <= mav.MAV_SEVERITY_CRITICAL and \
+                text.lower().startswith(CRASH_TEXTS):
+            if t_hb is None or t <= t_hb:
+                return t, text.split(": ", 1)[-1] if text.lower().startswith("crash") \
+                    else text
+            break
+    if t_hb is not None:
+        return t_hb, "the vehicle reported an emergency (HEARTBEAT MAV_STATE_EMERGENCY)"
+    return None, ""
+
+
+def _rows(pos: np.ndarray, enu: np.ndarray, att: np.ndarray, t0: float) -> np.ndarray:
+    """Monitor sample rows (sim.monitor's columns) of the fixes, times from ``t0``."""
+    rows = np.zeros((len(pos), NCOL))
+    rows[:, T] = pos[:, 0] - t0
+    rows[:, X:Z + 1] = enu
+    rows[:, VE], rows[:, VN], rows[:, VU] = pos[:, 5], pos[:, 4], -pos[:, 6]
+    if len(att):  # the attitude message nearest in time
+        k = np.clip(np.searchsorted(att[:, 0], pos[:, 0]), 1, max(1, len(att) - 1))
+        k0 = np.maximum(k - 1, 0)
+        k = np.where(np.abs(att[np.minimum(k, len(att) - 1), 0] - pos[:, 0]) <
+                     np.abs(att[k0, 0] - pos[:, 0]), np.minimum(k, len(att) - 1), k0)
+        rows[:, ROLL], rows[:, PITCH], rows[:, YAW] = att[k, 1], att[k, 2], att[k, 3]
+    else:
+        rows[:, YAW] = np.radians(np.nan_to_num(pos[:, 7]))
+    return rows
+
+
+def _nav(st: Step) -> bool:
+    """An item the vehicle flies to (a DO item is passed, not reached, by PX4)."""
+    return st.position is not None or st.command == fm.NAV_RETURN_TO_LAUNCH
+
+
+def _events(log: Tlog, t0: float, t1: float, notes: list[str]) -> list[tuple[float, int]]:
+    """(t, seq) of the items reached: MISSION_ITEM_REACHED, or when the log has none, the
+    advances of MISSION_CURRENT (and its mission_state COMPLETE for the last item)."""
+    ev = [(t, s) for t, s in log.reached if t0 <= t <= t1]
+    if ev or not log.current:
+        return ev
+    cur = [(t, s, st) for t, s, st in log.current if t0 <= t <= t1]
+    if not cur:
+        return ev
+    notes.append("no MISSION_ITEM_REACHED in the log: items reached taken from MISSION_CURRENT")
+    prev, done = cur[0][1], False
+    for t, s, state in cur:
+        if s > prev:
+            ev.extend((t, k) for k in range(prev, s))
+            prev = s
+        if state == mav.MISSION_STATE_COMPLETE and not done:
+            ev.append((t, s))
+            done = True
+    return ev
+
+
+def _reached(log: Tlog, steps: list[Step], t0: float, t1: float, notes: list[str]
+             ) -> tuple[dict[int, float], list[dict]]:
+    """Items reached ({seq: log time}) and the ``sequence`` violations: an item reached
+    while an earlier item the vehicle had to fly to was not, or one the mission lacks."""
+    index = {st.seq: i for i, st in enumerate(steps)}
+    at: dict[int, float] = {}
+    out: list[dict] = []
+    unknown: set[int] = set()
+    for t, s in sorted(_events(log, t0, t1, notes), key=lambda e: e[0]):
+        if s not in index:
+            if s not in unknown:
+                unknown.add(s)
+                out.append({"t": round(t - t0, 6), "kind": "sequence",
+                            "detail": f"the vehicle reports item {s} reached; the mission has "
+                                      f"{len(steps)} items"})
+            continue
+        if s in at:
+            continue
+        missed = [st.seq for st in steps[:index[s]] if _nav(st) and st.seq not in at]
+        if missed:
+            out.append({"t": round(t - t0, 6), "kind": "sequence",
+                        "detail": f"item {s} ({_name(steps[index[s]])}) reached before item"
+                                  f"{'s' * (len(missed) > 1)} {_ranges(missed)}"})
+        at[s] = t
+    for i, st in enumerate(steps):  # DO items count as passed once a later item is reached
+        if st.seq not in at and not _nav(st):
+            later = [at[x.seq] for x in steps[i + 1:] if x.seq in at]
+            if later:
+                at[st.seq] = min(later)
+    return at, out
+
+
+def _current(log: Tlog, steps: list[Step], t: np.ndarray, t0: float, t1: float
+             ) -> np.ndarray:
+    """Per sample, the index of the item being flown to (len(steps): the mission is over):
+    the item after the last one reached by then, past the DO items."""
+    n = len(steps)
+    index = {st.seq: i for i, st in enumerate(steps)}
+    ev = sorted(((et - t0, index[s] + 1) for et, s in _events(log, t0, t1, [])
+                 if s in index), key=lambda e: e[0])
+    nxt = np.full(n + 1, n)
+    for i in range(n - 1, -1, -1):
+        nxt[i] = i if _nav(steps[i]) else nxt[i + 1]
+    if not ev:
+        return np.full(len(t), nxt[0])
+    et = np.array([e[0] for e in ev])
+    ec = np.array([e[1] for e in ev])
+    k = np.searchsorted(et, t, side="right")  # an item reached at a fix counts at that fix
+    return nxt[np.where(k > 0, ec[np.maximum(k - 1, 0)], 0)]
+
+
+def _band(steps: list[Step], cur: np.ndarray, rows: np.ndarray, launch: tuple, kind: str
+          ) -> np.ndarray:
+    """Samples of the mission proper (as ``sim.flight.Flight._in_band``)."""
+    n = len(steps)
+    cmd = np.array([st.command for st in steps] + [-1])[cur]
+    over = cur >= n
+    last = steps[-1].command if steps else None
+    lands = last == fm.NAV_LAND or (last == fm.NAV_RETURN_TO_LAUNCH and kind == "multirotor")
+    band = np.where(over, not lands, ~np.isin(cmd, (fm.NAV_TAKEOFF, fm.NAV_LAND)))
+    if kind == "multirotor":  # a return to launch descends once above home
+        rtl = (cmd == fm.NAV_RETURN_TO_LAUNCH) & ~over
+        home = np.hypot(rows[:, X] - launch[0], rows[:, Y] - launch[1]) <= ACCEPT["multirotor"]
+        edges = np.diff(np.concatenate([[0], rtl.astype(np.int8), [0]]))
+        for a, b in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True):
+            hit = np.flatnonzero(home[a:b])
+            if len(hit):
+                band[a + hit[0]:b] = False
+    return band.astype(bool)
+
+
+def continuous(world, rows: np.ndarray, leg: np.ndarray, d_min: float
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """``rows`` with the closest point of every segment between fixes that comes closer to
+    an occupied node than both its ends added as an interpolated sample (module docstring);
+    ``leg`` (a per-row label) is carried along."""
+    if len(rows) < 2:
+        return rows, leg
+    q = rows[:, X:X + world.ndim]
+    c = world.clearance_at(q)
+    if not np.isfinite(c).any():
+        return rows, leg
+    band = rows[:, BAND] > 0.5
+    floor = float(c[band].min()) if band.any() else 0.0
+    threshold = max(d_min, world.resolution, floor)
+    L = np.linalg.norm(np.diff(q, axis=0), axis=1)
+    bound = (c[:-1] + c[1:] - L) / 2.0  # clearance is 1-Lipschitz
+    at, extra = [], []
+    for i in np.flatnonzero((bound < threshold) & (L > 0)):
+        a, b = q[i], q[i + 1]
+        d, node = world.segment_clearance(a, b)
+        if node is None or not d < min(c[i], c[i + 1]) - 1e-9:
+            continue
+        ab = b - a
+        f = float(np.clip(np.dot(np.asarray(node) * world.resolution - a, ab) / np.dot(ab, ab),
+                          0.0, 1.0))
+        if 0.0 < f < 1.0:
+            r = rows[i] + f * (rows[i + 1] - rows[i])
+            r[ROLL:YAW + 1] = rows[i, ROLL:YAW + 1]  # angles: no wrap-around interpolation
+            r[BAND] = float(band[i] and band[i + 1])
+            at.append(i + 1)
+            extra.append(r)
+    if not extra:
+        return rows, leg
+    idx = np.array(at)
+    return np.insert(rows, idx, np.array(extra), axis=0), np.insert(leg, idx, leg[idx - 1])
+
+
+def leg_rows(world, steps: list[Step], samples: np.ndarray, leg: np.ndarray,
+             planned: np.ndarray, launch: tuple, kind: str, ground,
+             reached: dict[int, float], t_end: float) -> list[dict]:
+    """One row per item the vehicle flies to: its planned leg (the part of the planned track
+    the item adds) and how the samples flown towards it kept to it."""
+    out = []
+    sizes = [len(planned_track(steps[:k], launch, launch, kind, ground))
+             for k in range(len(steps) + 1)]
+    t_from = 0.0
+    for i, st in enumerate(steps):
+        a, b = sizes[i], sizes[i + 1]
+        if b == a:
+            continue
+        poly = planned[max(a - 1, 0):b]
+        s = samples[leg == i]
+        t_at = reached.get(st.seq)
+        row = {"item": st.seq, "command": _name(st),
+               "target": [round(float(v), 3) for v in poly[-1]],
+               "planned_m": round(float(np.linalg.norm(np.diff(poly, axis=0), axis=1).sum()), 3),
+               "reached": t_at is not None,
+               "t_reached": None if t_at is None else round(t_at, 3),
+               "duration_s": round((t_at if t_at is not None else t_end) - t_from, 3),
+               "samples": int(len(s)), "flown_m": 0.0, "track_rms_m": None,
+               "track_max_m": None, "min_clearance_m": None, "max_ground_speed_mps": None}
+        if len(s):
+            p = s[:, X:Z + 1]
+            err = track_errors(p, poly)[0]
+            clear = float(world.clearance_at(p[:, :world.ndim]).min())
+            row.update(flown_m=round(float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum()), 3),
+                       track_rms_m=round(float(np.sqrt(np.mean(err * err))), 3),
+                       track_max_m=round(float(err.max()), 3),
+                       min_clearance_m=round(clear, 3) if math.isfinite(clear) else None,
+                       max_ground_speed_mps=round(float(np.hypot(s[:, VE], s[:, VN]).max()), 3))
+        if t_at is not None:
+            t_from = t_at
+        out.append(row)
+    return out
+
+
+def _name(st: Step) -> str:
+    return COMMAND_NAMES.get(st.command, f"command {st.command}")
+
+
+def _ranges(seqs: list[int]) -> str:
+    """[3, 4, 5, 9] -> '3-5, 9'."""
+    out, start, prev = [], seqs[0], seqs[0]
+    for s in seqs[1:] + [None]:
+        if s is not None and s == prev + 1:
+            prev = s
+            continue
+        out.append(f"{start}-{prev}" if prev > start else f"{start}")
+        if s is not None:
+            start = prev = s
+    return ", ".join(out)
