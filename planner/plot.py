@@ -54,8 +54,11 @@ def draw_world(ax, world: World, traversable: np.ndarray | None = None) -> None:
     # colour by height so that stacked voxels read as terrain and buildings
     layer = np.broadcast_to(np.arange(vox.shape[2]) / max(1, vox.shape[2] - 1), vox.shape)
     colors = matplotlib.colormaps["terrain"](0.15 + 0.6 * layer)
-    colors[..., 3] = 0.55
-    ax.voxels(x, y, z, vox, facecolors=colors, edgecolor=(0.2, 0.2, 0.2, 0.15), linewidth=0.2)
+    colors[..., 3] = 0.3
+    ax.voxels(x, y, z, vox, facecolors=colors, edgecolor=(0.2, 0.2, 0.2, 0.1), linewidth=0.2,
+              zorder=1)
+    # draw in zorder, not by depth, so that paths stay visible in front of the obstacles
+    ax.computed_zorder = False
     ax.set_xlabel("x east (m)")
     ax.set_ylabel("y north (m)")
     ax.set_zlabel("z up (m)")
@@ -69,6 +72,7 @@ def draw_path(ax, points: np.ndarray, label: str, ndim: int, **kw) -> None:
     p = np.asarray(points, dtype=float)
     if len(p) == 0:
         return
+    kw.setdefault("zorder", 5)
     if ndim == 2:
         ax.plot(p[:, 0], p[:, 1], label=label, **kw)
     else:
@@ -93,7 +97,7 @@ def world_figure(world: World, path: str | Path, start: Sequence[float] | None =
         if p is not None:
             q = np.asarray(p, dtype=float)
             if three:
-                ax.scatter(*q[:3], marker=mark, s=80, label=lab, depthshade=False)
+                ax.scatter(*q[:3], marker=mark, s=80, label=lab, depthshade=False, zorder=6)
             else:
                 ax.scatter(q[0], q[1], marker=mark, s=80, label=lab, zorder=5)
     if paths or start is not None:
