@@ -149,7 +149,11 @@ RELATIVE_FRAMES = frozenset({FRAME_GLOBAL_RELATIVE_ALT, FRAME_GLOBAL_RELATIVE_AL
 AMSL_FRAMES = frozenset({FRAME_GLOBAL, FRAME_GLOBAL_INT})
 TERRAIN_FRAMES = frozenset({FRAME_GLOBAL_TERRAIN_ALT, FRAME_GLOBAL_TERRAIN_ALT_INT})
 GLOBAL_FRAMES = RELATIVE_FRAMES | AMSL_FRAMES | TERRAIN_FRAMES
-END_COMMANDS = {"land": NAV_LAND, "rtl": NAV_RETURN_TO_LAUNCH}
+END_COMMANDS = {"land": NAV_LAND, "rtl": NAV_RETURN_TO_LAUNCH, "loiter": NAV_LOITER_UNLIM}
+# How a planned mission ends unless told: a multirotor lands at the goal; a fixed-wing holds
+# there (a landing needs a glide-slope approach the planned path does not contain, and a return
+# to launch would fly a leg nobody planned through the obstacles).
+DEFAULT_END = {"multirotor": "land", "fixed-wing": "loiter"}
 
 
 def f32(v: float) -> float:
@@ -231,13 +235,14 @@ def height_above_origin(item: MissionItem, home_alt: float, origin_alt: float) -
 
 
 # -- from a plan -------------------------------------------------------------------------------
-def from_plan(result, scenario, *, end: str = "land") -> Mission:
+def from_plan(result, scenario, *, end: str | None = None) -> Mission:
     """The mission that flies a planner's pruned waypoints in a scenario (SPEC §4).
 
     Items: NAV_TAKEOFF at the first waypoint to its altitude, DO_CHANGE_SPEED to the
     scenario's cruise ground speed, one NAV_WAYPOINT per waypoint (acceptance radius = PX4's
     NAV_ACC_RAD for the vehicle, in param2; waypoint ``i`` is item ``i + 2``), then NAV_LAND
-    at the goal (``end="land"``) or NAV_RETURN_TO_LAUNCH (``end="rtl"``). Positions are
+    at the goal (``end="land"``), NAV_RETURN_TO_LAUNCH (``end="rtl"``) or NAV_LOITER_UNLIM at
+    the goal (``end="loiter"``); by default :data:`DEFAULT_END` for the vehicle. Positions are
     GLOBAL_RELATIVE_ALT_INT, converted through the world's origin, which is also home; a 2-D
     scenario flies at ``scenario.mission.altitude``. An altitude outside [h_min, h_max] is an
     error, never clamped. The geofence comes from the world (:func:`world_fence`), its
@@ -247,6 +252,7 @@ def from_plan(result, scenario, *, end: str = "land") -> Mission:
     """
     m, world = scenario.mission, scenario.world
     src = getattr(scenario, "source", "<scenario>")
+    end = end or DEFAULT_END.get(m.vehicle, "land")
     if end not in END_COMMANDS:
         raise MissionBuildError(f"mission end must be one of {', '.join(END_COMMANDS)}, "
                                 f"got {end!r}")
@@ -288,6 +294,9 @@ def from_plan(result, scenario, *, end: str = "land") -> Mission:
     if end == "land":
         items.append(MissionItem(0, rel, NAV_LAND, param4=nan, x=int(x[-1]), y=int(y[-1]),
                                  z=0.0))
+    elif end == "loiter":
+        items.append(MissionItem(0, rel, NAV_LOITER_UNLIM, param3=acc, param4=nan,
+                                 x=int(x[-1]), y=int(y[-1]), z=float(wp[-1, 2])))
     else:
         items.append(MissionItem(0, FRAME_MISSION, NAV_RETURN_TO_LAUNCH))
     fence, notes = world_fence(world, wp, acc)
