@@ -116,7 +116,11 @@ def test_fixed_wing_turn_cuts_a_corner_near_an_obstacle():
 
 def test_fixed_wing_climb_and_landing():
     fw = box_scenario(vehicle="fixed-wing")
-    r = check(from_plan(known_result([[0, 0, 20], [0, 40, 45], [0, 90, 45]]), fw), fw)
+    path = known_result([[0, 0, 20], [0, 40, 45], [0, 90, 45]])
+    # by default a fixed-wing mission ends in a loiter at the goal: no landing to check
+    assert from_plan(path, fw).items[-1].command == fm.NAV_LOITER_UNLIM
+    assert errors(check(from_plan(path, fw), fw)) == [(3, "climb-angle")]
+    r = check(from_plan(path, fw, end="land"), fw)
     assert (3, "climb-angle") in errors(r)
     assert ("item 3: segment 2->3 climbs at 32.0 deg; at 10 m/s the aircraft climbs at most "
             "30.0 deg (FW_T_CLMB_MAX 5 m/s)") in [f.message for f in r.errors]
