@@ -87,8 +87,10 @@ def test_no_path_and_bad_end(scn3):
     none = PlanResult("astar", 1, False, np.zeros((0, 3)), np.zeros((0, 3)), message="blocked")
     with pytest.raises(MissionBuildError, match="no path was found"):
         from_plan(none, scn3)
-    with pytest.raises(MissionBuildError, match="end must be one of land, rtl"):
-        from_plan(known_result(PAPER_3D_PATH), scn3, end="loiter")
+    with pytest.raises(MissionBuildError, match="end must be one of land, rtl, loiter"):
+        from_plan(known_result(PAPER_3D_PATH), scn3, end="hover")
+    loiter = from_plan(known_result(PAPER_3D_PATH), scn3, end="loiter").items[-1]
+    assert loiter.command == fm.NAV_LOITER_UNLIM and loiter.z == PAPER_3D_PATH[-1][2]
 
 
 def test_geofence_from_the_world(scn3):
