@@ -328,10 +328,12 @@ def replay(log: Tlog | str | Path, scenario: Scenario, mission: fm.Mission | Non
     summ = mon.summary()
     samples = mon.samples.copy()
     crashed = mon.crash is not None
-    finished = n > 0 and len(reached_at) == n
-    if crashed:
+    if crashed:  # nothing after the impact counts
         t_end = float(mon.crash[0])
-    else:  # the last fix, or the last item reached (a landing) when that came later
+        reached_at = {s: t for s, t in reached_at.items() if t - t_arm <= t_end + 1e-9}
+        seq_violations = [v for v in seq_violations if v["t"] <= t_end + 1e-6]
+    finished = n > 0 and len(reached_at) == n
+    if not crashed:  # the last fix, or the last item reached (a landing) when that came later
         t_end = max([float(samples[-1, T])] + [t - t_arm for t in reached_at.values()])
     violations = sorted(mon.violations + seq_violations, key=lambda v: v["t"])
     wall = time.perf_counter() - wall0
@@ -466,6 +468,7 @@ def _reached(log: Tlog, steps: list[Step], t0: float, t1: float, notes: list[str
     at: dict[int, float] = {}
     out: list[dict] = []
     unknown: set[int] = set()
+    told: set[int] = set()  # items already reported missing
     for t, s in sorted(_events(log, t0, t1, notes), key=lambda e: e[0]):
         if s not in index:
             if s not in unknown:
@@ -476,8 +479,10 @@ def _reached(log: Tlog, steps: list[Step], t0: float, t1: float, notes: list[str
             continue
         if s in at:
             continue
-        missed = [st.seq for st in steps[:index[s]] if _nav(st) and st.seq not in at]
+        missed = [st.seq for st in steps[:index[s]]
+                  if _nav(st) and st.seq not in at and st.seq not in told]
         if missed:
+            told.update(missed)
             out.append({"t": round(t - t0, 6), "kind": "sequence",
                         "detail": f"item {s} ({_name(steps[index[s]])}) reached before item"
                                   f"{'s' * (len(missed) > 1)} {_ranges(missed)}"})
