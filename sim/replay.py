@@ -82,6 +82,7 @@ class Tlog:
     path: str
     system: tuple[int, int]  # (sysid, compid) of the vehicle
     vehicle: str | None  # "multirotor" | "fixed-wing" from its HEARTBEAT, None if unknown
+    autopilot: int  # MAV_AUTOPILOT of its HEARTBEAT (MAV_AUTOPILOT_INVALID when none)
     pos: np.ndarray  # (N, POS_COLS) GLOBAL_POSITION_INT, time order
     att: np.ndarray  # (M, 4) t, roll, pitch, yaw (rad)
     heartbeats: np.ndarray  # (K, 3) t, armed, emergency
@@ -218,7 +219,7 @@ def read_tlog(path: str | Path) -> Tlog:
                 att.append((src, t, m.roll, m.pitch, m.yaw))
             elif name == "HEARTBEAT":
                 beats.append((src, t, m.type, bool(m.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED),
-                              m.system_status == mav.MAV_STATE_EMERGENCY))
+                              m.system_status == mav.MAV_STATE_EMERGENCY, m.autopilot))
             elif name == "MISSION_ITEM_REACHED":
                 reached.append((src[0], t, int(m.seq)))
             elif name == "MISSION_CURRENT":
@@ -258,6 +259,8 @@ def read_tlog(path: str | Path) -> Tlog:
     own = [b for b in beats if b[0] == vehicle] or [b for b in beats if b[0][0] == sysid
                                                      and b[2] != mav.MAV_TYPE_GCS]
     types = Counter(b[2] for b in own)
+    autopilot = Counter(b[5] for b in own).most_common(1)[0][0] if own else \
+        mav.MAV_AUTOPILOT_INVALID
     kind = None
     if types:
         mtype = types.most_common(1)[0][0]
@@ -265,7 +268,8 @@ def read_tlog(path: str | Path) -> Tlog:
             "fixed-wing" if mtype in FIXED_WING_TYPES else None
     hb = np.array([(b[1], b[3], b[4]) for b in own], dtype=float).reshape(-1, 3)
     return Tlog(
-        path=str(path), system=vehicle, vehicle=kind, pos=posa, att=atta, heartbeats=hb,
+        path=str(path), system=vehicle, vehicle=kind, autopilot=autopilot, pos=posa,
+        att=atta, heartbeats=hb,
         reached=[(t, s) for sid, t, s in reached if sid == sysid],
         current=[(t, s, st) for sid, t, s, st in current if sid == sysid],
         texts=[(t, sev, x) for sid, t, sev, x in texts if sid == sysid],
@@ -289,65 +293,52 @@ def replay(log: Tlog | str | Path, scenario: Scenario, mission: fm.Mission | Non
         notes.append(f"the log's vehicle is a {log.vehicle}; replayed as a {kind}")
     mission, source = _mission(log, mission, (o.lat, o.lon, o.alt), notes)
     geo = GeoFrame(o)
-    steps = resolve(mission.items, geo, kind, mission.home[2])
+    items = tuple(sorted(mission.items, key=lambda i: i.seq))
+    if log.autopilot == mav.MAV_AUTOPILOT_ARDUPILOTMEGA and items and items[0].seq == 0:
+        items = items[1:]  # ArduPilot's item 0 is home: never flown, never reported reached
+        notes.append("ArduPilot: mission item 0 is home, not an item to fly")
+    steps = resolve(items, geo, kind, mission.home[2])
     fences = fences_from_items(mission.fence, geo)
 
     t_arm, t_stop = _window(log, notes)
-    pos = log.pos[(log.pos[:, 0] >= t_arm) & (log.pos[:, 0] <= t_stop)]
-    if not len(pos):
-        raise UserError(f"{log.path}: no position fix between arming and disarming")
-    enu = world.from_geodetic(pos[:, 1:4])
-    _in_world(log.path, scenario, enu)
-    t_crash, why = _logged_crash(log, t_arm, t_stop)
-    rows = _rows(pos, enu, log.att, t_arm)
-    if t_crash is not None:
-        rows = rows[rows[:, T] <= t_crash - t_arm + 1e-9]
-        enu = rows[:, X:Z + 1]
-
-    reached_at, seq_violations = _reached(log, steps, t_arm, t_stop, notes)
-    cur = _current(log, steps, rows[:, T], t_arm, t_stop)
-    launch = (float(enu[0, 0]), float(enu[0, 1]), float(enu[0, 2]))
-    band = _band(steps, cur, rows, launch, kind)
-    rows[:, BAND] = band
+    events = _events(log, t_arm, t_stop, notes)
+    rows, t_crash, why = _flight(log, scenario, t_arm, t_stop)
+    reached_at, seq_violations = _reached(steps, events, t_arm)
+    cur = _current(steps, events, rows[:, T], t_arm)
+    launch = (float(rows[0, X]), float(rows[0, Y]), float(rows[0, Z]))
+    rows[:, BAND] = _band(steps, cur, rows, launch, kind)
     n = len(steps)
-    leg = np.where(cur < n, cur, -1)
-
-    terrain = terrain_of(world)
-    cg = CG_ON_GROUND if kind == "multirotor" else 0.0
-
-    def ground(x: float, y: float) -> float:
-        return (terrain(x, y) if terrain is not None else 0.0) + cg
-
+    ground = _ground(world, kind)
     planned = np.array(planned_track(steps, launch, launch, kind, ground), dtype=float)
-    rows, leg = continuous(world, rows, leg, scenario.constraints.d_min)
+    rows, leg = continuous(world, rows, np.where(cur < n, cur, -1), scenario.constraints.d_min)
+
     mon = Monitor(world, scenario.constraints, planned, fences, alt_tol=ALT_ACCEPT[kind])
     mon.extend(rows)
     mon.flush()
     if mon.crash is None and t_crash is not None:
-        mon.crash_now(t_crash - t_arm, why)
+        mon.crash_now(t_crash, why)
     summ = mon.summary()
     samples = mon.samples.copy()
     crashed = mon.crash is not None
     if crashed:  # nothing after the impact counts
         t_end = float(mon.crash[0])
-        reached_at = {s: t for s, t in reached_at.items() if t - t_arm <= t_end + 1e-9}
+        reached_at = {s: t for s, t in reached_at.items() if t <= t_end + 1e-9}
         seq_violations = [v for v in seq_violations if v["t"] <= t_end + 1e-6]
-    finished = n > 0 and len(reached_at) == n
-    if not crashed:  # the last fix, or the last item reached (a landing) when that came later
-        t_end = max([float(samples[-1, T])] + [t - t_arm for t in reached_at.values()])
+    else:  # the last fix, or the last item reached (a landing) when that came later
+        t_end = max([float(samples[-1, T]), *reached_at.values()])
     violations = sorted(mon.violations + seq_violations, key=lambda v: v["t"])
     wall = time.perf_counter() - wall0
     report = FlightReport(
-        vehicle=kind, link="replay", completed=finished and not crashed, crashed=crashed,
-        items_reached=len(reached_at), items_total=n, sim_time_s=round(t_end, 6),
-        wall_time_s=round(wall, 6), speedup=round(t_end / wall, 3) if wall > 0 else 0.0,
-        violations=violations, crash_reason=mon.crash[1] if crashed else None,
-        reached=sorted(((s, round(t - t_arm, 6)) for s, t in reached_at.items()),
-                       key=lambda r: r[1]),
+        vehicle=kind, link="replay", completed=n > 0 and len(reached_at) == n and not crashed,
+        crashed=crashed, items_reached=len(reached_at), items_total=n,
+        sim_time_s=round(t_end, 6), wall_time_s=round(wall, 6),
+        speedup=round(t_end / wall, 3) if wall > 0 else 0.0, violations=violations,
+        crash_reason=mon.crash[1] if crashed else None,
+        reached=sorted(((s, round(t, 6)) for s, t in reached_at.items()), key=lambda r: r[1]),
         samples=samples, planned=planned,
         final=tuple(float(v) for v in samples[-1, X:Z + 1]), **summ)
     legs = leg_rows(world, steps, samples, leg[:len(samples)], planned, launch, kind, ground,
-                    {s: t - t_arm for s, t in reached_at.items()}, t_end)
+                    reached_at, t_end)
     return Replay(report, legs, notes, source)
 
 
@@ -399,6 +390,34 @@ def _in_world(path: str, scenario: Scenario, enu: np.ndarray) -> None:
         raise UserError(f"{path}: the flight is not in the world of {scenario.source}: its "
                         f"first fix is {math.hypot(x, y) / 1000:.1f} km from the origin "
                         f"(ENU {x:.0f}, {y:.0f}, {z:.0f} m)")
+
+
+def _flight(log: Tlog, scenario: Scenario, t_arm: float, t_stop: float
+            ) -> tuple[np.ndarray, float | None, str]:
+    """Monitor rows of the fixes between arming and disarming (times from arming), cut at a
+    crash the vehicle reported, with that crash's time (from arming) and reason."""
+    pos = log.pos[(log.pos[:, 0] >= t_arm) & (log.pos[:, 0] <= t_stop)]
+    if not len(pos):
+        raise UserError(f"{log.path}: no position fix between arming and disarming")
+    enu = scenario.world.from_geodetic(pos[:, 1:4])
+    _in_world(log.path, scenario, enu)
+    rows = _rows(pos, enu, log.att, t_arm)
+    t_crash, why = _logged_crash(log, t_arm, t_stop)
+    if t_crash is None:
+        return rows, None, why
+    t_crash -= t_arm
+    return rows[:max(1, int(np.sum(rows[:, T] <= t_crash + 1e-9)))], t_crash, why
+
+
+def _ground(world, kind: str):
+    """Height of the vehicle standing at (x, y): the hills plus a multirotor's gear."""
+    terrain = terrain_of(world)
+    cg = CG_ON_GROUND if kind == "multirotor" else 0.0
+
+    def ground(x: float, y: float) -> float:
+        return (terrain(x, y) if terrain is not None else 0.0) + cg
+
+    return ground
 
 
 def _logged_crash(log: Tlog, t0: float, t1: float) -> tuple[float | None, str]:
@@ -460,20 +479,21 @@ def _events(log: Tlog, t0: float, t1: float, notes: list[str]) -> list[tuple[flo
     return ev
 
 
-def _reached(log: Tlog, steps: list[Step], t0: float, t1: float, notes: list[str]
+def _reached(steps: list[Step], events: list[tuple[float, int]], t0: float
              ) -> tuple[dict[int, float], list[dict]]:
-    """Items reached ({seq: log time}) and the ``sequence`` violations: an item reached
-    while an earlier item the vehicle had to fly to was not, or one the mission lacks."""
+    """Items reached ({seq: time from ``t0``}) and the ``sequence`` violations: an item
+    reached while an earlier item the vehicle had to fly to was not, or one the mission
+    lacks."""
     index = {st.seq: i for i, st in enumerate(steps)}
     at: dict[int, float] = {}
     out: list[dict] = []
     unknown: set[int] = set()
     told: set[int] = set()  # items already reported missing
-    for t, s in sorted(_events(log, t0, t1, notes), key=lambda e: e[0]):
+    for t, s in sorted(((t - t0, s) for t, s in events), key=lambda e: e[0]):
         if s not in index:
             if s not in unknown:
                 unknown.add(s)
-                out.append({"t": round(t - t0, 6), "kind": "sequence",
+                out.append({"t": round(t, 6), "kind": "sequence",
                             "detail": f"the vehicle reports item {s} reached; the mission has "
                                       f"{len(steps)} items"})
             continue
@@ -483,7 +503,7 @@ def _reached(log: Tlog, steps: list[Step], t0: float, t1: float, notes: list[str
                   if _nav(st) and st.seq not in at and st.seq not in told]
         if missed:
             told.update(missed)
-            out.append({"t": round(t - t0, 6), "kind": "sequence",
+            out.append({"t": round(t, 6), "kind": "sequence",
                         "detail": f"item {s} ({_name(steps[index[s]])}) reached before item"
                                   f"{'s' * (len(missed) > 1)} {_ranges(missed)}"})
         at[s] = t
@@ -495,14 +515,15 @@ def _reached(log: Tlog, steps: list[Step], t0: float, t1: float, notes: list[str
     return at, out
 
 
-def _current(log: Tlog, steps: list[Step], t: np.ndarray, t0: float, t1: float
+def _current(steps: list[Step], events: list[tuple[float, int]], t: np.ndarray, t0: float
              ) -> np.ndarray:
-    """Per sample, the index of the item being flown to (len(steps): the mission is over):
-    the item after the last one reached by then, past the DO items."""
+    """Per sample (times ``t`` from ``t0``), the index of the item being flown to
+    (len(steps): the mission is over): the item after the last one reached by then, past the
+    DO items."""
     n = len(steps)
     index = {st.seq: i for i, st in enumerate(steps)}
-    ev = sorted(((et - t0, index[s] + 1) for et, s in _events(log, t0, t1, [])
-                 if s in index), key=lambda e: e[0])
+    ev = sorted(((et - t0, index[s] + 1) for et, s in events if s in index),
+                key=lambda e: e[0])
     nxt = np.full(n + 1, n)
     for i in range(n - 1, -1, -1):
         nxt[i] = i if _nav(steps[i]) else nxt[i + 1]

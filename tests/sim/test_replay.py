@@ -157,7 +157,7 @@ POST = [{"kind": "box", "name": "post", "min": [100, 100, 0], "max": [100, 100, 
 
 
 def _write(path: Path, scn, fixes, *, reached=(), current=(), vtype=mav.MAV_TYPE_QUADROTOR,
-           attitude=True, gcs=True) -> Path:
+           autopilot=mav.MAV_AUTOPILOT_PX4, attitude=True, gcs=True) -> Path:
     """A tlog of a vehicle (sysid 1) with fixes (t, x, y, z, ve, vn, vu) in the scenario's
     frame, armed from t = 0 to the end, and a ground station (sysid 255) beside it."""
     w = scn.world
@@ -167,7 +167,7 @@ def _write(path: Path, scn, fixes, *, reached=(), current=(), vtype=mav.MAV_TYPE
     t_end = max(f[0] for f in fixes)
     for k in range(int(t_end) + 1):
         out.append((float(k), mav.MAVLink_heartbeat_message(
-            vtype, mav.MAV_AUTOPILOT_PX4, mav.MAV_MODE_FLAG_SAFETY_ARMED, 0,
+            vtype, autopilot, mav.MAV_MODE_FLAG_SAFETY_ARMED, 0,
             mav.MAV_STATE_ACTIVE, 3).pack(veh)))
         if gcs:
             out.append((float(k), mav.MAVLink_heartbeat_message(
@@ -246,6 +246,16 @@ def test_items_from_mission_current_when_nothing_says_reached(tmp_path):
     assert any("MISSION_CURRENT" in n for n in r.notes)
     assert r.report.items_reached == 3 and r.report.completed
     assert [s for s, _ in r.report.reached] == [0, 1, 2]
+
+
+def test_ardupilot_item_0_is_home(tmp_path):
+    # ArduPilot keeps home in item 0 and reports the others reached from item 1 on
+    scn, m, path = _pass_by_the_post(tmp_path, reached=[(18.0, 2)], gcs=False,
+                                     autopilot=mav.MAV_AUTOPILOT_ARDUPILOTMEGA)
+    r = replay(path, scn, m)
+    assert any("item 0 is home" in n for n in r.notes)
+    assert r.report.items_total == 2 and r.report.items_reached == 2 and r.report.completed
+    assert "sequence" not in {v["kind"] for v in r.report.violations}
 
 
 def test_a_flight_elsewhere_is_bad_input(tmp_path):
