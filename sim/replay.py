@@ -421,19 +421,24 @@ def _ground(world, kind: str):
 
 
 def _logged_crash(log: Tlog, t0: float, t1: float) -> tuple[float | None, str]:
-    """The first crash the vehicle itself reported (an EMERGENCY heartbeat, or the
-    simulator's crash STATUSTEXT) within [t0, t1]."""
-    t_hb = next((float(t) for t, _, em in log.heartbeats if em > 0.5 and t0 <= t <= t1), None)
+    """The first crash the vehicle itself reported within [t0, t1]: the simulator's crash
+    STATUSTEXT, or a HEARTBEAT in MAV_STATE_EMERGENCY. (time, reason) or (None, "")."""
+    found = []
     for t, sev, text in log.texts:
         if t0 <= t <= t1 and sev <= mav.MAV_SEVERITY_CRITICAL and \
                 text.lower().startswith(CRASH_TEXTS):
-            if t_hb is None or t <= t_hb:
-                return t, text.split(": ", 1)[-1] if text.lower().startswith("crash") \
-                    else text
+            reason = text.split(": ", 1)[-1] if text.lower().startswith("crash") else text
+            found.append((t, 0, reason))
             break
-    if t_hb is not None:
-        return t_hb, "the vehicle reported an emergency (HEARTBEAT MAV_STATE_EMERGENCY)"
-    return None, ""
+    for t, _, emergency in log.heartbeats:
+        if emergency > 0.5 and t0 <= t <= t1:
+            found.append((float(t), 1, "the vehicle reported an emergency (HEARTBEAT "
+                                       "MAV_STATE_EMERGENCY)"))
+            break
+    if not found:
+        return None, ""
+    t, _, reason = min(found)  # the earlier; at the same time, the text that says why
+    return t, reason
 
 
 def _rows(pos: np.ndarray, enu: np.ndarray, att: np.ndarray, t0: float) -> np.ndarray:
@@ -443,10 +448,9 @@ def _rows(pos: np.ndarray, enu: np.ndarray, att: np.ndarray, t0: float) -> np.nd
     rows[:, X:Z + 1] = enu
     rows[:, VE], rows[:, VN], rows[:, VU] = pos[:, 5], pos[:, 4], -pos[:, 6]
     if len(att):  # the attitude message nearest in time
-        k = np.clip(np.searchsorted(att[:, 0], pos[:, 0]), 1, max(1, len(att) - 1))
-        k0 = np.maximum(k - 1, 0)
-        k = np.where(np.abs(att[np.minimum(k, len(att) - 1), 0] - pos[:, 0]) <
-                     np.abs(att[k0, 0] - pos[:, 0]), np.minimum(k, len(att) - 1), k0)
+        k = np.searchsorted(att[:, 0], pos[:, 0])
+        lo, hi = np.clip(k - 1, 0, len(att) - 1), np.clip(k, 0, len(att) - 1)
+        k = np.where(np.abs(att[hi, 0] - pos[:, 0]) < np.abs(att[lo, 0] - pos[:, 0]), hi, lo)
         rows[:, ROLL], rows[:, PITCH], rows[:, YAW] = att[k, 1], att[k, 2], att[k, 3]
     else:
         rows[:, YAW] = np.radians(np.nan_to_num(pos[:, 7]))

@@ -157,7 +157,8 @@ POST = [{"kind": "box", "name": "post", "min": [100, 100, 0], "max": [100, 100, 
 
 
 def _write(path: Path, scn, fixes, *, reached=(), current=(), vtype=mav.MAV_TYPE_QUADROTOR,
-           autopilot=mav.MAV_AUTOPILOT_PX4, attitude=True, gcs=True) -> Path:
+           autopilot=mav.MAV_AUTOPILOT_PX4, attitude=True, gcs=True, texts=(),
+           emergency_from=None) -> Path:
     """A tlog of a vehicle (sysid 1) with fixes (t, x, y, z, ve, vn, vu) in the scenario's
     frame, armed from t = 0 to the end, and a ground station (sysid 255) beside it."""
     w = scn.world
@@ -166,9 +167,10 @@ def _write(path: Path, scn, fixes, *, reached=(), current=(), vtype=mav.MAV_TYPE
     out: list[tuple[float, bytes]] = []
     t_end = max(f[0] for f in fixes)
     for k in range(int(t_end) + 1):
+        state = mav.MAV_STATE_EMERGENCY if emergency_from is not None and \
+            k >= emergency_from else mav.MAV_STATE_ACTIVE
         out.append((float(k), mav.MAVLink_heartbeat_message(
-            vtype, autopilot, mav.MAV_MODE_FLAG_SAFETY_ARMED, 0,
-            mav.MAV_STATE_ACTIVE, 3).pack(veh)))
+            vtype, autopilot, mav.MAV_MODE_FLAG_SAFETY_ARMED, 0, state, 3).pack(veh)))
         if gcs:
             out.append((float(k), mav.MAVLink_heartbeat_message(
                 mav.MAV_TYPE_GCS, mav.MAV_AUTOPILOT_INVALID, 0, 0, 0, 3).pack(gcs_mav)))
@@ -185,6 +187,8 @@ def _write(path: Path, scn, fixes, *, reached=(), current=(), vtype=mav.MAV_TYPE
         out.append((t, mav.MAVLink_mission_item_reached_message(seq).pack(veh)))
     for t, seq, state in current:
         out.append((t, mav.MAVLink_mission_current_message(seq, 3, state, 1).pack(veh)))
+    for t, sev, text in texts:
+        out.append((t, mav.MAVLink_statustext_message(sev, text.encode()).pack(veh)))
     out.sort(key=lambda r: r[0])
     path.write_bytes(b"".join(struct.pack(">Q", int(round(t * 1e6))) + f for t, f in out))
     return path
@@ -246,6 +250,22 @@ def test_items_from_mission_current_when_nothing_says_reached(tmp_path):
     assert any("MISSION_CURRENT" in n for n in r.notes)
     assert r.report.items_reached == 3 and r.report.completed
     assert [s for s, _ in r.report.reached] == [0, 1, 2]
+
+
+def test_a_crash_the_vehicle_reported(tmp_path):
+    scn, m, path = _pass_by_the_post(
+        tmp_path, texts=[(12.0, mav.MAV_SEVERITY_CRITICAL, "crash: flipped over (roll 95 deg)"),
+                         (13.0, mav.MAV_SEVERITY_WARNING, "crash: a warning is no crash")])
+    r = replay(path, scn, m).report
+    assert r.crashed and not r.completed and r.crash_reason == "flipped over (roll 95 deg)"
+    assert r.violations[-1] == {"t": 12.0, "kind": "crash",
+                                "detail": "flipped over (roll 95 deg)"}
+    assert r.sim_time_s == 12.0 and r.samples[-1, 0] <= 12.0
+    assert r.items_reached == 2  # item 2 was reported at 18 s, after the crash
+    scn, m, path = _pass_by_the_post(tmp_path, emergency_from=6)
+    r = replay(path, scn, m).report
+    assert r.crashed and r.sim_time_s == 6.0 and "MAV_STATE_EMERGENCY" in r.crash_reason
+    assert [v["kind"] for v in r.violations] == ["crash"]  # before the post (t = 9 s)
 
 
 def test_ardupilot_item_0_is_home(tmp_path):
