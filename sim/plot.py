@@ -54,7 +54,7 @@ def flight_figure(world: World, samples: np.ndarray, planned: np.ndarray, path: 
                 ax.scatter(row[X], row[Y], row[Z], marker=mark, s=size, color=color,
                            label=label, depthshade=False, zorder=12)
             else:
-                ax.scatter(row[X], row[Y], marker=mark, s=size, color=color, zorder=5,
+                ax.scatter(row[X], row[Y], marker=mark, s=size, color=color, zorder=12,
                            label=label)
     ax.legend(loc="upper left", fontsize=8)
     ax.set_title(title or "flight")
