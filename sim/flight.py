@@ -303,18 +303,21 @@ class Flight:
                                          "reached)"})
         crashed = self.crash_reason is not None
         last = mon.samples[-1] if mon.n else None
+        reached = list(g.reached)
         if mon.crash is not None and last is not None:  # the flight ended at the impact
             t = float(last[0])
             final = (float(last[1]), float(last[2]), float(last[3]))
+            # the monitor sees the impact up to a batch late: nothing after it was reached
+            reached = [r for r in reached if r[1] <= t]
         else:
             final = (self.state.x, self.state.y, self.state.z)
         return FlightReport(
             vehicle=self.kind, link=link, completed=bool(g.finished and not crashed),
-            crashed=crashed, items_reached=len(g.reached), items_total=g.items_total,
+            crashed=crashed, items_reached=len(reached), items_total=g.items_total,
             sim_time_s=round(t, 6), wall_time_s=round(wall_time, 6),
             speedup=round(t / wall_time, 3) if wall_time > 0 else 0.0,
             violations=violations, crash_reason=self.crash_reason,
-            reached=list(g.reached), samples=mon.samples.copy(), planned=self.planned.copy(),
+            reached=reached, samples=mon.samples.copy(), planned=self.planned.copy(),
             final=final, **summ)
 
 

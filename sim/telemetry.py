@@ -40,6 +40,9 @@ def tlog_frames(report, world: World, mission: fm.Mission,
     home_alt = mission.home[2]
     t_end = float(s[-1, T])
     finished_at = report.reached[-1][1] if report.completed and report.reached else math.inf
+    # the vehicle disarms only when the mission put it on the ground
+    lands = bool(mission.items) and mission.items[-1].command in (fm.NAV_LAND,
+                                                                  fm.NAV_RETURN_TO_LAUNCH)
     step = max(1, int(round(1.0 / (rate_hz * max(np.median(np.diff(s[:, T])), 1e-3))))) \
         if len(s) > 1 else 1
 
@@ -49,7 +52,7 @@ def tlog_frames(report, world: World, mission: fm.Mission,
     mtype = MAV_TYPE.get(report.vehicle, mavlink.MAV_TYPE_GENERIC)
     t = 0.0
     while t <= t_end + 1e-9:
-        armed = t < finished_at or not report.completed
+        armed = t < finished_at or not (report.completed and lands)
         base = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (
             mavlink.MAV_MODE_FLAG_SAFETY_ARMED if armed else 0)
         mode = PX4_AUTO_MISSION if t < finished_at else PX4_AUTO_LOITER
