@@ -342,6 +342,8 @@ def _obstacle(rd: _Reader, t: Any, n: int, ndim: int) -> Obstacle:
     kind = t.get("kind")
     if kind is None:
         raise rd.fail(f"{key}.kind", "missing key")
+    if not isinstance(kind, str):
+        raise rd.fail(f"{key}.kind", f"must be a string, got {_tname(kind)}")
     if kind not in KINDS:
         raise rd.fail(f"{key}.kind", f"unknown obstacle kind {kind!r} "
                       f"(expected one of: {', '.join(KINDS)})")

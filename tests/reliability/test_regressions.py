@@ -1,0 +1,23 @@
+"""One test per bug the fuzzing campaign (bench/fuzz.py) found: each input used to crash
+uavtp or to be accepted although it is invalid."""
+
+from __future__ import annotations
+
+import pytest
+
+from planner.errors import ScenarioError
+from planner.scenario import parse_scenario
+
+WORLD = {"size": [10, 10, 5], "resolution": 10.0}
+MISSION = {"start": [0, 0, 20], "goal": [90, 90, 20], "h_min": 5.0, "h_max": 40.0}
+
+
+@pytest.mark.parametrize("kind, name", [(["box"], "an array"), ({"a": 1}, "a table"),
+                                        (3, "an integer")])
+def test_an_obstacle_kind_that_is_not_a_string_is_one_line(kind, name):
+    # was: TypeError: unhashable type (a list or table as the kind)
+    doc = {"world": WORLD, "mission": MISSION,
+           "obstacle": [{"kind": kind, "min": [0, 0, 0], "max": [1, 1, 1]}]}
+    with pytest.raises(ScenarioError) as e:
+        parse_scenario(doc, "x.toml")
+    assert str(e.value) == f"x.toml: obstacle #1.kind: must be a string, got {name}"
