@@ -13,6 +13,7 @@ Errors are ``ScenarioError`` naming the file and the line.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -96,13 +97,13 @@ def read_3dmap(path: str | Path) -> np.ndarray:
         shape = tuple(int(v) for v in head[1:])
     except ValueError:
         raise ScenarioError(src, "line 1", "W H D must be integers") from None
-    if min(shape) <= 0 or np.prod(shape, dtype=np.int64) > MAX_CELLS:
+    if min(shape) <= 0 or math.prod(shape) > MAX_CELLS:  # Python ints: no overflow
         raise ScenarioError(src, "line 1", f"bad size {shape}")
     body = "\n".join(lines[1:])
     try:
         xyz = np.array(body.split(), dtype=np.int64).reshape(-1, 3) if body.strip() else (
             np.zeros((0, 3), dtype=np.int64))
-    except ValueError:
+    except (ValueError, OverflowError):  # not integers, or beyond 64 bits
         raise ScenarioError(src, "voxels", "each voxel line must be 3 integers 'x y z'") from None
     bad = np.any((xyz < 0) | (xyz >= np.array(shape)), axis=1)
     if bad.any():

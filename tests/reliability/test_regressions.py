@@ -21,3 +21,17 @@ def test_an_obstacle_kind_that_is_not_a_string_is_one_line(kind, name):
     with pytest.raises(ScenarioError) as e:
         parse_scenario(doc, "x.toml")
     assert str(e.value) == f"x.toml: obstacle #1.kind: must be a string, got {name}"
+
+
+@pytest.mark.parametrize("text, key", [
+    ("voxel 10 10 10\n1 2 99999999999999999999\n", "voxels"),  # was OverflowError
+    ("voxel 99999999999999999999 1 1\n", "line 1"),  # was OverflowError in np.prod
+])
+def test_huge_integers_in_a_3dmap_are_one_line(tmp_path, text, key):
+    from planner.movingai import read_3dmap
+
+    p = tmp_path / "v.3dmap"
+    p.write_text(text)
+    with pytest.raises(ScenarioError) as e:
+        read_3dmap(p)
+    assert str(e.value).startswith(f"{p}: {key}: ") and "\n" not in str(e.value)
