@@ -47,6 +47,32 @@ def _read_text(path: Path) -> list[str]:
         raise ScenarioError(str(path), "", e.strerror or str(e)) from None
 
 
+def declared_shape(path: str | Path) -> tuple[int, ...] | None:
+    """The size a ``.map`` (width, height) or ``.3dmap`` (W, H, D) header declares, from the
+    first few kilobytes only, so that a world too large is refused before it is read or
+    allocated; None when there is no readable header (the readers then say why)."""
+    try:
+        with open(path, "rb") as f:
+            head = f.read(4096).decode("ascii", errors="replace").splitlines()
+    except OSError:
+        return None
+    words = [line.split() for line in head]
+    try:
+        if Path(path).suffix == ".3dmap":
+            w = words[0] if words else []
+            ok = len(w) == 4 and w[0] in ("voxel", "rev_voxel")
+            return tuple(int(v) for v in w[1:]) if ok else None
+        header = {}
+        for w in words:
+            if w and w[0] == "map":
+                break
+            if len(w) == 2:
+                header[w[0]] = w[1]
+        return int(header["width"]), int(header["height"])
+    except (KeyError, ValueError):
+        return None
+
+
 def read_map(path: str | Path) -> np.ndarray:
     """Read a 2-D ``.map``; returns ``occupied`` with shape (width, height), indexed [x, y]."""
     src = str(path)

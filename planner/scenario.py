@@ -243,12 +243,12 @@ def parse_scenario(data: dict, source: str = "<scenario>", base_dir: Path | None
         mp = (base_dir or Path(".")) / name
         if not mp.is_file():
             raise rd.fail("world.map", f"map file {str(mp)!r} does not exist")
-        if mp.suffix == ".map":
-            map_occ = movingai.read_map(mp)
-        elif mp.suffix == ".3dmap":
-            map_occ = movingai.read_3dmap(mp)
-        else:
+        if mp.suffix not in (".map", ".3dmap"):
             raise rd.fail("world.map", f"{name!r}: expected a Moving AI .map or .3dmap file")
+        declared = movingai.declared_shape(mp)
+        if declared is not None:  # before reading it: a few bytes can declare any size
+            _check_nodes(rd, "world.map", declared)
+        map_occ = movingai.read_map(mp) if mp.suffix == ".map" else movingai.read_3dmap(mp)
         map_name = name
 
     # size
@@ -269,11 +269,7 @@ def parse_scenario(data: dict, source: str = "<scenario>", base_dir: Path | None
         size = map_occ.shape
     else:
         raise rd.fail("world.size", "missing key")
-    nodes = int(np.prod(size, dtype=object))
-    if nodes > MAX_NODES:
-        need = nodes * BYTES_PER_NODE / 1e9
-        raise rd.fail("world.size", f"{nodes:.3g} nodes exceed the limit of {MAX_NODES:,} "
-                      f"(would need about {need:,.1f} GB); use a coarser resolution")
+    _check_nodes(rd, "world.size", size)
     ndim = len(size)
 
     # mission (altitude is needed to rasterise a 2-D world)
@@ -299,6 +295,15 @@ def parse_scenario(data: dict, source: str = "<scenario>", base_dir: Path | None
     _check_endpoint(rd, world, mission, "start")
     _check_endpoint(rd, world, mission, "goal")
     return Scenario(source, world, mission, planner)
+
+
+def _check_nodes(rd: _Reader, key: str, size: tuple[int, ...]) -> None:
+    """Refuse a world of more than MAX_NODES nodes, with the memory it would take."""
+    nodes = int(np.prod(size, dtype=object))
+    if nodes > MAX_NODES:
+        need = nodes * BYTES_PER_NODE / 1e9
+        raise rd.fail(key, f"{nodes:.3g} nodes exceed the limit of {MAX_NODES:,} "
+                      f"(would need about {need:,.1f} GB); use a coarser resolution")
 
 
 def _mission(rd: _Reader, m: dict, ndim: int) -> Mission:

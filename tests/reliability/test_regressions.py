@@ -35,3 +35,24 @@ def test_huge_integers_in_a_3dmap_are_one_line(tmp_path, text, key):
     with pytest.raises(ScenarioError) as e:
         read_3dmap(p)
     assert str(e.value).startswith(f"{p}: {key}: ") and "\n" not in str(e.value)
+
+
+@pytest.mark.parametrize("name, text", [
+    ("big.3dmap", "rev_voxel 1000 1000 600\nnot a voxel\n"),
+    ("big.map", "type octile\nheight 10000\nwidth 10000\nmap\n"),
+])
+def test_a_map_declaring_a_huge_world_is_refused_before_it_is_read(tmp_path, name, text):
+    # was: the 3-D map allocated (and for rev_voxel filled) 0.6 GB before the node limit
+    # refused it; the limit now applies to the header, so the body is never read: the
+    # error is the estimate, not the malformed body
+    (tmp_path / name).write_text(text)
+    doc = {"world": {"map": name, "resolution": 1.0},
+           "mission": {"start": [0, 0, 1] if name.endswith("3dmap") else [0, 0],
+                       "goal": [5, 5, 1] if name.endswith("3dmap") else [5, 5]}}
+    with pytest.raises(ScenarioError) as e:
+        parse_scenario(doc, "x.toml", tmp_path)
+    assert str(e.value) == ("x.toml: world.map: 6e+08 nodes exceed the limit of 20,000,000 "
+                            "(would need about 24.0 GB); use a coarser resolution"
+                            if name.endswith("3dmap") else
+                            "x.toml: world.map: 1e+08 nodes exceed the limit of 20,000,000 "
+                            "(would need about 4.0 GB); use a coarser resolution")
