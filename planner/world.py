@@ -163,11 +163,32 @@ class World:
 
     def _nodes_along(self, a: np.ndarray, ab: np.ndarray, L: float, step: float = 0.25
                      ) -> np.ndarray:
-        # nearest nodes of points sampled every ``step`` cells along the segment
-        n = max(2, int(math.ceil(L / (step * self.resolution))) + 1)
-        p = a + np.linspace(0.0, 1.0, n)[:, None] * ab
+        # nearest nodes of points sampled every ``step`` cells along the part of the segment
+        # inside the world (a leg to a point far outside must not sample its whole length)
+        span = self._span_inside(a, ab, self.resolution)
+        if span is None:
+            return np.zeros((0, self.ndim), dtype=np.int64)
+        n = max(2, int(math.ceil(L * (span[1] - span[0]) / (step * self.resolution))) + 1)
+        p = a + np.linspace(span[0], span[1], n)[:, None] * ab
         near = np.rint(p / self.resolution).astype(np.int64)
         return np.clip(near, 0, np.array(self.shape) - 1)
+
+    def _span_inside(self, a: np.ndarray, ab: np.ndarray, margin: float
+                     ) -> tuple[float, float] | None:
+        """[t0, t1] of the points a + t ab (0 <= t <= 1) inside the world's box grown by
+        ``margin`` metres, or None when the segment misses it (Liang-Barsky clipping)."""
+        hi = self.extent + margin
+        t0, t1 = 0.0, 1.0
+        for k in range(self.ndim):
+            if ab[k] == 0:
+                if not -margin <= a[k] <= hi[k]:
+                    return None
+                continue
+            u, v = (-margin - a[k]) / ab[k], (hi[k] - a[k]) / ab[k]
+            t0, t1 = max(t0, min(u, v)), min(t1, max(u, v))
+            if t0 > t1:
+                return None
+        return t0, t1
 
     def segment_clearance(self, a: np.ndarray,
                           b: np.ndarray) -> tuple[float, tuple[int, ...] | None]:
@@ -188,10 +209,14 @@ class World:
         # with nearest node m guarantees clearance >= clearance(m) - |p - m| - h/2 within h/2
         # of p. Only segments it cannot certify get the exact search.
         ab = b - a
-        L = float(np.linalg.norm(ab))
+        # points farther than d_min + r outside the box are farther than d_min from any node
+        span = self._span_inside(a, ab, max(d_min, 0.0) + self.resolution)
+        if span is None:
+            return True
+        L = float(np.linalg.norm(ab)) * (span[1] - span[0])
         n = max(2, int(math.ceil(2 * L / self.resolution)) + 1)
         h = L / (n - 1)
-        p = a + np.linspace(0.0, 1.0, n)[:, None] * ab
+        p = a + np.linspace(span[0], span[1], n)[:, None] * ab
         m = np.clip(np.rint(p / self.resolution).astype(np.int64), 0, np.array(self.shape) - 1)
         bound = self.clearance[tuple(m.T)] - np.linalg.norm(p - m * self.resolution, axis=1)
         if bound.min() - h / 2 > d_min:

@@ -56,3 +56,36 @@ def test_a_map_declaring_a_huge_world_is_refused_before_it_is_read(tmp_path, nam
                             if name.endswith("3dmap") else
                             "x.toml: world.map: 1e+08 nodes exceed the limit of 20,000,000 "
                             "(would need about 4.0 GB); use a coarser resolution")
+
+
+def _brute_segment_distance(world, a, b):
+    """Distance from segment a-b to the nearest occupied node, over every occupied node."""
+    import numpy as np
+
+    c = np.argwhere(world.occupied) * world.resolution
+    ab = b - a
+    t = np.clip(((c - a) @ ab) / (ab @ ab), 0.0, 1.0)
+    return float(np.min(np.linalg.norm(a + t[:, None] * ab - c, axis=1)))
+
+
+@pytest.mark.parametrize("a, b", [
+    ((50.0, 50.0, 20.0), (50.0, -1e15, 20.0)),  # to a point 1e15 m away
+    ((-1e12, 45.0, 20.0), (1e12, 45.0, 20.0)),  # across the world, both ends far outside
+    ((-5e9, -5e9, 20.0), (-4e9, -5e9, 20.0)),  # entirely outside
+])
+def test_segment_clearance_of_legs_far_outside_the_world(a, b):
+    # was: a waypoint hundreds of km away made the exact search sample every quarter cell of
+    # the whole leg (MemoryError for 10^16 samples): it killed the endpoint's thread when
+    # such a mission was uploaded, and crashed `uavtp check --scenario`
+    import numpy as np
+
+    scn = parse_scenario({"world": WORLD, "mission": MISSION, "obstacle": [
+        {"kind": "box", "min": [40, 30, 0], "max": [60, 40, 30]}]}, "x.toml")
+    w = scn.world
+    a, b = np.array(a), np.array(b)
+    d, node = w.segment_clearance(a, b)
+    truth = _brute_segment_distance(w, a, b)
+    assert d == pytest.approx(truth, rel=1e-9, abs=1e-6)
+    assert w.occupied[node] and np.linalg.norm(np.array(node) * 10.0 - a) < 1e16
+    for d_min in (0.5 * truth, 1.5 * truth + 1.0):
+        assert w.segment_is_clear(a, b, d_min) == (truth >= d_min and truth > 0)
