@@ -161,6 +161,29 @@ def f32(v: float) -> float:
     return float(np.float32(v))
 
 
+F32_MAX = float(np.finfo(np.float32).max)
+MAX_ITEMS = 65535  # MISSION_COUNT.count is a uint16
+# MISSION_ITEM_INT's integer fields and their ranges (current and autocontinue are booleans)
+WIRE_RANGES = (("seq", 0, MAX_ITEMS - 1), ("frame", 0, 255), ("command", 0, 65535),
+               ("current", 0, 1), ("autocontinue", 0, 1), ("x", -2**31, 2**31 - 1),
+               ("y", -2**31, 2**31 - 1), ("mission_type", 0, 255))
+
+
+def wire_problem(it: MissionItem) -> str:
+    """Why ``MISSION_ITEM_INT`` cannot carry ``it`` ("" when it can): an integer field outside
+    its range, or a parameter or z that is infinite or beyond float32 (NaN, "unset", is
+    fine)."""
+    for name, lo, hi in WIRE_RANGES:
+        v = int(getattr(it, name))
+        if not lo <= v <= hi:
+            return f"{name} {v} is outside {lo}..{hi}"
+    for name in ("param1", "param2", "param3", "param4", "z"):
+        v = float(getattr(it, name))
+        if abs(v) > F32_MAX:  # inf too; NaN compares false
+            return f"{name} {v:g} is beyond the range of a 32-bit float"
+    return ""
+
+
 def same_on_wire(a: MissionItem, b: MissionItem, *, ignore_current: bool = False) -> bool:
     """Equality at ``MISSION_ITEM_INT`` precision: params and z as float32, NaN == NaN.
 

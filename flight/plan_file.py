@@ -27,6 +27,7 @@ from flight.mission import (
     FRAME_MISSION,
     GLOBAL_FRAMES,
     MAV_TYPE,
+    MAX_ITEMS,
     MISSION,
     NAV_FENCE_CIRCLE_EXCLUSION,
     NAV_FENCE_CIRCLE_INCLUSION,
@@ -39,6 +40,7 @@ from flight.mission import (
     Mission,
     MissionItem,
     resequence,
+    wire_problem,
 )
 from flight.wpl import read_wpl
 
@@ -310,11 +312,15 @@ def plan_from_dict(data: Any, source: str = "<plan>") -> Mission:
         la, lo = rd.latlon(p, key)
         if not _is_number(p[2]):
             raise rd.fail(f"{key}[2]", f"altitude must be a number, got {_jtype(p[2])}")
-        rally_items.append(MissionItem(0, FRAME_GLOBAL_RELATIVE_ALT, NAV_RALLY_POINT,
-                                       autocontinue=0, x=_e7(la), y=_e7(lo), z=float(p[2]),
-                                       mission_type=RALLY))
+        rally_items.append(_sendable(rd, key, MissionItem(
+            0, FRAME_GLOBAL_RELATIVE_ALT, NAV_RALLY_POINT, autocontinue=0, x=_e7(la),
+            y=_e7(lo), z=float(p[2]), mission_type=RALLY)))
     if rv == 1:
         rd.notes.append("rallyPoints version 1 (QGroundControl ignores it)")
+    for name, got in (("mission.items", items), ("geoFence", fence_items),
+                      ("rallyPoints.points", rally_items)):
+        if len(got) > MAX_ITEMS:
+            raise rd.fail(name, f"{len(got)} items; MAVLink numbers at most {MAX_ITEMS:,}")
 
     return Mission(home=home, items=resequence(items, MISSION),
                    fence=resequence(fence_items, FENCE), rally=resequence(rally_items, RALLY),
@@ -382,8 +388,17 @@ def _simple(rd: _Reader, js: Any, key: str) -> MissionItem:
         raise rd.fail(f"{key}.AltitudeMode", f"must be 0..4, got {mode}")
     if frame in TERRAIN_FRAMES and mode not in (None, ALT_TERRAIN_FRAME):
         rd.notes.append(f"{key}: terrain frame {frame} with AltitudeMode {mode}")
-    return MissionItem(0, frame, command, autocontinue=1 if auto else 0, param1=p[0],
-                       param2=p[1], param3=p[2], param4=p[3], x=x, y=y, z=z)
+    return _sendable(rd, key, MissionItem(0, frame, command, autocontinue=1 if auto else 0,
+                                          param1=p[0], param2=p[1], param3=p[2],
+                                          param4=p[3], x=x, y=y, z=z))
+
+
+def _sendable(rd: _Reader, key: str, it: MissionItem) -> MissionItem:
+    """``it``, unless MAVLink cannot carry it (a number beyond float32 or int32)."""
+    why = wire_problem(it)
+    if why:
+        raise rd.fail(key, f"{why} (MISSION_ITEM_INT cannot carry it)")
+    return it
 
 
 def _fence_items(rd: _Reader, fence: dict) -> list[MissionItem]:
@@ -416,8 +431,9 @@ def _fence_items(rd: _Reader, fence: dict) -> list[MissionItem]:
         if r <= 0:
             raise rd.fail(f"{key}.circle.radius", f"must be > 0, got {r:g}")
         cmd = NAV_FENCE_CIRCLE_INCLUSION if inclusion else NAV_FENCE_CIRCLE_EXCLUSION
-        items.append(MissionItem(0, FRAME_GLOBAL, cmd, autocontinue=0, param1=float(r),
-                                 x=_e7(la), y=_e7(lo), mission_type=FENCE))
+        items.append(_sendable(rd, key, MissionItem(0, FRAME_GLOBAL, cmd, autocontinue=0,
+                                                    param1=float(r), x=_e7(la), y=_e7(lo),
+                                                    mission_type=FENCE)))
     return items
 
 

@@ -89,3 +89,40 @@ def test_segment_clearance_of_legs_far_outside_the_world(a, b):
     assert w.occupied[node] and np.linalg.norm(np.array(node) * 10.0 - a) < 1e16
     for d_min in (0.5 * truth, 1.5 * truth + 1.0):
         assert w.segment_is_clear(a, b, d_min) == (truth >= d_min and truth > 0)
+
+
+def _square_plan() -> dict:
+    import json
+    from pathlib import Path
+
+    qgc = Path(__file__).resolve().parents[1] / "data" / "qgc"
+    return json.loads((qgc / "simple_square.plan").read_text())
+
+
+@pytest.mark.parametrize("change, message", [
+    (lambda d: d["mission"]["items"][1]["params"].__setitem__(2, 1e39),
+     "mission.items[1]: param3 1e+39 is beyond the range of a 32-bit float"),
+    (lambda d: d["mission"]["items"][1]["params"].__setitem__(6, -4e38),
+     "mission.items[1]: z -4e+38 is beyond the range of a 32-bit float"),
+    (lambda d: d["mission"]["items"][1].update(frame=2, command=178,
+                                               params=[1, 5, -1, 0, 3e9, 0, 0]),
+     "mission.items[1]: x 3000000000 is outside -2147483648..2147483647"),
+    (lambda d: d["rallyPoints"].update(points=[[47.39, 8.54, 1e300]]),
+     "rallyPoints.points[0]: z 1e+300 is beyond the range of a 32-bit float"),
+    (lambda d: d["mission"]["items"].extend([d["mission"]["items"][1]] * 65535),
+     "mission.items: 65540 items; MAVLink numbers at most 65,535"),
+])
+def test_a_plan_that_mavlink_cannot_carry_is_refused_on_reading(change, message):
+    # was: read without complaint, then `uavtp upload --client pymavlink` died with
+    # struct.error / OverflowError while packing MISSION_ITEM_INT (and MISSION_COUNT)
+    import json
+
+    from flight.errors import PlanFileError
+    from flight.plan_file import parse_plan
+
+    doc = _square_plan()
+    change(doc)
+    with pytest.raises(PlanFileError) as e:
+        parse_plan(json.dumps(doc), "m.plan")
+    assert str(e.value).startswith(f"m.plan: {message}")
+    assert "\n" not in str(e.value)
