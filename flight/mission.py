@@ -176,7 +176,8 @@ def wire_problem(it: MissionItem) -> str:
     for name, lo, hi in WIRE_RANGES:
         v = int(getattr(it, name))
         if not lo <= v <= hi:
-            return f"{name} {v} is outside {lo}..{hi}"
+            shown = v if abs(v) < 10**15 else f"~10^{len(str(abs(v))) - 1}"
+            return f"{name} {shown} is outside {lo}..{hi}"
     for name in ("param1", "param2", "param3", "param4", "z"):
         v = float(getattr(it, name))
         if abs(v) > F32_MAX:  # inf too; NaN compares false

@@ -20,6 +20,7 @@ from flight.mission import (
     NAV_WAYPOINT,
     Mission,
     MissionItem,
+    wire_problem,
 )
 
 HEADER = "QGC WPL 110"
@@ -115,9 +116,13 @@ def parse_wpl(text: str, source: str = "<wpl>") -> Mission:
             x = round(_deg(source, key, xv, 90, "latitude") * 1e7)
             y = round(_deg(source, key, yv, 180, "longitude") * 1e7)
         else:
-            x, y = (round(v * 1e7) if math.isfinite(v) else 0 for v in (xv, yv))
-        items.append(MissionItem(seq - 1, frame, command, current, auto, p1, p2, p3, p4,
-                                 int(x), int(y), z, MISSION))
+            x, y = (_scaled(source, key, v, name) for v, name in ((xv, "x"), (yv, "y")))
+        it = MissionItem(seq - 1, frame, command, current, auto, p1, p2, p3, p4, int(x),
+                         int(y), z, MISSION)
+        why = wire_problem(it)
+        if why:  # it would not pack into MISSION_ITEM_INT at upload
+            raise WplFileError(source, key, f"{why} (MISSION_ITEM_INT cannot carry it)")
+        items.append(it)
     if home is None:
         raise WplFileError(source, "", "no home row (seq 0) after the header")
     return Mission(home=home, items=tuple(items), meta={"source": source})
@@ -141,6 +146,16 @@ def _float(source: str, key: str, s: str, name: str) -> float:
     if math.isinf(v):
         raise WplFileError(source, key, f"{name} must be finite, got {s!r}")
     return v
+
+
+def _scaled(source: str, key: str, v: float, name: str) -> int:
+    """x or y of a frame without a latitude: degrees * 1e7 as an int32 (NaN: 0)."""
+    if not math.isfinite(v):
+        return 0
+    if not -214.7483648 <= v <= 214.7483647:  # also keeps v * 1e7 finite
+        raise WplFileError(source, key, f"{name} {v:g} is beyond MISSION_ITEM_INT's range "
+                           "(degrees * 1e7 in 32 bits)")
+    return round(v * 1e7)
 
 
 def _deg(source: str, key: str, v: float, lim: float, what: str) -> float:

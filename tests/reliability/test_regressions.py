@@ -126,3 +126,28 @@ def test_a_plan_that_mavlink_cannot_carry_is_refused_on_reading(change, message)
         parse_plan(json.dumps(doc), "m.plan")
     assert str(e.value).startswith(f"m.plan: {message}")
     assert "\n" not in str(e.value)
+
+
+@pytest.mark.parametrize("row, message", [
+    ("1\t0\t3\t70000\t0\t0\t0\t0\t47.39\t8.54\t20\t1", "command 70000 is outside 0..65535"),
+    ("1\t0\t300\t16\t0\t0\t0\t0\t47.39\t8.54\t20\t1", "frame 300 is outside 0..255"),
+    ("1\t2\t3\t16\t0\t0\t0\t0\t47.39\t8.54\t20\t1", "current 2 is outside 0..1"),
+    ("1\t0\t3\t16\t0\t0\t0\t0\t47.39\t8.54\t20\t7", "autocontinue 7 is outside 0..1"),
+    ("1\t0\t9\t16\t0\t0\t0\t0\t1e300\t8.54\t20\t1",  # was OverflowError at 1e302
+     "x 1e+300 is beyond MISSION_ITEM_INT's range (degrees * 1e7 in 32 bits)"),
+    ("1\t0\t9\t16\t0\t0\t0\t0\t1e302\t8.54\t20\t1", "x 1e+302 is beyond"),
+    ("1\t0\t2\t178\t1\t5\t-1\t0\t3000000000\t0\t0\t1", "x 3000000000 is outside"),
+    ("1\t0\t2\t178\t1\t5\t-1\t0\t1e300\t0\t0\t1", "x ~10^300 is outside"),
+    ("1\t0\t3\t16\t1e39\t0\t0\t0\t47.39\t8.54\t20\t1",
+     "param1 1e+39 is beyond the range of a 32-bit float"),
+])
+def test_a_wpl_row_that_mavlink_cannot_carry_is_refused_on_reading(row, message):
+    # was: read without complaint, then the pymavlink upload died in struct.pack
+    from flight.errors import WplFileError
+    from flight.wpl import parse_wpl
+
+    text = f"QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t47.39\t8.54\t488\t1\n{row}\n"
+    with pytest.raises(WplFileError) as e:
+        parse_wpl(text, "m.waypoints")
+    assert str(e.value).startswith(f"m.waypoints: line 3: {message}")
+    assert "\n" not in str(e.value)
