@@ -25,6 +25,7 @@ from flight.mission import (
     DO_CHANGE_SPEED,
     FENCE,
     MISSION,
+    MISSION_TYPE_NAMES,
     NAV_LAND,
     NAV_RALLY_POINT,
     NAV_RETURN_TO_LAUNCH,
@@ -38,6 +39,7 @@ from flight.mission import (
     MissionItem,
     fence_zones,
     height_above_origin,
+    wire_problem,
 )
 from planner.errors import UserError
 from planner.shaping import turn_radius
@@ -167,6 +169,10 @@ class _Checker:
         pts: list[_Point] = []
         for it in items:
             n = it.seq
+            why = wire_problem(it)
+            if why:  # e.g. an infinite parameter, or current = 24, straight off the wire
+                self.err(n, "invalid-value", f"item {n}: {why}")
+                continue
             if it.mission_type != MISSION:
                 self.err(n, "mission-type", f"item {n}: mission_type {it.mission_type} in the "
                          "mission list (fence and rally items belong in their own lists)")
@@ -463,7 +469,7 @@ def check(mission: Mission, scenario=None, vehicle: str | None = None, *,
 RESULT_OF_CODE = {"unsupported-command": 3, "unsupported-frame": 2, "altitude-high": 12,
                   "altitude-low": 12, "altitude-unknown": 12, "takeoff-altitude": 12,
                   "speed": 7, "speed-stall": 7, "bad-position": 10, "outside-world": 10,
-                  "mission-type": 5,
+                  "mission-type": 5, "invalid-value": 5,
                   # safety breaches: the vehicle refuses to fly them (MAV_MISSION_DENIED)
                   "clearance": 14, "segment-clearance": 14, "turn-clearance": 14,
                   "geofence": 14}
@@ -476,6 +482,11 @@ def validator(home: tuple[float, float, float], scenario=None, vehicle: str | No
     def validate(mission_type: int, items: tuple[MissionItem, ...]) -> tuple[int, str]:
         if not items:
             return 0, ""
+        for it in items:
+            why = wire_problem(it)
+            if why:
+                return 5, f"{MISSION_TYPE_NAMES.get(mission_type, 'mission')} item " \
+                          f"{it.seq}: {why}"
         if mission_type == MISSION:
             report = check(Mission(home, items), scenario, vehicle)
             if report.errors:

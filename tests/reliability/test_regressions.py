@@ -151,3 +151,45 @@ def test_a_wpl_row_that_mavlink_cannot_carry_is_refused_on_reading(row, message)
         parse_wpl(text, "m.waypoints")
     assert str(e.value).startswith(f"m.waypoints: line 3: {message}")
     assert "\n" not in str(e.value)
+
+
+@pytest.mark.parametrize("field, value, why", [
+    ("param1", float("inf"), "param1 inf is beyond the range of a 32-bit float"),
+    ("param2", float("-inf"), "param2 -inf is beyond the range of a 32-bit float"),
+    ("current", 24, "current 24 is outside 0..1"),
+    ("autocontinue", 215, "autocontinue 215 is outside 0..1"),
+])
+def test_the_endpoint_refuses_items_with_infinite_params_or_flags_beyond_0_1(field, value,
+                                                                               why):
+    # was: stored by the endpoint (a NAV_WAYPOINT holding for an infinite time), flagged as
+    # invalid missions accepted by the campaign's MAVLink streams
+    from dataclasses import replace
+
+    from bench.fuzz import base_mission, endpoint_scenario
+    from flight import mission as fm
+    from flight.feasibility import check, validator
+    from flight.mission_protocol import INVALID, MissionServer, StatusTexts, item_msg, mav
+
+    scn = endpoint_scenario()
+    m = base_mission(scn)
+    server = MissionServer(validator(m.home, scn))
+    server.stored[fm.MISSION] = m.items
+    bad = list(m.items)
+    bad[2] = replace(bad[2], **{field: value})
+    enc, dec = mav.MAVLink(None, 255, 190), mav.MAVLink(None)
+    out = []
+    for msg in [mav.MAVLink_mission_count_message(1, 1, len(bad), 0)] + \
+            [item_msg(it, (1, 1)) for it in bad]:
+        out += server.handle(dec.decode(bytearray(msg.pack(enc))), 0.0)
+    ack = [o for o in out if o.get_type() == "MISSION_ACK"][-1]
+    texts = StatusTexts()
+    for o in out:
+        if o.get_type() == "STATUSTEXT":
+            texts.add(o)
+    assert ack.type == INVALID and texts.texts == [f"mission item 2: {why}"]
+    assert server.items(fm.MISSION) == m.items  # the old mission stays
+    for mt in (fm.FENCE, fm.RALLY):
+        items = tuple(replace(it, mission_type=mt) for it in bad)
+        assert validator(m.home, scn)(mt, items)[0] == INVALID
+    codes = check(fm.Mission(m.home, tuple(bad)), scn).codes()
+    assert (2, "invalid-value") in codes
