@@ -103,12 +103,14 @@ class Commands:
         return DENIED, f"arm/disarm: param1 must be 0 or 1, got {c.params[0]:g}", []
 
     def _set_mode(self, c: Command):
-        base, main, sub = c.params[0], c.params[1], c.params[2]
-        if not int(base) & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
+        base, main, sub = (_whole(v) for v in c.params[:3])
+        if base is None or main is None or sub is None:
+            return DENIED, "set mode: the base, main and sub modes must be numbers", []
+        if not base & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
             return DENIED, "set mode: only PX4 custom modes are simulated", []
-        name = mode_name(int(main), int(sub))
+        name = mode_name(main, sub)
         if name is None:
-            return DENIED, f"set mode: PX4 mode {int(main)}.{int(sub)} is not simulated", []
+            return DENIED, f"set mode: PX4 mode {main}.{sub} is not simulated", []
         return (*self.ap.set_mode(name), [])
 
     def _takeoff(self, c: Command):
@@ -134,7 +136,8 @@ class Commands:
         return (*self.ap.reposition(x, y, z, c.params[0]), [])
 
     def _request_message(self, c: Command):
-        return self._send(int(c.params[0]))
+        msg_id = _whole(c.params[0])
+        return self._send(msg_id) if msg_id is not None else (DENIED, "", [])
 
     def _send(self, msg_id: int):
         m = self.tm.message(msg_id)
@@ -143,7 +146,10 @@ class Commands:
         return ACCEPTED, "", [m]
 
     def _set_interval(self, c: Command):
-        return self.tm.set_interval(int(c.params[0]), c.params[1]), "", []
+        msg_id = _whole(c.params[0])
+        if msg_id is None:
+            return DENIED, "", []
+        return self.tm.set_interval(msg_id, c.params[1]), "", []
 
     def _mission_start(self, c: Command):
         first = c.params[0]
@@ -164,3 +170,9 @@ class Commands:
         if c.frame in fm.AMSL_FRAMES:
             return c.alt
         return math.nan
+
+
+def _whole(v: float) -> int | None:
+    """A float parameter that names a number (a mode, a message id) as an int; None for NaN
+    and infinities, which a hostile or broken ground station may send."""
+    return int(v) if math.isfinite(v) else None

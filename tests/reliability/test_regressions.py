@@ -193,3 +193,41 @@ def test_the_endpoint_refuses_items_with_infinite_params_or_flags_beyond_0_1(fie
         assert validator(m.home, scn)(mt, items)[0] == INVALID
     codes = check(fm.Mission(m.home, tuple(bad)), scn).codes()
     assert (2, "invalid-value") in codes
+
+
+def _ack(conn, command: int, timeout: float = 2.0):
+    import time
+
+    deadline = time.monotonic() + timeout
+    while (left := deadline - time.monotonic()) > 0:
+        m = conn.recv_match(type="COMMAND_ACK", blocking=True, timeout=left)
+        if m is not None and m.command == command:
+            return m
+    return None
+
+
+@pytest.mark.parametrize("command, params", [
+    (176, (float("inf"), 4.0, 4.0)),  # DO_SET_MODE
+    (176, (1.0, float("nan"), 4.0)),
+    (512, (float("nan"),)),  # REQUEST_MESSAGE
+    (511, (float("-inf"), 1e6)),  # SET_MESSAGE_INTERVAL
+])
+def test_commands_with_non_finite_numbers_are_denied_not_fatal(command, params):
+    # was: OverflowError / ValueError in int(param) killed the endpoint's thread
+    from bench.fuzz import endpoint_scenario
+    from flight.mission_protocol import connect, mav
+    from sim.endpoint import Endpoint
+
+    with Endpoint(endpoint_scenario()) as ep:
+        conn, target = connect(ep.url, timeout_s=5)
+        try:
+            p = list(params) + [0.0] * (7 - len(params))
+            conn.mav.command_long_send(*target, command, 0, *p)
+            ack = _ack(conn, command)
+            assert ack is not None and ack.result == mav.MAV_RESULT_DENIED
+            conn.mav.command_long_send(*target, 512, 0, 148.0, 0, 0, 0, 0, 0, 0)
+            ok = _ack(conn, 512)  # still alive and answering
+            assert ok is not None and ok.result == mav.MAV_RESULT_ACCEPTED
+        finally:
+            conn.close()
+        assert ep.alive and ep.error is None
