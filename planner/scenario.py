@@ -98,6 +98,9 @@ class _Reader:
         self.source = source
 
     def fail(self, key: str, reason: str) -> ScenarioError:
+        # keys come from the file: escape line breaks and other control characters so the
+        # message stays on one line
+        key = "".join(c if c.isprintable() else repr(c)[1:-1] for c in key)
         return ScenarioError(self.source, key, reason)
 
     def table(self, data: dict, name: str, required: bool = False) -> dict:

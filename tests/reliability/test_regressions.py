@@ -231,3 +231,15 @@ def test_commands_with_non_finite_numbers_are_denied_not_fatal(command, params):
         finally:
             conn.close()
         assert ep.alive and ep.error is None
+
+
+def test_a_key_with_line_breaks_is_named_on_one_line(tmp_path):
+    # was: the unknown key was printed raw, so the message spanned lines
+    from planner.scenario import load_scenario
+
+    p = tmp_path / "s.toml"
+    p.write_text('"a\\nb\\r\\u0080" = 1\n[world]\nsize = [3, 3]\nresolution = 1.0\n')
+    with pytest.raises(ScenarioError) as e:
+        load_scenario(p)
+    assert str(e.value) == (f"{p}: a\\nb\\r\\x80: unknown key (expected one of: mission, "
+                            "obstacle, planner, world)")
