@@ -111,6 +111,12 @@ class World:
         pts = nodes * self.resolution
         return pts, cKDTree(pts)
 
+    def _nearest_index(self, p: np.ndarray) -> np.ndarray:
+        # nearest node indices; a point far outside the world maps just outside the lattice
+        # (no overflowing cast, and no RuntimeWarning on the user's terminal)
+        q = np.clip(np.rint(p / self.resolution), -1, np.array(self.shape))
+        return q.astype(np.int64)
+
     def clearance_at(self, points: np.ndarray) -> np.ndarray:
         """Exact distance (metres) from each point (N, ndim) to the nearest occupied node."""
         p = np.atleast_2d(np.asarray(points, dtype=float))
@@ -118,7 +124,7 @@ class World:
         if tree is None:
             return np.full(len(p), np.inf)
         d, _ = tree.query(p)
-        near = np.rint(p / self.resolution).astype(np.int64)
+        near = self._nearest_index(p)
         inside = np.all((near >= 0) & (near < np.array(self.shape)), axis=1)
         hit = np.zeros(len(p), dtype=bool)
         hit[inside] = self.occupied[tuple(near[inside].T)]
@@ -132,7 +138,7 @@ class World:
         pts, tree = self._surface
         if tree is None:
             return math.inf, None
-        near = np.rint(p / self.resolution).astype(np.int64)
+        near = self._nearest_index(p)
         if self.contains_node(tuple(near)) and self.occupied[tuple(near)]:
             return float(np.linalg.norm(p - near * self.resolution)), tuple(int(v) for v in near)
         d, i = tree.query(p)

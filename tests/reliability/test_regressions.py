@@ -243,3 +243,25 @@ def test_a_key_with_line_breaks_is_named_on_one_line(tmp_path):
         load_scenario(p)
     assert str(e.value) == (f"{p}: a\\nb\\r\\x80: unknown key (expected one of: mission, "
                             "obstacle, planner, world)")
+
+
+def test_clearance_of_a_point_far_outside_is_exact_and_silent():
+    # was: RuntimeWarning "invalid value encountered in cast" on stderr (uavtp check of a
+    # waypoint at 3e38 m)
+    import warnings
+
+    import numpy as np
+
+    scn = parse_scenario({"world": WORLD, "mission": MISSION, "obstacle": [
+        {"kind": "box", "min": [40, 30, 0], "max": [60, 40, 30]}]}, "x.toml")
+    w = scn.world
+    occ = np.argwhere(w.occupied) * w.resolution
+    for p in ([50.0, 35.0, 3e38], [-1e20, 35.0, 20.0], [45.0, 1e19, 10.0]):
+        p = np.array(p)
+        truth = float(np.min(np.linalg.norm(occ - p, axis=1)))
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            d = float(w.clearance_at(p[None])[0])
+            d2, node = w.nearest_occupied(p)
+        assert d == pytest.approx(truth, rel=1e-12) and d2 == pytest.approx(truth, rel=1e-12)
+        assert w.occupied[node]
