@@ -106,6 +106,8 @@ ALGORITHMS = {"aco": "ACO (ACO_R)", "mmas": "MMAS (MAX-MIN ACO_R)",
               "aco-apf": "ACO-APF (ACO_R + Eqs. 4, 7, 8, 17)",
               "aco-apf-no7": "ACO-APF without Eq. 7 (Eqs. 4, 8, 17)"}
 
+SHORT = {"aco": "ACO", "mmas": "MMAS", "aco-apf": "ACO-APF", "aco-apf-no7": "no Eq. 7"}
+
 # Table 3: (mean, standard deviation)
 PAPER = {
     ("F1", "aco"): (4.89e-105, 2.70e-104), ("F1", "mmas"): (2.23e-42, 1.37e-41),
@@ -209,10 +211,9 @@ def measure(runs: int, quick: bool, progress=None) -> dict[str, Any]:
             runs_out = []
             for s in seeds:
                 t0 = time.perf_counter()
-                best, hist = colony(fn, kind, s, p)
+                best, _ = colony(fn, kind, s, p)
                 runs_out.append({"seed": s, "best": best, "gap": best - fn.minimum,
-                                 "time_s": time.perf_counter() - t0,
-                                 "history": hist[:: max(1, len(hist) // 100)]})
+                                 "time_s": time.perf_counter() - t0})
                 count.step()
             mean, sd = PAPER.get((fn.key, kind), (None, None))
             r = row(kind, label, runs_out, COLUMNS, group=fn.label,
@@ -255,7 +256,7 @@ def plot(res: dict, path: Path) -> None:
         if positive:
             data = [[max(v, 1e-300) for v in d] for d in data]
             ax.set_yscale("log")
-        ax.boxplot(data, tick_labels=[r["key"].upper() for r in rows])
+        ax.boxplot(data, tick_labels=[SHORT[r["key"]] for r in rows])
         fmin = res["minima"][label.split()[0]]
         if fmin > 0 or not positive:
             ax.axhline(fmin, color="tab:green", linestyle="--", linewidth=1, label="minimum")

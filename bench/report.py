@@ -81,7 +81,7 @@ def _published(v: float | None) -> str:
         return "-"
     if float(v).is_integer() and abs(v) < 1e15:
         return str(int(v))
-    return repr(float(v))
+    return f"{float(v):.10g}"  # the printed digits (and no float noise of derived values)
 
 
 def markdown(rows: Sequence[dict], columns: Sequence[Column], *, first: str = "algorithm",

@@ -141,3 +141,28 @@ def test_bad_input_is_one_line_and_exit_2(capsys, argv, message):
     assert main(argv) == 2
     err = capsys.readouterr().err.strip()
     assert message in err and len(err.splitlines()) == 1 and err.startswith("uavtp bench:")
+
+
+def test_perf_without_the_peer_measures_ours_and_says_so(monkeypatch):
+    import sys
+
+    from bench import perf
+    from bench.report import Counter
+
+    monkeypatch.setitem(sys.modules, "python_motion_planning", None)  # import fails
+    why = perf.peer_available()
+    assert why and "python_motion_planning" in why
+    rows = perf._peer_rows(1, True, Counter(1, None), why)
+    assert [r["key"] for r in rows] == ["aco", "aco-apf"]
+    assert all(r["values"]["ratio"]["mean"] is None for r in rows)
+    text = perf.render({"compile": None, "planner_rows": [], "planner_seeds": [1],
+                        "peer": perf.PEER, "peer_missing": why, "rows": rows})
+    assert "The peer is not installed" in text and "pip install" in text
+
+
+def test_json_to_stdout_keeps_the_table_off_stdout(tmp_path, capsys):
+    assert main(["bench", "functions", "--runs", "1", "--quick", "--json", "-",
+                 "--plot", str(tmp_path / "f.png"), "--quiet"]) == 0
+    out, err = capsys.readouterr()
+    assert json.loads(out)["bench"] == "functions"
+    assert "| function | algorithm |" in err and "wall time" in err
