@@ -4,13 +4,18 @@ The scenario's [planner] table gives the defaults; --algorithm, --seed, --ants, 
 and --option KEY=VALUE (any parameter of the algorithm, e.g. --option heuristic=paper)
 override them. Prints a summary, or with --json the SPEC §3 object. --plan / --wpl write the
 mission (QGroundControl .plan, QGC WPL 110); --plot draws the world, the path and the
-convergence curve. Exit status 1 when no path is found.
+convergence curve. Exit status 1 when no path is found, or when --timeout SECONDS (reading
+the scenario and planning) runs out; then nothing is written.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
+import signal
+import threading
+import time
 
 from planner.errors import UserError
 
@@ -19,6 +24,49 @@ class NoPath(UserError):
     """The planner ran and found no path."""
 
     exit_status = 1
+
+
+class PlanTimeout(UserError):
+    """--timeout ran out before the planner finished."""
+
+    exit_status = 1
+
+
+class Deadline:
+    """``--timeout``: a progress callback that stops the planner at its next report once the
+    time is up, and (in the main thread) an alarm for the stretches between reports
+    (reading the scenario, building the lattice, pruning); both raise :class:`PlanTimeout`."""
+
+    def __init__(self, seconds: float | None, label: str, progress=None) -> None:
+        self.seconds, self.label, self.inner = seconds, label, progress
+        self.end = math.inf if seconds is None else time.monotonic() + seconds
+        self.done: tuple[int, int] | None = None
+
+    def __call__(self, done: int, total: int) -> None:
+        self.done = (done, total)
+        if self.inner is not None:
+            self.inner(done, total)
+        if time.monotonic() > self.end:
+            self.expire()
+
+    def expire(self, *_signal) -> None:
+        at = f"; it had done {self.done[0]} of {self.done[1]} steps" if self.done else ""
+        raise PlanTimeout(f"{self.label}: no plan within --timeout {self.seconds:g} s{at}")
+
+    @contextlib.contextmanager
+    def armed(self):
+        alarm = self.seconds is not None and hasattr(signal, "setitimer") and \
+            threading.current_thread() is threading.main_thread()
+        if not alarm:
+            yield self
+            return
+        old = signal.signal(signal.SIGALRM, self.expire)
+        signal.setitimer(signal.ITIMER_REAL, max(1e-3, self.end - time.monotonic()))
+        try:
+            yield self
+        finally:
+            signal.setitimer(signal.ITIMER_REAL, 0)
+            signal.signal(signal.SIGALRM, old)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -34,6 +82,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--plan", metavar="FILE", help="write the mission as a QGroundControl .plan")
     p.add_argument("--wpl", metavar="FILE", help="write the mission as a QGC WPL 110 file")
     p.add_argument("--plot", metavar="FILE.png", help="draw the world, path and convergence")
+    p.add_argument("--timeout", type=float, metavar="SECONDS",
+                   help="give up (exit 1, nothing written) when reading the scenario and "
+                        "planning take longer")
     p.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
 
 
@@ -112,11 +163,17 @@ def run(args: argparse.Namespace) -> int:
     for target in (args.json, args.plan, args.wpl, args.plot):
         if target and target != "-":
             output_path(target)
+    if args.timeout is not None and not (args.timeout > 0 and math.isfinite(args.timeout)):
+        raise UserError(f"--timeout must be a number of seconds > 0, got {args.timeout:g}")
     opts = options(args)
-    scenario = load_scenario(args.scenario)
-    label = f"{args.algorithm or scenario.planner.algorithm}"
-    with Progress(label, enabled=not args.quiet) as bar:
-        result = plan_scenario(scenario, args.algorithm, args.seed, progress=bar, **opts)
+    with Progress(args.algorithm or "plan", enabled=not args.quiet) as bar, \
+            Deadline(args.timeout, args.scenario, bar).armed() as deadline:
+        scenario = load_scenario(args.scenario)
+        deadline.label = f"{args.scenario}: {args.algorithm or scenario.planner.algorithm}"
+        bar.label = args.algorithm or scenario.planner.algorithm
+        result = plan_scenario(scenario, args.algorithm, args.seed, progress=deadline, **opts)
+        if time.monotonic() > deadline.end:  # ran out after the last report
+            deadline.expire()
     if args.json:
         write_json(result.to_json(), args.json)
     if args.plot:
