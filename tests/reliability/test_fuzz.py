@@ -1,0 +1,98 @@
+"""The CI slice of the fuzzing campaign (bench/fuzz.py): a few hundred generated inputs per
+run, with a fixed seed, must give no crash, no hang and no invalid mission accepted; and the
+campaign's own checks must catch what they claim to catch."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import pytest
+
+from bench import fuzz
+from flight import mission as fm
+
+SLICE = {"scenario": 70, "map": 30, "plan": 80, "wpl": 60, "mavlink": 50, "mavlink-signed": 20}
+
+
+@pytest.fixture(scope="module")
+def tallies():
+    from flight.link import quiet_mavsdk_logs
+
+    quiet_mavsdk_logs()
+    return fuzz.campaign(SLICE, seed=11)
+
+
+@pytest.mark.parametrize("target", list(SLICE))
+def test_no_crash_no_hang_no_invalid_mission(tallies, target):
+    t = tallies[target]
+    assert t.tried == SLICE[target]
+    assert (t.counts["crash"], t.counts["hang"], t.counts["invalid"]) == (0, 0, 0), t.examples
+    # the generator reaches both sides of the loaders: some inputs pass, some are refused
+    # (with signing on, only unsigned heartbeats can pass)
+    assert t.counts["clean"] > 0 and (t.counts["accepted"] > 0 or target == "mavlink-signed")
+
+
+def test_signing_refuses_and_counts_the_unsigned_streams(tallies):
+    notes = tallies["mavlink-signed"].notes
+    assert notes["refused unsigned"] > 0.5 * notes["datagrams"] > 0
+    assert notes["refused unsigned"] + notes["frames handled"] <= notes["datagrams"]
+
+
+def test_the_table_counts_every_input(tallies):
+    rows = fuzz.table(tallies)
+    total = rows[-1].split()
+    assert total[0] == "total" and int(total[1]) == sum(SLICE.values())
+    assert total[4:7] == ["0", "0", "0"]  # crashes, hangs, invalid accepted
+
+
+def test_the_mission_checks_catch_what_mavlink_cannot_carry():
+    scn = fuzz.endpoint_scenario()
+    m = fuzz.base_mission(scn)
+    assert fuzz.mission_violations(m) == []
+    wp = m.items[2]
+    for bad, why in ((replace(wp, x=2**31), "out of range"),
+                     (replace(wp, param1=float("inf")), "has no float32"),
+                     (replace(wp, command=70000), "cannot be sent"),
+                     (replace(wp, current=3), "current 3"),
+                     (replace(wp, seq=7), "seq 7")):
+        items = m.items[:2] + (bad,) + m.items[3:]
+        found = fuzz.mission_violations(fm.Mission(m.home, items))
+        assert any(why in f for f in found), (why, found)
+
+
+def test_the_stored_mission_checks_catch_a_waypoint_in_the_building():
+    from sim.vehicle import GeoFrame
+
+    scn = fuzz.endpoint_scenario()
+    m = fuzz.base_mission(scn)
+    assert fuzz.stored_violations(scn, m.home, fm.MISSION, m.items) == []
+    lat, lon, _ = GeoFrame(scn.world.origin).geodetic(120.0, 70.0, 0.0)  # inside the box
+    inside = replace(m.items[2], x=round(lat * 1e7), y=round(lon * 1e7))
+    high = replace(m.items[3], z=80.0)
+    items = m.items[:2] + (inside, high) + m.items[4:]
+    found = fuzz.stored_violations(scn, m.home, fm.MISSION, items)
+    assert "item 2: closer than d_min to an obstacle" in found
+    assert "item 3: altitude 80 outside the band" in found
+    assert any(f.startswith("stored despite: ") for f in found)
+
+
+def test_a_crashing_loader_is_counted_not_raised():
+    t = fuzz.Tally("x")
+    fuzz.judge(lambda: [][1], t, b"")
+    fuzz.judge(lambda: ["bad"], t, b"")
+    fuzz.judge(lambda: [], t, b"")
+
+    def two_lines():
+        raise fm.MissionBuildError("one\ntwo")
+
+    fuzz.judge(two_lines, t, b"")
+    assert t.counts == {"crash": 2, "invalid": 1, "accepted": 1}
+    assert t.examples[0]["detail"].startswith("IndexError")
+
+
+def test_a_hang_is_cut_off_at_the_limit():
+    import time
+
+    t = fuzz.Tally("x")
+    fuzz.judge(lambda: time.sleep(5), t, b"", limit=0.2)
+    assert t.counts["hang"] == 1 and t.max_s < 1.0
