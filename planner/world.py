@@ -221,12 +221,15 @@ class World:
             return True
         L = float(np.linalg.norm(ab)) * (span[1] - span[0])
         n = max(2, int(math.ceil(2 * L / self.resolution)) + 1)
-        h = L / (n - 1)
-        p = a + np.linspace(span[0], span[1], n)[:, None] * ab
-        m = np.clip(np.rint(p / self.resolution).astype(np.int64), 0, np.array(self.shape) - 1)
-        bound = self.clearance[tuple(m.T)] - np.linalg.norm(p - m * self.resolution, axis=1)
-        if bound.min() - h / 2 > d_min:
-            return True
+        if n <= 4 * sum(self.shape) + 2:  # else (a huge d_min) the exact search is cheaper
+            h = L / (n - 1)
+            p = a + np.linspace(span[0], span[1], n)[:, None] * ab
+            m = np.clip(np.rint(p / self.resolution).astype(np.int64), 0,
+                        np.array(self.shape) - 1)
+            bound = self.clearance[tuple(m.T)] - np.linalg.norm(p - m * self.resolution,
+                                                                axis=1)
+            if bound.min() - h / 2 > d_min:
+                return True
         d = self._segment_min(a, b, max(d_min, 1e-9))[0]
         return d >= d_min and d > 0
 
