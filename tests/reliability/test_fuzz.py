@@ -11,7 +11,8 @@ import pytest
 from bench import fuzz
 from flight import mission as fm
 
-SLICE = {"scenario": 70, "map": 30, "plan": 80, "wpl": 60, "mavlink": 50, "mavlink-signed": 20}
+SLICE = {"scenario": 100, "map": 40, "plan": 120, "wpl": 90, "mavlink": 80,
+         "mavlink-signed": 30}
 
 
 @pytest.fixture(scope="module")
