@@ -129,6 +129,7 @@ def world_zones(world: World, track: np.ndarray, margin: float) -> tuple[list[Zo
     """
     ex, ey = (float(v) for v in world.extent[:2])
     m = float(margin)
+    rect = (-m, -m, ex + m, ey + m)
     zones = [Zone(True, ((-m, -m), (ex + m, -m), (ex + m, ey + m), (-m, ey + m)),
                   name="world bounds")]
     notes = []
@@ -136,21 +137,56 @@ def world_zones(world: World, track: np.ndarray, margin: float) -> tuple[list[Zo
         name = f"obstacle #{n} ({ob.kind}{', ' + ob.name if ob.name else ''})"
         if world.ndim == 2 and not _in_plane(ob, world.altitude or 0.0):
             continue  # not an obstacle at this flight altitude
+        # an exclusion zone only matters inside the inclusion polygon: footprints are clipped
+        # to it (an obstacle may reach far beyond the world) and those outside left out
         if isinstance(ob, Box):
             (x0, y0), (x1, y1) = ob.min[:2], ob.max[:2]
-            z = Zone(False, ((x0, y0), (x1, y0), (x1, y1), (x0, y1)), name=name)
+            v = _clip_polygon(((x0, y0), (x1, y0), (x1, y1), (x0, y1)), rect)
+            z = Zone(False, v, name=name) if v else None
         elif isinstance(ob, Polygon):
-            z = Zone(False, tuple((float(x), float(y)) for x, y in ob.vertices), name=name)
+            v = _clip_polygon(tuple((float(x), float(y)) for x, y in ob.vertices), rect)
+            z = Zone(False, v, name=name) if v else None
         elif isinstance(ob, Cylinder | Sphere):
-            z = Zone(False, center=(float(ob.center[0]), float(ob.center[1])),
-                     radius=float(ob.radius), name=name)
+            c, r = (float(ob.center[0]), float(ob.center[1])), float(ob.radius)
+            near = (min(max(c[0], rect[0]), rect[2]), min(max(c[1], rect[1]), rect[3]))
+            z = Zone(False, center=c, radius=r, name=name) \
+                if math.dist(c, near) < r else None
         else:
             continue  # hills are terrain, not fence
+        if z is None:
+            continue
         if len(track) and track_breaches(z, np.asarray(track, dtype=float)[:, :2]):
             notes.append(f"{name} is not fenced: the planned path flies over it")
             continue
         zones.append(z)
     return zones, notes
+
+
+def _clip_polygon(v: tuple[tuple[float, float], ...], rect: tuple[float, float, float, float]
+                  ) -> tuple[tuple[float, float], ...]:
+    """Polygon ``v`` clipped to the rectangle (x0, y0, x1, y1) (Sutherland-Hodgman); () when
+    nothing of it, or only a line, is left."""
+    pts = list(v)
+    for axis, bound, keep_above in ((0, rect[0], True), (0, rect[2], False),
+                                    (1, rect[1], True), (1, rect[3], False)):
+        def inside(p, axis=axis, bound=bound, keep_above=keep_above):
+            return p[axis] >= bound if keep_above else p[axis] <= bound
+
+        out = []
+        for k, p in enumerate(pts):
+            q = pts[k - 1]
+            if inside(p) != inside(q):  # the edge q-p crosses the bound
+                t = (bound - q[axis]) / (p[axis] - q[axis])
+                cut = [q[0] + t * (p[0] - q[0]), q[1] + t * (p[1] - q[1])]
+                cut[axis] = bound
+                out.append((cut[0], cut[1]))
+            if inside(p):
+                out.append(p)
+        pts = out
+        if not pts:
+            return ()
+    area = sum(a[0] * b[1] - b[0] * a[1] for a, b in zip(pts, pts[1:] + pts[:1], strict=True))
+    return tuple(pts) if len(pts) >= 3 and abs(area) > 1e-9 else ()
 
 
 def _in_plane(ob, z: float) -> bool:

@@ -347,15 +347,20 @@ def zone_items(zones, to_geodetic) -> tuple[MissionItem, ...]:
     """
     items = []
     for zone in sorted(zones, key=lambda z: z.center is not None):
+        enu = [zone.center] if zone.center is not None else list(zone.vertices)
+        with np.errstate(all="ignore"):  # checked just below
+            ll = to_geodetic(np.array([[x, y, 0.0] for x, y in enu]))
+        if not np.isfinite(ll[:, :2]).all():
+            raise MissionBuildError(f"the {zone.label} lies too far from home to be "
+                                    "written as latitudes and longitudes")
         if zone.center is not None:
-            c = to_geodetic(np.array([[zone.center[0], zone.center[1], 0.0]]))[0]
+            c = ll[0]
             cmd = NAV_FENCE_CIRCLE_INCLUSION if zone.inclusion else NAV_FENCE_CIRCLE_EXCLUSION
             items.append(MissionItem(0, FRAME_GLOBAL, cmd, autocontinue=0,
                                      param1=float(zone.radius), x=_e7(c[0]), y=_e7(c[1]),
                                      mission_type=FENCE))
             continue
         v = np.array(zone.vertices, dtype=float)
-        ll = to_geodetic(np.column_stack([v, np.zeros(len(v))]))
         cmd = (NAV_FENCE_POLYGON_VERTEX_INCLUSION if zone.inclusion
                else NAV_FENCE_POLYGON_VERTEX_EXCLUSION)
         for lat, lon, _ in ll:

@@ -265,3 +265,33 @@ def test_clearance_of_a_point_far_outside_is_exact_and_silent():
             d2, node = w.nearest_occupied(p)
         assert d == pytest.approx(truth, rel=1e-12) and d2 == pytest.approx(truth, rel=1e-12)
         assert w.occupied[node]
+
+
+def test_obstacles_reaching_far_beyond_the_world_are_fenced_inside_it():
+    # was: a box from y = -1e300 became fence vertices with NaN latitudes, and
+    # `uavtp plan --plan` died with "cannot convert float NaN to integer"
+    import numpy as np
+
+    from flight.geofence import world_zones
+    from flight.mission import MissionBuildError, zone_items
+
+    scn = parse_scenario({"world": {"size": [30, 30], "resolution": 10.0},
+                          "mission": {"start": [0, 0], "goal": [290, 290], "altitude": 30.0},
+                          "obstacle": [
+                              {"kind": "box", "min": [90, -1e300], "max": [110, 80]},
+                              {"kind": "polygon", "vertices": [[200, 200], [1e9, 210],
+                                                               [200, 220]]},
+                              {"kind": "cylinder", "center": [-5000, 0], "radius": 100},
+                              {"kind": "sphere", "center": [-50, 150], "radius": 60}]},
+                         "x.toml")
+    zones, notes = world_zones(scn.world, np.zeros((0, 2)), 2.0)
+    assert [z.name for z in zones] == ["world bounds", "obstacle #1 (box)",
+                                       "obstacle #2 (polygon)", "obstacle #4 (sphere)"]
+    assert zones[1].vertices == ((90, -2.0), (110, -2.0), (110, 80), (90, 80))
+    poly = np.array(zones[2].vertices)
+    assert poly[:, 0].max() == 292.0 and poly[:, 0].min() == 200  # cut at the world's edge
+    items = zone_items(zones, scn.world.to_geodetic)
+    assert len(items) == 4 + 4 + len(poly) + 1
+    far = type(zones[1])(False, ((0.0, 0.0), (1e300, 0.0), (0.0, 1e300)), name="far")
+    with pytest.raises(MissionBuildError, match="too far from home"):
+        zone_items([far], scn.world.to_geodetic)
