@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import json
 import math
-import resource
 import subprocess
 import sys
 import time
@@ -23,6 +22,7 @@ from typing import Any
 
 import missions
 from bench.variants import get
+from planner.metrics import peak_rss_mb
 
 MISSIONS = Path(missions.__file__).resolve().parent
 ROOT = Path(__file__).resolve().parents[1]
@@ -100,18 +100,14 @@ def run_once(name: str, key: str, seed: int, budget: dict | None = None,
     return out
 
 
-def _rss_mb() -> float:
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-
-
 def child(job: dict) -> dict[str, Any]:
     """The job in this (fresh) interpreter, with its peak RSS."""
     warm(job["scenario"], job["variant"])
     optimum(job["scenario"])
-    before = _rss_mb()
+    before = peak_rss_mb()
     out = run_once(job["scenario"], job["variant"], int(job["seed"]), job.get("budget"))
     out["rss_before_mb"] = before
-    out["peak_rss_mb"] = _rss_mb()
+    out["peak_rss_mb"] = peak_rss_mb()
     return out
 
 

@@ -14,19 +14,16 @@ from __future__ import annotations
 
 import argparse
 import json
-import resource
 import subprocess
 import sys
 import time
 
 import numpy as np
 
+from planner.metrics import peak_rss_mb
+
 SCENARIOS = ("maze_500", "paper_3d", "city_3d")
 PLANNERS = ("csgraph", "dijkstra", "astar", "jps", "theta", "rrt", "rrt-star")
-
-
-def _rss_mb() -> float:
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
 def csgraph_dijkstra(lattice, start, goal):
@@ -78,7 +75,7 @@ def child(scenario: str, name: str, runs: int) -> dict:
     tiny = World(np.zeros((5,) * nd, dtype=bool), 1.0, altitude=0.0 if nd == 2 else None)
     fn(Lattice(tiny, Constraints()), (0,) * nd, (4,) * nd, seed=1, progress=None, params=None) \
         if name != "csgraph" else fn(Lattice(tiny, Constraints()), (0,) * nd, (4,) * nd)
-    before = _rss_mb()
+    before = peak_rss_mb()
     best = float("inf")
     for _ in range(runs):
         t0 = time.perf_counter()
@@ -90,7 +87,7 @@ def child(scenario: str, name: str, runs: int) -> dict:
     pts = (s.points if s.points is not None else
            scn.world.coords(s.path) if s.path is not None else None)
     return {"scenario": scenario, "planner": name, "time_s": best,
-            "peak_rss_mb": _rss_mb(), "search_mb": _rss_mb() - before,
+            "peak_rss_mb": peak_rss_mb(), "search_mb": peak_rss_mb() - before,
             "found": pts is not None, "length_m": polyline_length(pts) if pts is not None else None,
             "expanded": s.stats.get("expanded")}
 

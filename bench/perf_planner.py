@@ -49,9 +49,8 @@ PAPER_TIME_S = {"maze_30": 4.85, "maze_100": 9.40, "maze_500": 20.38}
 
 def _child(name: str, options: dict, seeds: list[int], optimum: float) -> dict:
     """One (map, variant) in this process: every seed, then this process's peak RSS."""
-    import resource
-
     from planner import load_scenario, plan_scenario
+    from planner.metrics import peak_rss_mb
 
     scn = load_scenario(ROOT / "missions" / f"{name}.toml")
     # load the compiled kernels (numba's cache) before the clock starts
@@ -69,8 +68,8 @@ def _child(name: str, options: dict, seeds: list[int], optimum: float) -> dict:
                      "converged_iteration": r.converged_iteration,
                      "unsafe_points": r.unsafe_points})
         if first_rss is None:
-            first_rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+            first_rss = peak_rss_mb()
+    rss = peak_rss_mb()
     return {"runs": runs, "peak_rss_mb": first_rss, "peak_rss_all_mb": rss}
 
 

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
-import resource
 import time
 from collections.abc import Callable
 from typing import Any
@@ -134,7 +133,7 @@ def plan(world: World, start: tuple[int, ...], goal: tuple[int, ...],
 def finish(lattice: Lattice, algorithm: str, seed: int, search: Search) -> PlanResult:
     """Metrics, waypoints (line-of-sight pruned) and memory for a raw search outcome."""
     world = lattice.world
-    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    rss = metrics.peak_rss_mb()
     ndim = world.ndim
     if search.path is None and search.points is None:
         return PlanResult(algorithm, seed, False, np.zeros((0, ndim), dtype=np.int64),

@@ -2,9 +2,29 @@
 
 from __future__ import annotations
 
+import re
+import resource
+
 import numpy as np
 
 from planner.lattice import Lattice
+
+
+def peak_rss_mb() -> float:
+    """This process's peak resident memory (MB).
+
+    Linux's VmHWM belongs to the address space and starts afresh at exec; getrusage's
+    ru_maxrss survives exec, so a child spawned by a large parent would report the parent's
+    peak. ru_maxrss is the fallback where /proc is missing.
+    """
+    try:
+        with open("/proc/self/status") as f:
+            m = re.search(r"^VmHWM:\s+(\d+)\s+kB", f.read(), re.M)
+        if m:
+            return int(m[1]) / 1024.0
+    except OSError:
+        pass
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
 def polyline_length(points: np.ndarray) -> float:

@@ -48,9 +48,11 @@ def test_a_bad_timeout_is_one_line_and_exit_2(capsys, value):
 
 def _child(args: list[str]) -> tuple[int, str, float]:
     """``uavtp ARGS`` in a fresh interpreter: exit status, stderr, and its peak RSS (MB)."""
-    code = ("import resource, sys\nfrom uavtp.cli import main\nrc = main(sys.argv[1:])\n"
-            "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, "
-            "file=sys.stderr)\nsys.exit(rc)\n")
+    # VmHWM, not getrusage's ru_maxrss: Linux carries ru_maxrss across exec, so a child
+    # spawned by a large pytest process would report the parent's peak as its own
+    code = ("import re, sys\nfrom uavtp.cli import main\nrc = main(sys.argv[1:])\n"
+            "hwm = re.search(r'VmHWM:\\s+(\\d+)', open('/proc/self/status').read())[1]\n"
+            "print(int(hwm) / 1024, file=sys.stderr)\nsys.exit(rc)\n")
     p = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True,
                        timeout=120, cwd=ROOT)
     lines = p.stderr.strip().splitlines()
