@@ -43,6 +43,7 @@ from flight.mission import (
     wire_problem,
 )
 from flight.wpl import read_wpl
+from planner.errors import read_user_text
 
 FILE_VERSION, MISSION_VERSION, FENCE_VERSION, RALLY_VERSIONS = 1, 2, 2, (1, 2)
 FIRMWARE_PX4 = 12
@@ -165,18 +166,7 @@ def _finite(v: float, source: str, key: str) -> float:
 # -- reading -----------------------------------------------------------------------------------
 def read_plan(path: str | Path) -> Mission:
     """Read a QGroundControl ``.plan`` file; every problem is one :class:`PlanFileError`."""
-    src = str(path)
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise PlanFileError(src, "", "no such file") from None
-    except IsADirectoryError:
-        raise PlanFileError(src, "", "is a directory, not a .plan file") from None
-    except UnicodeDecodeError:
-        raise PlanFileError(src, "", "not UTF-8 text") from None
-    except OSError as e:
-        raise PlanFileError(src, "", e.strerror or str(e)) from None
-    return parse_plan(text, src)
+    return parse_plan(read_user_text(path, PlanFileError, "a .plan file"), str(path))
 
 
 def _no_constants(name: str) -> Any:

@@ -22,6 +22,7 @@ from flight.mission import (
     MissionItem,
     wire_problem,
 )
+from planner.errors import read_user_text
 
 HEADER = "QGC WPL 110"
 
@@ -65,18 +66,7 @@ def _f(v: float) -> str:
 
 def read_wpl(path: str | Path) -> Mission:
     """Read a WPL 110 file: row 0 is home, the rest are mission items."""
-    src = str(path)
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise WplFileError(src, "", "no such file") from None
-    except IsADirectoryError:
-        raise WplFileError(src, "", "is a directory, not a waypoint file") from None
-    except UnicodeDecodeError:
-        raise WplFileError(src, "", "not UTF-8 text") from None
-    except OSError as e:
-        raise WplFileError(src, "", e.strerror or str(e)) from None
-    return parse_wpl(text, src)
+    return parse_wpl(read_user_text(path, WplFileError, "a waypoint file"), str(path))
 
 
 def parse_wpl(text: str, source: str = "<wpl>") -> Mission:

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from planner.errors import ScenarioError
+from planner.errors import ScenarioError, read_user_text
 
 PASSABLE = frozenset(".GS")
 MAX_CELLS = 2_000_000_000
@@ -37,14 +37,7 @@ class Problem:
 
 
 def _read_text(path: Path) -> list[str]:
-    try:
-        return Path(path).read_text(encoding="ascii", errors="strict").splitlines()
-    except FileNotFoundError:
-        raise ScenarioError(str(path), "", "no such file") from None
-    except UnicodeDecodeError as e:
-        raise ScenarioError(str(path), "", f"not a text file (byte {e.start})") from None
-    except OSError as e:
-        raise ScenarioError(str(path), "", e.strerror or str(e)) from None
+    return read_user_text(path, ScenarioError, "a map file", encoding="ascii").splitlines()
 
 
 def declared_shape(path: str | Path) -> tuple[int, ...] | None:

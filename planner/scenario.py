@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from planner import movingai
-from planner.errors import ScenarioError
+from planner.errors import ScenarioError, read_user_text
 from planner.lattice import Constraints
 from planner.obstacles import KINDS, Box, Cylinder, Hill, Obstacle, Polygon, Sphere
 from planner.world import BYTES_PER_NODE, Origin, World, rasterise
@@ -202,18 +202,9 @@ def load_scenario(path: str | Path) -> Scenario:
     """Read, validate and build a scenario file."""
     path = Path(path)
     src = str(path)
+    text = read_user_text(path, ScenarioError, "a scenario file")
     try:
-        raw = path.read_bytes()
-    except FileNotFoundError:
-        raise ScenarioError(src, "", "no such file") from None
-    except IsADirectoryError:
-        raise ScenarioError(src, "", "is a directory, not a scenario file") from None
-    except OSError as e:
-        raise ScenarioError(src, "", e.strerror or str(e)) from None
-    try:
-        data = tomllib.loads(raw.decode("utf-8"))
-    except UnicodeDecodeError:
-        raise ScenarioError(src, "", "not UTF-8 text") from None
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise ScenarioError(src, "", f"invalid TOML: {e}") from None
     return parse_scenario(data, src, path.parent)
