@@ -98,6 +98,9 @@ from planner.result import Search
 
 HEURISTICS = ("detour", "paper")
 WALK_BUFFER = 1 << 21  # nodes of all walks of an iteration kept at most (8 MB), see the cap
+# alpha and beta at most: beyond ~20 the best candidate already wins every choice, and
+# tau^alpha overflows a float long before alpha reaches 2^31 (found by bench/fuzz.py)
+EXPONENT_MAX = 20.0
 LUT_SIZE = 256  # points of c^x on [-1, 1] for the force factor: one byte per move
 
 
@@ -226,8 +229,10 @@ class AntSystem:
         _check(self.ants >= 1, f"ants must be >= 1 (got {self.ants})")
         _check(self.iterations >= 1, f"iterations must be >= 1 (got {self.iterations})")
         _check(self.ants * self.iterations < 2**31 - 1, "ants x iterations must be < 2^31")
-        _check(self.alpha >= 0, f"alpha must be >= 0 (got {self.alpha})")
-        _check(self.beta >= 0, f"beta must be >= 0 (got {self.beta})")
+        _check(0 <= self.alpha <= EXPONENT_MAX,
+               f"alpha must be in [0, {EXPONENT_MAX:g}] (got {self.alpha})")
+        _check(0 <= self.beta <= EXPONENT_MAX,
+               f"beta must be in [0, {EXPONENT_MAX:g}] (got {self.beta})")
         _check(0 < self.rho <= 1, f"rho must be in (0, 1] (got {self.rho})")
         _check(self.tau0 > 0, f"tau0 must be > 0 (got {self.tau0})")
         _check(self.Q is None or self.Q > 0, f"Q must be > 0 (got {self.Q})")

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from planner import movingai
+from planner.aco import EXPONENT_MAX
 from planner.errors import ScenarioError, read_user_text
 from planner.lattice import Constraints
 from planner.obstacles import KINDS, Box, Cylinder, Hill, Obstacle, Polygon, Sphere
@@ -407,8 +408,8 @@ def _planner(rd: _Reader, p: dict) -> PlannerDefaults:
         seed=rd.integer(p, "seed", "planner", 1, lo=0, hi=2**32 - 1),
         ants=rd.integer(p, "ants", "planner", None, lo=1, hi=100_000),
         iterations=rd.integer(p, "iterations", "planner", None, lo=1, hi=1_000_000),
-        alpha=rd.number(p, "alpha", "planner", None, lo=0),
-        beta=rd.number(p, "beta", "planner", None, lo=0),
+        alpha=rd.number(p, "alpha", "planner", None, lo=0, hi=EXPONENT_MAX),
+        beta=rd.number(p, "beta", "planner", None, lo=0, hi=EXPONENT_MAX),
         rho=rd.number(p, "rho", "planner", None, lo=0, hi=1, lo_open=True),
         options=options,
     )

@@ -295,3 +295,18 @@ def test_obstacles_reaching_far_beyond_the_world_are_fenced_inside_it():
     far = type(zones[1])(False, ((0.0, 0.0), (1e300, 0.0), (0.0, 1e300)), name="far")
     with pytest.raises(MissionBuildError, match="too far from home"):
         zone_items([far], scn.world.to_geodetic)
+
+
+@pytest.mark.parametrize("key", ["alpha", "beta"])
+def test_a_huge_exponent_is_refused_in_the_file_and_as_an_option(key):
+    # was: OverflowError in tau_min ** alpha (alpha = 2^31 - 1 in a scenario's [planner])
+    from planner import PlanningError, plan_scenario
+
+    doc = {"world": WORLD, "mission": MISSION, "planner": {key: 2147483647}}
+    with pytest.raises(ScenarioError) as e:
+        parse_scenario(doc, "x.toml")
+    assert str(e.value) == f"x.toml: planner.{key}: must be <= 20, got 2.14748e+09"
+    scn = parse_scenario({"world": WORLD, "mission": MISSION}, "x.toml")
+    with pytest.raises(PlanningError, match=rf"^aco-apf: {key} must be in \[0, 20\] \(got 21\)$"):
+        plan_scenario(scn, "aco-apf", **{key: 21})
+    assert plan_scenario(scn, "aco-apf", iterations=3, **{key: 20}).found
