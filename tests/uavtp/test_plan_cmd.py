@@ -114,3 +114,46 @@ def test_plot_plan_and_wpl(tmp_path, capsys):
         wps = [it for it in mission.items if it.command == NAV_WAYPOINT]
         assert len(wps) == len(r["waypoints"])
         assert all(it.z == pytest.approx(30.0) for it in wps)
+
+
+def test_a_fixed_wing_plan_reports_its_turn_radius(tmp_path, capsys):
+    out = tmp_path / "p.json"
+    assert main(["plan", str(ROOT / "missions/fixed_wing_valley.toml"), "-q", "--json",
+                 str(out)]) == 0
+    shaping = json.loads(out.read_text())["shaping"]
+    # R = v^2 / (g tan 30 deg) at the scenario's 40 m/s cruise
+    assert shaping["radius_m"] == pytest.approx(40.0**2 / (9.80665 * np.tan(np.radians(30))),
+                                                abs=1e-3)
+    assert shaping["feasible"] and shaping["findings"] == []
+    assert "fixed-wing: turn radius 282.6 m" in capsys.readouterr().out
+
+
+CLIMB = """
+[world]
+size = [8, 3, 12]
+resolution = 100.0
+[mission]
+start = [0.0, 100.0, 100.0]
+goal = [300.0, 100.0, 1000.0]
+h_min = 50.0
+h_max = 1100.0
+v_max = 45.0
+d_min = 0.0
+vehicle = "fixed-wing"
+cruise_speed = 40.0
+[planner]
+algorithm = "dijkstra"
+"""
+
+
+def test_a_climb_the_aircraft_cannot_make_is_not_flyable_and_writes_no_mission(tmp_path,
+                                                                               capsys):
+    scn, js, plan = tmp_path / "climb.toml", tmp_path / "p.json", tmp_path / "m.plan"
+    scn.write_text(CLIMB)
+    assert main(["plan", str(scn), "--json", str(js), "--plan", str(plan)]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith(f"uavtp plan: {scn}: fixed-wing: leg 0: climb angle ")
+    assert err.endswith("; no mission written\n") and err.count("\n") == 1
+    assert not plan.exists()
+    shaping = json.loads(js.read_text())["shaping"]
+    assert not shaping["feasible"] and shaping["findings"][0]["code"] == "climb-angle"

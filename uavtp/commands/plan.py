@@ -26,6 +26,12 @@ class NoPath(UserError):
     exit_status = 1
 
 
+class NotFlyable(UserError):
+    """A fixed-wing path whose climbs or turns the aircraft cannot fly."""
+
+    exit_status = 1
+
+
 class PlanTimeout(UserError):
     """--timeout ran out before the planner finished."""
 
@@ -138,7 +144,40 @@ def summary(result, scenario) -> list[str]:
     return lines
 
 
-def plot(target: str, result, scenario) -> None:
+def shape(result, scenario):
+    """A fixed-wing scenario's waypoints shaped to what the aircraft can fly
+    (:func:`planner.shaping.shape_fixed_wing`): fillets of the turn radius at cruise speed
+    and the feasibility check's bank, Dubins legs where a fillet does not fit, and the climb
+    limit PX4's FW_T_CLMB_MAX gives at that speed. ``None`` for other vehicles."""
+    if scenario.mission.vehicle != "fixed-wing" or not result.found:
+        return None
+    from flight.feasibility import FW_BANK_DEG, FW_T_CLMB_MAX
+    from planner.lattice import Lattice
+    from planner.shaping import FixedWing, shape_fixed_wing
+
+    v = scenario.mission.cruise_speed
+    aircraft = FixedWing(v, FW_BANK_DEG, math.degrees(math.asin(min(1.0, FW_T_CLMB_MAX / v))))
+    return shape_fixed_wing(result.waypoints, aircraft,
+                            Lattice(scenario.world, scenario.constraints))
+
+
+def shaping_json(shaped) -> dict:
+    return {"radius_m": round(shaped.radius, 3), "feasible": shaped.feasible,
+            "fillets": sum(t.kind == "fillet" for t in shaped.turns),
+            "dubins_legs": len({t.leg for t in shaped.turns if t.kind == "dubins"}),
+            "findings": [{"severity": f.severity, "code": f.code, "message": f.message,
+                          "leg": f.leg, "corner": f.corner} for f in shaped.findings]}
+
+
+def shaping_lines(shaped) -> list[str]:
+    d = shaping_json(shaped)
+    lines = [f"  fixed-wing: turn radius {shaped.radius:.1f} m, {d['fillets']} fillets, "
+             f"{d['dubins_legs']} Dubins legs, {'flyable' if shaped.feasible else 'NOT flyable'}"]
+    lines += [f"    {f.severity}: {f.message}" for f in shaped.findings]
+    return lines
+
+
+def plot(target: str, result, scenario, shaped=None) -> None:
     import numpy as np
 
     from planner.plot import world_figure
@@ -148,6 +187,8 @@ def plot(target: str, result, scenario) -> None:
     if result.found:
         paths[f"{result.algorithm} grid path"] = w.coords(result.grid_path)
         paths["waypoints"] = np.asarray(result.waypoints)[:, :w.ndim]
+    if shaped is not None:
+        paths[f"fixed-wing track (R {shaped.radius:.0f} m)"] = shaped.points[:, :w.ndim]
     history = None
     if result.history:
         history = {result.algorithm: [h if math.isfinite(h) else None for h in result.history]}
@@ -174,12 +215,18 @@ def run(args: argparse.Namespace) -> int:
         result = plan_scenario(scenario, args.algorithm, args.seed, progress=deadline, **opts)
         if time.monotonic() > deadline.end:  # ran out after the last report
             deadline.expire()
+    shaped = shape(result, scenario)
     if args.json:
-        write_json(result.to_json(), args.json)
+        out = result.to_json()
+        if shaped is not None:
+            out["shaping"] = shaping_json(shaped)
+        write_json(out, args.json)
     if args.plot:
-        plot(args.plot, result, scenario)
+        plot(args.plot, result, scenario, shaped)
     if not result.found:
         raise NoPath(result.message or "no path found")
+    if shaped is not None and not shaped.feasible:
+        raise NotFlyable(f"{args.scenario}: fixed-wing: {shaped.reason}; no mission written")
     if args.plan or args.wpl:
         from flight.mission import from_plan
 
@@ -193,5 +240,5 @@ def run(args: argparse.Namespace) -> int:
 
             write_wpl(mission, args.wpl)
     if args.json != "-":
-        print("\n".join(summary(result, scenario)))
+        print("\n".join(summary(result, scenario) + (shaping_lines(shaped) if shaped else [])))
     return 0
