@@ -16,8 +16,14 @@ import math
 import signal
 import threading
 import time
+from typing import TYPE_CHECKING
 
 from planner.errors import UserError
+
+if TYPE_CHECKING:  # the command line imports the heavy modules only when it runs
+    from planner.result import PlanResult
+    from planner.scenario import Scenario
+    from planner.shaping import Shaped
 
 
 class NoPath(UserError):
@@ -144,7 +150,7 @@ def summary(result, scenario) -> list[str]:
     return lines
 
 
-def shape(result, scenario):
+def shape(result: PlanResult, scenario: Scenario) -> Shaped | None:
     """A fixed-wing scenario's waypoints shaped to what the aircraft can fly
     (:func:`planner.shaping.shape_fixed_wing`): fillets of the turn radius at cruise speed
     and the feasibility check's bank, Dubins legs where a fillet does not fit, and the climb
@@ -161,7 +167,7 @@ def shape(result, scenario):
                             Lattice(scenario.world, scenario.constraints))
 
 
-def shaping_json(shaped) -> dict:
+def shaping_json(shaped: Shaped) -> dict:
     return {"radius_m": round(shaped.radius, 3), "feasible": shaped.feasible,
             "fillets": sum(t.kind == "fillet" for t in shaped.turns),
             "dubins_legs": len({t.leg for t in shaped.turns if t.kind == "dubins"}),
@@ -169,7 +175,7 @@ def shaping_json(shaped) -> dict:
                           "leg": f.leg, "corner": f.corner} for f in shaped.findings]}
 
 
-def shaping_lines(shaped) -> list[str]:
+def shaping_lines(shaped: Shaped) -> list[str]:
     d = shaping_json(shaped)
     lines = [f"  fixed-wing: turn radius {shaped.radius:.1f} m, {d['fillets']} fillets, "
              f"{d['dubins_legs']} Dubins legs, {'flyable' if shaped.feasible else 'NOT flyable'}"]
@@ -177,7 +183,8 @@ def shaping_lines(shaped) -> list[str]:
     return lines
 
 
-def plot(target: str, result, scenario, shaped=None) -> None:
+def plot(target: str, result: PlanResult, scenario: Scenario, shaped: Shaped | None = None
+         ) -> None:
     import numpy as np
 
     from planner.plot import world_figure
