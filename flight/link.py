@@ -12,6 +12,7 @@ refuses to upload an empty list). Every failure is a :class:`flight.errors.LinkE
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import json
 import time
 from dataclasses import dataclass, field
@@ -30,6 +31,7 @@ from flight.mission import (
 CLIENTS = ("mavsdk", "pymavlink")
 TYPES = (MISSION, FENCE, RALLY)  # the order QGroundControl uploads them in
 DEFAULT_URL = "udpout:127.0.0.1:14540"
+CANCEL_TIMEOUT_S = 5.0  # for MAVSDK to drop a transfer that ran out of time
 
 
 def mavsdk_url(url: str) -> str:
@@ -135,13 +137,22 @@ class MavsdkLink:
             raise
         self._run(self._start())
 
-    def _run(self, coro, timeout: float | None = None):
+    def _run(self, coro, timeout: float | None = None, cancel=None):
         try:
             return self.loop.run_until_complete(
                 asyncio.wait_for(coro, timeout or self.op_timeout_s))
         except TimeoutError:
+            if cancel is not None:
+                self._cancel(cancel)
             raise LinkError(f"MAVSDK did not finish within {timeout or self.op_timeout_s:g} s "
                             f"on {self.url}") from None
+
+    def _cancel(self, cancel) -> None:
+        """Make MAVSDK drop a transfer that ran out of time. Abandoning the await is not
+        enough: MAVSDK's blocking call goes on in the loop's executor, every later transfer is
+        BUSY, and closing the link waits for that call forever."""
+        with contextlib.suppress(Exception):  # best effort: the timeout is what is reported
+            self.loop.run_until_complete(asyncio.wait_for(cancel(), CANCEL_TIMEOUT_S))
 
     async def _start(self) -> None:
         from mavsdk.asyncio.plugins.mission_raw import MissionRawAsync
@@ -177,12 +188,13 @@ class MavsdkLink:
         fn = {MISSION: self.raw.upload_mission, FENCE: self.raw.upload_geofence,
               RALLY: self.raw.upload_rally_points}[mission_type]
         self._run(self._call(f"{MISSION_TYPE_NAMES[mission_type]} upload", fn,
-                             [to_raw(it) for it in items]))
+                             [to_raw(it) for it in items]), cancel=self.raw.cancel_mission_upload)
 
     def download(self, mission_type: int) -> tuple[MissionItem, ...]:
         fn = {MISSION: self.raw.download_mission, FENCE: self.raw.download_geofence,
               RALLY: self.raw.download_rallypoints}[mission_type]
-        got = self._run(self._call(f"{MISSION_TYPE_NAMES[mission_type]} download", fn))
+        got = self._run(self._call(f"{MISSION_TYPE_NAMES[mission_type]} download", fn),
+                        cancel=self.raw.cancel_mission_download)
         return tuple(from_raw(r) for r in got)
 
     def clear(self, mission_type: int) -> None:

@@ -246,3 +246,38 @@ def test_a_mission_beyond_the_capacity_is_no_space_and_changes_nothing(scn, clie
     else:
         assert "TOO_MANY_MISSION_ITEMS" in str(e.value) or "NO_SPACE" in str(e.value)
     assert refused_s < 10  # answered at the count, not after 10 001 items
+
+
+@pytest.mark.parametrize("op", ["upload", "download"])
+def test_a_mavsdk_transfer_that_runs_out_of_time_is_cancelled_not_left_busy(scn, op):
+    # was: the abandoned MAVSDK call went on in the executor, every later transfer answered
+    # BUSY and closing the link hung for ever (found by bench/links.py at 30 % loss)
+    from sim.relay import Faults, Relay
+
+    big, small = survey(scn, 500), survey(scn, 20, 30.0)
+    with Endpoint(scn) as ep:
+        direct = fl.open_link(ep.url, "pymavlink", timeout_s=10)
+        try:
+            direct.upload(fm.MISSION, big.items)
+        finally:
+            direct.close()
+        lossy = Faults(drop=0.3)
+        with Relay(("127.0.0.1", ep.port), up=lossy, down=lossy, seed=3) as relay:
+            link = fl.open_link(relay.url, "mavsdk", timeout_s=30)
+            closer = threading.Thread(target=link.close, daemon=True)
+            try:
+                link.op_timeout_s = 1.0  # far too short for 500 items at 30 % loss
+                with pytest.raises(LinkError, match="did not finish within 1 s"):
+                    if op == "upload":
+                        link.upload(fm.MISSION, survey(scn, 500, 25.0).items)
+                    else:
+                        link.download(fm.MISSION)
+                relay.up.f = relay.down.f = Faults()  # the link heals
+                link.op_timeout_s = 30.0
+                assert _wait(lambda: ep.autopilot.server.upload is None, 15.0)
+                link.upload(fm.MISSION, small.items)  # not BUSY
+                assert _same(_stored(ep), small.items)
+            finally:
+                closer.start()
+                closer.join(15.0)
+            assert not closer.is_alive()
