@@ -87,7 +87,8 @@ def run(args: argparse.Namespace) -> int:
     if args.json != "-":
         size = " x ".join(map(str, s["size"]))
         print(f"{s['scenario']}: {s['ndim']}-D world, {size} nodes at {s['resolution_m']:g} m "
-              f"({' x '.join(f'{v:g}' for v in s['extent_m'])} m), {s['obstacles']} obstacles"
+              f"({' x '.join(f'{v:g}' for v in s['extent_m'])} m), {s['obstacles']} "
+              f"obstacle{'' if s['obstacles'] == 1 else 's'}"
               + (f", map {s['map']}" if s["map"] else ""))
         print(f"  occupied {s['occupied']} ({s['occupied_pct']:.2f} %), traversable "
               f"{s['traversable']} ({s['traversable_pct']:.2f} %)")
