@@ -98,7 +98,7 @@ from planner.result import Search
 
 HEURISTICS = ("detour", "paper")
 WALK_BUFFER = 1 << 21  # nodes of all walks of an iteration kept at most (8 MB), see the cap
-# alpha and beta at most: beyond ~20 the best candidate already wins every choice, and
+# the largest alpha and beta: beyond ~20 the best candidate already wins every choice, and
 # tau^alpha overflows a float long before alpha reaches 2^31 (found by bench/fuzz.py)
 EXPONENT_MAX = 20.0
 LUT_SIZE = 256  # points of c^x on [-1, 1] for the force factor: one byte per move
