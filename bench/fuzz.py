@@ -61,6 +61,7 @@ from hypothesis import strategies as st
 from flight import mission as fm
 from flight.mission_protocol import item_from_msg, item_msg, mav
 from planner.errors import UserError
+from uavtp.output import write_json
 
 ROOT = Path(__file__).resolve().parents[1]
 LOAD_LIMIT_S = 10.0  # one input through a loader (and the commands after it): more is a hang
@@ -1245,11 +1246,7 @@ def main(argv: list[str] | None = None) -> int:
     if a.json:
         doc = {"seed": a.seed, "wall_s": round(wall, 1),
                "targets": {k: v.to_json() for k, v in tallies.items()}}
-        text = json.dumps(doc, indent=2) + "\n"
-        if a.json == "-":
-            sys.stdout.write(text)
-        else:
-            Path(a.json).write_text(text)
+        write_json(doc, a.json)
     return 1 if any(t.failures for t in tallies.values()) else 0
 
 

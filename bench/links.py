@@ -25,13 +25,14 @@ datagrams); each has its own endpoint, relay and client on free loopback ports.
 from __future__ import annotations
 
 import argparse
-import json
 import statistics
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from multiprocessing import get_context
+
+from uavtp.output import write_json
 
 CLIENTS = ("mavsdk", "pymavlink")
 SETTLE_S = 8.0  # after a failed upload: time for the vehicle to finish or give up
@@ -257,13 +258,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"failed uploads: {failed}; the vehicle kept the previous mission or stored the new "
           f"one whole after each; lost missions: {lost}", file=out)
     if a.json:
-        text = json.dumps({"seed": a.seed, "wall_s": round(wall, 1),
-                           "results": [r.to_json() for r in results]}, indent=2) + "\n"
-        if a.json == "-":
-            sys.stdout.write(text)
-        else:
-            with open(a.json, "w") as f:
-                f.write(text)
+        write_json({"seed": a.seed, "wall_s": round(wall, 1),
+                    "results": [r.to_json() for r in results]}, a.json)
     return 1 if lost else 0
 
 

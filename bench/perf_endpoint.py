@@ -12,7 +12,6 @@ connection, upload and arming come before it and are timed apart).
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import tempfile
 import time
@@ -24,6 +23,7 @@ from sim.endpoint import Endpoint
 from sim.endpoint_gcs import fly_through_endpoint
 from sim.flight import fly
 from sim.vehicle import GeoFrame
+from uavtp.output import write_json
 
 TARGET_X = 300.0
 TARGET_RATIO = 0.8
@@ -106,12 +106,7 @@ def main(argv: list[str] | None = None) -> int:
     runs = max(1, args.runs)
     flight, upload = flight_row(runs), upload_row(runs)
     if args.json:
-        text = json.dumps([flight, upload], indent=2) + "\n"
-        if args.json == "-":
-            sys.stdout.write(text)
-        else:
-            with open(args.json, "w") as fh:
-                fh.write(text)
+        write_json([flight, upload], args.json)
     if args.json != "-":
         f = flight
         print(f"{f['case']}: {f['sim_time_s']:.1f} s simulated in {f['endpoint_wall_s']:.3f} s "

@@ -11,7 +11,6 @@ the ratio fly / raw is what our controller, guidance and monitor cost on top of 
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 
@@ -20,6 +19,7 @@ from planner.scenario import Scenario, parse_scenario
 from sim import fdm
 from sim.flight import FlightReport, fly
 from sim.vehicle import GeoFrame
+from uavtp.output import write_json
 
 TARGETS = {"multirotor": 300.0, "fixed-wing": 200.0}
 
@@ -126,12 +126,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     rows = [measure(k, max(1, args.runs)) for k in ("multirotor", "fixed-wing")]
     if args.json:
-        text = json.dumps(rows, indent=2) + "\n"
-        if args.json == "-":
-            sys.stdout.write(text)
-        else:
-            with open(args.json, "w") as fh:
-                fh.write(text)
+        write_json(rows, args.json)
     if args.json != "-":
         print(f"{'vehicle':<11} {'sim s':>7} {'fly x':>8} {'raw x':>8} {'fly/raw':>8} "
               f"{'+us/step':>9} {'target':>7}  ok  track rms")

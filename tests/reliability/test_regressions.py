@@ -7,6 +7,7 @@ import pytest
 
 from planner.errors import ScenarioError
 from planner.scenario import parse_scenario
+from tests.reliability.helpers import command_ack
 
 WORLD = {"size": [10, 10, 5], "resolution": 10.0}
 MISSION = {"start": [0, 0, 20], "goal": [90, 90, 20], "h_min": 5.0, "h_max": 40.0}
@@ -195,17 +196,6 @@ def test_the_endpoint_refuses_items_with_infinite_params_or_flags_beyond_0_1(fie
     assert (2, "invalid-value") in codes
 
 
-def _ack(conn, command: int, timeout: float = 2.0):
-    import time
-
-    deadline = time.monotonic() + timeout
-    while (left := deadline - time.monotonic()) > 0:
-        m = conn.recv_match(type="COMMAND_ACK", blocking=True, timeout=left)
-        if m is not None and m.command == command:
-            return m
-    return None
-
-
 @pytest.mark.parametrize("command, params", [
     (176, (float("inf"), 4.0, 4.0)),  # DO_SET_MODE
     (176, (1.0, float("nan"), 4.0)),
@@ -223,10 +213,10 @@ def test_commands_with_non_finite_numbers_are_denied_not_fatal(command, params):
         try:
             p = list(params) + [0.0] * (7 - len(params))
             conn.mav.command_long_send(*target, command, 0, *p)
-            ack = _ack(conn, command)
+            ack = command_ack(conn, command, 2.0)
             assert ack is not None and ack.result == mav.MAV_RESULT_DENIED
             conn.mav.command_long_send(*target, 512, 0, 148.0, 0, 0, 0, 0, 0, 0)
-            ok = _ack(conn, 512)  # still alive and answering
+            ok = command_ack(conn, 512, 2.0)  # still alive and answering
             assert ok is not None and ok.result == mav.MAV_RESULT_ACCEPTED
         finally:
             conn.close()

@@ -21,6 +21,7 @@ from flight import mission as fm
 from flight.errors import LinkError
 from flight.mission_protocol import MissionClient, connect, mav
 from sim.endpoint import DEFAULT_LISTEN, Endpoint
+from tests.reliability.helpers import command_ack
 
 ROOT = Path(__file__).resolve().parents[2]
 KEY = bytes(range(100, 132))
@@ -29,15 +30,6 @@ KEY = bytes(range(100, 132))
 @pytest.fixture(scope="module", autouse=True)
 def quiet():
     fl.quiet_mavsdk_logs()
-
-
-def _ack(conn, command: int, timeout: float = 1.0):
-    deadline = time.monotonic() + timeout
-    while (left := deadline - time.monotonic()) > 0:
-        m = conn.recv_match(type="COMMAND_ACK", blocking=True, timeout=left)
-        if m is not None and m.command == command:
-            return m
-    return None
 
 
 def test_unsigned_clients_are_refused_and_counted():
@@ -60,7 +52,7 @@ def test_unsigned_clients_are_refused_and_counted():
                 client.upload(m.items)
             conn.mav.command_long_send(*target, mav.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1.0,
                                        0, 0, 0, 0, 0, 0)
-            assert _ack(conn, mav.MAV_CMD_COMPONENT_ARM_DISARM) is None
+            assert command_ack(conn, mav.MAV_CMD_COMPONENT_ARM_DISARM, 1.0) is None
         finally:
             conn.close()
         assert ep.autopilot.server.items(fm.MISSION) == () and not ep.autopilot.armed

@@ -12,35 +12,11 @@ import pytest
 from flight.plan_file import write_plan
 from planner.scenario import load_scenario
 from tests.sim.helpers import mission
+from tests.uavtp.test_fly_cmd import CLEAR, CLOSE, SCENARIO, SPEC_KEYS
 from uavtp.cli import main
 
 ROOT = Path(__file__).resolve().parents[2]
 DATA = ROOT / "tests" / "data" / "tlog"
-SPEC_KEYS = ["vehicle", "link", "completed", "crashed", "items_reached", "items_total",
-             "sim_time_s", "wall_time_s", "speedup", "min_clearance_m", "max_altitude_m",
-             "min_altitude_m", "max_ground_speed_mps", "track_rms_m", "track_max_m",
-             "violations"]
-
-SCENARIO = """
-[world]
-size = [31, 31, 8]
-resolution = 10.0
-[[obstacle]]
-kind = "box"
-name = "hangar"
-min = [100, 60, 0]
-max = [140, 90, 30]
-[mission]
-start = [20, 20, 20]
-goal = [200, 200, 20]
-h_min = 5.0
-h_max = 60.0
-v_max = 12.0
-d_min = 8.0
-cruise_speed = 8.0
-"""
-CLEAR = [(20.0, 20.0, 20.0), (200.0, 20.0, 20.0), (200.0, 200.0, 25.0)]
-CLOSE = [(20.0, 20.0, 20.0), (60.0, 55.0, 20.0), (200.0, 55.0, 20.0), (200.0, 200.0, 25.0)]
 # How far the replay's smallest clearance may be from the flight's: the flight checks its
 # 20 Hz samples, the replay every straight segment between the log's 10 Hz fixes (a subset
 # of those samples, rounded to 1e-7 deg ~ 1 cm and 1 mm). Clearance is 1-Lipschitz, so the
