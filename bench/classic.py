@@ -17,10 +17,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from bench import measure as bm
 from bench.report import Column, markdown
-from bench.simple import notes, path_rows
-from bench.variants import ACO_APF, LEGEND, get
+from bench.simple import best_paths_figure, notes, path_rows
+from bench.variants import ACO_APF, LEGEND
 
 NAME = "classic"
 TITLE = "Fig. 11: RRT, A*, JPS and ACO-APF in a 5 m x 5 m room (ros_5m)"
@@ -57,12 +56,4 @@ def render(res: dict) -> str:
 
 def plot(res: dict, path: Path) -> None:
     """Fig. 11(b): every planner's shortest path in the room."""
-    import numpy as np
-
-    from planner.plot import world_figure
-
-    scn = bm.load(res["scenario"])
-    paths = {get(k).label: np.asarray(v["points"], dtype=float)
-             for k, v in res["best_paths"].items()}
-    world_figure(scn.world, path, start=scn.mission.start, goal=scn.mission.goal, paths=paths,
-                 title=f"{res['scenario']}: shortest path of {res['rows'][0]['n']} runs")
+    best_paths_figure(res, path, optimum=False, history=False)

@@ -15,10 +15,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from bench import measure as bm
 from bench.report import Column, markdown
-from bench.simple import notes, path_rows
-from bench.variants import ACO_APF, LEGEND, get
+from bench.simple import best_paths_figure, notes, path_rows
+from bench.variants import ACO_APF, LEGEND
 
 NAME = "complex"
 TITLE = "Fig. 10: the complex 3-D environment (paper_3d)"
@@ -55,13 +54,4 @@ def render(res: dict) -> str:
 
 def plot(res: dict, path: Path) -> None:
     """Fig. 10: the shortest path of each planner in 3-D, with the mean convergence."""
-    from planner.plot import world_figure
-
-    scn = bm.load(res["scenario"])
-    import numpy as np
-
-    paths = {get(k).label: np.asarray(v["points"], dtype=float)
-             for k, v in res["best_paths"].items()}
-    world_figure(scn.world, path, start=scn.mission.start, goal=scn.mission.goal, paths=paths,
-                 history={get(k).label: h for k, h in res["mean_history"].items()},
-                 title=f"{res['scenario']}: shortest path of {res['rows'][0]['n']} runs")
+    best_paths_figure(res, path, optimum=False, history=True)

@@ -98,19 +98,22 @@ def render(res: dict) -> str:
 
 def plot(res: dict, path: Path) -> None:
     """Fig. 8 (the best paths on the map) and Fig. 9 (mean convergence curves)."""
+    best_paths_figure(res, path, optimum=True, history=True)
+
+
+def best_paths_figure(res: dict, path: Path, *, optimum: bool, history: bool) -> None:
+    """Each planner's shortest path of a :func:`path_rows` result over its world, with
+    Dijkstra's path (``optimum``) and the mean convergence curves (``history``)."""
+    import numpy as np
+
     from planner.plot import world_figure
 
     scn = bm.load(res["scenario"])
     paths = {get(k).label: v["points"] for k, v in res["best_paths"].items()}
-    if res.get("optimum_path"):
+    if optimum and res.get("optimum_path"):
         paths["Dijkstra (optimum)"] = res["optimum_path"]
     world_figure(scn.world, path, start=scn.mission.start, goal=scn.mission.goal,
-                 paths={k: _array(v) for k, v in paths.items()},
-                 history={get(k).label: h for k, h in res["mean_history"].items()},
+                 paths={k: np.asarray(v, dtype=float) for k, v in paths.items()},
+                 history={get(k).label: h for k, h in res["mean_history"].items()}
+                 if history else None,
                  title=f"{res['scenario']}: shortest path of {res['rows'][0]['n']} runs")
-
-
-def _array(points: list) -> Any:
-    import numpy as np
-
-    return np.asarray(points, dtype=float)
