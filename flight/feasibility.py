@@ -19,14 +19,24 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+from pymavlink.dialects.v20 import common as mavlink
 
 from flight.mission import (
     ACCEPTANCE_RADIUS,
+    AMSL_FRAMES,
     DO_CHANGE_SPEED,
     FENCE,
+    FRAME_GLOBAL,
+    FRAME_GLOBAL_INT,
+    FRAME_GLOBAL_RELATIVE_ALT,
+    FRAME_GLOBAL_RELATIVE_ALT_INT,
     MISSION,
     MISSION_TYPE_NAMES,
     NAV_LAND,
+    NAV_LOITER_TIME,
+    NAV_LOITER_TO_ALT,
+    NAV_LOITER_TURNS,
+    NAV_LOITER_UNLIM,
     NAV_RALLY_POINT,
     NAV_RETURN_TO_LAUNCH,
     NAV_TAKEOFF,
@@ -59,17 +69,24 @@ RTL_RETURN_ALT = 60.0  # m above home
 FW_BANK_DEG = 30.0  # bank the turn-radius check assumes
 POSITION_TOL = 0.02  # m: degE7 coordinates round positions by up to ~7 mm
 
-NAV_LAND_VTOL, NAV_TAKEOFF_VTOL = 85, 84
-TAKEOFFS = {NAV_TAKEOFF, NAV_TAKEOFF_VTOL}
-LANDINGS = {NAV_LAND, NAV_LAND_VTOL}
-NAV_PATH = {NAV_WAYPOINT, 17, 18, 19, NAV_LAND, NAV_TAKEOFF, 31, NAV_TAKEOFF_VTOL,
-            NAV_LAND_VTOL, 4501}
+TAKEOFFS = {NAV_TAKEOFF, mavlink.MAV_CMD_NAV_VTOL_TAKEOFF}
+LANDINGS = {NAV_LAND, mavlink.MAV_CMD_NAV_VTOL_LAND}
+NAV_PATH = {NAV_WAYPOINT, NAV_LOITER_UNLIM, NAV_LOITER_TURNS, NAV_LOITER_TIME, NAV_LOITER_TO_ALT,
+            mavlink.MAV_CMD_CONDITION_GATE} | TAKEOFFS | LANDINGS
 # what PX4's mission parser accepts in a mission
-SUPPORTED = NAV_PATH | {NAV_RETURN_TO_LAUNCH, 93, 112, 177, DO_CHANGE_SPEED, 179, 183, 189,
-                        195, 196, 197, 200, 201, 203, 204, 205, 206, 208, 211, 212, 214, 260,
-                        530, 531, 532, 1000, 1001, 2000, 2001, 2003, 2004, 2500, 2501, 3000,
-                        42600}
-PX4_FRAMES = {0, 3, 5, 6}  # global, relative, and their _INT twins
+SUPPORTED = NAV_PATH | {NAV_RETURN_TO_LAUNCH, DO_CHANGE_SPEED} | {
+    getattr(mavlink, f"MAV_CMD_{name}") for name in (
+        "NAV_DELAY", "CONDITION_DELAY", "DO_JUMP", "DO_SET_HOME", "DO_SET_SERVO",
+        "DO_LAND_START", "DO_SET_ROI_LOCATION", "DO_SET_ROI_WPNEXT_OFFSET", "DO_SET_ROI_NONE",
+        "DO_CONTROL_VIDEO", "DO_SET_ROI", "DO_DIGICAM_CONTROL", "DO_MOUNT_CONFIGURE",
+        "DO_MOUNT_CONTROL", "DO_SET_CAM_TRIGG_DIST", "DO_PARACHUTE", "DO_GRIPPER",
+        "DO_AUTOTUNE_ENABLE", "DO_SET_CAM_TRIGG_INTERVAL", "OBLIQUE_SURVEY", "SET_CAMERA_MODE",
+        "SET_CAMERA_ZOOM", "SET_CAMERA_FOCUS", "DO_GIMBAL_MANAGER_PITCHYAW",
+        "DO_GIMBAL_MANAGER_CONFIGURE", "IMAGE_START_CAPTURE", "IMAGE_STOP_CAPTURE",
+        "DO_TRIGGER_CONTROL", "CAMERA_TRACK_POINT", "VIDEO_START_CAPTURE",
+        "VIDEO_STOP_CAPTURE", "DO_VTOL_TRANSITION", "DO_WINCH")}
+PX4_FRAMES = {FRAME_GLOBAL, FRAME_GLOBAL_RELATIVE_ALT, FRAME_GLOBAL_INT,
+              FRAME_GLOBAL_RELATIVE_ALT_INT}
 
 
 @dataclass(frozen=True)
@@ -466,13 +483,18 @@ def check(mission: Mission, scenario=None, vehicle: str | None = None, *,
 
 
 # -- as the vehicle's upload validator ---------------------------------------------------------
-RESULT_OF_CODE = {"unsupported-command": 3, "unsupported-frame": 2, "altitude-high": 12,
-                  "altitude-low": 12, "altitude-unknown": 12, "takeoff-altitude": 12,
-                  "speed": 7, "speed-stall": 7, "bad-position": 10, "outside-world": 10,
-                  "mission-type": 5, "invalid-value": 5,
-                  # safety breaches: the vehicle refuses to fly them (MAV_MISSION_DENIED)
-                  "clearance": 14, "segment-clearance": 14, "turn-clearance": 14,
-                  "geofence": 14}
+_RESULT = {
+    "UNSUPPORTED": ("unsupported-command",),
+    "UNSUPPORTED_FRAME": ("unsupported-frame",),
+    "INVALID_PARAM7": ("altitude-high", "altitude-low", "altitude-unknown", "takeoff-altitude"),
+    "INVALID_PARAM2": ("speed", "speed-stall"),
+    "INVALID_PARAM5_X": ("bad-position", "outside-world"),
+    "INVALID": ("mission-type", "invalid-value"),
+    # safety breaches: the vehicle refuses to fly them
+    "DENIED": ("clearance", "segment-clearance", "turn-clearance", "geofence"),
+}
+RESULT_OF_CODE = {code: getattr(mavlink, f"MAV_MISSION_{name}")
+                  for name, codes in _RESULT.items() for code in codes}
 
 
 def validator(home: tuple[float, float, float], scenario=None, vehicle: str | None = None
@@ -481,28 +503,28 @@ def validator(home: tuple[float, float, float], scenario=None, vehicle: str | No
     with the first error's MAV_MISSION_RESULT (MAV_MISSION_INVALID by default) and message."""
     def validate(mission_type: int, items: tuple[MissionItem, ...]) -> tuple[int, str]:
         if not items:
-            return 0, ""
+            return mavlink.MAV_MISSION_ACCEPTED, ""
         for it in items:
             why = wire_problem(it)
             if why:
-                return 5, f"{MISSION_TYPE_NAMES.get(mission_type, 'mission')} item " \
-                          f"{it.seq}: {why}"
+                kind = MISSION_TYPE_NAMES.get(mission_type, "mission")
+                return mavlink.MAV_MISSION_INVALID, f"{kind} item {it.seq}: {why}"
         if mission_type == MISSION:
             report = check(Mission(home, items), scenario, vehicle)
             if report.errors:
                 e = report.errors[0]
-                return RESULT_OF_CODE.get(e.code, 5), e.message
+                return RESULT_OF_CODE.get(e.code, mavlink.MAV_MISSION_INVALID), e.message
         elif mission_type == FENCE:
             geo = scenario.world if scenario is not None else \
                 World(np.zeros((1, 1), dtype=bool), 1.0, Origin(*home))
             try:
                 fence_zones(items, geo.from_geodetic)
             except ValueError as e:
-                return 5, str(e)
+                return mavlink.MAV_MISSION_INVALID, str(e)
         elif mission_type == RALLY:
             for it in items:
-                if it.command != NAV_RALLY_POINT or it.frame not in RELATIVE_FRAMES | {0, 5}:
-                    return 3, f"rally item {it.seq}: command {it.command} in frame " \
-                              f"{it.frame} is not a rally point"
-        return 0, ""
+                if it.command != NAV_RALLY_POINT or it.frame not in RELATIVE_FRAMES | AMSL_FRAMES:
+                    return mavlink.MAV_MISSION_UNSUPPORTED, f"rally item {it.seq}: command " \
+                        f"{it.command} in frame {it.frame} is not a rally point"
+        return mavlink.MAV_MISSION_ACCEPTED, ""
     return validate
