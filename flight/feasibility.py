@@ -122,7 +122,7 @@ class Report:
         return [(f.item, f.code) for f in self.findings]
 
     def to_json(self) -> dict:
-        """SPEC §3: ``{"feasible": bool, "findings": [...]}``."""
+        """docs/formats.md §3: ``{"feasible": bool, "findings": [...]}``."""
         return {"feasible": self.feasible, "findings": [f.to_json() for f in self.findings]}
 
 

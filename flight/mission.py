@@ -266,7 +266,7 @@ def height_above_origin(item: MissionItem, home_alt: float, origin_alt: float) -
 
 # -- from a plan -------------------------------------------------------------------------------
 def from_plan(result, scenario, *, end: str | None = None) -> Mission:
-    """The mission that flies a planner's pruned waypoints in a scenario (SPEC §4).
+    """The mission that flies a planner's pruned waypoints in a scenario (docs/formats.md §4).
 
     Items: NAV_TAKEOFF at the first waypoint to its altitude, DO_CHANGE_SPEED to the
     scenario's cruise ground speed, one NAV_WAYPOINT per waypoint (acceptance radius = PX4's

@@ -1,4 +1,4 @@
-"""The ``uavtp`` command line (SPEC §3): one sub-command per module in :mod:`uavtp.commands`.
+"""The ``uavtp`` command line (docs/formats.md §2): one sub-command per module in :mod:`uavtp.commands`.
 
 Exit status: 0 done, 1 the job ran and failed, 2 bad input. User errors print one line, no
 traceback.
