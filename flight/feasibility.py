@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
+from flight import px4_params
 from flight.mission import (
     ACCEPTANCE_RADIUS,
     AMSL_FRAMES,
@@ -55,17 +56,18 @@ from planner.errors import UserError
 from planner.shaping import turn_radius
 from planner.world import Origin, World
 
-# PX4 defaults the checks use
-MIS_DIST_1WP = 900.0  # m, home -> first waypoint
-MIS_DIST_WPS = 900.0  # m, between consecutive waypoints
-ALT_ACCEPTANCE = {"multirotor": 0.8, "fixed-wing": 10.0}  # NAV_MC_ALT_RAD, NAV_FW_ALT_RAD
-DEFAULT_SPEED = {"multirotor": 5.0, "fixed-wing": 15.0}  # MPC_XY_CRUISE, FW_AIRSPD_TRIM
-DEFAULT_SPEED_PARAM = {"multirotor": "MPC_XY_CRUISE", "fixed-wing": "FW_AIRSPD_TRIM"}
-FW_AIRSPD_MIN = 10.0  # m/s
-FW_T_CLMB_MAX = 5.0  # m/s
-FW_T_SINK_MAX = 5.0  # m/s
-FW_LND_ANG = 5.0  # deg
-RTL_RETURN_ALT = 60.0  # m above home
+# PX4 defaults the checks use (flight.px4_params)
+_MC, _FW = px4_params.defaults("multirotor"), px4_params.defaults("fixed-wing")
+MIS_DIST_1WP = _MC["MIS_DIST_1WP"]
+MIS_DIST_WPS = _MC["MIS_DIST_WPS"]
+ALT_ACCEPTANCE = {v: px4_params.altitude_acceptance(v) for v in VEHICLES}
+DEFAULT_SPEED = {v: px4_params.default_speed(v)[0] for v in VEHICLES}
+DEFAULT_SPEED_PARAM = {v: px4_params.default_speed(v)[1] for v in VEHICLES}
+FW_AIRSPD_MIN = _FW["FW_AIRSPD_MIN"]
+FW_T_CLMB_MAX = _FW["FW_T_CLMB_MAX"]
+FW_T_SINK_MAX = _FW["FW_T_SINK_MAX"]
+FW_LND_ANG = _FW["FW_LND_ANG"]
+RTL_RETURN_ALT = _MC["RTL_RETURN_ALT"]
 FW_BANK_DEG = 30.0  # bank the turn-radius check assumes
 POSITION_TOL = 0.02  # m: degE7 coordinates round positions by up to ~7 mm
 

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
+from flight import px4_params
 from flight.errors import MissionBuildError
 from flight.geofence import Zone, world_zones
 
@@ -143,8 +144,7 @@ def resequence(items: list[MissionItem] | tuple[MissionItem, ...],
 # Waypoints -> mission (added by the flight layer)
 # =============================================================================================
 VEHICLES = ("multirotor", "fixed-wing")
-# PX4 NAV_ACC_RAD: 10 m by default, 2 m in every multicopter airframe (rc.mc_defaults)
-ACCEPTANCE_RADIUS = {"multirotor": 2.0, "fixed-wing": 10.0}
+ACCEPTANCE_RADIUS = {v: px4_params.acceptance_radius(v) for v in VEHICLES}  # NAV_ACC_RAD
 # NAV_TAKEOFF param1: minimum pitch, used by fixed-wing aircraft only
 TAKEOFF_PITCH_DEG = {"multirotor": 0.0, "fixed-wing": 15.0}
 MAV_TYPE = {"multirotor": mavlink.MAV_TYPE_QUADROTOR,  # .plan "vehicleType"

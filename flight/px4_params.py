@@ -1,0 +1,55 @@
+"""The PX4 parameters that decide how a vehicle flies a mission, with PX4's default values.
+
+One table for the mission writer, the feasibility check and the simulator, so that what is
+checked is what is flown. Values are PX4's defaults (``src/modules/*/..._params.c``), with
+the multicopter airframe defaults (``rc.mc_defaults``) where they differ: NAV_ACC_RAD is 10 m
+in the parameter file and 2 m in every multicopter airframe.
+"""
+
+from __future__ import annotations
+
+from types import MappingProxyType
+
+_COMMON = {
+    "NAV_ACC_RAD": 10.0,  # m: horizontal acceptance radius of a waypoint
+    "NAV_MC_ALT_RAD": 0.8,  # m: altitude acceptance, multicopter
+    "NAV_FW_ALT_RAD": 10.0,  # m: altitude acceptance, fixed-wing
+    "NAV_LOITER_RAD": 80.0,  # m: loiter radius when an item gives none
+    "MIS_DIST_1WP": 900.0,  # m: home -> first waypoint
+    "MIS_DIST_WPS": 900.0,  # m: between consecutive waypoints
+    "MIS_TAKEOFF_ALT": 2.5,  # m: takeoff altitude when none is given
+    "RTL_RETURN_ALT": 60.0,  # m above home: the return altitude
+    "RTL_DESCEND_ALT": 30.0,  # m above home: where the return descends to before landing
+    "MPC_XY_CRUISE": 5.0,  # m/s: multicopter mission speed when none is set
+    "FW_AIRSPD_TRIM": 15.0,  # m/s: fixed-wing cruise airspeed
+    "FW_AIRSPD_MIN": 10.0,  # m/s
+    "FW_T_CLMB_MAX": 5.0,  # m/s
+    "FW_T_SINK_MAX": 5.0,  # m/s
+    "FW_LND_ANG": 5.0,  # deg: landing glide slope
+}
+_VEHICLE = {
+    "multirotor": {"NAV_ACC_RAD": 2.0},
+    "fixed-wing": {},
+}
+
+
+def defaults(vehicle: str) -> MappingProxyType:
+    """PX4's defaults for ``vehicle`` ("multirotor" or "fixed-wing"), read-only."""
+    return MappingProxyType({**_COMMON, **_VEHICLE[vehicle]})
+
+
+def acceptance_radius(vehicle: str) -> float:
+    """NAV_ACC_RAD for ``vehicle``: the radius a waypoint without its own (param2 0) gets."""
+    return defaults(vehicle)["NAV_ACC_RAD"]
+
+
+def altitude_acceptance(vehicle: str) -> float:
+    """NAV_MC_ALT_RAD or NAV_FW_ALT_RAD: how close in altitude an item counts as reached."""
+    p = defaults(vehicle)
+    return p["NAV_FW_ALT_RAD"] if vehicle == "fixed-wing" else p["NAV_MC_ALT_RAD"]
+
+
+def default_speed(vehicle: str) -> tuple[float, str]:
+    """The speed flown before any DO_CHANGE_SPEED, and the parameter it comes from."""
+    name = "FW_AIRSPD_TRIM" if vehicle == "fixed-wing" else "MPC_XY_CRUISE"
+    return defaults(vehicle)[name], name
