@@ -932,7 +932,7 @@ class EndpointRunner:
     stores only missions it received whole that keep the scenario's rules."""
 
     def __init__(self, tally: Tally, signed: bool) -> None:
-        from sim.endpoint import Endpoint
+        from sim.px4.endpoint import Endpoint
 
         self.tally, self.signed = tally, signed
         self.scn = endpoint_scenario()
@@ -1099,7 +1099,7 @@ def _key(items: tuple[fm.MissionItem, ...]) -> tuple:
 
 
 def _signing_now() -> int:
-    from sim.endpoint import signing_timestamp
+    from sim.px4.endpoint import signing_timestamp
 
     return signing_timestamp()
 

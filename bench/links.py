@@ -130,7 +130,7 @@ def run_config(c: Config) -> Result:
     from flight import link as fl
     from flight import mission as fm
     from flight.errors import LinkError
-    from sim.endpoint import Endpoint
+    from sim.px4.endpoint import Endpoint
     from sim.relay import Faults, Relay
 
     fl.quiet_mavsdk_logs()

@@ -19,9 +19,9 @@ import time
 from bench.perf_sim import _items, multirotor_case
 from flight import link as fl
 from flight import mission as fm
-from sim.endpoint import Endpoint
-from sim.endpoint_gcs import fly_through_endpoint
 from sim.flight import fly
+from sim.px4.endpoint import Endpoint
+from sim.px4.ground_station import fly_through_endpoint
 from sim.vehicle import GeoFrame
 from uavtp.output import write_json
 

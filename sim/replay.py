@@ -70,7 +70,7 @@ FIXED_WING_TYPES = frozenset({mav.MAV_TYPE_FIXED_WING})
 COMMAND_NAMES = {fm.NAV_TAKEOFF: "takeoff", fm.NAV_WAYPOINT: "waypoint",
                  fm.NAV_LOITER_UNLIM: "loiter", fm.NAV_LAND: "land",
                  fm.NAV_RETURN_TO_LAUNCH: "rtl", fm.DO_CHANGE_SPEED: "change-speed"}
-# the simulator's own words for a crash in its STATUSTEXTs (sim.telemetry, sim.px4)
+# the simulator's own words for a crash in its STATUSTEXTs (sim.telemetry, sim.px4.autopilot)
 CRASH_TEXTS = ("crash", "collision", "world:")
 POS_COLS = 8  # t, lat, lon, alt (AMSL m), vn, ve, vd (m/s), heading (deg, NaN unknown)
 

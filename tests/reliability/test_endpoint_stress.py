@@ -27,7 +27,7 @@ from flight.mission_protocol import (
     item_msg,
     mav,
 )
-from sim.endpoint import Endpoint
+from sim.px4.endpoint import Endpoint
 
 CAPACITY = 10_000  # MissionServer's default: the documented limit of the endpoint
 

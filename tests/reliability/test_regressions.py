@@ -206,7 +206,7 @@ def test_commands_with_non_finite_numbers_are_denied_not_fatal(command, params):
     # was: OverflowError / ValueError in int(param) killed the endpoint's thread
     from bench.fuzz import endpoint_scenario
     from flight.mission_protocol import connect, mav
-    from sim.endpoint import Endpoint
+    from sim.px4.endpoint import Endpoint
 
     with Endpoint(endpoint_scenario()) as ep:
         conn, target = connect(ep.url, timeout_s=5)

@@ -20,7 +20,7 @@ from flight import link as fl
 from flight import mission as fm
 from flight.errors import LinkError
 from flight.mission_protocol import MissionClient, connect, mav
-from sim.endpoint import DEFAULT_LISTEN, Endpoint
+from sim.px4.endpoint import DEFAULT_LISTEN, Endpoint
 from tests.reliability.helpers import command_ack
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -12,8 +12,8 @@ import pytest
 
 from flight import mission as fm
 from flight.mission_protocol import MissionClient, StatusTexts, connect, mav
-from sim.endpoint import MAX_CLIENTS, Endpoint
-from sim.px4 import custom_mode
+from sim.px4.autopilot import custom_mode
+from sim.px4.endpoint import MAX_CLIENTS, Endpoint
 from sim.vehicle import GeoFrame
 from tests.sim.helpers import mission, scenario
 

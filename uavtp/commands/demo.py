@@ -109,7 +109,7 @@ def run(args: argparse.Namespace) -> int:
         return _finish(lines, pngs, False, wall0)
 
     from flight.link import quiet_mavsdk_logs
-    from sim.endpoint_gcs import fly_through_endpoint
+    from sim.px4.ground_station import fly_through_endpoint
 
     quiet_mavsdk_logs()
     tlog = out / "flight.tlog"

@@ -61,7 +61,7 @@ def run(args: argparse.Namespace) -> int:
 
             write_tlog(args.tlog, report, scenario.world, mission)
     else:
-        from sim.endpoint_gcs import fly_through_endpoint
+        from sim.px4.ground_station import fly_through_endpoint
 
         if args.link == "mavsdk":
             from flight.link import quiet_mavsdk_logs

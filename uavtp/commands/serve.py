@@ -19,7 +19,7 @@ import sys
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    from sim.endpoint import DEFAULT_LISTEN
+    from sim.px4.endpoint import DEFAULT_LISTEN
 
     p.add_argument("scenario", metavar="SCENARIO", help="scenario file (TOML)")
     p.add_argument("--listen", default=DEFAULT_LISTEN, metavar="udpin:HOST:PORT",
@@ -41,8 +41,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from flight.link import mavsdk_url
     from planner.scenario import load_scenario
-    from sim.endpoint import Endpoint, parse_key, parse_listen, parse_speedup
     from sim.flight import Wind
+    from sim.px4.endpoint import Endpoint, parse_key, parse_listen, parse_speedup
     from uavtp.output import output_path
 
     parse_listen(args.listen)

@@ -1,6 +1,6 @@
 """The mock MAVLink endpoint: a PX4-like vehicle (sysid 1, compid 1) on UDP that ground
 stations (MAVSDK, pymavlink, QGroundControl, MAVProxy) talk to unchanged, and that flies the
-missions it accepts in JSBSim (:mod:`sim.px4` decides, this module does the I/O).
+missions it accepts in JSBSim (:mod:`sim.px4.autopilot` decides, this module does the I/O).
 
 * Link: pymavlink ``mavutil`` UDP, MAVLink 2. ``udpin:HOST:PORT`` (the default,
   ``udpin:127.0.0.1:14540``: loopback only) waits for ground stations and answers every
@@ -10,7 +10,7 @@ missions it accepts in JSBSim (:mod:`sim.px4` decides, this module does the I/O)
   or the mode changes). The simulation runs in lockstep at ``speedup`` times real time, or as
   fast as the machine allows (``math.inf``, ``--speedup max``) while the vehicle is on its
   way somewhere; holding or standing it runs at real time then, so an idle server does not
-  race its clock. Telemetry streams follow :mod:`sim.endpoint_telemetry`. A flight depends
+  race its clock. Telemetry streams follow :mod:`sim.px4.streams`. A flight depends
   only on the mission and the seed, never on the I/O.
 * Robustness: each datagram is parsed on its own; garbage, wrong target ids, unknown
   messages and floods are counted and dropped (at most ``MAX_DATAGRAMS`` per round, bounded
@@ -45,10 +45,10 @@ from pathlib import Path
 from flight.mission_protocol import mav, mavutil
 from planner.errors import UserError
 from planner.scenario import Scenario
-from sim.endpoint_commands import Commands
-from sim.endpoint_telemetry import Telemetry
 from sim.flight import Wind
-from sim.px4 import Autopilot
+from sim.px4.autopilot import Autopilot
+from sim.px4.commands import Commands
+from sim.px4.streams import Telemetry
 
 SYSTEM, COMPONENT = 1, 1
 DEFAULT_LISTEN = "udpin:127.0.0.1:14540"

@@ -1,7 +1,7 @@
 """A PX4-like autopilot around the simulator, without I/O: arming, flight modes, the stored
 mission, fence and rally lists, and the flights that modes and commands start.
 
-:class:`Autopilot` is what :mod:`sim.endpoint` plays to ground stations. Uploads go through
+:class:`Autopilot` is what :mod:`sim.px4.endpoint` plays to ground stations. Uploads go through
 :class:`flight.mission_protocol.MissionServer` with the feasibility validator of
 :mod:`flight.feasibility` against the scenario (atomic: a rejected upload keeps the old
 list). The vehicle is flown by :class:`sim.flight.Flight`:

@@ -11,8 +11,8 @@ from dataclasses import dataclass
 
 from flight import mission as fm
 from flight.mission_protocol import mav, statustext_msgs
-from sim.endpoint_telemetry import Telemetry
-from sim.px4 import ACCEPTED, DENIED, Autopilot, mode_name
+from sim.px4.autopilot import ACCEPTED, DENIED, Autopilot, mode_name
+from sim.px4.streams import Telemetry
 
 M = mav
 FORCE_MAGIC = 21196.0  # param2 of a forced arm/disarm

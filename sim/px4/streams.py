@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 
 from flight.mission_protocol import mav
-from sim.px4 import Autopilot, custom_mode
+from sim.px4.autopilot import Autopilot, custom_mode
 
 MAV_TYPE = {"multirotor": mav.MAV_TYPE_QUADROTOR, "fixed-wing": mav.MAV_TYPE_FIXED_WING}
 M = mav
