@@ -2,8 +2,8 @@
 
 JSBSim logs through a per-thread logger object, so :func:`quiet` installs a null logger in the
 calling thread; ``set_debug_level(0)`` alone still lets load-time messages through. Aircraft
-such as the c172x declare CSV and socket outputs: :func:`load` disables them right after the
-model is loaded, before the first ``run()`` could open them.
+such as the c172x declare CSV and socket outputs: :func:`load_aircraft` disables them right
+after the model is loaded, before the first ``run()`` could open them.
 """
 
 from __future__ import annotations
@@ -47,7 +47,7 @@ def quiet() -> None:
         jsbsim.set_logger(_local.logger)
 
 
-def load(model: str, dt: float) -> jsbsim.FGFDMExec:
+def load_aircraft(model: str, dt: float) -> jsbsim.FGFDMExec:
     """A fresh, silent JSBSim executive with ``model`` loaded from the package's aircraft."""
     quiet()
     fdm = jsbsim.FGFDMExec(jsbsim.get_default_root_dir())

@@ -20,7 +20,8 @@ import jsbsim
 
 from planner.shaping import turn_radius
 from planner.world import Origin
-from sim import fdm as jsb
+from sim.fdm import FT, KT, Nodes
+from sim.jsbsim_vehicle import JsbsimVehicle
 from sim.vehicle import (
     GOTO,
     IDLE,
@@ -28,18 +29,15 @@ from sim.vehicle import (
     LOITER,
     TAKEOFF,
     G,
-    GeoFrame,
     Limits,
     Setpoint,
     State,
     Terrain,
     Vec3,
-    Vehicle,
     clip,
     wrap_pi,
 )
 
-FT = jsb.FT
 BANK_DEG = 30.0  # bank limit (the same as the model's own heading hold)
 AIRSPEED_MIN, AIRSPEED_MAX = 28.0, 55.0  # m/s true airspeed kept in flight (stall ~ 24 m/s)
 LAND_AIRSPEED = 30.0  # m/s on final approach
@@ -62,10 +60,12 @@ def fixed_wing_limits(v_max: float, cruise: float) -> Limits:
                   climb=4.0, sink=4.0, tilt_deg=BANK_DEG)
 
 
-class FixedWing(Vehicle):
+class FixedWing(JsbsimVehicle):
     """The c172x with course, altitude and airspeed loops (see the module docstring)."""
 
     kind = "fixed-wing"
+    model = "c172x"
+    ROLL_LOST_DEG, PITCH_LOST_DEG = 70.0, 45.0
 
     L1_RATIO = 0.75 * 16.0 / math.pi  # PX4: L1 distance = damping * period / pi * speed
     K_L1 = 4.0 * 0.75 ** 2  # PX4: 4 damping^2
@@ -83,18 +83,9 @@ class FixedWing(Vehicle):
     def __init__(self, origin: Origin | None = None, limits: Limits | None = None,
                  dt: float = 1.0 / 120.0, outer_every: int = 6,
                  terrain: Terrain | None = None) -> None:
-        self.origin = origin or Origin()
-        self.geo = GeoFrame(self.origin)
-        self.limits = limits or fixed_wing_limits(60.0, 40.0)
-        self.dt = dt
-        self.outer_every = max(1, int(outer_every))
-        self.terrain = terrain
+        super().__init__(origin, limits or fixed_wing_limits(60.0, 40.0), dt, outer_every,
+                         terrain)
         self._bank_max = math.radians(self.limits.tilt_deg)
-        self.state = State()
-        self._fdm = jsb.load("c172x", dt)
-        self._bind()
-        self._fresh = True
-        self._setpoint = Setpoint(IDLE)
 
     @property
     def turn_radius(self) -> float:
@@ -102,46 +93,22 @@ class FixedWing(Vehicle):
         return turn_radius(self.limits.cruise, BANK_DEG)
 
     # -- JSBSim plumbing -----------------------------------------------------------------
-    def _bind(self) -> None:
-        n = jsb.Nodes(self._fdm)
-        g = n.get
-        self._lat, self._lon, self._hsl = (g("position/lat-geod-deg"),
-                                           g("position/long-gc-deg"), g("position/h-sl-ft"))
-        self._hagl = g("position/h-agl-ft")
-        self._vn, self._ve, self._vd = (g("velocities/v-north-fps"), g("velocities/v-east-fps"),
-                                        g("velocities/v-down-fps"))
-        self._phi, self._theta, self._psi = (g("attitude/phi-rad"), g("attitude/theta-rad"),
-                                             g("attitude/psi-rad"))
+    def _bind(self) -> Nodes:
+        n = super()._bind()
+        g, s = n.get, n.set
         self._q = g("velocities/q-rad_sec")
-        self._vt = g("velocities/vtrue-fps")
-        self._wow = g("gear/wow")
-        self._simt = g("simulation/sim-time-sec")
-        s = n.set
-        self._terrain_ft = s("position/terrain-elevation-asl-ft")
-        self._ele = s("fcs/elevator-cmd-norm")
-        self._thr = s("fcs/throttle-cmd-norm")
-        self._ail = s("fcs/aileron-cmd-norm")
         self._p = g("velocities/p-rad_sec")
         self._beta = g("aero/beta-rad")
-        self._rud = s("fcs/rudder-cmd-norm")
         self._brake_l, self._brake_r = s("fcs/left-brake-cmd-norm"), s("fcs/right-brake-cmd-norm")
-        self._run = self._fdm.run
+        return n
 
     def reset(self, position: Vec3 = (0.0, 0.0, 100.0), heading_deg: float = 0.0) -> State:
         """Fly level and trimmed at ENU ``position`` (its z is the altitude above home),
         heading ``heading_deg`` at the cruise airspeed."""
-        if not self._fresh:  # a new executive: a used one does not repeat itself bit for bit
-            self._fdm = jsb.load("c172x", self.dt)
-            self._bind()
-        self._fresh = False
+        ground = self._start_over(position[0], position[1])
         fdm = self._fdm
-        lat, lon, _ = self.geo.geodetic(position[0], position[1], 0.0)
-        fdm["ic/lat-geod-deg"] = lat
-        fdm["ic/long-gc-deg"] = lon
-        ground = self.terrain(position[0], position[1]) if self.terrain else 0.0
-        fdm["ic/terrain-elevation-ft"] = (self.origin.alt + ground) / FT
         fdm["ic/h-agl-ft"] = max(position[2] - ground, 30.0) / FT
-        fdm["ic/vt-kts"] = self.limits.cruise / jsb.KT
+        fdm["ic/vt-kts"] = self.limits.cruise / KT
         fdm["ic/psi-true-deg"] = heading_deg
         fdm["ic/gamma-deg"] = 0.0
         fdm.run_ic()
@@ -182,10 +149,6 @@ class FixedWing(Vehicle):
         a = math.radians(hdg)
         return (p[0] + dist * math.sin(a), p[1] + dist * math.cos(a), p[2])
 
-    def set_wind(self, east: float, north: float, turbulence: str = "none",
-                 seed: int = 0) -> None:
-        jsb.set_wind(self._fdm, east, north, turbulence, seed)
-
     # -- interface -------------------------------------------------------------------------
     def command(self, setpoint: Setpoint) -> None:
         if setpoint.mode == IDLE:  # a fixed-wing in the air cannot idle: keep its heading
@@ -210,32 +173,15 @@ class FixedWing(Vehicle):
             self._land_phase = 0 if self._landing.loiter is not None else 1
         self._setpoint = setpoint
 
-    def read(self) -> State:
-        s = self.state
-        s.t = self._simt() - self._t0
-        s.lat, s.lon = self._lat(), self._lon()
-        s.alt = self._hsl() * FT
-        s.x, s.y, s.z = self.geo.enu(s.lat, s.lon, s.alt)
-        s.vn, s.ve, s.vu = self._vn() * FT, self._ve() * FT, -self._vd() * FT
-        s.roll, s.pitch, s.yaw = self._phi(), self._theta(), self._psi()
-        s.airspeed = self._vt() * FT
-        s.h_agl = self._hagl() * FT
-        s.on_ground = self._wow() > 0.5
-        s.armed = not (self._on_runway and s.ground_speed < 1.0)
-        return s
+    def _armed_now(self) -> bool:
+        return not (self._on_runway and self.state.ground_speed < 1.0)
 
     @property
     def landed(self) -> bool:
         s = self.state
         return self._on_runway and s.on_ground and s.ground_speed < 1.0
 
-    def health(self) -> str | None:
-        s = self.state
-        if not s.finite():
-            return "non-finite state (the dynamics diverged)"
-        if abs(s.roll) > math.radians(70) or abs(s.pitch) > math.radians(45):
-            return (f"lost attitude control (roll {math.degrees(s.roll):.0f} deg, "
-                    f"pitch {math.degrees(s.pitch):.0f} deg)")
+    def _contact(self, s: State) -> str | None:
         if s.on_ground or s.h_agl < 0.5:
             landing = self._setpoint.mode == LAND and self._flare
             v = -s.vu
@@ -259,10 +205,7 @@ class FixedWing(Vehicle):
     def _control(self) -> None:
         lim = self.limits
         sp = self._setpoint
-        lat, lon, alt = self._lat(), self._lon(), self._hsl() * FT
-        x, y, z = self.geo.enu(lat, lon, alt)
-        if self.terrain is not None:
-            self._terrain_ft((self.origin.alt + self.terrain(x, y)) / FT)
+        x, y, z = self._position()
         ve, vn, vu = self._ve() * FT, self._vn() * FT, -self._vd() * FT
         vt = self._vt() * FT
         psi = self._psi()

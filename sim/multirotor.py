@@ -17,7 +17,8 @@ from __future__ import annotations
 import math
 
 from planner.world import Origin
-from sim import fdm as jsb
+from sim.fdm import FT
+from sim.jsbsim_vehicle import JsbsimVehicle
 from sim.vehicle import (
     GOTO,
     IDLE,
@@ -25,28 +26,27 @@ from sim.vehicle import (
     LOITER,
     TAKEOFF,
     G,
-    GeoFrame,
     Limits,
     Setpoint,
     State,
     Terrain,
     Vec3,
-    Vehicle,
     clip,
     wrap_pi,
 )
 
-FT = jsb.FT
 RATE_PER_UNIT = 0.75  # rad/s of body rate per unit of the model's stick inputs
 HOVER_THROTTLE = 0.417  # collective that holds 1 g, measured on the model
 THRUST_EXPONENT = 0.6  # collective ~ hover * (thrust / weight) ** 0.6, measured on the model
 CG_ON_GROUND = 0.155  # height of the centre of gravity when standing on the gear, metres
 
 
-class Multirotor(Vehicle):
+class Multirotor(JsbsimVehicle):
     """The F450 with its cascaded position controller (see the module docstring)."""
 
     kind = "multirotor"
+    model = "F450"
+    ROLL_LOST_DEG = PITCH_LOST_DEG = 80.0
 
     # gains (per second), after PX4's MPC_* defaults tuned to this airframe
     KP_XY = 0.95  # position -> velocity
@@ -66,54 +66,15 @@ class Multirotor(Vehicle):
                  terrain: Terrain | None = None) -> None:
         if dt > 1.0 / 120.0 + 1e-12:
             raise ValueError(f"the F450 needs dt <= 1/120 s (got {dt:g})")
-        self.origin = origin or Origin()
-        self.geo = GeoFrame(self.origin)
-        self.limits = limits or Limits()
-        self.dt = dt
-        self.outer_every = max(1, int(outer_every))
-        self.terrain = terrain
+        super().__init__(origin, limits or Limits(), dt, outer_every, terrain)
         self._tilt_max = math.radians(self.limits.tilt_deg)
         self._a_max = G * math.tan(self._tilt_max)
-        self.state = State()
-        self._fdm = jsb.load("F450", dt)
-        self._bind()
-        self._fresh = True
-        self._setpoint = Setpoint(IDLE)
         self._armed = False
-
-    # -- JSBSim plumbing -----------------------------------------------------------------
-    def _bind(self) -> None:
-        n = jsb.Nodes(self._fdm)
-        g = n.get
-        self._lat, self._lon, self._hsl = (g("position/lat-geod-deg"),
-                                           g("position/long-gc-deg"), g("position/h-sl-ft"))
-        self._hagl = g("position/h-agl-ft")
-        self._vn, self._ve, self._vd = (g("velocities/v-north-fps"), g("velocities/v-east-fps"),
-                                        g("velocities/v-down-fps"))
-        self._phi, self._theta, self._psi = (g("attitude/phi-rad"), g("attitude/theta-rad"),
-                                             g("attitude/psi-rad"))
-        self._vt = g("velocities/vtrue-fps")
-        self._wow = g("gear/wow")
-        self._simt = g("simulation/sim-time-sec")
-        s = n.set
-        self._terrain_ft = s("position/terrain-elevation-asl-ft")
-        self._ail, self._ele, self._rud = (s("fcs/aileron-cmd-norm"), s("fcs/elevator-cmd-norm"),
-                                           s("fcs/rudder-cmd-norm"))
-        self._thr = s("fcs/throttle-cmd-norm")
-        self._run = self._fdm.run
 
     def reset(self, position: Vec3 = (0.0, 0.0, 0.0), heading_deg: float = 0.0) -> State:
         """Stand on the ground below ``position``, disarmed, heading ``heading_deg``."""
-        if not self._fresh:  # a new executive: a used one does not repeat itself bit for bit
-            self._fdm = jsb.load("F450", self.dt)
-            self._bind()
-        self._fresh = False
+        self._start_over(position[0], position[1])
         fdm = self._fdm
-        lat, lon, _ = self.geo.geodetic(position[0], position[1], 0.0)
-        fdm["ic/lat-geod-deg"] = lat
-        fdm["ic/long-gc-deg"] = lon
-        ground = self.terrain(position[0], position[1]) if self.terrain else 0.0
-        fdm["ic/terrain-elevation-ft"] = (self.origin.alt + ground) / FT
         fdm["ic/h-agl-ft"] = 0.55  # on the gear (the shipped initGrnd.xml is ~285 m up)
         fdm["ic/psi-true-deg"] = heading_deg
         for k in ("ic/u-fps", "ic/v-fps", "ic/w-fps", "ic/p-rad_sec", "ic/q-rad_sec",
@@ -139,10 +100,6 @@ class Multirotor(Vehicle):
         self._t0 = self._simt()
         return self.read()
 
-    def set_wind(self, east: float, north: float, turbulence: str = "none",
-                 seed: int = 0) -> None:
-        jsb.set_wind(self._fdm, east, north, turbulence, seed)
-
     # -- interface -------------------------------------------------------------------------
     def command(self, setpoint: Setpoint) -> None:
         old = self._setpoint
@@ -156,31 +113,14 @@ class Multirotor(Vehicle):
             self._armed = True
             self._ivz = 0.0
 
-    def read(self) -> State:
-        s = self.state
-        s.t = self._simt() - self._t0
-        s.lat, s.lon = self._lat(), self._lon()
-        s.alt = self._hsl() * FT
-        s.x, s.y, s.z = self.geo.enu(s.lat, s.lon, s.alt)
-        s.vn, s.ve, s.vu = self._vn() * FT, self._ve() * FT, -self._vd() * FT
-        s.roll, s.pitch, s.yaw = self._phi(), self._theta(), self._psi()
-        s.airspeed = self._vt() * FT
-        s.h_agl = self._hagl() * FT
-        s.on_ground = self._wow() > 0.5
-        s.armed = self._armed
-        return s
+    def _armed_now(self) -> bool:
+        return self._armed
 
     @property
     def landed(self) -> bool:
         return not self._armed and self.state.on_ground
 
-    def health(self) -> str | None:
-        s = self.state
-        if not s.finite():
-            return "non-finite state (the dynamics diverged)"
-        if abs(s.roll) > math.radians(80) or abs(s.pitch) > math.radians(80):
-            return (f"lost attitude control (roll {math.degrees(s.roll):.0f} deg, "
-                    f"pitch {math.degrees(s.pitch):.0f} deg)")
+    def _contact(self, s: State) -> str | None:
         if s.on_ground or s.h_agl < CG_ON_GROUND + 0.05:
             v = math.sqrt(s.ve * s.ve + s.vn * s.vn + s.vu * s.vu)
             if v > 2.0:
@@ -219,10 +159,7 @@ class Multirotor(Vehicle):
             self._thr(0.0)
             return
         lim = self.limits
-        lat, lon, alt = self._lat(), self._lon(), self._hsl() * FT
-        x, y, z = self.geo.enu(lat, lon, alt)
-        if self.terrain is not None:
-            self._terrain_ft((self.origin.alt + self.terrain(x, y)) / FT)
+        x, y, z = self._position()
         vx, vy, vz = self._ve() * FT, self._vn() * FT, -self._vd() * FT
         mode = sp.mode
         tx, ty, tz = sp.target

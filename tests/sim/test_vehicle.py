@@ -48,11 +48,11 @@ def test_terrain_is_the_hills():
 
 def test_unknown_model_is_an_error():
     with pytest.raises(RuntimeError, match="nosuchplane"):
-        fdm.load("nosuchplane", 1 / 120)
+        fdm.load_aircraft("nosuchplane", 1 / 120)
 
 
 def test_nodes_are_cached_properties():
-    f = fdm.load("F450", 1 / 120)
+    f = fdm.load_aircraft("F450", 1 / 120)
     n = fdm.Nodes(f)
     set_thr, get_thr = n.set("fcs/throttle-cmd-norm"), n.get("fcs/throttle-cmd-norm")
     set_thr(0.25)
