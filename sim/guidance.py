@@ -30,7 +30,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from flight import mission as fm
-from sim.fixed_wing import landing_track
+from sim.landing import landing_track
 from sim.vehicle import (
     GOTO,
     IDLE,

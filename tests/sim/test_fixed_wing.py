@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 
 from planner.shaping import turn_radius
-from sim.fixed_wing import BANK_DEG, FLARE_FLOAT, GLIDE_DEG, FixedWing, landing_plan
+from sim.fixed_wing import BANK_DEG, FixedWing
 from sim.flight import fly
 from sim.guidance import MissionGuidance
+from sim.landing import FLARE_FLOAT, GLIDE_DEG, landing_plan
 from sim.monitor import BAND, ROLL, VE, VN, VU, T, X, Z, track_errors
 from sim.vehicle import GOTO, LOITER, Setpoint
 from tests.sim.helpers import mission, scenario
