@@ -21,9 +21,16 @@ import numpy as np
 from flight import mission as fm
 from planner.errors import UserError
 from planner.scenario import Scenario
+from planner.world import World
 from sim.fdm import TURBULENCE
 from sim.fixed_wing import FixedWing, fixed_wing_limits
-from sim.guidance import ALT_ACCEPT, MissionGuidance, item_position, planned_track
+from sim.guidance import (
+    ALT_ACCEPT,
+    MissionGuidance,
+    item_position,
+    mission_proper,
+    planned_track,
+)
 from sim.monitor import Monitor, fences_from_items
 from sim.multirotor import CG_ON_GROUND, Multirotor
 from sim.vehicle import GeoFrame, Limits, Setpoint, State, Vec3, Vehicle, heading_deg, terrain_of
@@ -129,6 +136,18 @@ def make_vehicle(kind: str, scenario: Scenario) -> Vehicle:
     return cls(w.origin, vehicle_limits(kind, scenario), terrain=terrain_of(w))
 
 
+def standing_height(world: World, kind: str) -> Callable[[float, float], float]:
+    """The height (metres above home) of a vehicle of ``kind`` standing on the ground at
+    (x, y): the world's hills there, plus the multirotor's centre of gravity on its gear."""
+    terrain = terrain_of(world)
+    cg = CG_ON_GROUND if kind == "multirotor" else 0.0
+
+    def ground(x: float, y: float) -> float:
+        return (terrain(x, y) if terrain is not None else 0.0) + cg
+
+    return ground
+
+
 def start_pose(mission: fm.Mission, geo: GeoFrame, kind: str) -> tuple[Vec3, float]:
     """Where the vehicle starts (ENU) and its heading: at the takeoff item (or home), facing
     the first waypoint; a fixed-wing starts in the air at the first position item's height."""
@@ -181,13 +200,9 @@ class Flight:
         self.guidance = MissionGuidance(mission.items, self.geo, kind, v.limits,
                                         home=self.home, home_alt=mission.home[2],
                                         turn_radius=radius)
-        terrain = terrain_of(world)
-        cg = CG_ON_GROUND if kind == "multirotor" else 0.0  # standing on its gear
-
-        def ground(x: float, y: float) -> float:
-            return (terrain(x, y) if terrain is not None else 0.0) + cg
-
-        track = planned_track(self.guidance.steps, self.home, (s.x, s.y, s.z), kind, ground)
+        self._proper = mission_proper(self.guidance.steps, kind)
+        track = planned_track(self.guidance.steps, self.home, (s.x, s.y, s.z), kind,
+                              standing_height(world, kind))
         self.planned = np.array(track, dtype=float).reshape(-1, 3)
         self.monitor = Monitor(world, scenario.constraints, self.planned,
                                fences_from_items(mission.fence, self.geo),
@@ -255,18 +270,11 @@ class Flight:
                 self.done = True
 
     def _in_band(self, s: State) -> bool:
-        """Flying the mission proper (not climbing out, landing or on the ground)."""
+        """Flying the mission proper (:func:`sim.guidance.mission_proper`), in the air."""
         if s.on_ground:
             return False
         g = self.guidance
-        if g.finished:  # holding or loitering after the last item, unless that was a landing
-            last = g.steps[-1].command if g.steps else None
-            return not (last == fm.NAV_LAND or last == fm.NAV_RETURN_TO_LAUNCH
-                        and self.kind == "multirotor")
-        cmd = g.steps[g.index].command
-        if cmd == fm.NAV_RETURN_TO_LAUNCH:
-            return g.rtl_phase < 2
-        return cmd not in (fm.NAV_TAKEOFF, fm.NAV_LAND)
+        return self._proper[len(g.steps) if g.finished else g.index] and g.rtl_phase < 2
 
     def _crashed(self, reason: str) -> None:
         self.crash_reason = reason

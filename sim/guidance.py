@@ -129,6 +129,17 @@ def planned_track(steps: list[Step], home: Vec3, start: Vec3, kind: str,
     return pts
 
 
+def mission_proper(steps: list[Step], kind: str) -> list[bool]:
+    """Whether the vehicle flies the mission proper (where the clearance and altitude limits
+    apply) while it heads for each step, and, one more entry, after the last: not in the
+    takeoff climb nor the landing descent, nor after a mission that ends on the ground. A
+    multirotor's return to launch also leaves it once it descends above home, which only the
+    flight (``rtl_phase`` 2) or the positions flown (in a replay) show."""
+    last = steps[-1].command if steps else None
+    lands = last == fm.NAV_LAND or (last == fm.NAV_RETURN_TO_LAUNCH and kind == "multirotor")
+    return [st.command not in (fm.NAV_TAKEOFF, fm.NAV_LAND) for st in steps] + [not lands]
+
+
 class MissionGuidance:
     """Sequences a mission for one vehicle; call :meth:`update` with the vehicle's state.
 

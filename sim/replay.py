@@ -21,9 +21,9 @@ closest point becomes an extra (interpolated) sample. The monitor therefore sees
 minimum of the piecewise-linear path: a breach between two fixes cannot be missed, whatever
 their spacing (exact, unlike sampling at a finer spacing, which only bounds the miss).
 
-Band (where clearance and altitude limits apply): as in the flight, the mission proper, not
-the takeoff climb nor the landing descent (from the current item, which the reached items
-give), nor the descent of a multirotor's return to launch.
+Band (where clearance and altitude limits apply): as in the flight, the mission proper
+(:func:`sim.guidance.mission_proper` of the current item, which the reached items give), and
+not the descent of a multirotor's return to launch (from its first fix over home on).
 """
 
 from __future__ import annotations
@@ -40,8 +40,8 @@ from flight import mission as fm
 from flight.mission_protocol import item_from_msg, mav, mavutil
 from planner.errors import UserError
 from planner.scenario import Scenario
-from sim.flight import FlightReport
-from sim.guidance import ACCEPT, ALT_ACCEPT, Step, planned_track, resolve
+from sim.flight import FlightReport, standing_height
+from sim.guidance import ACCEPT, ALT_ACCEPT, Step, mission_proper, planned_track, resolve
 from sim.monitor import (
     BAND,
     NCOL,
@@ -59,8 +59,7 @@ from sim.monitor import (
     fences_from_items,
     track_errors,
 )
-from sim.multirotor import CG_ON_GROUND
-from sim.vehicle import GeoFrame, terrain_of
+from sim.vehicle import GeoFrame
 
 MULTIROTOR_TYPES = frozenset({mav.MAV_TYPE_QUADROTOR, mav.MAV_TYPE_COAXIAL,
                               mav.MAV_TYPE_HELICOPTER, mav.MAV_TYPE_HEXAROTOR,
@@ -308,7 +307,7 @@ def replay(log: Tlog | str | Path, scenario: Scenario, mission: fm.Mission | Non
     launch = (float(rows[0, X]), float(rows[0, Y]), float(rows[0, Z]))
     rows[:, BAND] = _band(steps, cur, rows, launch, kind)
     n = len(steps)
-    ground = _ground(world, kind)
+    ground = standing_height(world, kind)
     planned = np.array(planned_track(steps, launch, launch, kind, ground), dtype=float)
     rows, leg = continuous(world, rows, np.where(cur < n, cur, -1), scenario.constraints.d_min)
 
@@ -407,17 +406,6 @@ def _flight(log: Tlog, scenario: Scenario, t_arm: float, t_stop: float
         return rows, None, why
     t_crash -= t_arm
     return rows[:max(1, int(np.sum(rows[:, T] <= t_crash + 1e-9)))], t_crash, why
-
-
-def _ground(world, kind: str):
-    """Height of the vehicle standing at (x, y): the hills plus a multirotor's gear."""
-    terrain = terrain_of(world)
-    cg = CG_ON_GROUND if kind == "multirotor" else 0.0
-
-    def ground(x: float, y: float) -> float:
-        return (terrain(x, y) if terrain is not None else 0.0) + cg
-
-    return ground
 
 
 def _logged_crash(log: Tlog, t0: float, t1: float) -> tuple[float | None, str]:
@@ -541,15 +529,11 @@ def _current(steps: list[Step], events: list[tuple[float, int]], t: np.ndarray, 
 
 def _band(steps: list[Step], cur: np.ndarray, rows: np.ndarray, launch: tuple, kind: str
           ) -> np.ndarray:
-    """Samples of the mission proper (as ``sim.flight.Flight._in_band``)."""
-    n = len(steps)
-    cmd = np.array([st.command for st in steps] + [-1])[cur]
-    over = cur >= n
-    last = steps[-1].command if steps else None
-    lands = last == fm.NAV_LAND or (last == fm.NAV_RETURN_TO_LAUNCH and kind == "multirotor")
-    band = np.where(over, not lands, ~np.isin(cmd, (fm.NAV_TAKEOFF, fm.NAV_LAND)))
+    """Samples of the mission proper (:func:`sim.guidance.mission_proper`) given the step
+    each heads for (``cur``)."""
+    band = np.array(mission_proper(steps, kind))[cur]
     if kind == "multirotor":  # a return to launch descends once above home
-        rtl = (cmd == fm.NAV_RETURN_TO_LAUNCH) & ~over
+        rtl = np.array([st.command == fm.NAV_RETURN_TO_LAUNCH for st in steps] + [False])[cur]
         home = np.hypot(rows[:, X] - launch[0], rows[:, Y] - launch[1]) <= ACCEPT["multirotor"]
         edges = np.diff(np.concatenate([[0], rtl.astype(np.int8), [0]]))
         for a, b in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True):

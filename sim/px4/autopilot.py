@@ -35,8 +35,7 @@ from flight import mission as fm
 from flight.feasibility import validator
 from flight.mission_protocol import MissionServer, mav, statustext_msgs
 from planner.scenario import Scenario
-from sim.flight import Flight, FlightReport, Wind, make_vehicle, start_pose
-from sim.multirotor import CG_ON_GROUND
+from sim.flight import Flight, FlightReport, Wind, make_vehicle, standing_height, start_pose
 from sim.vehicle import GeoFrame, State, Vec3, terrain_of
 
 # PX4 custom modes (px4_custom_mode.h): custom_mode = main << 16 | sub << 24
@@ -90,6 +89,7 @@ class Autopilot:
                                     on_change=self._lists_changed)
         self.vehicle = make_vehicle(self.kind, scenario)
         self._terrain = terrain_of(w)
+        self._standing = standing_height(w, self.kind)
         self.outbox: deque = deque(maxlen=OUTBOX)
         self.t = 0.0
         self.mode = "AUTO.LOITER"
@@ -488,7 +488,7 @@ class Autopilot:
 
     def _parked_state(self, x: float, y: float, hdg: float) -> State:
         ground = self._terrain(x, y) if self._terrain is not None else 0.0
-        z = ground + (CG_ON_GROUND if self.kind == "multirotor" else 0.0)
+        z = self._standing(x, y)
         lat, lon, alt = self.geo.geodetic(x, y, z)
         return State(t=self.t, x=x, y=y, z=z, lat=lat, lon=lon, alt=alt,
                      yaw=math.radians(hdg), h_agl=z - ground, on_ground=True)
