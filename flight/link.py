@@ -296,9 +296,12 @@ class Transfer:
 
     def to_json(self) -> dict:
         return {"client": self.client, "url": self.url, "verified": self.ok,
-                "upload_s": {k: round(v, 6) for k, v in self.upload_s.items()},
-                "download_s": {k: round(v, 6) for k, v in self.download_s.items()},
-                "differences": list(self.differences)}
+                **self.timings_json(), "differences": list(self.differences)}
+
+    def timings_json(self) -> dict:
+        """The seconds per list each way, rounded to the microsecond."""
+        return {"upload_s": {k: round(v, 6) for k, v in self.upload_s.items()},
+                "download_s": {k: round(v, 6) for k, v in self.download_s.items()}}
 
 
 def upload_mission(link, mission: Mission, types: tuple[int, ...] = TYPES) -> dict[str, float]:
@@ -331,17 +334,26 @@ def verify(expected: Mission, actual: Mission, types: tuple[int, ...] = TYPES) -
                                compare_current=False)
 
 
+def transfer(link, mission: Mission, record: Transfer, types: tuple[int, ...] = TYPES
+             ) -> Transfer:
+    """Upload ``mission`` on an open ``link``, download it back and compare, into ``record``
+    (its timings, differences and the copy downloaded); returns ``record``."""
+    record.upload_s = upload_mission(link, mission, types)
+    got, record.download_s = download_mission(link, mission.home, types)
+    record.differences = verify(mission, got, types)
+    record.downloaded = got
+    return record
+
+
 def upload_and_verify(mission: Mission, url: str = DEFAULT_URL, client: str = "mavsdk", *,
                       timeout_s: float = 10.0, types: tuple[int, ...] = TYPES) -> Transfer:
     """Upload ``mission``, download it back and compare. Raises :class:`LinkError` when the
     link fails or the vehicle rejects; a mismatch is reported in ``Transfer.differences``."""
     link = open_link(url, client, timeout_s=timeout_s)
     try:
-        up = upload_mission(link, mission, types)
-        got, down = download_mission(link, mission.home, types)
+        return transfer(link, mission, Transfer(client, url), types)
     finally:
         link.close()
-    return Transfer(client, url, up, down, verify(mission, got, types), got)
 
 
 def require_verified(t: Transfer) -> Transfer:

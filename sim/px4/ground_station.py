@@ -22,8 +22,8 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from flight import mission as fm
-from flight.errors import LinkError, VerifyError
-from flight.link import download_mission, open_link, upload_mission, verify
+from flight.errors import LinkError
+from flight.link import Transfer, open_link, require_verified, transfer
 from flight.mission_protocol import mav
 from planner.scenario import Scenario
 from sim.flight import FlightReport, Wind
@@ -34,13 +34,10 @@ GRACE_S = 1.0  # after stop(): time for the last messages (the disarm) to arrive
 
 
 @dataclass
-class GcsRun:
-    """What the ground station did and saw."""
+class GcsRun(Transfer):
+    """What the ground station did and saw: the upload and its verification, then the
+    flight."""
 
-    client: str
-    url: str
-    upload_s: dict[str, float] = field(default_factory=dict)
-    download_s: dict[str, float] = field(default_factory=dict)
     reached: int = 0  # items completed as the client saw them
     total: int = 0
     finished: bool = False  # the client saw the last item completed
@@ -49,9 +46,7 @@ class GcsRun:
     wall_s: float = 0.0  # from the start command to the end of the flight
 
     def to_json(self) -> dict:
-        return {"client": self.client, "url": self.url,
-                "upload_s": {k: round(v, 6) for k, v in self.upload_s.items()},
-                "download_s": {k: round(v, 6) for k, v in self.download_s.items()},
+        return {"client": self.client, "url": self.url, **self.timings_json(),
                 "reached": self.reached, "total": self.total, "finished": self.finished,
                 "landed": self.landed, "wall_s": round(self.wall_s, 6)}
 
@@ -63,14 +58,6 @@ def ends_on_ground(mission: fm.Mission) -> bool:
     last = max(mission.items, key=lambda i: i.seq).command
     return last == fm.NAV_LAND or (last == fm.NAV_RETURN_TO_LAUNCH
                                    and mission.vehicle == "multirotor")
-
-
-def _transfer(link, mission: fm.Mission, run: GcsRun) -> None:
-    run.upload_s = upload_mission(link, mission)
-    got, run.download_s = download_mission(link, mission.home)
-    diffs = verify(mission, got)
-    if diffs:
-        raise VerifyError(f"the vehicle's copy differs from the upload: {'; '.join(diffs[:3])}")
 
 
 def fly_mission(url: str, mission: fm.Mission, client: str = "mavsdk", *,
@@ -87,7 +74,7 @@ def fly_mission(url: str, mission: fm.Mission, client: str = "mavsdk", *,
     run = GcsRun(client, url, total=len(mission.items))
     link = open_link(url, client, timeout_s=HANDSHAKE_S)
     try:
-        _transfer(link, mission, run)
+        require_verified(transfer(link, mission, run))
         follow = _follow_mavsdk if client == "mavsdk" else _follow_pymavlink
         follow(link, mission, run, flight_timeout_s, progress, stop or (lambda: False))
     finally:
