@@ -35,9 +35,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from pymavlink.dialects.v20 import common as mavlink
 
 from flight import mission as fm
-from flight.mission_protocol import item_from_msg, mav, mavutil
+from flight.mission_protocol import item_from_msg, mavutil
 from planner.errors import UserError
 from planner.scenario import Scenario
 from sim.flight import FlightReport, standing_height
@@ -61,16 +62,17 @@ from sim.monitor import (
 )
 from sim.vehicle import GeoFrame
 
-MULTIROTOR_TYPES = frozenset({mav.MAV_TYPE_QUADROTOR, mav.MAV_TYPE_COAXIAL,
-                              mav.MAV_TYPE_HELICOPTER, mav.MAV_TYPE_HEXAROTOR,
-                              mav.MAV_TYPE_OCTOROTOR, mav.MAV_TYPE_TRICOPTER,
-                              mav.MAV_TYPE_DODECAROTOR})
-FIXED_WING_TYPES = frozenset({mav.MAV_TYPE_FIXED_WING})
+MULTIROTOR_TYPES = frozenset({mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_TYPE_COAXIAL,
+                              mavlink.MAV_TYPE_HELICOPTER, mavlink.MAV_TYPE_HEXAROTOR,
+                              mavlink.MAV_TYPE_OCTOROTOR, mavlink.MAV_TYPE_TRICOPTER,
+                              mavlink.MAV_TYPE_DODECAROTOR})
+FIXED_WING_TYPES = frozenset({mavlink.MAV_TYPE_FIXED_WING})
 COMMAND_NAMES = {fm.NAV_TAKEOFF: "takeoff", fm.NAV_WAYPOINT: "waypoint",
                  fm.NAV_LOITER_UNLIM: "loiter", fm.NAV_LAND: "land",
                  fm.NAV_RETURN_TO_LAUNCH: "rtl", fm.DO_CHANGE_SPEED: "change-speed"}
 # the simulator's own words for a crash in its STATUSTEXTs (sim.telemetry, sim.px4.autopilot)
 CRASH_TEXTS = ("crash", "collision", "world:")
+HDG_UNKNOWN = 65535  # GLOBAL_POSITION_INT.hdg when not known (UINT16_MAX, common.xml)
 POS_COLS = 8  # t, lat, lon, alt (AMSL m), vn, ve, vd (m/s), heading (deg, NaN unknown)
 
 
@@ -211,18 +213,20 @@ def read_tlog(path: str | Path) -> Tlog:
             if name == "GLOBAL_POSITION_INT":
                 if m.lat == 0 and m.lon == 0:  # no fix yet (ArduPilot sends zeros)
                     continue
-                hdg = m.hdg / 100.0 if m.hdg != 65535 else math.nan
+                hdg = m.hdg / 100.0 if m.hdg != HDG_UNKNOWN else math.nan
                 pos.append((src, t, m.lat / 1e7, m.lon / 1e7, m.alt / 1000.0, m.vx / 100.0,
                             m.vy / 100.0, m.vz / 100.0, hdg))
             elif name == "ATTITUDE":
                 att.append((src, t, m.roll, m.pitch, m.yaw))
             elif name == "HEARTBEAT":
-                beats.append((src, t, m.type, bool(m.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED),
-                              m.system_status == mav.MAV_STATE_EMERGENCY, m.autopilot))
+                armed = bool(m.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
+                beats.append((src, t, m.type, armed,
+                              m.system_status == mavlink.MAV_STATE_EMERGENCY, m.autopilot))
             elif name == "MISSION_ITEM_REACHED":
                 reached.append((src[0], t, int(m.seq)))
             elif name == "MISSION_CURRENT":
-                current.append((src[0], t, int(m.seq), int(getattr(m, "mission_state", 0))))
+                state = int(getattr(m, "mission_state", mavlink.MISSION_STATE_UNKNOWN))
+                current.append((src[0], t, int(m.seq), state))
             elif name == "STATUSTEXT":
                 text = m.text if isinstance(m.text, str) else bytes(m.text).decode(
                     "utf-8", "replace")
@@ -256,10 +260,10 @@ def read_tlog(path: str | Path) -> Tlog:
     atta = np.array([r[1:] for r in att if r[0] == vehicle], dtype=float).reshape(-1, 4)
     atta = atta[np.argsort(atta[:, 0], kind="stable")]
     own = [b for b in beats if b[0] == vehicle] or [b for b in beats if b[0][0] == sysid
-                                                     and b[2] != mav.MAV_TYPE_GCS]
+                                                     and b[2] != mavlink.MAV_TYPE_GCS]
     types = Counter(b[2] for b in own)
     autopilot = Counter(b[5] for b in own).most_common(1)[0][0] if own else \
-        mav.MAV_AUTOPILOT_INVALID
+        mavlink.MAV_AUTOPILOT_INVALID
     kind = None
     if types:
         mtype = types.most_common(1)[0][0]
@@ -293,7 +297,7 @@ def replay(log: Tlog | str | Path, scenario: Scenario, mission: fm.Mission | Non
     mission, source = _mission(log, mission, (o.lat, o.lon, o.alt), notes)
     geo = GeoFrame(o)
     items = tuple(sorted(mission.items, key=lambda i: i.seq))
-    if log.autopilot == mav.MAV_AUTOPILOT_ARDUPILOTMEGA and items and items[0].seq == 0:
+    if log.autopilot == mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA and items and items[0].seq == 0:
         items = items[1:]  # ArduPilot's item 0 is home: never flown, never reported reached
         notes.append("ArduPilot: mission item 0 is home, not an item to fly")
     steps = resolve(items, geo, kind, mission.home[2])
@@ -413,7 +417,7 @@ def _logged_crash(log: Tlog, t0: float, t1: float) -> tuple[float | None, str]:
     STATUSTEXT, or a HEARTBEAT in MAV_STATE_EMERGENCY. (time, reason) or (None, "")."""
     found = []
     for t, sev, text in log.texts:
-        if t0 <= t <= t1 and sev <= mav.MAV_SEVERITY_CRITICAL and \
+        if t0 <= t <= t1 and sev <= mavlink.MAV_SEVERITY_CRITICAL and \
                 text.lower().startswith(CRASH_TEXTS):
             reason = text.split(": ", 1)[-1] if text.lower().startswith("crash") else text
             found.append((t, 0, reason))
@@ -465,7 +469,7 @@ def _events(log: Tlog, t0: float, t1: float, notes: list[str]) -> list[tuple[flo
         if s > prev:
             ev.extend((t, k) for k in range(prev, s))
             prev = s
-        if state == mav.MISSION_STATE_COMPLETE and not done:
+        if state == mavlink.MISSION_STATE_COMPLETE and not done:
             ev.append((t, s))
             done = True
     return ev

@@ -21,11 +21,9 @@ from flight import mission as fm
 from planner.errors import UserError
 from planner.world import World
 from sim.monitor import PITCH, ROLL, VE, VN, VU, YAW, T, X, Z
+from sim.px4.autopilot import custom_mode
+from sim.px4.streams import attitude, global_position_int, heading_cdeg
 from sim.vehicle import GeoFrame
-
-MAV_TYPE = {"multirotor": mavlink.MAV_TYPE_QUADROTOR, "fixed-wing": mavlink.MAV_TYPE_FIXED_WING}
-PX4_AUTO_MISSION = 0x04040000  # PX4 custom mode: main AUTO (4) << 16 | sub MISSION (4) << 24
-PX4_AUTO_LOITER = 0x03040000
 
 
 def tlog_frames(report, world: World, mission: fm.Mission,
@@ -49,28 +47,27 @@ def tlog_frames(report, world: World, mission: fm.Mission,
     def put(t: float, msg) -> None:
         out.append((int(round(t * 1e6)), msg.pack(mav)))
 
-    mtype = MAV_TYPE.get(report.vehicle, mavlink.MAV_TYPE_GENERIC)
+    mtype = fm.MAV_TYPE.get(report.vehicle, mavlink.MAV_TYPE_GENERIC)
+    in_mission, holding = custom_mode("AUTO.MISSION"), custom_mode("AUTO.LOITER")
     t = 0.0
     while t <= t_end + 1e-9:
         armed = t < finished_at or not (report.completed and lands)
         base = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (
             mavlink.MAV_MODE_FLAG_SAFETY_ARMED if armed else 0)
-        mode = PX4_AUTO_MISSION if t < finished_at else PX4_AUTO_LOITER
+        mode = in_mission if t < finished_at else holding
         state = mavlink.MAV_STATE_ACTIVE if armed else mavlink.MAV_STATE_STANDBY
         put(t, mav.heartbeat_encode(mtype, mavlink.MAV_AUTOPILOT_PX4, base, mode, state))
         t += 1.0
     for row in s[::step]:
         tt = float(row[T])
         lat, lon, alt = geo.geodetic(row[X], row[X + 1], row[Z])
-        hdg = int(round(math.degrees(row[YAW]) % 360.0 * 100)) % 36000
         ms = int(round(tt * 1000))
-        put(tt, mav.global_position_int_encode(
-            ms, _e7(lat), _e7(lon), int(round(alt * 1000)),
-            int(round((alt - home_alt) * 1000)), _cm(row[VN]), _cm(row[VE]), _cm(-row[VU]), hdg))
-        put(tt, mav.attitude_encode(ms, float(row[ROLL]), float(row[PITCH]),
-                                    float(_wrap(row[YAW])), 0.0, 0.0, 0.0))
+        put(tt, global_position_int(ms, lat, lon, alt, home_alt, row[VN], row[VE], row[VU],
+                                    row[YAW]))
+        put(tt, attitude(ms, float(row[ROLL]), float(row[PITCH]), float(row[YAW])))
         gs = float(math.hypot(row[VE], row[VN]))
-        put(tt, mav.vfr_hud_encode(gs, gs, hdg // 100, 0, float(alt), float(row[VU])))
+        put(tt, mav.vfr_hud_encode(gs, gs, heading_cdeg(row[YAW]) // 100, 0, float(alt),
+                                   float(row[VU])))
     for seq, tt in report.reached:
         put(tt, mav.mission_item_reached_encode(seq))
         put(tt, mav.mission_current_encode(seq + 1))
@@ -94,15 +91,3 @@ def write_tlog(path: str | Path, report, world: World, mission: fm.Mission,
     except OSError as e:
         raise UserError(f"{path}: cannot write: {e.strerror or e}") from None
     return p
-
-
-def _e7(deg: float) -> int:
-    return int(round(deg * 1e7))
-
-
-def _cm(v: float) -> int:
-    return int(max(-32768, min(32767, round(v * 100))))
-
-
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2 * math.pi) - math.pi

@@ -30,28 +30,25 @@ from collections.abc import Callable
 from dataclasses import replace
 
 import numpy as np
+from pymavlink.dialects.v20 import common as mavlink
 
 from flight import mission as fm
 from flight.feasibility import validator
-from flight.mission_protocol import MissionServer, mav, statustext_msgs
+from flight.mission_protocol import MissionServer, mavutil, statustext_msgs
 from planner.scenario import Scenario
 from sim.flight import Flight, FlightReport, Wind, make_vehicle, standing_height, start_pose
 from sim.vehicle import GeoFrame, State, Vec3, terrain_of
 
-# PX4 custom modes (px4_custom_mode.h): custom_mode = main << 16 | sub << 24
-MAIN_AUTO = 4
-AUTO_SUB = {"AUTO.TAKEOFF": 2, "AUTO.LOITER": 3, "AUTO.MISSION": 4, "AUTO.RTL": 5,
-            "AUTO.LAND": 6}
-MODES = tuple(AUTO_SUB)
-
-# MAV_LANDED_STATE
-ON_GROUND, IN_AIR, TAKING_OFF, LANDING = 1, 2, 3, 4
-# MISSION_STATE of MISSION_CURRENT
-NO_MISSION, NOT_STARTED, ACTIVE, PAUSED, COMPLETE = 1, 2, 3, 4, 5
-
-ACCEPTED = mav.MAV_RESULT_ACCEPTED
-DENIED = mav.MAV_RESULT_DENIED
-TEMPORARILY_REJECTED = mav.MAV_RESULT_TEMPORARILY_REJECTED
+# PX4 custom modes (PX4 src/modules/commander/px4_custom_mode.h, named by pymavlink's mavutil):
+# custom_mode = main << 16 | sub << 24; every simulated mode is a sub mode of AUTO
+AUTO_SUB = {"AUTO.TAKEOFF": mavutil.PX4_CUSTOM_SUB_MODE_AUTO_TAKEOFF,
+            "AUTO.LOITER": mavutil.PX4_CUSTOM_SUB_MODE_AUTO_LOITER,
+            "AUTO.MISSION": mavutil.PX4_CUSTOM_SUB_MODE_AUTO_MISSION,
+            "AUTO.RTL": mavutil.PX4_CUSTOM_SUB_MODE_AUTO_RTL,
+            "AUTO.LAND": mavutil.PX4_CUSTOM_SUB_MODE_AUTO_LAND}
+SIMULATED_MODES = tuple(AUTO_SUB)
+# MISSION_CURRENT.mission_mode (common.xml, which has no enum for it)
+MISSION_MODE_UNKNOWN, IN_MISSION_MODE, MISSION_SUSPENDED = 0, 1, 2
 
 TAKEOFF_ALT = 10.0  # m above home when a takeoff gives none (kept inside [h_min, h_max])
 OUTBOX = 4096  # messages waiting to go out; the oldest are dropped beyond this
@@ -59,14 +56,19 @@ OUTBOX = 4096  # messages waiting to go out; the oldest are dropped beyond this
 
 def custom_mode(name: str) -> int:
     """PX4's custom_mode word of a mode name (``AUTO.MISSION`` -> 0x04040000)."""
-    return MAIN_AUTO << 16 | AUTO_SUB[name] << 24
+    return mavutil.PX4_CUSTOM_MAIN_MODE_AUTO << 16 | AUTO_SUB[name] << 24
 
 
 def mode_name(main: int, sub: int) -> str | None:
     """The mode name of PX4 main and sub modes, or None for one not simulated."""
-    if main != MAIN_AUTO:
+    if main != mavutil.PX4_CUSTOM_MAIN_MODE_AUTO:
         return None
     return next((k for k, v in AUTO_SUB.items() if v == sub), None)
+
+
+def mode_of(word: int) -> str | None:
+    """The mode name of a PX4 custom_mode word (:func:`custom_mode`'s inverse), or None."""
+    return mode_name((word >> 16) & 0xFF, (word >> 24) & 0xFF)
 
 
 class Autopilot:
@@ -97,7 +99,7 @@ class Autopilot:
         self.flight: Flight | None = None  # what is being simulated, if anything
         self.activity = "parked"  # parked | mission | takeoff | hold | land | rtl | reposition
         self.mission_flight: Flight | None = None  # the mission being flown (or paused)
-        self.mission_state = NO_MISSION
+        self.mission_state = mavlink.MISSION_STATE_NO_MISSION
         self.crashed: str | None = None
         self.flights = 0  # missions flown to the end (or the crash)
         self.launch: Vec3 = (0.0, 0.0, 0.0)  # where the vehicle last took off: RTL goes there
@@ -139,16 +141,16 @@ class Autopilot:
     def landed_state(self) -> int:
         f = self.flight
         if f is None or f.state.on_ground:
-            return ON_GROUND
+            return mavlink.MAV_LANDED_STATE_ON_GROUND
         g = f.guidance
         if g.finished:
-            return IN_AIR
+            return mavlink.MAV_LANDED_STATE_IN_AIR
         cmd = g.steps[g.index].command
         if cmd == fm.NAV_TAKEOFF:
-            return TAKING_OFF
+            return mavlink.MAV_LANDED_STATE_TAKEOFF
         if cmd == fm.NAV_LAND or (cmd == fm.NAV_RETURN_TO_LAUNCH and g.rtl_phase == 2):
-            return LANDING
-        return IN_AIR
+            return mavlink.MAV_LANDED_STATE_LANDING
+        return mavlink.MAV_LANDED_STATE_IN_AIR
 
     @property
     def items(self) -> tuple[fm.MissionItem, ...]:
@@ -182,33 +184,34 @@ class Autopilot:
     # -- commands: each returns (MAV_RESULT, reason) ------------------------------------
     def arm(self) -> tuple[int, str]:
         if self.armed:
-            return ACCEPTED, ""
+            return mavlink.MAV_RESULT_ACCEPTED, ""
         if not self.items:
-            return DENIED, "Arming denied: no valid mission (upload one first)"
+            return mavlink.MAV_RESULT_DENIED, "Arming denied: no valid mission (upload one first)"
         self.armed = True
-        self._text("Armed", mav.MAV_SEVERITY_INFO)
+        self._text("Armed", mavlink.MAV_SEVERITY_INFO)
         if self.mode == "AUTO.MISSION":
             return self._fly_mission()
         if self.mode == "AUTO.TAKEOFF":
             return self.takeoff()
-        return ACCEPTED, ""
+        return mavlink.MAV_RESULT_ACCEPTED, ""
 
     def disarm(self) -> tuple[int, str]:
         if not self.armed:
-            return ACCEPTED, ""
+            return mavlink.MAV_RESULT_ACCEPTED, ""
         if not self.on_ground:
-            return DENIED, "Disarming denied: not landed"
+            return mavlink.MAV_RESULT_DENIED, "Disarming denied: not landed"
         self._park()
-        return ACCEPTED, ""
+        return mavlink.MAV_RESULT_ACCEPTED, ""
 
     def set_mode(self, name: str) -> tuple[int, str]:
         if name not in AUTO_SUB:
-            return DENIED, f"mode {name} is not simulated (modes: {', '.join(MODES)})"
+            return (mavlink.MAV_RESULT_DENIED,
+                    f"mode {name} is not simulated (modes: {', '.join(SIMULATED_MODES)})")
         if name == "AUTO.MISSION" and not self.items:
-            return DENIED, "Mission mode denied: no valid mission"
+            return mavlink.MAV_RESULT_DENIED, "Mission mode denied: no valid mission"
         if name == "AUTO.MISSION":
             self.mode = name
-            return self._fly_mission() if self.armed else (ACCEPTED, "")
+            return self._fly_mission() if self.armed else (mavlink.MAV_RESULT_ACCEPTED, "")
         if name == "AUTO.TAKEOFF" and self.armed and self.flight is None:
             return self.takeoff()
         if name == "AUTO.LAND" and not self.on_ground:
@@ -221,13 +224,13 @@ class Autopilot:
                 self._stop_on_ground()
             else:
                 self._hold()
-        return ACCEPTED, ""
+        return mavlink.MAV_RESULT_ACCEPTED, ""
 
     def takeoff(self, alt_amsl: float = math.nan) -> tuple[int, str]:
         if not self.armed:
-            return DENIED, "Takeoff denied: disarmed"
+            return mavlink.MAV_RESULT_DENIED, "Takeoff denied: disarmed"
         if not self.on_ground:
-            return DENIED, "Takeoff denied: already flying"
+            return mavlink.MAV_RESULT_DENIED, "Takeoff denied: already flying"
         m = self.scenario.mission
         z = alt_amsl - self.home[2] if math.isfinite(alt_amsl) else TAKEOFF_ALT
         z = min(max(z, m.h_min), m.h_max)
@@ -235,68 +238,71 @@ class Autopilot:
         item = self._item(fm.NAV_TAKEOFF, s.x, s.y, z)
         self.mode = "AUTO.TAKEOFF"
         self._start([item], "takeoff")
-        return ACCEPTED, ""
+        return mavlink.MAV_RESULT_ACCEPTED, ""
 
     def land(self, lat: float = math.nan, lon: float = math.nan) -> tuple[int, str]:
         if self.on_ground:
-            return DENIED, "Land denied: on the ground"
+            return mavlink.MAV_RESULT_DENIED, "Land denied: on the ground"
         s = self.state
         x, y = s.x, s.y
         if math.isfinite(lat) and math.isfinite(lon) and (lat or lon):
             x, y, _ = self.geo.enu(lat, lon, self.home[2])
         self.mode = "AUTO.LAND"
         self._start([self._item(fm.NAV_LAND, x, y, 0.0)], "land")
-        return ACCEPTED, ""
+        return mavlink.MAV_RESULT_ACCEPTED, ""
 
     def rtl(self) -> tuple[int, str]:
         if self.on_ground:
-            return DENIED, "RTL denied: on the ground"
+            return mavlink.MAV_RESULT_DENIED, "RTL denied: on the ground"
         self.mode = "AUTO.RTL"
         self._start([fm.MissionItem(0, fm.FRAME_MISSION, fm.NAV_RETURN_TO_LAUNCH)], "rtl")
-        return ACCEPTED, ""
+        return mavlink.MAV_RESULT_ACCEPTED, ""
 
     def reposition(self, x: float, y: float, z: float, speed: float = math.nan
                    ) -> tuple[int, str]:
         """Fly to ENU (x, y, z) and hold there; refused when that leg leaves the world or the
         altitude band or comes closer than d_min to an obstacle."""
         if self.on_ground:
-            return DENIED, "Reposition denied: on the ground"
+            return mavlink.MAV_RESULT_DENIED, "Reposition denied: on the ground"
         why = self._leg_problem(np.array(self.state.enu), np.array([x, y, z]))
         if why:
-            return DENIED, f"Reposition denied: {why}"
+            return mavlink.MAV_RESULT_DENIED, f"Reposition denied: {why}"
         self.mode = "AUTO.LOITER"
         self._start([self._item(fm.NAV_WAYPOINT, x, y, z)], "reposition")
         if math.isfinite(speed) and speed > 0:
             self.change_speed(speed)
-        return ACCEPTED, ""
+        return mavlink.MAV_RESULT_ACCEPTED, ""
 
     def change_speed(self, speed: float) -> tuple[int, str]:
         """DO_CHANGE_SPEED: the speed of the legs flown now, capped at v_max."""
         if not (math.isfinite(speed) and speed > 0):
-            return ACCEPTED, ""  # -1 / -2: no change
+            return mavlink.MAV_RESULT_ACCEPTED, ""  # -1 / -2: no change
         v_max = self.scenario.mission.v_max
         capped = min(speed, v_max)
         if self.flight is not None:
             self.flight.guidance.speed = min(capped, self.vehicle.limits.v_max)
         if capped < speed:
-            return ACCEPTED, f"speed {speed:g} m/s capped at v_max {v_max:g} m/s"
-        return ACCEPTED, ""
+            return (mavlink.MAV_RESULT_ACCEPTED,
+                    f"speed {speed:g} m/s capped at v_max {v_max:g} m/s")
+        return mavlink.MAV_RESULT_ACCEPTED, ""
 
     def mission_start(self, first: int = 0) -> tuple[int, str]:
         n = len(self.items)
         if not n:
-            return DENIED, "Mission start denied: no valid mission"
+            return mavlink.MAV_RESULT_DENIED, "Mission start denied: no valid mission"
         if not 0 <= first < n:
-            return DENIED, f"Mission start denied: no mission item {first} (mission has {n})"
+            return (mavlink.MAV_RESULT_DENIED,
+                    f"Mission start denied: no mission item {first} (mission has {n})")
         self._set_current(first)
         return self.set_mode("AUTO.MISSION")
 
     def set_current(self, seq: int) -> tuple[int, str]:
         n = len(self.items)
         if not 0 <= seq < n:
-            return DENIED, f"set current: no mission item {seq} (mission has {n})"
+            return (mavlink.MAV_RESULT_DENIED,
+                    f"set current: no mission item {seq} (mission has {n})")
         self._set_current(seq)
-        return ACCEPTED, ""
+        return mavlink.MAV_RESULT_ACCEPTED, ""
 
     # -- mission protocol ---------------------------------------------------------------
     def handle_mission(self, msg, wall: float) -> list:
@@ -311,8 +317,8 @@ class Autopilot:
         if answer:
             self.outbox.extend(self.server.set_current(seq))
         self.server.current = seq
-        if self.mission_state == COMPLETE:
-            self.mission_state = NOT_STARTED
+        if self.mission_state == mavlink.MISSION_STATE_COMPLETE:
+            self.mission_state = mavlink.MISSION_STATE_NOT_STARTED
         f = self.mission_flight
         if f is not None and self.activity == "mission":
             f.resume(seq)
@@ -321,11 +327,12 @@ class Autopilot:
     def _lists_changed(self, mission_type: int, items: tuple) -> None:
         if mission_type != fm.MISSION:
             return
-        self.mission_state = NOT_STARTED if items else NO_MISSION
+        self.mission_state = (mavlink.MISSION_STATE_NOT_STARTED if items
+                              else mavlink.MISSION_STATE_NO_MISSION)
         if self.mission_flight is not None:
             self.mission_flight = None
             if self.activity == "mission":
-                self._text("mission changed: holding", mav.MAV_SEVERITY_WARNING)
+                self._text("mission changed: holding", mavlink.MAV_SEVERITY_WARNING)
                 self.mode = "AUTO.LOITER"
                 if self.on_ground:
                     self._stop_on_ground()
@@ -343,7 +350,7 @@ class Autopilot:
 
     def _fly_mission(self) -> tuple[int, str]:
         """Start the mission (from the ground) or resume it at the current item (in the air)."""
-        if self.mission_state == COMPLETE:
+        if self.mission_state == mavlink.MISSION_STATE_COMPLETE:
             self.server.current = 0
         seq = self.server.current
         f = self.mission_flight
@@ -351,9 +358,9 @@ class Autopilot:
             self._switch(f, "mission")
             f.resume(seq)
             self._seen = (len(f.guidance.reached), 0)
-            self.mission_state = ACTIVE
+            self.mission_state = mavlink.MISSION_STATE_ACTIVE
             self._current_changed()
-            return ACCEPTED, ""
+            return mavlink.MAV_RESULT_ACCEPTED, ""
         if self.flight is not None and not self.on_ground:
             f = Flight(self._mission(), self.scenario, self.kind, vehicle=self.vehicle,
                        reset=False, home=self.launch)
@@ -367,10 +374,10 @@ class Autopilot:
         if seq:
             f.resume(seq)
         self._seen = (len(f.guidance.reached), 0)
-        self.mission_state = ACTIVE
-        self._text(f"Mission started ({len(self.items)} items)", mav.MAV_SEVERITY_INFO)
+        self.mission_state = mavlink.MISSION_STATE_ACTIVE
+        self._text(f"Mission started ({len(self.items)} items)", mavlink.MAV_SEVERITY_INFO)
         self._current_changed()
-        return ACCEPTED, ""
+        return mavlink.MAV_RESULT_ACCEPTED, ""
 
     def _new_flight(self, mission: fm.Mission) -> Flight:
         """A flight from the ground: a fresh simulation at the mission's start."""
@@ -402,7 +409,7 @@ class Autopilot:
 
     def _pause_mission(self) -> None:
         if self.activity == "mission" and self.mission_flight is not None:
-            self.mission_state = PAUSED
+            self.mission_state = mavlink.MISSION_STATE_PAUSED
             self._current_changed()
 
     def _stop_on_ground(self) -> None:
@@ -424,7 +431,7 @@ class Autopilot:
         self.flight = None
         self.activity = "parked"
         self.armed = False
-        self._text("Disarmed", mav.MAV_SEVERITY_INFO)
+        self._text("Disarmed", mavlink.MAV_SEVERITY_INFO)
 
     def _finish_mission(self, timed_out: bool) -> None:
         f = self.mission_flight
@@ -432,7 +439,8 @@ class Autopilot:
         self._report = f.report("mavsdk", self.clock() - self._wall0, timed_out=timed_out)
         self.mission_flight = None
         self.flights += 1
-        self.mission_state = COMPLETE if f.guidance.finished else PAUSED
+        self.mission_state = (mavlink.MISSION_STATE_COMPLETE if f.guidance.finished
+                              else mavlink.MISSION_STATE_PAUSED)
 
     def _after_cycle(self, f: Flight) -> None:
         g, mon = f.guidance, f.monitor
@@ -440,15 +448,15 @@ class Autopilot:
         if len(g.reached) > n_reached:
             if self.activity == "mission":
                 for seq, _ in g.reached[n_reached:]:
-                    self.outbox.append(mav.MAVLink_mission_item_reached_message(seq))
+                    self.outbox.append(mavlink.MAVLink_mission_item_reached_message(seq))
                 self.server.current = g.current if g.current is not None else g.reached[-1][0]
                 self._current_changed()
             n_reached = len(g.reached)
         if len(mon.violations) > n_viol:
             for v in mon.violations[n_viol:]:
                 crash = v["kind"] in ("crash", "collision", "world")
-                self._text(f"{v['kind']}: {v['detail']}", mav.MAV_SEVERITY_EMERGENCY if crash
-                           else mav.MAV_SEVERITY_WARNING)
+                self._text(f"{v['kind']}: {v['detail']}", mavlink.MAV_SEVERITY_EMERGENCY if crash
+                           else mavlink.MAV_SEVERITY_WARNING)
             n_viol = len(mon.violations)
         self._seen = (n_reached, n_viol)
         if f.crash_reason is not None:
@@ -457,7 +465,7 @@ class Autopilot:
             return
         mission = self.activity == "mission"
         if mission and f.state.t > self._t_max:
-            self._text(f"mission timed out at item {g.current}", mav.MAV_SEVERITY_WARNING)
+            self._text(f"mission timed out at item {g.current}", mavlink.MAV_SEVERITY_WARNING)
             self._finish_mission(timed_out=True)
             self._hold()
             return
@@ -465,10 +473,10 @@ class Autopilot:
             return
         if self.vehicle.landed:  # PX4 disarms after landing
             if mission:
-                self._text("Mission finished, landed", mav.MAV_SEVERITY_INFO)
+                self._text("Mission finished, landed", mavlink.MAV_SEVERITY_INFO)
             self._park()
         elif mission and f.done:  # finished in the air: hold there
-            self._text("Mission finished, holding", mav.MAV_SEVERITY_INFO)
+            self._text("Mission finished, holding", mavlink.MAV_SEVERITY_INFO)
             self._finish_mission(timed_out=False)
             self._hold()
         elif self.activity in ("takeoff", "reposition"):
@@ -477,8 +485,9 @@ class Autopilot:
 
     def _current_changed(self) -> None:
         n = len(self.items)
-        self.outbox.append(mav.MAVLink_mission_current_message(
-            self.server.current, n, self.mission_state, int(self.mode == "AUTO.MISSION")))
+        mode = IN_MISSION_MODE if self.mode == "AUTO.MISSION" else MISSION_MODE_UNKNOWN
+        self.outbox.append(mavlink.MAVLink_mission_current_message(
+            self.server.current, n, self.mission_state, mode))
 
     # -- helpers ------------------------------------------------------------------------
     def _item(self, command: int, x: float, y: float, z: float) -> fm.MissionItem:

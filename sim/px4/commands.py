@@ -9,13 +9,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from flight import mission as fm
-from flight.mission_protocol import mav, statustext_msgs
-from sim.px4.autopilot import ACCEPTED, DENIED, Autopilot, mode_name
-from sim.px4.streams import Telemetry
+from pymavlink.dialects.v20 import common as mavlink
 
-M = mav
-FORCE_MAGIC = 21196.0  # param2 of a forced arm/disarm
+from flight import mission as fm
+from flight.mission_protocol import statustext_msgs
+from sim.px4.autopilot import Autopilot, mode_name, mode_of
+from sim.px4.streams import Telemetry
 
 
 @dataclass(frozen=True)
@@ -51,20 +50,21 @@ class Commands:
         self.tm = telemetry
         self._text_id = 0
         self.table = {
-            M.MAV_CMD_COMPONENT_ARM_DISARM: self._arm_disarm,
-            M.MAV_CMD_DO_SET_MODE: self._set_mode,
-            M.MAV_CMD_NAV_TAKEOFF: self._takeoff,
-            M.MAV_CMD_NAV_LAND: self._land,
-            M.MAV_CMD_NAV_RETURN_TO_LAUNCH: lambda c: (*self.ap.rtl(), []),
-            M.MAV_CMD_DO_CHANGE_SPEED: self._change_speed,
-            M.MAV_CMD_DO_REPOSITION: self._reposition,
-            M.MAV_CMD_REQUEST_MESSAGE: self._request_message,
-            M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
-                lambda c: self._send(M.MAVLINK_MSG_ID_AUTOPILOT_VERSION),
-            M.MAV_CMD_GET_HOME_POSITION: lambda c: self._send(M.MAVLINK_MSG_ID_HOME_POSITION),
-            M.MAV_CMD_SET_MESSAGE_INTERVAL: self._set_interval,
-            M.MAV_CMD_MISSION_START: self._mission_start,
-            M.MAV_CMD_DO_SET_MISSION_CURRENT: self._set_current,
+            mavlink.MAV_CMD_COMPONENT_ARM_DISARM: self._arm_disarm,
+            mavlink.MAV_CMD_DO_SET_MODE: self._set_mode,
+            mavlink.MAV_CMD_NAV_TAKEOFF: self._takeoff,
+            mavlink.MAV_CMD_NAV_LAND: self._land,
+            mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH: lambda c: (*self.ap.rtl(), []),
+            mavlink.MAV_CMD_DO_CHANGE_SPEED: self._change_speed,
+            mavlink.MAV_CMD_DO_REPOSITION: self._reposition,
+            mavlink.MAV_CMD_REQUEST_MESSAGE: self._request_message,
+            mavlink.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
+                lambda c: self._send(mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION),
+            mavlink.MAV_CMD_GET_HOME_POSITION:
+                lambda c: self._send(mavlink.MAVLINK_MSG_ID_HOME_POSITION),
+            mavlink.MAV_CMD_SET_MESSAGE_INTERVAL: self._set_interval,
+            mavlink.MAV_CMD_MISSION_START: self._mission_start,
+            mavlink.MAV_CMD_DO_SET_MISSION_CURRENT: self._set_current,
         }
 
     def handle(self, msg) -> list:
@@ -72,23 +72,23 @@ class Commands:
         c = Command.of(msg)
         fn = self.table.get(c.command)
         if fn is None:
-            result, reason, extra = M.MAV_RESULT_UNSUPPORTED, "", []
+            result, reason, extra = mavlink.MAV_RESULT_UNSUPPORTED, "", []
         else:
             result, reason, extra = fn(c)
         out = []
         if reason:
-            severity = M.MAV_SEVERITY_INFO if result == ACCEPTED else M.MAV_SEVERITY_CRITICAL
+            severity = (mavlink.MAV_SEVERITY_INFO if result == mavlink.MAV_RESULT_ACCEPTED
+                        else mavlink.MAV_SEVERITY_CRITICAL)
             self._text_id = self._text_id % 65535 + 1
             out += statustext_msgs(reason, severity, self._text_id)
-        out.append(M.MAVLink_command_ack_message(c.command, result, 0, 0, *c.partner))
+        out.append(mavlink.MAVLink_command_ack_message(c.command, result, 0, 0, *c.partner))
         return out + extra
 
     def set_mode_message(self, msg) -> list:
         """The legacy SET_MODE message (no acknowledgement but the next HEARTBEAT)."""
-        if not msg.base_mode & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
+        if not msg.base_mode & mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
             return []
-        cm = int(msg.custom_mode)
-        name = mode_name((cm >> 16) & 0xFF, (cm >> 24) & 0xFF)
+        name = mode_of(int(msg.custom_mode))
         if name is None:
             return []
         self.ap.set_mode(name)
@@ -100,17 +100,20 @@ class Commands:
             return (*self.ap.arm(), [])
         if c.params[0] == 0.0:
             return (*self.ap.disarm(), [])
-        return DENIED, f"arm/disarm: param1 must be 0 or 1, got {c.params[0]:g}", []
+        return (mavlink.MAV_RESULT_DENIED,
+                f"arm/disarm: param1 must be 0 or 1, got {c.params[0]:g}", [])
 
     def _set_mode(self, c: Command):
         base, main, sub = (_whole(v) for v in c.params[:3])
         if base is None or main is None or sub is None:
-            return DENIED, "set mode: the base, main and sub modes must be numbers", []
-        if not base & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
-            return DENIED, "set mode: only PX4 custom modes are simulated", []
+            return (mavlink.MAV_RESULT_DENIED,
+                    "set mode: the base, main and sub modes must be numbers", [])
+        if not base & mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
+            return mavlink.MAV_RESULT_DENIED, "set mode: only PX4 custom modes are simulated", []
         name = mode_name(main, sub)
         if name is None:
-            return DENIED, f"set mode: PX4 mode {main}.{sub} is not simulated", []
+            return (mavlink.MAV_RESULT_DENIED,
+                    f"set mode: PX4 mode {main}.{sub} is not simulated", [])
         return (*self.ap.set_mode(name), [])
 
     def _takeoff(self, c: Command):
@@ -122,7 +125,7 @@ class Commands:
     def _change_speed(self, c: Command):
         kind, speed = c.params[0], c.params[1]
         if kind not in (0.0, 1.0):  # climb and descent speeds are the airframe's
-            return ACCEPTED, "", []
+            return mavlink.MAV_RESULT_ACCEPTED, "", []
         return (*self.ap.change_speed(speed), [])
 
     def _reposition(self, c: Command):
@@ -137,18 +140,18 @@ class Commands:
 
     def _request_message(self, c: Command):
         msg_id = _whole(c.params[0])
-        return self._send(msg_id) if msg_id is not None else (DENIED, "", [])
+        return self._send(msg_id) if msg_id is not None else (mavlink.MAV_RESULT_DENIED, "", [])
 
     def _send(self, msg_id: int):
         m = self.tm.message(msg_id)
         if m is None:
-            return DENIED, "", []
-        return ACCEPTED, "", [m]
+            return mavlink.MAV_RESULT_DENIED, "", []
+        return mavlink.MAV_RESULT_ACCEPTED, "", [m]
 
     def _set_interval(self, c: Command):
         msg_id = _whole(c.params[0])
         if msg_id is None:
-            return DENIED, "", []
+            return mavlink.MAV_RESULT_DENIED, "", []
         return self.tm.set_interval(msg_id, c.params[1]), "", []
 
     def _mission_start(self, c: Command):
@@ -158,7 +161,7 @@ class Commands:
     def _set_current(self, c: Command):
         seq = c.params[0]
         if not math.isfinite(seq) or seq < 0:
-            return ACCEPTED, "", []  # -1: unchanged
+            return mavlink.MAV_RESULT_ACCEPTED, "", []  # -1: unchanged
         return (*self.ap.set_current(int(seq)), [])
 
     def _amsl(self, c: Command) -> float:

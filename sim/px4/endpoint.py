@@ -42,7 +42,9 @@ import time
 from collections import Counter
 from pathlib import Path
 
-from flight.mission_protocol import mav, mavutil
+from pymavlink.dialects.v20 import common as mavlink
+
+from flight.mission_protocol import mavutil
 from planner.errors import UserError
 from planner.scenario import Scenario
 from sim.flight import Wind
@@ -50,14 +52,14 @@ from sim.px4.autopilot import Autopilot
 from sim.px4.commands import Commands
 from sim.px4.streams import Telemetry
 
-SYSTEM, COMPONENT = 1, 1
+SYSTEM, COMPONENT = 1, mavlink.MAV_COMP_ID_AUTOPILOT1
 DEFAULT_LISTEN = "udpin:127.0.0.1:14540"
 HEARTBEAT_HZ = 4.0
 MAX_CLIENTS = 8
 CLIENT_TIMEOUT_S = 30.0
 MAX_DATAGRAMS = 256  # read per round before the simulation gets its turn
 SLICE_S = 0.01  # wall seconds of simulation between looks at the socket
-UNSIGNED_OK = {mav.MAVLINK_MSG_ID_HEARTBEAT, mav.MAVLINK_MSG_ID_RADIO_STATUS}
+UNSIGNED_OK = {mavlink.MAVLINK_MSG_ID_HEARTBEAT, mavlink.MAVLINK_MSG_ID_RADIO_STATUS}
 SIGNING_EPOCH = 1420070400  # 2015-01-01, MAVLink 2 signing timestamps count 10 us from it
 
 
@@ -135,7 +137,7 @@ class Endpoint:
         if signing_key is not None:
             self._setup_signing(signing_key)
         self._tlog = None
-        self._log_mav = mav.MAVLink(None, SYSTEM, COMPONENT)  # packs log-only frames
+        self._log_mav = mavlink.MAVLink(None, SYSTEM, COMPONENT)  # packs log-only frames
         if tlog is not None:
             try:
                 self._tlog = open(tlog, "wb")  # noqa: SIM115 (closed by close())
@@ -318,8 +320,8 @@ class Endpoint:
 
     def _parse(self, data: bytes) -> list:
         """The messages of one datagram (a fresh parser each: a broken frame cannot swallow
-        the next datagram)."""
-        p = mav.MAVLink(None, SYSTEM, COMPONENT)
+        the next datagram), in the dialect of the connection (it knows every message)."""
+        p = mavutil.mavlink.MAVLink(None, SYSTEM, COMPONENT)
         p.robust_parsing = True
         if self._signing is not None:
             p.signing = self._signing
@@ -377,7 +379,7 @@ class Endpoint:
     def _setup_signing(self, key: bytes) -> None:
         ts = signing_timestamp()
         self.conn.setup_signing(key, sign_outgoing=True, initial_timestamp=ts)
-        s = mav.MAVLinkSigning()
+        s = mavutil.mavlink.MAVLinkSigning()
         s.secret_key = key
         s.timestamp = ts
         s.allow_unsigned_callback = self._allow_unsigned
@@ -386,7 +388,7 @@ class Endpoint:
     def _allow_unsigned(self, _mav, msg_id: int) -> bool:
         if msg_id in UNSIGNED_OK:
             return True
-        cls = mav.mavlink_map.get(msg_id)
+        cls = mavutil.mavlink.mavlink_map.get(msg_id)
         self.refused[cls.msgname if cls is not None else "UNKNOWN"] += 1  # bounded keys
         return False
 

@@ -20,11 +20,12 @@ from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+from pymavlink.dialects.v20 import common as mavlink
 
 from flight import mission as fm
 from flight.errors import LinkError
 from flight.link import Transfer, open_link, require_verified, transfer
-from flight.mission_protocol import mav
+from flight.mission_protocol import mavutil
 from planner.scenario import Scenario
 from sim.flight import FlightReport, Wind
 
@@ -174,9 +175,9 @@ def _command(conn, target, texts, command: int, *params: float, retries: int = 3
             if m.get_type() == "STATUSTEXT":
                 texts.add(m)
             elif m.command == command:
-                if m.result != mav.MAV_RESULT_ACCEPTED:
+                if m.result != mavlink.MAV_RESULT_ACCEPTED:
                     why = texts.texts[-1] if texts.texts else ""
-                    name = mav.enums["MAV_RESULT"][m.result].name
+                    name = mavlink.enums["MAV_RESULT"][m.result].name
                     raise LinkError(f"command {command} refused: {name}"
                                     + (f": {why}" if why else ""))
                 return
@@ -187,18 +188,20 @@ def _follow_pymavlink(link, mission, run, timeout_s, progress, stop) -> None:
     conn, client = link.conn, link.client
     target, texts = client.target, client.texts
     texts.texts.clear()
-    _command(conn, target, texts, mav.MAV_CMD_COMPONENT_ARM_DISARM, 1.0)
+    _command(conn, target, texts, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1.0)
     t0 = time.perf_counter()
-    _command(conn, target, texts, mav.MAV_CMD_DO_SET_MODE,
-             float(mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED), 4.0, 4.0)  # AUTO.MISSION
+    _command(conn, target, texts, mavlink.MAV_CMD_DO_SET_MODE,  # AUTO.MISSION
+             float(mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED),
+             float(mavutil.PX4_CUSTOM_MAIN_MODE_AUTO),
+             float(mavutil.PX4_CUSTOM_SUB_MODE_AUTO_MISSION))
     total, landing = len(mission.items), ends_on_ground(mission)
     armed, disarmed, beat = False, False, 0.0
     deadline, grace = t0 + timeout_s, math.inf
     while True:
         now = time.perf_counter()
         if now > beat:  # a ground station's heartbeat, 1 Hz
-            conn.mav.heartbeat_send(mav.MAV_TYPE_GCS, mav.MAV_AUTOPILOT_INVALID, 0, 0,
-                                    mav.MAV_STATE_ACTIVE)
+            conn.mav.heartbeat_send(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0,
+                                    mavlink.MAV_STATE_ACTIVE)
             beat = now + 1.0
         m = conn.recv_match(type=["MISSION_ITEM_REACHED", "HEARTBEAT", "STATUSTEXT"],
                             blocking=True, timeout=POLL_S)
@@ -211,7 +214,7 @@ def _follow_pymavlink(link, mission, run, timeout_s, progress, stop) -> None:
                 if progress is not None:
                     progress(min(run.reached, total), total)
             elif name == "HEARTBEAT":
-                now_armed = bool(m.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED)
+                now_armed = bool(m.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
                 disarmed = disarmed or (armed and not now_armed)
                 armed = armed or now_armed
         run.finished = run.reached >= total

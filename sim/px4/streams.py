@@ -12,34 +12,73 @@ from __future__ import annotations
 
 import math
 
-from flight.mission_protocol import mav
-from sim.px4.autopilot import Autopilot, custom_mode
+from pymavlink.dialects.v20 import common as mavlink
 
-MAV_TYPE = {"multirotor": mav.MAV_TYPE_QUADROTOR, "fixed-wing": mav.MAV_TYPE_FIXED_WING}
-M = mav
+from flight.mission import MAV_TYPE
+from sim.px4.autopilot import IN_MISSION_MODE, MISSION_SUSPENDED, Autopilot, custom_mode
+from sim.vehicle import wrap_pi
+
 STREAM_HZ = {  # nominal rates, Hz
-    M.MAVLINK_MSG_ID_HEARTBEAT: 1.0,  # in the log (the link gets heartbeats in wall time)
-    M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 10.0,
-    M.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 10.0,
-    M.MAVLINK_MSG_ID_ATTITUDE: 10.0,
-    M.MAVLINK_MSG_ID_VFR_HUD: 4.0,
-    M.MAVLINK_MSG_ID_SYS_STATUS: 1.0,
-    M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 2.0,
-    M.MAVLINK_MSG_ID_HOME_POSITION: 0.5,
-    M.MAVLINK_MSG_ID_MISSION_CURRENT: 1.0,
+    mavlink.MAVLINK_MSG_ID_HEARTBEAT: 1.0,  # in the log (the link gets heartbeats in wall time)
+    mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 10.0,
+    mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 10.0,
+    mavlink.MAVLINK_MSG_ID_ATTITUDE: 10.0,
+    mavlink.MAVLINK_MSG_ID_VFR_HUD: 4.0,
+    mavlink.MAVLINK_MSG_ID_SYS_STATUS: 1.0,
+    mavlink.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 2.0,
+    mavlink.MAVLINK_MSG_ID_HOME_POSITION: 0.5,
+    mavlink.MAVLINK_MSG_ID_MISSION_CURRENT: 1.0,
 }
-LOG_ONLY = {M.MAVLINK_MSG_ID_HEARTBEAT}
-SENSORS = (M.MAV_SYS_STATUS_SENSOR_3D_GYRO | M.MAV_SYS_STATUS_SENSOR_3D_ACCEL
-           | M.MAV_SYS_STATUS_SENSOR_3D_MAG | M.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
-           | M.MAV_SYS_STATUS_SENSOR_GPS | M.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL
-           | M.MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION | M.MAV_SYS_STATUS_SENSOR_YAW_POSITION
-           | M.MAV_SYS_STATUS_SENSOR_Z_ALTITUDE_CONTROL
-           | M.MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL | M.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS)
-CAPABILITIES = (M.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT | M.MAV_PROTOCOL_CAPABILITY_MISSION_INT
-                | M.MAV_PROTOCOL_CAPABILITY_COMMAND_INT | M.MAV_PROTOCOL_CAPABILITY_MAVLINK2
-                | M.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
-                | M.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY)
-PX4_VERSION = (1 << 24) | (15 << 16) | (0 << 8) | 255  # reported as PX4 v1.15.0 (official)
+LOG_ONLY = {mavlink.MAVLINK_MSG_ID_HEARTBEAT}
+SENSORS = (mavlink.MAV_SYS_STATUS_SENSOR_3D_GYRO
+           | mavlink.MAV_SYS_STATUS_SENSOR_3D_ACCEL
+           | mavlink.MAV_SYS_STATUS_SENSOR_3D_MAG
+           | mavlink.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
+           | mavlink.MAV_SYS_STATUS_SENSOR_GPS
+           | mavlink.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL
+           | mavlink.MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION
+           | mavlink.MAV_SYS_STATUS_SENSOR_YAW_POSITION
+           | mavlink.MAV_SYS_STATUS_SENSOR_Z_ALTITUDE_CONTROL
+           | mavlink.MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL
+           | mavlink.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS)
+CAPABILITIES = (mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT
+                | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_INT
+                | mavlink.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
+                | mavlink.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+                | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
+                | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY)
+# reported as PX4 v1.15.0 (official): major << 24 | minor << 16 | patch << 8 | FIRMWARE_VERSION_TYPE
+PX4_VERSION = (1 << 24) | (15 << 16) | (0 << 8) | mavlink.FIRMWARE_VERSION_TYPE_OFFICIAL
+MAVLINK_VERSION = 3  # HEARTBEAT.mavlink_version: the protocol's version number (common.xml)
+
+
+def global_position_int(ms: int, lat: float, lon: float, alt: float, home_alt: float,
+                        vn: float, ve: float, vu: float, yaw: float):
+    """GLOBAL_POSITION_INT of a position (degrees, metres AMSL), its velocity (m/s north,
+    east, up) and heading (radians true), at ``ms`` milliseconds of simulated time."""
+    return mavlink.MAVLink_global_position_int_message(
+        ms, e7(lat), e7(lon), int(round(alt * 1000)), int(round((alt - home_alt) * 1000)),
+        cm(vn), cm(ve), cm(-vu), heading_cdeg(yaw))
+
+
+def attitude(ms: int, roll: float, pitch: float, yaw: float):
+    """ATTITUDE (radians; yaw wrapped to [-pi, pi)) without body rates."""
+    return mavlink.MAVLink_attitude_message(ms, roll, pitch, wrap_pi(yaw), 0.0, 0.0, 0.0)
+
+
+def heading_cdeg(yaw: float) -> int:
+    """A heading in radians as MAVLink's centidegrees, 0..35999."""
+    return int(round(math.degrees(yaw) % 360.0 * 100)) % 36000
+
+
+def e7(deg: float) -> int:
+    """Degrees as MAVLink's degE7 integer."""
+    return int(round(deg * 1e7))
+
+
+def cm(v: float) -> int:
+    """Metres per second as MAVLink's int16 cm/s, saturated."""
+    return int(max(-32768, min(32767, round(v * 100))))
 
 
 class Stream:
@@ -63,16 +102,16 @@ class Telemetry:
         self.streams = [Stream(i, hz) for i, hz in STREAM_HZ.items()]
         self._next = 0.0  # earliest next_t of any stream
         self._build = {
-            M.MAVLINK_MSG_ID_HEARTBEAT: self.heartbeat,
-            M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: self._global_position,
-            M.MAVLINK_MSG_ID_LOCAL_POSITION_NED: self._local_position,
-            M.MAVLINK_MSG_ID_ATTITUDE: self._attitude,
-            M.MAVLINK_MSG_ID_VFR_HUD: self._vfr_hud,
-            M.MAVLINK_MSG_ID_SYS_STATUS: self._sys_status,
-            M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: self._extended_sys_state,
-            M.MAVLINK_MSG_ID_HOME_POSITION: self._home_position,
-            M.MAVLINK_MSG_ID_MISSION_CURRENT: self._mission_current,
-            M.MAVLINK_MSG_ID_AUTOPILOT_VERSION: self._autopilot_version,
+            mavlink.MAVLINK_MSG_ID_HEARTBEAT: self.heartbeat,
+            mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: self._global_position,
+            mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED: self._local_position,
+            mavlink.MAVLINK_MSG_ID_ATTITUDE: self._attitude,
+            mavlink.MAVLINK_MSG_ID_VFR_HUD: self._vfr_hud,
+            mavlink.MAVLINK_MSG_ID_SYS_STATUS: self._sys_status,
+            mavlink.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: self._extended_sys_state,
+            mavlink.MAVLINK_MSG_ID_HOME_POSITION: self._home_position,
+            mavlink.MAVLINK_MSG_ID_MISSION_CURRENT: self._mission_current,
+            mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION: self._autopilot_version,
         }
 
     # -- scheduling ---------------------------------------------------------------------
@@ -106,7 +145,7 @@ class Telemetry:
         """SET_MESSAGE_INTERVAL: -1 stops a stream, 0 restores its default (MAV_RESULT)."""
         st = next((s for s in self.streams if s.msg_id == msg_id and s.wire), None)
         if st is None or not math.isfinite(interval_us):
-            return M.MAV_RESULT_DENIED
+            return mavlink.MAV_RESULT_DENIED
         if interval_us < 0:
             st.interval = 0.0
         elif interval_us == 0:
@@ -115,7 +154,7 @@ class Telemetry:
             st.interval = max(interval_us * 1e-6, 0.01)  # at most 100 Hz
         st.next_t = self.ap.t
         self._next = self.ap.t
-        return M.MAV_RESULT_ACCEPTED
+        return mavlink.MAV_RESULT_ACCEPTED
 
     def message(self, msg_id: int):
         """One message of ``msg_id`` now (REQUEST_MESSAGE), or None when not produced."""
@@ -128,68 +167,59 @@ class Telemetry:
 
     def heartbeat(self):
         ap = self.ap
-        base = M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | M.MAV_MODE_FLAG_AUTO_ENABLED \
-            | M.MAV_MODE_FLAG_STABILIZE_ENABLED | M.MAV_MODE_FLAG_GUIDED_ENABLED
+        base = (mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | mavlink.MAV_MODE_FLAG_AUTO_ENABLED
+                | mavlink.MAV_MODE_FLAG_STABILIZE_ENABLED | mavlink.MAV_MODE_FLAG_GUIDED_ENABLED)
         if ap.armed:
-            base |= M.MAV_MODE_FLAG_SAFETY_ARMED
-        status = M.MAV_STATE_EMERGENCY if ap.crashed else \
-            M.MAV_STATE_ACTIVE if ap.armed else M.MAV_STATE_STANDBY
-        return M.MAVLink_heartbeat_message(MAV_TYPE[ap.kind], M.MAV_AUTOPILOT_PX4, base,
-                                           custom_mode(ap.mode), status, 3)
+            base |= mavlink.MAV_MODE_FLAG_SAFETY_ARMED
+        status = mavlink.MAV_STATE_EMERGENCY if ap.crashed else \
+            mavlink.MAV_STATE_ACTIVE if ap.armed else mavlink.MAV_STATE_STANDBY
+        return mavlink.MAVLink_heartbeat_message(MAV_TYPE[ap.kind], mavlink.MAV_AUTOPILOT_PX4,
+                                                 base, custom_mode(ap.mode), status,
+                                                 MAVLINK_VERSION)
 
     def _global_position(self):
-        s, home_alt = self.ap.state, self.ap.home[2]
-        return M.MAVLink_global_position_int_message(
-            self._ms(), _e7(s.lat), _e7(s.lon), int(round(s.alt * 1000)),
-            int(round((s.alt - home_alt) * 1000)), _cm(s.vn), _cm(s.ve), _cm(-s.vu),
-            int(round(math.degrees(s.yaw) % 360.0 * 100)) % 36000)
+        s = self.ap.state
+        return global_position_int(self._ms(), s.lat, s.lon, s.alt, self.ap.home[2], s.vn, s.ve,
+                                   s.vu, s.yaw)
 
     def _local_position(self):
         s = self.ap.state
-        return M.MAVLink_local_position_ned_message(self._ms(), s.y, s.x, -s.z, s.vn, s.ve,
-                                                    -s.vu)
+        return mavlink.MAVLink_local_position_ned_message(self._ms(), s.y, s.x, -s.z, s.vn,
+                                                          s.ve, -s.vu)
 
     def _attitude(self):
         s = self.ap.state
-        yaw = (s.yaw + math.pi) % (2 * math.pi) - math.pi
-        return M.MAVLink_attitude_message(self._ms(), s.roll, s.pitch, yaw, 0.0, 0.0, 0.0)
+        return attitude(self._ms(), s.roll, s.pitch, s.yaw)
 
     def _vfr_hud(self):
         s = self.ap.state
         hdg = int(round(math.degrees(s.yaw))) % 360
         throttle = 0 if s.on_ground and not self.ap.armed else 50
-        return M.MAVLink_vfr_hud_message(s.airspeed, s.ground_speed, hdg, throttle, s.alt, s.vu)
+        return mavlink.MAVLink_vfr_hud_message(s.airspeed, s.ground_speed, hdg, throttle, s.alt,
+                                               s.vu)
 
     def _sys_status(self):
-        # no battery model: voltage, current and remaining are "unknown"
-        return M.MAVLink_sys_status_message(SENSORS, SENSORS, SENSORS, 0, 0xFFFF, -1, -1, 0, 0,
-                                            0, 0, 0, 0)
+        # no battery model: voltage (UINT16_MAX), current and remaining (-1) are "unknown"
+        return mavlink.MAVLink_sys_status_message(SENSORS, SENSORS, SENSORS, 0, 0xFFFF, -1, -1,
+                                                  0, 0, 0, 0, 0, 0)
 
     def _extended_sys_state(self):
-        return M.MAVLink_extended_sys_state_message(M.MAV_VTOL_STATE_UNDEFINED,
-                                                    self.ap.landed_state)
+        return mavlink.MAVLink_extended_sys_state_message(mavlink.MAV_VTOL_STATE_UNDEFINED,
+                                                          self.ap.landed_state)
 
     def _home_position(self):
         lat, lon, alt = self.ap.home
-        return M.MAVLink_home_position_message(_e7(lat), _e7(lon), int(round(alt * 1000)),
-                                               0.0, 0.0, 0.0, [1.0, 0.0, 0.0, 0.0], 0.0, 0.0,
-                                               0.0, int(self.ap.t * 1e6))
+        return mavlink.MAVLink_home_position_message(e7(lat), e7(lon), int(round(alt * 1000)),
+                                                     0.0, 0.0, 0.0, [1.0, 0.0, 0.0, 0.0], 0.0,
+                                                     0.0, 0.0, int(self.ap.t * 1e6))
 
     def _mission_current(self):
         ap = self.ap
-        return M.MAVLink_mission_current_message(ap.server.current, len(ap.items),
-                                                 ap.mission_state,
-                                                 1 if ap.mode == "AUTO.MISSION" else 2)
+        mode = IN_MISSION_MODE if ap.mode == "AUTO.MISSION" else MISSION_SUSPENDED
+        return mavlink.MAVLink_mission_current_message(ap.server.current, len(ap.items),
+                                                       ap.mission_state, mode)
 
     def _autopilot_version(self):
-        return M.MAVLink_autopilot_version_message(CAPABILITIES, PX4_VERSION, 0, 0, 0,
-                                                   list(b"uavtp\0\0\0"), [0] * 8, [0] * 8,
-                                                   0, 0, 1)
-
-
-def _e7(deg: float) -> int:
-    return int(round(deg * 1e7))
-
-
-def _cm(v: float) -> int:
-    return int(max(-32768, min(32767, round(v * 100))))
+        return mavlink.MAVLink_autopilot_version_message(CAPABILITIES, PX4_VERSION, 0, 0, 0,
+                                                         list(b"uavtp\0\0\0"), [0] * 8,
+                                                         [0] * 8, 0, 0, 1)
