@@ -1,16 +1,12 @@
 """A recorded flight (``.tlog``) checked again, offline, against a scenario (``uavtp replay``).
 
-:func:`read_tlog` reads a pymavlink telemetry log: ours (``uavtp fly --tlog``, with or without
-the endpoint) or any PX4 / ArduPilot tlog with GLOBAL_POSITION_INT. The vehicle is the system
-that sent the most positions; its HEARTBEATs give the armed intervals and the airframe, its
-MISSION_ITEM_REACHED (or, failing those, MISSION_CURRENT) the items reached, and the last
-complete mission, fence and rally transfers in the log (uploads or downloads) the mission.
-
-:func:`replay` rebuilds the flight from the first arming to the next disarm in the scenario's
-ENU frame and runs :class:`sim.monitor.Monitor`'s checks again (clearance, altitude band,
-ground speed, geofence, collision, world bounds, track error against the planned legs),
-checks that the items were reached in order, and adds a row per leg. The result is the
-``uavtp fly --json`` report (SPEC §3, ``link`` = ``"replay"``) plus ``legs``.
+:func:`replay` takes what :func:`sim.tlog_reader.read_tlog` found in the log (ours or any
+PX4 / ArduPilot tlog with GLOBAL_POSITION_INT), rebuilds the flight from the first arming to
+the next disarm in the scenario's ENU frame and runs :class:`sim.monitor.Monitor`'s checks
+again (clearance, altitude band, ground speed, geofence, collision, world bounds, track error
+against the planned legs), checks that the items were reached in order, and adds a row per
+leg. The result is the ``uavtp fly --json`` report (docs/formats.md §3, ``link`` =
+``"replay"``) plus ``legs``.
 
 Clearance between fixes: the vehicle is taken to fly straight from one fix to the next.
 Clearance is 1-Lipschitz, so a segment of length L whose ends have clearances c_a and c_b
@@ -30,7 +26,6 @@ from __future__ import annotations
 
 import math
 import time
-from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -38,7 +33,6 @@ import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
 from flight import mission as fm
-from flight.mission_protocol import item_from_msg, mavutil
 from planner.errors import UserError
 from planner.scenario import Scenario
 from sim.flight import FlightReport, standing_height
@@ -60,50 +54,14 @@ from sim.monitor import (
     fences_from_items,
     track_errors,
 )
+from sim.tlog_reader import Tlog, read_tlog
 from sim.vehicle import GeoFrame
 
-MULTIROTOR_TYPES = frozenset({mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_TYPE_COAXIAL,
-                              mavlink.MAV_TYPE_HELICOPTER, mavlink.MAV_TYPE_HEXAROTOR,
-                              mavlink.MAV_TYPE_OCTOROTOR, mavlink.MAV_TYPE_TRICOPTER,
-                              mavlink.MAV_TYPE_DODECAROTOR})
-FIXED_WING_TYPES = frozenset({mavlink.MAV_TYPE_FIXED_WING})
 COMMAND_NAMES = {fm.NAV_TAKEOFF: "takeoff", fm.NAV_WAYPOINT: "waypoint",
                  fm.NAV_LOITER_UNLIM: "loiter", fm.NAV_LAND: "land",
                  fm.NAV_RETURN_TO_LAUNCH: "rtl", fm.DO_CHANGE_SPEED: "change-speed"}
 # the simulator's own words for a crash in its STATUSTEXTs (sim.telemetry, sim.px4.autopilot)
 CRASH_TEXTS = ("crash", "collision", "world:")
-HDG_UNKNOWN = 65535  # GLOBAL_POSITION_INT.hdg when not known (UINT16_MAX, common.xml)
-POS_COLS = 8  # t, lat, lon, alt (AMSL m), vn, ve, vd (m/s), heading (deg, NaN unknown)
-
-
-@dataclass
-class Tlog:
-    """What a telemetry log says about one vehicle (times are the log's, in seconds)."""
-
-    path: str
-    system: tuple[int, int]  # (sysid, compid) of the vehicle
-    vehicle: str | None  # "multirotor" | "fixed-wing" from its HEARTBEAT, None if unknown
-    autopilot: int  # MAV_AUTOPILOT of its HEARTBEAT (MAV_AUTOPILOT_INVALID when none)
-    pos: np.ndarray  # (N, POS_COLS) GLOBAL_POSITION_INT, time order
-    att: np.ndarray  # (M, 4) t, roll, pitch, yaw (rad)
-    heartbeats: np.ndarray  # (K, 3) t, armed, emergency
-    reached: list[tuple[float, int]]  # MISSION_ITEM_REACHED (t, seq)
-    current: list[tuple[float, int, int]]  # MISSION_CURRENT (t, seq, mission_state)
-    texts: list[tuple[float, int, str]]  # STATUSTEXT (t, severity, text)
-    home: tuple[float, float, float] | None  # HOME_POSITION (lat, lon, alt AMSL)
-    lists: dict[int, tuple[fm.MissionItem, ...]]  # mission type -> last complete transfer
-    messages: int = 0
-    bad_bytes: int = 0
-
-    @property
-    def mission(self) -> fm.Mission | None:
-        """The mission found in the log (None when no complete transfer was logged)."""
-        items = self.lists.get(fm.MISSION)
-        if not items:
-            return None
-        home = self.home or (0.0, 0.0, 0.0)
-        return fm.Mission(home, items, self.lists.get(fm.FENCE, ()),
-                          self.lists.get(fm.RALLY, ()), vehicle=self.vehicle or "multirotor")
 
 
 @dataclass
@@ -123,163 +81,6 @@ class Replay:
         return self.report.ok
 
 
-# -- reading ----------------------------------------------------------------------------------
-class _Transfers:
-    """Mission / fence / rally transfers seen in the log, either way (upload or download)."""
-
-    def __init__(self) -> None:
-        self.pending: dict[tuple, tuple[int, dict[int, fm.MissionItem]]] = {}
-        self.done: dict[tuple, tuple[float, tuple[fm.MissionItem, ...]]] = {}
-
-    @staticmethod
-    def key(m, mission_type: int) -> tuple:
-        # a transfer is between two systems; which one is the vehicle is decided later
-        return mission_type, frozenset({m.get_srcSystem(), int(m.target_system)})
-
-    def count(self, m, t: float) -> None:
-        k = self.key(m, int(getattr(m, "mission_type", fm.MISSION)))
-        self.pending[k] = (int(m.count), {})
-        if m.count == 0:
-            self.done[k] = (t, ())
-
-    def clear(self, m, t: float) -> None:
-        k = self.key(m, int(getattr(m, "mission_type", fm.MISSION)))
-        self.pending.pop(k, None)
-        self.done[k] = (t, ())
-
-    def item(self, m, t: float) -> None:
-        k = self.key(m, int(getattr(m, "mission_type", fm.MISSION)))
-        if k not in self.pending:
-            return
-        n, got = self.pending[k]
-        if 0 <= m.seq < n:
-            got[int(m.seq)] = item_from_msg(m)  # a re-sent item replaces the first copy
-            if len(got) == n:
-                self.done[k] = (t, tuple(got[i] for i in range(n)))
-                del self.pending[k]
-
-    def for_system(self, sysid: int) -> dict[int, tuple[fm.MissionItem, ...]]:
-        out: dict[int, tuple[float, tuple]] = {}
-        for (mtype, pair), (t, items) in self.done.items():
-            if sysid in pair and (mtype not in out or t >= out[mtype][0]):
-                out[mtype] = (t, items)
-        return {k: v for k, (_, v) in out.items()}
-
-
-def read_tlog(path: str | Path) -> Tlog:
-    """Read a pymavlink tlog (8-byte big-endian microsecond stamp + MAVLink frame, repeated).
-
-    Bad input is a UserError naming the cause: no such file, empty, not MAVLink, truncated
-    (the file ends inside a frame), or no GLOBAL_POSITION_INT to replay."""
-    p = Path(path)
-    if not p.exists():
-        raise UserError(f"{path}: no such file")
-    if p.is_dir():
-        raise UserError(f"{path}: is a directory, not a telemetry log")
-    size = p.stat().st_size
-    if size == 0:
-        raise UserError(f"{path}: empty file, not a telemetry log")
-    try:
-        log = mavutil.mavlogfile(str(p))
-    except OSError as e:
-        raise UserError(f"{path}: cannot read: {e.strerror or e}") from None
-    pos: list[tuple] = []
-    att: list[tuple] = []
-    beats: list[tuple] = []
-    reached: list[tuple] = []
-    current: list[tuple] = []
-    texts: list[tuple] = []
-    homes: dict[int, tuple] = {}
-    xfer = _Transfers()
-    good = good_bytes = 0
-    end = 0
-    try:
-        while True:
-            try:
-                m = log.recv_msg()
-            except Exception as e:  # pymavlink raises bare errors on some broken frames
-                raise UserError(f"{path}: unreadable MAVLink near byte {log.f.tell()}: "
-                                f"{e}") from None
-            if m is None:
-                break
-            end = log.f.tell()
-            name = m.get_type()
-            if name == "BAD_DATA":
-                continue
-            good += 1
-            good_bytes += 8 + len(m.get_msgbuf())
-            t = float(m._timestamp)
-            src = (m.get_srcSystem(), m.get_srcComponent())
-            if name == "GLOBAL_POSITION_INT":
-                if m.lat == 0 and m.lon == 0:  # no fix yet (ArduPilot sends zeros)
-                    continue
-                hdg = m.hdg / 100.0 if m.hdg != HDG_UNKNOWN else math.nan
-                pos.append((src, t, m.lat / 1e7, m.lon / 1e7, m.alt / 1000.0, m.vx / 100.0,
-                            m.vy / 100.0, m.vz / 100.0, hdg))
-            elif name == "ATTITUDE":
-                att.append((src, t, m.roll, m.pitch, m.yaw))
-            elif name == "HEARTBEAT":
-                armed = bool(m.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
-                beats.append((src, t, m.type, armed,
-                              m.system_status == mavlink.MAV_STATE_EMERGENCY, m.autopilot))
-            elif name == "MISSION_ITEM_REACHED":
-                reached.append((src[0], t, int(m.seq)))
-            elif name == "MISSION_CURRENT":
-                state = int(getattr(m, "mission_state", mavlink.MISSION_STATE_UNKNOWN))
-                current.append((src[0], t, int(m.seq), state))
-            elif name == "STATUSTEXT":
-                text = m.text if isinstance(m.text, str) else bytes(m.text).decode(
-                    "utf-8", "replace")
-                texts.append((src[0], t, int(m.severity), text.rstrip("\0")))
-            elif name == "HOME_POSITION":
-                homes[src[0]] = (m.latitude / 1e7, m.longitude / 1e7, m.altitude / 1000.0)
-            elif name == "MISSION_COUNT":
-                xfer.count(m, t)
-            elif name == "MISSION_CLEAR_ALL":
-                xfer.clear(m, t)
-            elif name in ("MISSION_ITEM_INT", "MISSION_ITEM"):
-                xfer.item(m, t)
-    finally:
-        log.close()
-    left = max(size - end, len(log.mav.buf) - log.mav.buf_index)
-    if good == 0:
-        raise UserError(f"{path}: not a MAVLink telemetry log (no MAVLink message in "
-                        f"{size} bytes)")
-    if good_bytes < size / 2:  # random bytes make a valid frame now and then
-        raise UserError(f"{path}: not a MAVLink telemetry log (only {good_bytes} of {size} "
-                        "bytes are MAVLink messages)")
-    if left > 0:
-        raise UserError(f"{path}: truncated: the file ends inside a record (the last {left} "
-                        "bytes are not a whole MAVLink message)")
-    if not pos:
-        raise UserError(f"{path}: no GLOBAL_POSITION_INT in the log: no flight to replay")
-    vehicle = Counter(r[0] for r in pos).most_common(1)[0][0]
-    sysid = vehicle[0]
-    posa = np.array([r[1:] for r in pos if r[0] == vehicle], dtype=float).reshape(-1, POS_COLS)
-    posa = posa[np.argsort(posa[:, 0], kind="stable")]
-    atta = np.array([r[1:] for r in att if r[0] == vehicle], dtype=float).reshape(-1, 4)
-    atta = atta[np.argsort(atta[:, 0], kind="stable")]
-    own = [b for b in beats if b[0] == vehicle] or [b for b in beats if b[0][0] == sysid
-                                                     and b[2] != mavlink.MAV_TYPE_GCS]
-    types = Counter(b[2] for b in own)
-    autopilot = Counter(b[5] for b in own).most_common(1)[0][0] if own else \
-        mavlink.MAV_AUTOPILOT_INVALID
-    kind = None
-    if types:
-        mtype = types.most_common(1)[0][0]
-        kind = "multirotor" if mtype in MULTIROTOR_TYPES else \
-            "fixed-wing" if mtype in FIXED_WING_TYPES else None
-    hb = np.array([(b[1], b[3], b[4]) for b in own], dtype=float).reshape(-1, 3)
-    return Tlog(
-        path=str(path), system=vehicle, vehicle=kind, autopilot=autopilot, pos=posa,
-        att=atta, heartbeats=hb,
-        reached=[(t, s) for sid, t, s in reached if sid == sysid],
-        current=[(t, s, st) for sid, t, s, st in current if sid == sysid],
-        texts=[(t, sev, x) for sid, t, sev, x in texts if sid == sysid],
-        home=homes.get(sysid), lists=xfer.for_system(sysid), messages=good,
-        bad_bytes=size - good_bytes)
-
-
 # -- replaying --------------------------------------------------------------------------------
 def replay(log: Tlog | str | Path, scenario: Scenario, mission: fm.Mission | None = None, *,
            vehicle: str | None = None) -> Replay:
@@ -296,11 +97,7 @@ def replay(log: Tlog | str | Path, scenario: Scenario, mission: fm.Mission | Non
         notes.append(f"the log's vehicle is a {log.vehicle}; replayed as a {kind}")
     mission, source = _mission(log, mission, (o.lat, o.lon, o.alt), notes)
     geo = GeoFrame(o)
-    items = tuple(sorted(mission.items, key=lambda i: i.seq))
-    if log.autopilot == mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA and items and items[0].seq == 0:
-        items = items[1:]  # ArduPilot's item 0 is home: never flown, never reported reached
-        notes.append("ArduPilot: mission item 0 is home, not an item to fly")
-    steps = resolve(items, geo, kind, mission.home[2])
+    steps = _steps(log, mission, geo, kind, notes)
     fences = fences_from_items(mission.fence, geo)
 
     t_arm, t_stop = _window(log, notes)
@@ -320,6 +117,28 @@ def replay(log: Tlog | str | Path, scenario: Scenario, mission: fm.Mission | Non
     mon.flush()
     if mon.crash is None and t_crash is not None:
         mon.crash_now(t_crash, why)
+    report, reached_at, t_end = _report(mon, kind, n, reached_at, seq_violations, planned,
+                                        wall0)
+    legs = leg_rows(world, steps, report.samples, leg[:len(report.samples)], planned, launch,
+                    kind, ground, reached_at, t_end)
+    return Replay(report, legs, notes, source)
+
+
+def _steps(log: Tlog, mission: fm.Mission, geo: GeoFrame, kind: str, notes: list[str]
+           ) -> list[Step]:
+    """The mission's items to fly, resolved (ArduPilot's item 0, home, is not one)."""
+    items = tuple(sorted(mission.items, key=lambda i: i.seq))
+    if log.autopilot == mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA and items and items[0].seq == 0:
+        items = items[1:]  # ArduPilot's item 0 is home: never flown, never reported reached
+        notes.append("ArduPilot: mission item 0 is home, not an item to fly")
+    return resolve(items, geo, kind, mission.home[2])
+
+
+def _report(mon: Monitor, kind: str, n: int, reached_at: dict[int, float],
+            seq_violations: list[dict], planned: np.ndarray, wall0: float
+            ) -> tuple[FlightReport, dict[int, float], float]:
+    """The flight report of the monitored samples, the items reached (none after a crash)
+    and when the flight ended."""
     summ = mon.summary()
     samples = mon.samples.copy()
     crashed = mon.crash is not None
@@ -340,9 +159,7 @@ def replay(log: Tlog | str | Path, scenario: Scenario, mission: fm.Mission | Non
         reached=sorted(((s, round(t, 6)) for s, t in reached_at.items()), key=lambda r: r[1]),
         samples=samples, planned=planned,
         final=tuple(float(v) for v in samples[-1, X:Z + 1]), **summ)
-    legs = leg_rows(world, steps, samples, leg[:len(samples)], planned, launch, kind, ground,
-                    reached_at, t_end)
-    return Replay(report, legs, notes, source)
+    return report, reached_at, t_end
 
 
 def _mission(log: Tlog, given: fm.Mission | None, origin: tuple[float, float, float],

@@ -17,7 +17,8 @@ from flight.plan_file import read_plan
 from planner.errors import UserError
 from planner.scenario import load_scenario
 from sim.monitor import X, Y, Z
-from sim.replay import read_tlog, replay
+from sim.replay import replay
+from sim.tlog_reader import read_tlog
 from tests.sim.helpers import mission, scenario
 
 ROOT = Path(__file__).resolve().parents[2]
