@@ -100,9 +100,7 @@ def _follow_mavsdk(link, mission, run, timeout_s, progress, stop) -> None:
 
 async def _mavsdk_flight(link, mission, run, timeout_s, progress, stop) -> None:
     from mavsdk.asyncio.plugins.action import ActionAsync
-    from mavsdk.asyncio.plugins.mission_raw import MissionRawError
     from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
-    from mavsdk.plugins.action import ActionError
 
     action, raw, tel = ActionAsync(link.system), link.raw, TelemetryAsync(link.system)
     seen = {"armed": False, "disarmed": False, "current": 0, "total": 0}
@@ -123,34 +121,14 @@ async def _mavsdk_flight(link, mission, run, timeout_s, progress, stop) -> None:
     tasks = [asyncio.ensure_future(watch_progress()), asyncio.ensure_future(watch_armed())]
     await asyncio.sleep(0)
     try:
-        try:
-            await asyncio.wait_for(action.arm(), HANDSHAKE_S)
-            t0 = time.perf_counter()
-            await asyncio.wait_for(raw.start_mission(), HANDSHAKE_S)
-        except (ActionError, MissionRawError) as e:
-            await asyncio.sleep(0.05)  # the STATUSTEXT that says why
-            why = link.texts[-1] if link.texts else ""
-            raise LinkError(f"MAVSDK: {e.origin if hasattr(e, 'origin') else 'command'} "
-                            f"failed: {e.result.name}" + (f": {why}" if why else "")) from None
-        except TimeoutError:
-            raise LinkError("MAVSDK: no answer to arm / start mission") from None
-        landing = ends_on_ground(mission)
-        deadline, grace = t0 + timeout_s, math.inf
+        t0 = await _mavsdk_start(link, action, raw)
+        end = _Ending("MAVSDK", mission, t0, timeout_s, stop)
         while True:
             total = seen["total"] or len(mission.items)
             run.reached = min(seen["current"], total)
             run.finished = run.finished or seen["current"] >= total > 0
-            run.landed = seen["disarmed"]
-            if run.finished and (seen["disarmed"] or not landing):
+            if end.over(run, seen["disarmed"], seen["current"], total):
                 break
-            now = time.perf_counter()
-            if seen["disarmed"] or now > grace:
-                break
-            if stop() and grace == math.inf:
-                grace = now + GRACE_S
-            if now > deadline:
-                raise LinkError(f"MAVSDK: the flight did not end within {timeout_s:.0f} s "
-                                f"(at item {seen['current']} of {total})")
             await asyncio.sleep(POLL_S)
         run.wall_s = time.perf_counter() - t0
     finally:
@@ -158,6 +136,53 @@ async def _mavsdk_flight(link, mission, run, timeout_s, progress, stop) -> None:
             t.cancel()
         await asyncio.gather(*tasks, return_exceptions=True)
         run.texts = list(link.texts)
+
+
+async def _mavsdk_start(link, action, raw) -> float:
+    """Arm and start the mission; returns when it started (perf_counter seconds)."""
+    from mavsdk.asyncio.plugins.mission_raw import MissionRawError
+    from mavsdk.plugins.action import ActionError
+
+    try:
+        await asyncio.wait_for(action.arm(), HANDSHAKE_S)
+        t0 = time.perf_counter()
+        await asyncio.wait_for(raw.start_mission(), HANDSHAKE_S)
+    except (ActionError, MissionRawError) as e:
+        await asyncio.sleep(0.05)  # the STATUSTEXT that says why
+        why = link.texts[-1] if link.texts else ""
+        raise LinkError(f"MAVSDK: {e.origin if hasattr(e, 'origin') else 'command'} "
+                        f"failed: {e.result.name}" + (f": {why}" if why else "")) from None
+    except TimeoutError:
+        raise LinkError("MAVSDK: no answer to arm / start mission") from None
+    return t0
+
+
+class _Ending:
+    """When a client stops following the flight it started at ``t0``: once it saw the last
+    item completed (and, for a mission that lands, the vehicle disarmed), when the vehicle
+    disarms early (a crash), or GRACE_S after ``stop()`` says so; a LinkError after
+    ``timeout_s``."""
+
+    def __init__(self, client: str, mission: fm.Mission, t0: float, timeout_s: float,
+                 stop: Callable[[], bool]) -> None:
+        self.client, self.timeout_s, self.stop = client, timeout_s, stop
+        self.landing = ends_on_ground(mission)
+        self.deadline, self.grace = t0 + timeout_s, math.inf
+
+    def over(self, run: GcsRun, disarmed: bool, at: int, total: int) -> bool:
+        """Stop following now? (``run.finished`` is up to date; ``at`` is the client's item.)"""
+        run.landed = disarmed
+        if run.finished and (disarmed or not self.landing):
+            return True
+        now = time.perf_counter()
+        if disarmed or now > self.grace:
+            return True
+        if self.stop() and self.grace == math.inf:
+            self.grace = now + GRACE_S
+        if now > self.deadline:
+            raise LinkError(f"{self.client}: the flight did not end within "
+                            f"{self.timeout_s:.0f} s (at item {at} of {total})")
+        return False
 
 
 # -- pymavlink ----------------------------------------------------------------------------
@@ -194,9 +219,9 @@ def _follow_pymavlink(link, mission, run, timeout_s, progress, stop) -> None:
              float(mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED),
              float(mavutil.PX4_CUSTOM_MAIN_MODE_AUTO),
              float(mavutil.PX4_CUSTOM_SUB_MODE_AUTO_MISSION))
-    total, landing = len(mission.items), ends_on_ground(mission)
+    total = len(mission.items)
     armed, disarmed, beat = False, False, 0.0
-    deadline, grace = t0 + timeout_s, math.inf
+    end = _Ending("pymavlink", mission, t0, timeout_s, stop)
     while True:
         now = time.perf_counter()
         if now > beat:  # a ground station's heartbeat, 1 Hz
@@ -218,17 +243,8 @@ def _follow_pymavlink(link, mission, run, timeout_s, progress, stop) -> None:
                 disarmed = disarmed or (armed and not now_armed)
                 armed = armed or now_armed
         run.finished = run.reached >= total
-        run.landed = disarmed
-        if run.finished and (disarmed or not landing):
+        if end.over(run, disarmed, run.reached, total):
             break
-        now = time.perf_counter()
-        if disarmed or now > grace:
-            break
-        if stop() and grace == math.inf:
-            grace = now + GRACE_S
-        if now > deadline:
-            raise LinkError(f"pymavlink: the flight did not end within {timeout_s:.0f} s "
-                            f"(at item {run.reached} of {total})")
     run.wall_s = time.perf_counter() - t0
     run.texts = list(texts.texts)
 
