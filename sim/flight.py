@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from flight import mission as fm
+from flight.mission import VEHICLES
 from planner.errors import UserError
 from planner.scenario import Scenario
 from planner.world import World
@@ -35,7 +36,6 @@ from sim.monitor import Monitor, fences_from_items
 from sim.multirotor import CG_ON_GROUND, Multirotor
 from sim.vehicle import GeoFrame, Limits, Setpoint, State, Vec3, Vehicle, heading_deg, terrain_of
 
-VEHICLES = ("multirotor", "fixed-wing")
 LINGER_S = 3.0  # seconds flown after the last item when the mission ends in the air
 FLUSH_EVERY = 64  # monitor samples between vectorised checks
 RATE_HZ = {"multirotor": 20.0, "fixed-wing": 10.0}  # guidance and monitor rates

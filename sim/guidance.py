@@ -49,9 +49,6 @@ from sim.vehicle import (
 ACCEPT = {"multirotor": 2.0, "fixed-wing": 50.0}
 ALT_ACCEPT = {"multirotor": 0.8, "fixed-wing": 10.0}
 
-SUPPORTED = (fm.NAV_WAYPOINT, fm.NAV_LOITER_UNLIM, fm.NAV_RETURN_TO_LAUNCH, fm.NAV_LAND,
-             fm.NAV_TAKEOFF, fm.DO_CHANGE_SPEED)
-
 
 @dataclass(frozen=True)
 class Step:
