@@ -1,5 +1,5 @@
 """Fly a mission in JSBSim, in lockstep and as fast as the machine allows: ``fly()`` and the
-report of ``uavtp fly --json`` (SPEC §3).
+report of ``uavtp fly --json`` (docs/formats.md §3).
 
 :class:`Flight` is one control cycle at a time (step the vehicle, read its state, check its
 health, sequence the mission, command the vehicle, record a monitor sample), so that the
@@ -82,7 +82,8 @@ class Wind:
 
 @dataclass
 class FlightReport:
-    """The outcome of a flight: SPEC §3's fields (:meth:`to_json`) plus the flown samples."""
+    """The outcome of a flight: the fields of docs/formats.md §3 (:meth:`to_json`) plus the
+    flown samples."""
 
     vehicle: str
     link: str
@@ -333,7 +334,7 @@ def fly(mission: fm.Mission, scenario: Scenario, vehicle: str | None = None,
         wind: Wind | None = None, *, link: str = "none", max_time: float | None = None,
         rate_hz: float | None = None, progress: Callable[[int, int], None] | None = None
         ) -> FlightReport:
-    """Fly ``mission`` in the scenario's world straight in JSBSim; the SPEC §3 report.
+    """Fly ``mission`` in the scenario's world straight in JSBSim; the report of docs/formats.md §3.
 
     ``vehicle`` defaults to the scenario's; ``max_time`` (simulated seconds) defaults to a
     generous bound from the mission's length.

@@ -316,7 +316,8 @@ class Monitor:
 
     # -- summary ------------------------------------------------------------------------
     def summary(self) -> dict:
-        """Metrics over the samples up to the end (or the crash): SPEC §3's numbers."""
+        """Metrics over the samples up to the end (or the crash): the numbers of
+        docs/formats.md §3."""
         self.flush()
         s = self.samples
         if self.crash is not None:

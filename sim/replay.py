@@ -66,7 +66,8 @@ CRASH_TEXTS = ("crash", "collision", "world:")
 
 @dataclass
 class Replay:
-    """The replay's verdict: the SPEC §3 report plus a row per leg and reading notes."""
+    """The replay's verdict: the report of docs/formats.md §3 plus a row per leg and reading
+    notes."""
 
     report: FlightReport
     legs: list[dict] = field(default_factory=list)

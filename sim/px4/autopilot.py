@@ -157,7 +157,7 @@ class Autopilot:
         return self.server.items(fm.MISSION)
 
     def report(self, link: str = "mavsdk") -> FlightReport | None:
-        """The report (SPEC §3) of the last mission flown to its end, or None."""
+        """The report (docs/formats.md §3) of the last mission flown to its end, or None."""
         return None if self._report is None else replace(self._report, link=link)
 
     @property

@@ -6,8 +6,8 @@ item and, for a mission that lands, to landed and disarmed.
 :func:`fly_through_endpoint` is ``uavtp fly --link mavsdk|pymavlink``: it starts an
 :class:`sim.px4.endpoint.Endpoint` in a thread of this process (it shares the loaded scenario
 and JSBSim, and costs no second interpreter; the client sleeps in its own I/O while the
-simulation runs), flies, and returns the endpoint's SPEC §3 report with what the client saw.
-Every wait has a timeout.
+simulation runs), flies, and returns the endpoint's report (docs/formats.md §3) with what the
+client saw. Every wait has a timeout.
 """
 
 from __future__ import annotations
@@ -269,7 +269,7 @@ def fly_through_endpoint(mission: fm.Mission, scenario: Scenario, client: str = 
                          progress: Callable[[int, int], None] | None = None
                          ) -> tuple[FlightReport, GcsRun]:
     """Fly ``mission`` in ``scenario`` through an in-process endpoint with ``client``; the
-    endpoint's report (SPEC §3, ``link`` = the client) and the ground station's view."""
+    endpoint's report (docs/formats.md §3, ``link`` = the client) and the ground station's view."""
     from sim.px4.endpoint import Endpoint
 
     ep = Endpoint(scenario, vehicle=vehicle, speedup=speedup, tlog=tlog, wind=wind)

@@ -1,4 +1,5 @@
-"""fly(): the SPEC report, determinism, crashes, wind, and a silent, file-free JSBSim."""
+"""fly(): the report (docs/formats.md §3), determinism, crashes, wind, and a silent, file-free
+JSBSim."""
 
 from __future__ import annotations
 
@@ -17,7 +18,7 @@ from sim.vehicle import GeoFrame
 from tests.sim.helpers import item, mission, scenario
 
 SHORT = [(20.0, 20.0, 15.0), (90.0, 20.0, 15.0), (90.0, 80.0, 20.0)]
-SPEC_KEYS = ["vehicle", "link", "completed", "crashed", "items_reached", "items_total",
+REPORT_KEYS = ["vehicle", "link", "completed", "crashed", "items_reached", "items_total",
              "sim_time_s", "wall_time_s", "speedup", "min_clearance_m", "max_altitude_m",
              "min_altitude_m", "max_ground_speed_mps", "track_rms_m", "track_max_m",
              "violations"]
@@ -33,7 +34,7 @@ def test_report_has_exactly_the_spec_fields():
     scn = scenario()
     r = fly(mission(scn, SHORT), scn)
     d = r.to_json()
-    assert list(d) == SPEC_KEYS
+    assert list(d) == REPORT_KEYS
     json.dumps(d, allow_nan=False)
     assert d["vehicle"] == "multirotor" and d["link"] == "none"
     assert d["completed"] and not d["crashed"] and d["violations"] == []

@@ -15,7 +15,7 @@ from tests.sim.helpers import mission
 from uavtp.cli import main
 
 ROOT = Path(__file__).resolve().parents[2]
-SPEC_KEYS = ["vehicle", "link", "completed", "crashed", "items_reached", "items_total",
+REPORT_KEYS = ["vehicle", "link", "completed", "crashed", "items_reached", "items_total",
              "sim_time_s", "wall_time_s", "speedup", "min_clearance_m", "max_altitude_m",
              "min_altitude_m", "max_ground_speed_mps", "track_rms_m", "track_max_m",
              "violations"]
@@ -61,7 +61,7 @@ def test_fly_writes_report_plot_and_tlog(tmp_path, capsys, link):
     assert rc == 0
     assert capsys.readouterr().out == ""
     r = json.loads(out.read_text())
-    assert list(r) == SPEC_KEYS
+    assert list(r) == REPORT_KEYS
     assert r["completed"] and not r["crashed"] and r["link"] == link
     assert r["items_reached"] == r["items_total"] == 5
     assert r["track_rms_m"] <= 1.0 and r["violations"] == []

@@ -12,7 +12,7 @@ import pytest
 from flight.plan_file import write_plan
 from planner.scenario import load_scenario
 from tests.sim.helpers import mission
-from tests.uavtp.test_fly_cmd import CLEAR, CLOSE, SCENARIO, SPEC_KEYS
+from tests.uavtp.test_fly_cmd import CLEAR, CLOSE, REPORT_KEYS, SCENARIO
 from uavtp.cli import main
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -51,7 +51,7 @@ def _fly_then_replay(tmp_path: Path, waypoints, link: str) -> tuple[int, dict, i
 def test_replay_agrees_with_the_flight(tmp_path, link):
     rc_fly, f, rc_rep, r = _fly_then_replay(tmp_path, CLEAR, link)
     assert rc_fly == rc_rep == 0
-    assert list(r)[:len(SPEC_KEYS)] == SPEC_KEYS and list(r)[len(SPEC_KEYS):] == ["legs"]
+    assert list(r)[:len(REPORT_KEYS)] == REPORT_KEYS and list(r)[len(REPORT_KEYS):] == ["legs"]
     assert r["link"] == "replay" and r["vehicle"] == f["vehicle"] == "multirotor"
     for k in ("completed", "crashed", "items_reached", "items_total", "violations"):
         assert r[k] == f[k], k

@@ -1,4 +1,4 @@
-"""Fly a mission in JSBSim and report how it went (SPEC §3).
+"""Fly a mission in JSBSim and report how it went (docs/formats.md §3).
 
 --link mavsdk (the default) or pymavlink flies it the way a ground station does: the mock
 PX4 endpoint starts in this process, the client uploads the mission, fence and rally points
