@@ -220,8 +220,13 @@ class FixedWing(JsbsimVehicle):
             self._brake_l(1.0)
             self._brake_r(1.0)
             return
-        # bank -> ailerons (PID; the integral trims out the engine's torque), the command slewed
-        # as PX4 limits the roll rate; rudder against sideslip keeps the turns coordinated
+        phi = self._roll(bank, h)
+        self._pitch_and_power(z_sp, z, vu, vt, v_sp, phi, h)
+
+    def _roll(self, bank: float, h: float) -> float:
+        """Bank -> ailerons (PID; the integral trims out the engine's torque), the command
+        slewed as PX4 limits the roll rate; rudder against sideslip keeps the turns
+        coordinated. Returns the roll angle now."""
         step = self.BANK_RATE * h
         bank = clip(bank, self._bank_cmd - step, self._bank_cmd + step)
         self._bank_cmd = bank
@@ -231,7 +236,12 @@ class FixedWing(JsbsimVehicle):
         self._ail(clip(self.KP_ROLL * e_phi - self.KD_ROLL * self._p() + self._i_roll,
                         -1.0, 1.0))
         self._rud(clip(self.K_BETA * self._beta(), -1.0, 1.0))
-        # altitude -> climb rate -> pitch -> elevator
+        return phi
+
+    def _pitch_and_power(self, z_sp: float, z: float, vu: float, vt: float, v_sp: float,
+                         phi: float, h: float) -> None:
+        """Altitude -> climb rate -> pitch -> elevator, and airspeed -> throttle."""
+        lim = self.limits
         if self._flare:  # exponential flare: the sink rate shrinks with the height
             hdot_sp = -max(0.3, (self._hagl() * FT - GEAR_HEIGHT) / FLARE_TAU)
         else:

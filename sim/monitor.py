@@ -36,7 +36,7 @@ from sim.vehicle import GeoFrame, Vec3
 T, X, Y, Z, VE, VN, VU, ROLL, PITCH, YAW, BAND = range(11)
 NCOL = 11
 
-CRASH_KINDS = ("collision", "world")
+CRASH_KINDS = ("crash", "collision", "world")  # the violations that end a flight
 
 
 @dataclass(frozen=True)

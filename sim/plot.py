@@ -32,16 +32,29 @@ def flight_figure(world: World, samples: np.ndarray, planned: np.ndarray, path: 
     plt = _pyplot()
     fig = plt.figure(figsize=(13, 6.5))
     grid = fig.add_gridspec(2, 2, width_ratios=(1.1, 1.0))
+    s = np.asarray(samples, dtype=float)
     three = world.ndim == 3 and view == "3d"
     ax = fig.add_subplot(grid[:, 0], projection="3d" if three else None)
+    _paths(ax, world, s, np.asarray(planned, dtype=float).reshape(-1, 3), three)
+    ax.set_title(title or "flight")
+    alt = fig.add_subplot(grid[0, 1])
+    spd = fig.add_subplot(grid[1, 1], sharex=alt)
+    _profiles(alt, spd, s, h_min, h_max, v_max, violations or [])
+    fig.tight_layout()
+    out = Path(path)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
+def _paths(ax, world: World, s: np.ndarray, p: np.ndarray, three: bool) -> None:
+    """The world (from above or in perspective) with the planned and flown paths."""
     if world.ndim == 2:
         draw_world(ax, world)
     elif three:
         _columns_3d(ax, world)
     else:
         _top_view(ax, world)
-    s = np.asarray(samples, dtype=float)
-    p = np.asarray(planned, dtype=float).reshape(-1, 3)
     nd = 3 if three else 2
     draw_path(ax, p[:, :nd], "planned", nd, linestyle="--", linewidth=1.6, color="tab:blue",
               zorder=10)
@@ -57,9 +70,11 @@ def flight_figure(world: World, samples: np.ndarray, planned: np.ndarray, path: 
                 ax.scatter(row[X], row[Y], marker=mark, s=size, color=color, zorder=12,
                            label=label)
     ax.legend(loc="upper left", fontsize=8)
-    ax.set_title(title or "flight")
-    alt = fig.add_subplot(grid[0, 1])
-    spd = fig.add_subplot(grid[1, 1], sharex=alt)
+
+
+def _profiles(alt, spd, s: np.ndarray, h_min: float | None, h_max: float | None,
+              v_max: float | None, violations: list[dict]) -> None:
+    """Altitude and ground speed against time, with the limits and the violations."""
     if len(s):
         t = s[:, T]
         alt.plot(t, s[:, Z], color="tab:orange", linewidth=1.2, label="altitude")
@@ -73,7 +88,7 @@ def flight_figure(world: World, samples: np.ndarray, planned: np.ndarray, path: 
             alt.axhline(v, color="tab:red", linestyle=":", linewidth=1.0, label=lab)
     if v_max is not None:
         spd.axhline(v_max, color="tab:red", linestyle=":", linewidth=1.0, label="v_max")
-    for viol in violations or []:
+    for viol in violations:
         for a in (alt, spd):
             a.axvline(viol["t"], color="red", alpha=0.5, linewidth=0.8)
     alt.set_ylabel("altitude above home (m)")
@@ -82,11 +97,6 @@ def flight_figure(world: World, samples: np.ndarray, planned: np.ndarray, path: 
     for a in (alt, spd):
         a.grid(alpha=0.3)
         a.legend(loc="upper right", fontsize=8)
-    fig.tight_layout()
-    out = Path(path)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
 
 
 def _top_view(ax, world: World) -> None:

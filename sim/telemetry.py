@@ -20,7 +20,7 @@ from pymavlink.dialects.v20 import common as mavlink
 from flight import mission as fm
 from planner.errors import UserError
 from planner.world import World
-from sim.monitor import PITCH, ROLL, VE, VN, VU, YAW, T, X, Z
+from sim.monitor import CRASH_KINDS, PITCH, ROLL, VE, VN, VU, YAW, T, X, Z
 from sim.px4.autopilot import custom_mode
 from sim.px4.streams import attitude, global_position_int, heading_cdeg
 from sim.vehicle import GeoFrame
@@ -72,7 +72,7 @@ def tlog_frames(report, world: World, mission: fm.Mission,
         put(tt, mav.mission_item_reached_encode(seq))
         put(tt, mav.mission_current_encode(seq + 1))
     for v in report.violations:
-        sev = mavlink.MAV_SEVERITY_CRITICAL if v["kind"] in ("crash", "collision", "world") \
+        sev = mavlink.MAV_SEVERITY_CRITICAL if v["kind"] in CRASH_KINDS \
             else mavlink.MAV_SEVERITY_WARNING
         text = f"{v['kind']}: {v['detail']}"[:50].encode()
         put(float(v["t"]), mav.statustext_encode(sev, text))

@@ -19,6 +19,9 @@ take off from the ground in the simulator: it starts in the air at the takeoff a
 in ``uavtp fly``. The vehicle disarms by itself after landing (PX4's COM_DISARM_LAND).
 Each in-flight monitor breach is a STATUSTEXT warning; the report of the last mission flown
 is :meth:`Autopilot.report`.
+
+(Longer than our modules usually are: the autopilot is one state machine, its modes, arming,
+stored lists and the flights they start, whose transitions read best side by side.)
 """
 
 from __future__ import annotations
@@ -37,6 +40,7 @@ from flight.feasibility import validator
 from flight.mission_protocol import MissionServer, mavutil, statustext_msgs
 from planner.scenario import Scenario
 from sim.flight import Flight, FlightReport, Wind, make_vehicle, standing_height, start_pose
+from sim.monitor import CRASH_KINDS
 from sim.vehicle import GeoFrame, State, Vec3, terrain_of
 
 # PX4 custom modes (PX4 src/modules/commander/px4_custom_mode.h, named by pymavlink's mavutil):
@@ -443,22 +447,8 @@ class Autopilot:
                               else mavlink.MISSION_STATE_PAUSED)
 
     def _after_cycle(self, f: Flight) -> None:
-        g, mon = f.guidance, f.monitor
-        n_reached, n_viol = self._seen
-        if len(g.reached) > n_reached:
-            if self.activity == "mission":
-                for seq, _ in g.reached[n_reached:]:
-                    self.outbox.append(mavlink.MAVLink_mission_item_reached_message(seq))
-                self.server.current = g.current if g.current is not None else g.reached[-1][0]
-                self._current_changed()
-            n_reached = len(g.reached)
-        if len(mon.violations) > n_viol:
-            for v in mon.violations[n_viol:]:
-                crash = v["kind"] in ("crash", "collision", "world")
-                self._text(f"{v['kind']}: {v['detail']}", mavlink.MAV_SEVERITY_EMERGENCY if crash
-                           else mavlink.MAV_SEVERITY_WARNING)
-            n_viol = len(mon.violations)
-        self._seen = (n_reached, n_viol)
+        self._tell_progress(f)
+        g = f.guidance
         if f.crash_reason is not None:
             self.crashed = f.crash_reason
             self._park()
@@ -482,6 +472,26 @@ class Autopilot:
         elif self.activity in ("takeoff", "reposition"):
             self.mode = "AUTO.LOITER"
             self.activity = "hold"
+
+    def _tell_progress(self, f: Flight) -> None:
+        """MISSION_ITEM_REACHED and MISSION_CURRENT for the items reached since the last
+        cycle (flying the mission), a STATUSTEXT for each new violation."""
+        g, mon = f.guidance, f.monitor
+        n_reached, n_viol = self._seen
+        if len(g.reached) > n_reached:
+            if self.activity == "mission":
+                for seq, _ in g.reached[n_reached:]:
+                    self.outbox.append(mavlink.MAVLink_mission_item_reached_message(seq))
+                self.server.current = g.current if g.current is not None else g.reached[-1][0]
+                self._current_changed()
+            n_reached = len(g.reached)
+        if len(mon.violations) > n_viol:
+            for v in mon.violations[n_viol:]:
+                severity = mavlink.MAV_SEVERITY_EMERGENCY if v["kind"] in CRASH_KINDS \
+                    else mavlink.MAV_SEVERITY_WARNING
+                self._text(f"{v['kind']}: {v['detail']}", severity)
+            n_viol = len(mon.violations)
+        self._seen = (n_reached, n_viol)
 
     def _current_changed(self) -> None:
         n = len(self.items)

@@ -57,9 +57,7 @@ def out_dir(target: str) -> Path:
 def run(args: argparse.Namespace) -> int:
     import time
 
-    from planner import plan_scenario
     from planner.errors import UserError
-    from uavtp.output import Progress, write_json
 
     for name in ("ants", "iterations"):
         v = getattr(args, name)
@@ -69,30 +67,53 @@ def run(args: argparse.Namespace) -> int:
     out = out_dir(args.out)
     scenario = bundled_scenario()
     label = f"{SCENARIO} (bundled)"
-    opts = {k: getattr(args, k) for k in ("ants", "iterations") if getattr(args, k)}
     show = not args.quiet
     lines = [f"uavtp demo: {label}, {scenario.mission.vehicle}, files in {out}/"]
+    pngs = [out / "plan.png"]
+    result = _plan(args, scenario, out, pngs[0], show, lines)
+    if not result.found:
+        return _finish(lines, pngs, False, wall0)
+    mission = _mission(result, scenario, out, lines)
+    if mission is None:
+        return _finish(lines, pngs, False, wall0)
+    tlog = out / "flight.tlog"
+    flown = _fly(mission, scenario, out, tlog, show, lines)
+    pngs.append(out / "flight.png")
+    rep = _replay(tlog, scenario, out, pngs[1], label, lines)
+    return _finish(lines, pngs, flown.ok and rep.ok, wall0)
 
+
+def _plan(args: argparse.Namespace, scenario, out: Path, png: Path, show: bool,
+          lines: list[str]):
+    """Plan with ACO-APF; plan.json and plan.png. The result (``found`` may be False)."""
+    from planner import plan_scenario
+    from uavtp.commands.plan import plot as plan_plot
+    from uavtp.output import Progress, write_json
+
+    opts = {k: getattr(args, k) for k in ("ants", "iterations") if getattr(args, k)}
     with Progress("planning", enabled=show) as bar:
         result = plan_scenario(scenario, "aco-apf", args.seed, progress=bar, **opts)
     write_json(result.to_json(), str(out / "plan.json"))
-    pngs = [out / "plan.png"]
-    from uavtp.commands.plan import plot as plan_plot
-
-    plan_plot(str(pngs[0]), result, scenario)
+    plan_plot(str(png), result, scenario)
     if not result.found:
         lines.append(f"  plan      no path found ({result.message or 'no path'})")
-        return _finish(lines, pngs, False, wall0)
+        return result
     iters = len(result.history)
     lines.append(f"  plan      aco-apf seed {result.seed}: {result.length_m:.1f} m grid path, "
                  f"{len(result.waypoints)} waypoints, {result.waypoint_length_m:.1f} m to fly"
                  f"; best at iteration {result.converged_iteration} of {iters} "
                  f"({result.time_s:.1f} s)")
+    return result
 
+
+def _mission(result, scenario, out: Path, lines: list[str]):
+    """The mission of the path as .plan and .waypoints, checked (feasibility.json); None
+    when it is not feasible."""
     from flight.feasibility import check
     from flight.mission import from_plan
     from flight.plan_file import write_plan
     from flight.wpl import write_wpl
+    from uavtp.output import write_json
 
     mission = from_plan(result, scenario, end="land")
     write_plan(mission, out / "mission.plan")
@@ -106,13 +127,18 @@ def run(args: argparse.Namespace) -> int:
                  f"{'s' * (ne != 1)}, {nw} warning{'s' * (nw != 1)})")
     if not feas.feasible:
         lines += [f"            {f.severity} {f.code}: {f.message}" for f in feas.errors[:5]]
-        return _finish(lines, pngs, False, wall0)
+        return None
+    return mission
 
+
+def _fly(mission, scenario, out: Path, tlog: Path, show: bool, lines: list[str]):
+    """Upload with MAVSDK and fly through the endpoint, recording ``tlog``; flight.json. The
+    endpoint's report."""
     from flight.link import quiet_mavsdk_logs
     from sim.px4.ground_station import fly_through_endpoint
+    from uavtp.output import Progress, write_json
 
     quiet_mavsdk_logs()
-    tlog = out / "flight.tlog"
     with Progress("flying", enabled=show) as bar:
         flown, run_ = fly_through_endpoint(mission, scenario, "mavsdk", tlog=str(tlog),
                                            progress=bar)
@@ -123,14 +149,18 @@ def run(args: argparse.Namespace) -> int:
                  f"{flown.items_reached}/{flown.items_total}, {flown.sim_time_s:.1f} s flown "
                  f"in {flown.wall_time_s:.2f} s ({flown.speedup:.0f}x real time)"
                  + ("" if flown.ok else f": {_trouble(flown)}"))
+    return flown
 
+
+def _replay(tlog: Path, scenario, out: Path, png: Path, label: str, lines: list[str]):
+    """Replay the log against the scenario; replay.json and flight.png. The replay."""
     from sim.replay import replay
     from uavtp.commands.replay import plot as replay_plot
+    from uavtp.output import write_json
 
     rep = replay(tlog, scenario)
     write_json(rep.to_json(), str(out / "replay.json"))
-    pngs.append(out / "flight.png")
-    replay_plot(str(pngs[1]), rep, scenario, title=f"{label}: flown (replayed from the tlog)")
+    replay_plot(str(png), rep, scenario, title=f"{label}: flown (replayed from the tlog)")
     r, m = rep.report, scenario.mission
     clear = "-" if r.min_clearance_m is None else f"{r.min_clearance_m:.2f} m"
     lines.append(f"  replay    {tlog}: items {r.items_reached}/{r.items_total}, min clearance "
@@ -138,7 +168,7 @@ def run(args: argparse.Namespace) -> int:
                  f"{r.max_altitude_m:.1f} m (band {m.h_min:g}..{m.h_max:g} m), max ground "
                  f"speed {r.max_ground_speed_mps:.2f} m/s (v_max {m.v_max:g} m/s), track rms "
                  f"{r.track_rms_m:.2f} m" + ("" if rep.ok else f": {_trouble(r)}"))
-    return _finish(lines, pngs, flown.ok and rep.ok, wall0)
+    return rep
 
 
 def _trouble(r) -> str:
