@@ -53,7 +53,8 @@ MAVLINK_VERSION = 3  # HEARTBEAT.mavlink_version: the protocol's version number 
 
 
 def global_position_int(ms: int, lat: float, lon: float, alt: float, home_alt: float,
-                        vn: float, ve: float, vu: float, yaw: float):
+                        vn: float, ve: float, vu: float,
+                        yaw: float) -> mavlink.MAVLink_global_position_int_message:
     """GLOBAL_POSITION_INT of a position (degrees, metres AMSL), its velocity (m/s north,
     east, up) and heading (radians true), at ``ms`` milliseconds of simulated time."""
     return mavlink.MAVLink_global_position_int_message(
@@ -61,7 +62,8 @@ def global_position_int(ms: int, lat: float, lon: float, alt: float, home_alt: f
         cm(vn), cm(ve), cm(-vu), heading_cdeg(yaw))
 
 
-def attitude(ms: int, roll: float, pitch: float, yaw: float):
+def attitude(ms: int, roll: float, pitch: float,
+             yaw: float) -> mavlink.MAVLink_attitude_message:
     """ATTITUDE (radians; yaw wrapped to [-pi, pi)) without body rates."""
     return mavlink.MAVLink_attitude_message(ms, roll, pitch, wrap_pi(yaw), 0.0, 0.0, 0.0)
 
