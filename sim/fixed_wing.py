@@ -7,20 +7,21 @@ heading hold lags by seconds). Longitudinal: altitude -> climb rate -> pitch -> 
 Python (the shipped altitude hold oscillates by +-15 m) and airspeed by a throttle PI (the
 shipped ``ap/airspeed_hold`` does nothing); a rudder loop against sideslip keeps turns
 coordinated. The loops run at 20 Hz (``outer_every`` = 6 steps of 1/120 s). Landing: a glide
-slope to the touchdown point (after a loiter-down when the leg in is too short to glide), a
-flare, idle power and brakes on the roll-out.
+slope to the touchdown point (after a loiter-down when the leg in is too short to glide; the
+geometry is :mod:`sim.landing`'s), a flare, idle power and brakes on the roll-out.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import jsbsim
 
 from planner.shaping import turn_radius
 from planner.world import Origin
-from sim import fdm as jsb
+from sim.fdm import FT, KT, Nodes
+from sim.jsbsim_vehicle import JsbsimVehicle
+from sim.landing import FLARE_FLOAT, GLIDE_DEG, LandingPlan, landing_plan
 from sim.vehicle import (
     GOTO,
     IDLE,
@@ -28,32 +29,22 @@ from sim.vehicle import (
     LOITER,
     TAKEOFF,
     G,
-    GeoFrame,
     Limits,
     Setpoint,
     State,
     Terrain,
     Vec3,
-    Vehicle,
     clip,
     wrap_pi,
 )
 
-FT = jsb.FT
 BANK_DEG = 30.0  # bank limit (the same as the model's own heading hold)
 AIRSPEED_MIN, AIRSPEED_MAX = 28.0, 55.0  # m/s true airspeed kept in flight (stall ~ 24 m/s)
 LAND_AIRSPEED = 30.0  # m/s on final approach
-GLIDE_DEG = 5.0  # final approach path angle (PX4 FW_LND_ANG)
 FLARE_HEIGHT = 8.0  # metres above ground where the flare starts
 FLARE_TAU = 2.5  # seconds: time constant of the flare
 GEAR_HEIGHT = 1.2  # height of the centre of gravity above the ground on the wheels, metres
-# metres the flare floats beyond where the glide slope meets the ground (measured on the model
-# at LAND_AIRSPEED): the glide slope aims this far short of the touchdown point
-FLARE_FLOAT = 292.0
-FINAL_HEIGHT = 60.0  # metres above ground where a loiter-down hands over to the final glide
-PATTERN_RADIUS = 220.0  # metres: loiter-down radius (turn radius ~160 m at 30 m/s, 30 deg)
 PATTERN_AIRSPEED = 33.0  # m/s in the loiter-down
-ROLLOUT = 400.0  # metres of runway after the touchdown point the roll-out may use
 
 
 def fixed_wing_limits(v_max: float, cruise: float) -> Limits:
@@ -62,10 +53,12 @@ def fixed_wing_limits(v_max: float, cruise: float) -> Limits:
                   climb=4.0, sink=4.0, tilt_deg=BANK_DEG)
 
 
-class FixedWing(Vehicle):
+class FixedWing(JsbsimVehicle):
     """The c172x with course, altitude and airspeed loops (see the module docstring)."""
 
     kind = "fixed-wing"
+    model = "c172x"
+    ROLL_LOST_DEG, PITCH_LOST_DEG = 70.0, 45.0
 
     L1_RATIO = 0.75 * 16.0 / math.pi  # PX4: L1 distance = damping * period / pi * speed
     K_L1 = 4.0 * 0.75 ** 2  # PX4: 4 damping^2
@@ -83,18 +76,9 @@ class FixedWing(Vehicle):
     def __init__(self, origin: Origin | None = None, limits: Limits | None = None,
                  dt: float = 1.0 / 120.0, outer_every: int = 6,
                  terrain: Terrain | None = None) -> None:
-        self.origin = origin or Origin()
-        self.geo = GeoFrame(self.origin)
-        self.limits = limits or fixed_wing_limits(60.0, 40.0)
-        self.dt = dt
-        self.outer_every = max(1, int(outer_every))
-        self.terrain = terrain
+        super().__init__(origin, limits or fixed_wing_limits(60.0, 40.0), dt, outer_every,
+                         terrain)
         self._bank_max = math.radians(self.limits.tilt_deg)
-        self.state = State()
-        self._fdm = jsb.load("c172x", dt)
-        self._bind()
-        self._fresh = True
-        self._setpoint = Setpoint(IDLE)
 
     @property
     def turn_radius(self) -> float:
@@ -102,46 +86,22 @@ class FixedWing(Vehicle):
         return turn_radius(self.limits.cruise, BANK_DEG)
 
     # -- JSBSim plumbing -----------------------------------------------------------------
-    def _bind(self) -> None:
-        n = jsb.Nodes(self._fdm)
-        g = n.get
-        self._lat, self._lon, self._hsl = (g("position/lat-geod-deg"),
-                                           g("position/long-gc-deg"), g("position/h-sl-ft"))
-        self._hagl = g("position/h-agl-ft")
-        self._vn, self._ve, self._vd = (g("velocities/v-north-fps"), g("velocities/v-east-fps"),
-                                        g("velocities/v-down-fps"))
-        self._phi, self._theta, self._psi = (g("attitude/phi-rad"), g("attitude/theta-rad"),
-                                             g("attitude/psi-rad"))
+    def _bind(self) -> Nodes:
+        n = super()._bind()
+        g, s = n.get, n.set
         self._q = g("velocities/q-rad_sec")
-        self._vt = g("velocities/vtrue-fps")
-        self._wow = g("gear/wow")
-        self._simt = g("simulation/sim-time-sec")
-        s = n.set
-        self._terrain_ft = s("position/terrain-elevation-asl-ft")
-        self._ele = s("fcs/elevator-cmd-norm")
-        self._thr = s("fcs/throttle-cmd-norm")
-        self._ail = s("fcs/aileron-cmd-norm")
         self._p = g("velocities/p-rad_sec")
         self._beta = g("aero/beta-rad")
-        self._rud = s("fcs/rudder-cmd-norm")
         self._brake_l, self._brake_r = s("fcs/left-brake-cmd-norm"), s("fcs/right-brake-cmd-norm")
-        self._run = self._fdm.run
+        return n
 
     def reset(self, position: Vec3 = (0.0, 0.0, 100.0), heading_deg: float = 0.0) -> State:
         """Fly level and trimmed at ENU ``position`` (its z is the altitude above home),
         heading ``heading_deg`` at the cruise airspeed."""
-        if not self._fresh:  # a new executive: a used one does not repeat itself bit for bit
-            self._fdm = jsb.load("c172x", self.dt)
-            self._bind()
-        self._fresh = False
+        ground = self._start_over(position[0], position[1])
         fdm = self._fdm
-        lat, lon, _ = self.geo.geodetic(position[0], position[1], 0.0)
-        fdm["ic/lat-geod-deg"] = lat
-        fdm["ic/long-gc-deg"] = lon
-        ground = self.terrain(position[0], position[1]) if self.terrain else 0.0
-        fdm["ic/terrain-elevation-ft"] = (self.origin.alt + ground) / FT
         fdm["ic/h-agl-ft"] = max(position[2] - ground, 30.0) / FT
-        fdm["ic/vt-kts"] = self.limits.cruise / jsb.KT
+        fdm["ic/vt-kts"] = self.limits.cruise / KT
         fdm["ic/psi-true-deg"] = heading_deg
         fdm["ic/gamma-deg"] = 0.0
         fdm.run_ic()
@@ -182,10 +142,6 @@ class FixedWing(Vehicle):
         a = math.radians(hdg)
         return (p[0] + dist * math.sin(a), p[1] + dist * math.cos(a), p[2])
 
-    def set_wind(self, east: float, north: float, turbulence: str = "none",
-                 seed: int = 0) -> None:
-        jsb.set_wind(self._fdm, east, north, turbulence, seed)
-
     # -- interface -------------------------------------------------------------------------
     def command(self, setpoint: Setpoint) -> None:
         if setpoint.mode == IDLE:  # a fixed-wing in the air cannot idle: keep its heading
@@ -210,32 +166,15 @@ class FixedWing(Vehicle):
             self._land_phase = 0 if self._landing.loiter is not None else 1
         self._setpoint = setpoint
 
-    def read(self) -> State:
-        s = self.state
-        s.t = self._simt() - self._t0
-        s.lat, s.lon = self._lat(), self._lon()
-        s.alt = self._hsl() * FT
-        s.x, s.y, s.z = self.geo.enu(s.lat, s.lon, s.alt)
-        s.vn, s.ve, s.vu = self._vn() * FT, self._ve() * FT, -self._vd() * FT
-        s.roll, s.pitch, s.yaw = self._phi(), self._theta(), self._psi()
-        s.airspeed = self._vt() * FT
-        s.h_agl = self._hagl() * FT
-        s.on_ground = self._wow() > 0.5
-        s.armed = not (self._on_runway and s.ground_speed < 1.0)
-        return s
+    def _armed_now(self) -> bool:
+        return not (self._on_runway and self.state.ground_speed < 1.0)
 
     @property
     def landed(self) -> bool:
         s = self.state
         return self._on_runway and s.on_ground and s.ground_speed < 1.0
 
-    def health(self) -> str | None:
-        s = self.state
-        if not s.finite():
-            return "non-finite state (the dynamics diverged)"
-        if abs(s.roll) > math.radians(70) or abs(s.pitch) > math.radians(45):
-            return (f"lost attitude control (roll {math.degrees(s.roll):.0f} deg, "
-                    f"pitch {math.degrees(s.pitch):.0f} deg)")
+    def _contact(self, s: State) -> str | None:
         if s.on_ground or s.h_agl < 0.5:
             landing = self._setpoint.mode == LAND and self._flare
             v = -s.vu
@@ -259,10 +198,7 @@ class FixedWing(Vehicle):
     def _control(self) -> None:
         lim = self.limits
         sp = self._setpoint
-        lat, lon, alt = self._lat(), self._lon(), self._hsl() * FT
-        x, y, z = self.geo.enu(lat, lon, alt)
-        if self.terrain is not None:
-            self._terrain_ft((self.origin.alt + self.terrain(x, y)) / FT)
+        x, y, z = self._position()
         ve, vn, vu = self._ve() * FT, self._vn() * FT, -self._vd() * FT
         vt = self._vt() * FT
         psi = self._psi()
@@ -284,8 +220,13 @@ class FixedWing(Vehicle):
             self._brake_l(1.0)
             self._brake_r(1.0)
             return
-        # bank -> ailerons (PID; the integral trims out the engine's torque), the command slewed
-        # as PX4 limits the roll rate; rudder against sideslip keeps the turns coordinated
+        phi = self._roll(bank, h)
+        self._pitch_and_power(z_sp, z, vu, vt, v_sp, phi, h)
+
+    def _roll(self, bank: float, h: float) -> float:
+        """Bank -> ailerons (PID; the integral trims out the engine's torque), the command
+        slewed as PX4 limits the roll rate; rudder against sideslip keeps the turns
+        coordinated. Returns the roll angle now."""
         step = self.BANK_RATE * h
         bank = clip(bank, self._bank_cmd - step, self._bank_cmd + step)
         self._bank_cmd = bank
@@ -295,7 +236,12 @@ class FixedWing(Vehicle):
         self._ail(clip(self.KP_ROLL * e_phi - self.KD_ROLL * self._p() + self._i_roll,
                         -1.0, 1.0))
         self._rud(clip(self.K_BETA * self._beta(), -1.0, 1.0))
-        # altitude -> climb rate -> pitch -> elevator
+        return phi
+
+    def _pitch_and_power(self, z_sp: float, z: float, vu: float, vt: float, v_sp: float,
+                         phi: float, h: float) -> None:
+        """Altitude -> climb rate -> pitch -> elevator, and airspeed -> throttle."""
+        lim = self.limits
         if self._flare:  # exponential flare: the sink rate shrinks with the height
             hdot_sp = -max(0.3, (self._hagl() * FT - GEAR_HEIGHT) / FLARE_TAU)
         else:
@@ -416,61 +362,4 @@ class FixedWing(Vehicle):
         return bank, z_sp, LAND_AIRSPEED
 
 
-@dataclass(frozen=True)
-class LandingPlan:
-    """How a landing is flown: the final glide along ``u`` from ``start`` to ``touchdown``,
-    preceded, when the leg in is too short to glide down, by a clockwise loiter around
-    ``loiter`` that descends to the final approach height and is left at ``start``."""
-
-    u: tuple[float, float]
-    start: Vec3
-    touchdown: Vec3
-    loiter: Vec3 | None = None
-    radius: float = 0.0
-
-
-def landing_plan(last: Vec3, land: Vec3, course: float) -> LandingPlan:
-    """The landing from ``last`` onto ``land`` (its z: the ground there); ``course`` (rad)
-    gives the direction when the two points coincide."""
-    dx, dy = land[0] - last[0], land[1] - last[1]
-    d = math.hypot(dx, dy)
-    u = (dx / d, dy / d) if d >= 1.0 else (math.sin(course), math.cos(course))
-    tan_g = math.tan(math.radians(GLIDE_DEG))
-    h = max(last[2] - land[2], 0.0)
-    if d >= h / tan_g + FLARE_FLOAT:  # straight in
-        return LandingPlan(u, last, land)
-    hf = min(h, FINAL_HEIGHT)
-    f = hf / tan_g + FLARE_FLOAT
-    tx, ty = land[0] - f * u[0], land[1] - f * u[1]
-    r = PATTERN_RADIUS
-    centre = (tx + r * u[1], ty - r * u[0], land[2] + hf)  # right of the final approach
-    return LandingPlan(u, (tx, ty, land[2] + hf), land, centre, r)
-
-
-def landing_track(last: Vec3, land: Vec3, course: float = 0.0) -> list[Vec3]:
-    """The polyline of a landing from ``last`` onto ``land`` (its z: the ground there): to the
-    final approach (through one descending turn of the loiter-down, if there is one), down the
-    glide slope to the touchdown point, then the roll-out along the same line."""
-    plan = landing_plan(last, land, course)
-    ux, uy = plan.u
-    tan_g = math.tan(math.radians(GLIDE_DEG))
-    st = plan.start
-    pts: list[Vec3] = []
-    if plan.loiter is not None:  # one clockwise turn of the loiter-down, from and back to start
-        cx, cy, _ = plan.loiter
-        b0 = math.atan2(st[0] - cx, st[1] - cy)
-        n = 24
-        for k in range(n + 1):
-            b = b0 + 2.0 * math.pi * k / n
-            z = last[2] + (st[2] - last[2]) * k / n
-            pts.append((cx + plan.radius * math.sin(b), cy + plan.radius * math.cos(b), z))
-    else:
-        glide = (st[2] - land[2]) / tan_g + FLARE_FLOAT
-        if math.hypot(land[0] - st[0], land[1] - st[1]) > glide:
-            pts.append((land[0] - glide * ux, land[1] - glide * uy, st[2]))
-    pts.append(land)
-    pts.append((land[0] + ROLLOUT * ux, land[1] + ROLLOUT * uy, land[2]))
-    return pts
-
-
-__all__ = ["FixedWing", "fixed_wing_limits", "landing_track"]
+__all__ = ["FixedWing", "fixed_wing_limits"]

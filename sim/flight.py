@@ -1,5 +1,5 @@
 """Fly a mission in JSBSim, in lockstep and as fast as the machine allows: ``fly()`` and the
-report of ``uavtp fly --json`` (SPEC §3).
+report of ``uavtp fly --json`` (docs/formats.md §3).
 
 :class:`Flight` is one control cycle at a time (step the vehicle, read its state, check its
 health, sequence the mission, command the vehicle, record a monitor sample), so that the
@@ -19,16 +19,23 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from flight import mission as fm
+from flight.mission import VEHICLES
 from planner.errors import UserError
 from planner.scenario import Scenario
+from planner.world import World
 from sim.fdm import TURBULENCE
 from sim.fixed_wing import FixedWing, fixed_wing_limits
-from sim.guidance import ALT_ACCEPT, MissionGuidance, item_position, planned_track
+from sim.guidance import (
+    ALT_ACCEPT,
+    MissionGuidance,
+    item_position,
+    mission_proper,
+    planned_track,
+)
 from sim.monitor import Monitor, fences_from_items
 from sim.multirotor import CG_ON_GROUND, Multirotor
 from sim.vehicle import GeoFrame, Limits, Setpoint, State, Vec3, Vehicle, heading_deg, terrain_of
 
-VEHICLES = ("multirotor", "fixed-wing")
 LINGER_S = 3.0  # seconds flown after the last item when the mission ends in the air
 FLUSH_EVERY = 64  # monitor samples between vectorised checks
 RATE_HZ = {"multirotor": 20.0, "fixed-wing": 10.0}  # guidance and monitor rates
@@ -75,7 +82,8 @@ class Wind:
 
 @dataclass
 class FlightReport:
-    """The outcome of a flight: SPEC §3's fields (:meth:`to_json`) plus the flown samples."""
+    """The outcome of a flight: the fields of docs/formats.md §3 (:meth:`to_json`) plus the
+    flown samples."""
 
     vehicle: str
     link: str
@@ -127,6 +135,18 @@ def make_vehicle(kind: str, scenario: Scenario) -> Vehicle:
     w = scenario.world
     cls = FixedWing if kind == "fixed-wing" else Multirotor
     return cls(w.origin, vehicle_limits(kind, scenario), terrain=terrain_of(w))
+
+
+def standing_height(world: World, kind: str) -> Callable[[float, float], float]:
+    """The height (metres above home) of a vehicle of ``kind`` standing on the ground at
+    (x, y): the world's hills there, plus the multirotor's centre of gravity on its gear."""
+    terrain = terrain_of(world)
+    cg = CG_ON_GROUND if kind == "multirotor" else 0.0
+
+    def ground(x: float, y: float) -> float:
+        return (terrain(x, y) if terrain is not None else 0.0) + cg
+
+    return ground
 
 
 def start_pose(mission: fm.Mission, geo: GeoFrame, kind: str) -> tuple[Vec3, float]:
@@ -181,13 +201,9 @@ class Flight:
         self.guidance = MissionGuidance(mission.items, self.geo, kind, v.limits,
                                         home=self.home, home_alt=mission.home[2],
                                         turn_radius=radius)
-        terrain = terrain_of(world)
-        cg = CG_ON_GROUND if kind == "multirotor" else 0.0  # standing on its gear
-
-        def ground(x: float, y: float) -> float:
-            return (terrain(x, y) if terrain is not None else 0.0) + cg
-
-        track = planned_track(self.guidance.steps, self.home, (s.x, s.y, s.z), kind, ground)
+        self._proper = mission_proper(self.guidance.steps, kind)
+        track = planned_track(self.guidance.steps, self.home, (s.x, s.y, s.z), kind,
+                              standing_height(world, kind))
         self.planned = np.array(track, dtype=float).reshape(-1, 3)
         self.monitor = Monitor(world, scenario.constraints, self.planned,
                                fences_from_items(mission.fence, self.geo),
@@ -255,18 +271,11 @@ class Flight:
                 self.done = True
 
     def _in_band(self, s: State) -> bool:
-        """Flying the mission proper (not climbing out, landing or on the ground)."""
+        """Flying the mission proper (:func:`sim.guidance.mission_proper`), in the air."""
         if s.on_ground:
             return False
         g = self.guidance
-        if g.finished:  # holding or loitering after the last item, unless that was a landing
-            last = g.steps[-1].command if g.steps else None
-            return not (last == fm.NAV_LAND or last == fm.NAV_RETURN_TO_LAUNCH
-                        and self.kind == "multirotor")
-        cmd = g.steps[g.index].command
-        if cmd == fm.NAV_RETURN_TO_LAUNCH:
-            return g.rtl_phase < 2
-        return cmd not in (fm.NAV_TAKEOFF, fm.NAV_LAND)
+        return self._proper[len(g.steps) if g.finished else g.index] and g.rtl_phase < 2
 
     def _crashed(self, reason: str) -> None:
         self.crash_reason = reason
@@ -325,7 +334,7 @@ def fly(mission: fm.Mission, scenario: Scenario, vehicle: str | None = None,
         wind: Wind | None = None, *, link: str = "none", max_time: float | None = None,
         rate_hz: float | None = None, progress: Callable[[int, int], None] | None = None
         ) -> FlightReport:
-    """Fly ``mission`` in the scenario's world straight in JSBSim; the SPEC §3 report.
+    """Fly ``mission`` in the scenario's world straight in JSBSim; the report of docs/formats.md §3.
 
     ``vehicle`` defaults to the scenario's; ``max_time`` (simulated seconds) defaults to a
     generous bound from the mission's length.

@@ -30,7 +30,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from flight import mission as fm
-from sim.fixed_wing import landing_track
+from sim.landing import landing_track
 from sim.vehicle import (
     GOTO,
     IDLE,
@@ -48,9 +48,6 @@ from sim.vehicle import (
 # NAV_FW_ACC_RAD-like radius for the fixed-wing, NAV_MC_ALT_RAD, NAV_FW_ALT_RAD
 ACCEPT = {"multirotor": 2.0, "fixed-wing": 50.0}
 ALT_ACCEPT = {"multirotor": 0.8, "fixed-wing": 10.0}
-
-SUPPORTED = (fm.NAV_WAYPOINT, fm.NAV_LOITER_UNLIM, fm.NAV_RETURN_TO_LAUNCH, fm.NAV_LAND,
-             fm.NAV_TAKEOFF, fm.DO_CHANGE_SPEED)
 
 
 @dataclass(frozen=True)
@@ -127,6 +124,17 @@ def planned_track(steps: list[Step], home: Vec3, start: Vec3, kind: str,
             if kind == "multirotor":
                 pts.append((home[0], home[1], gz(home[0], home[1])))
     return pts
+
+
+def mission_proper(steps: list[Step], kind: str) -> list[bool]:
+    """Whether the vehicle flies the mission proper (where the clearance and altitude limits
+    apply) while it heads for each step, and, one more entry, after the last: not in the
+    takeoff climb nor the landing descent, nor after a mission that ends on the ground. A
+    multirotor's return to launch also leaves it once it descends above home, which only the
+    flight (``rtl_phase`` 2) or the positions flown (in a replay) show."""
+    last = steps[-1].command if steps else None
+    lands = last == fm.NAV_LAND or (last == fm.NAV_RETURN_TO_LAUNCH and kind == "multirotor")
+    return [st.command not in (fm.NAV_TAKEOFF, fm.NAV_LAND) for st in steps] + [not lands]
 
 
 class MissionGuidance:

@@ -36,7 +36,7 @@ from sim.vehicle import GeoFrame, Vec3
 T, X, Y, Z, VE, VN, VU, ROLL, PITCH, YAW, BAND = range(11)
 NCOL = 11
 
-CRASH_KINDS = ("collision", "world")
+CRASH_KINDS = ("crash", "collision", "world")  # the violations that end a flight
 
 
 @dataclass(frozen=True)
@@ -316,7 +316,8 @@ class Monitor:
 
     # -- summary ------------------------------------------------------------------------
     def summary(self) -> dict:
-        """Metrics over the samples up to the end (or the crash): SPEC §3's numbers."""
+        """Metrics over the samples up to the end (or the crash): the numbers of
+        docs/formats.md §3."""
         self.flush()
         s = self.samples
         if self.crash is not None:

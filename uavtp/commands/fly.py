@@ -1,4 +1,4 @@
-"""Fly a mission in JSBSim and report how it went (SPEC §3).
+"""Fly a mission in JSBSim and report how it went (docs/formats.md §3).
 
 --link mavsdk (the default) or pymavlink flies it the way a ground station does: the mock
 PX4 endpoint starts in this process, the client uploads the mission, fence and rally points
@@ -61,7 +61,7 @@ def run(args: argparse.Namespace) -> int:
 
             write_tlog(args.tlog, report, scenario.world, mission)
     else:
-        from sim.endpoint_gcs import fly_through_endpoint
+        from sim.px4.ground_station import fly_through_endpoint
 
         if args.link == "mavsdk":
             from flight.link import quiet_mavsdk_logs

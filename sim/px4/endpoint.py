@@ -1,6 +1,6 @@
 """The mock MAVLink endpoint: a PX4-like vehicle (sysid 1, compid 1) on UDP that ground
 stations (MAVSDK, pymavlink, QGroundControl, MAVProxy) talk to unchanged, and that flies the
-missions it accepts in JSBSim (:mod:`sim.px4` decides, this module does the I/O).
+missions it accepts in JSBSim (:mod:`sim.px4.autopilot` decides, this module does the I/O).
 
 * Link: pymavlink ``mavutil`` UDP, MAVLink 2. ``udpin:HOST:PORT`` (the default,
   ``udpin:127.0.0.1:14540``: loopback only) waits for ground stations and answers every
@@ -10,7 +10,7 @@ missions it accepts in JSBSim (:mod:`sim.px4` decides, this module does the I/O)
   or the mode changes). The simulation runs in lockstep at ``speedup`` times real time, or as
   fast as the machine allows (``math.inf``, ``--speedup max``) while the vehicle is on its
   way somewhere; holding or standing it runs at real time then, so an idle server does not
-  race its clock. Telemetry streams follow :mod:`sim.endpoint_telemetry`. A flight depends
+  race its clock. Telemetry streams follow :mod:`sim.px4.streams`. A flight depends
   only on the mission and the seed, never on the I/O.
 * Robustness: each datagram is parsed on its own; garbage, wrong target ids, unknown
   messages and floods are counted and dropped (at most ``MAX_DATAGRAMS`` per round, bounded
@@ -42,22 +42,24 @@ import time
 from collections import Counter
 from pathlib import Path
 
-from flight.mission_protocol import mav, mavutil
+from pymavlink.dialects.v20 import common as mavlink
+
+from flight.mission_protocol import mavutil
 from planner.errors import UserError
 from planner.scenario import Scenario
-from sim.endpoint_commands import Commands
-from sim.endpoint_telemetry import Telemetry
 from sim.flight import Wind
-from sim.px4 import Autopilot
+from sim.px4.autopilot import Autopilot
+from sim.px4.commands import Commands
+from sim.px4.streams import Telemetry
 
-SYSTEM, COMPONENT = 1, 1
+SYSTEM, COMPONENT = 1, mavlink.MAV_COMP_ID_AUTOPILOT1
 DEFAULT_LISTEN = "udpin:127.0.0.1:14540"
 HEARTBEAT_HZ = 4.0
 MAX_CLIENTS = 8
 CLIENT_TIMEOUT_S = 30.0
 MAX_DATAGRAMS = 256  # read per round before the simulation gets its turn
 SLICE_S = 0.01  # wall seconds of simulation between looks at the socket
-UNSIGNED_OK = {mav.MAVLINK_MSG_ID_HEARTBEAT, mav.MAVLINK_MSG_ID_RADIO_STATUS}
+UNSIGNED_OK = {mavlink.MAVLINK_MSG_ID_HEARTBEAT, mavlink.MAVLINK_MSG_ID_RADIO_STATUS}
 SIGNING_EPOCH = 1420070400  # 2015-01-01, MAVLink 2 signing timestamps count 10 us from it
 
 
@@ -135,7 +137,7 @@ class Endpoint:
         if signing_key is not None:
             self._setup_signing(signing_key)
         self._tlog = None
-        self._log_mav = mav.MAVLink(None, SYSTEM, COMPONENT)  # packs log-only frames
+        self._log_mav = mavlink.MAVLink(None, SYSTEM, COMPONENT)  # packs log-only frames
         if tlog is not None:
             try:
                 self._tlog = open(tlog, "wb")  # noqa: SIM115 (closed by close())
@@ -318,8 +320,8 @@ class Endpoint:
 
     def _parse(self, data: bytes) -> list:
         """The messages of one datagram (a fresh parser each: a broken frame cannot swallow
-        the next datagram)."""
-        p = mav.MAVLink(None, SYSTEM, COMPONENT)
+        the next datagram), in the dialect of the connection (it knows every message)."""
+        p = mavutil.mavlink.MAVLink(None, SYSTEM, COMPONENT)
         p.robust_parsing = True
         if self._signing is not None:
             p.signing = self._signing
@@ -377,7 +379,7 @@ class Endpoint:
     def _setup_signing(self, key: bytes) -> None:
         ts = signing_timestamp()
         self.conn.setup_signing(key, sign_outgoing=True, initial_timestamp=ts)
-        s = mav.MAVLinkSigning()
+        s = mavutil.mavlink.MAVLinkSigning()
         s.secret_key = key
         s.timestamp = ts
         s.allow_unsigned_callback = self._allow_unsigned
@@ -386,7 +388,7 @@ class Endpoint:
     def _allow_unsigned(self, _mav, msg_id: int) -> bool:
         if msg_id in UNSIGNED_OK:
             return True
-        cls = mav.mavlink_map.get(msg_id)
+        cls = mavutil.mavlink.mavlink_map.get(msg_id)
         self.refused[cls.msgname if cls is not None else "UNKNOWN"] += 1  # bounded keys
         return False
 

@@ -4,10 +4,10 @@ points, download them and compare, arm, start the mission, follow its progress t
 item and, for a mission that lands, to landed and disarmed.
 
 :func:`fly_through_endpoint` is ``uavtp fly --link mavsdk|pymavlink``: it starts an
-:class:`sim.endpoint.Endpoint` in a thread of this process (it shares the loaded scenario
+:class:`sim.px4.endpoint.Endpoint` in a thread of this process (it shares the loaded scenario
 and JSBSim, and costs no second interpreter; the client sleeps in its own I/O while the
-simulation runs), flies, and returns the endpoint's SPEC §3 report with what the client saw.
-Every wait has a timeout.
+simulation runs), flies, and returns the endpoint's report (docs/formats.md §3) with what the
+client saw. Every wait has a timeout.
 """
 
 from __future__ import annotations
@@ -20,11 +20,12 @@ from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+from pymavlink.dialects.v20 import common as mavlink
 
 from flight import mission as fm
-from flight.errors import LinkError, VerifyError
-from flight.link import download_mission, open_link, upload_mission, verify
-from flight.mission_protocol import mav
+from flight.errors import LinkError
+from flight.link import Transfer, open_link, require_verified, transfer
+from flight.mission_protocol import mavutil
 from planner.scenario import Scenario
 from sim.flight import FlightReport, Wind
 
@@ -34,13 +35,10 @@ GRACE_S = 1.0  # after stop(): time for the last messages (the disarm) to arrive
 
 
 @dataclass
-class GcsRun:
-    """What the ground station did and saw."""
+class GcsRun(Transfer):
+    """What the ground station did and saw: the upload and its verification, then the
+    flight."""
 
-    client: str
-    url: str
-    upload_s: dict[str, float] = field(default_factory=dict)
-    download_s: dict[str, float] = field(default_factory=dict)
     reached: int = 0  # items completed as the client saw them
     total: int = 0
     finished: bool = False  # the client saw the last item completed
@@ -49,9 +47,7 @@ class GcsRun:
     wall_s: float = 0.0  # from the start command to the end of the flight
 
     def to_json(self) -> dict:
-        return {"client": self.client, "url": self.url,
-                "upload_s": {k: round(v, 6) for k, v in self.upload_s.items()},
-                "download_s": {k: round(v, 6) for k, v in self.download_s.items()},
+        return {"client": self.client, "url": self.url, **self.timings_json(),
                 "reached": self.reached, "total": self.total, "finished": self.finished,
                 "landed": self.landed, "wall_s": round(self.wall_s, 6)}
 
@@ -63,14 +59,6 @@ def ends_on_ground(mission: fm.Mission) -> bool:
     last = max(mission.items, key=lambda i: i.seq).command
     return last == fm.NAV_LAND or (last == fm.NAV_RETURN_TO_LAUNCH
                                    and mission.vehicle == "multirotor")
-
-
-def _transfer(link, mission: fm.Mission, run: GcsRun) -> None:
-    run.upload_s = upload_mission(link, mission)
-    got, run.download_s = download_mission(link, mission.home)
-    diffs = verify(mission, got)
-    if diffs:
-        raise VerifyError(f"the vehicle's copy differs from the upload: {'; '.join(diffs[:3])}")
 
 
 def fly_mission(url: str, mission: fm.Mission, client: str = "mavsdk", *,
@@ -87,7 +75,7 @@ def fly_mission(url: str, mission: fm.Mission, client: str = "mavsdk", *,
     run = GcsRun(client, url, total=len(mission.items))
     link = open_link(url, client, timeout_s=HANDSHAKE_S)
     try:
-        _transfer(link, mission, run)
+        require_verified(transfer(link, mission, run))
         follow = _follow_mavsdk if client == "mavsdk" else _follow_pymavlink
         follow(link, mission, run, flight_timeout_s, progress, stop or (lambda: False))
     finally:
@@ -112,9 +100,7 @@ def _follow_mavsdk(link, mission, run, timeout_s, progress, stop) -> None:
 
 async def _mavsdk_flight(link, mission, run, timeout_s, progress, stop) -> None:
     from mavsdk.asyncio.plugins.action import ActionAsync
-    from mavsdk.asyncio.plugins.mission_raw import MissionRawError
     from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
-    from mavsdk.plugins.action import ActionError
 
     action, raw, tel = ActionAsync(link.system), link.raw, TelemetryAsync(link.system)
     seen = {"armed": False, "disarmed": False, "current": 0, "total": 0}
@@ -135,34 +121,14 @@ async def _mavsdk_flight(link, mission, run, timeout_s, progress, stop) -> None:
     tasks = [asyncio.ensure_future(watch_progress()), asyncio.ensure_future(watch_armed())]
     await asyncio.sleep(0)
     try:
-        try:
-            await asyncio.wait_for(action.arm(), HANDSHAKE_S)
-            t0 = time.perf_counter()
-            await asyncio.wait_for(raw.start_mission(), HANDSHAKE_S)
-        except (ActionError, MissionRawError) as e:
-            await asyncio.sleep(0.05)  # the STATUSTEXT that says why
-            why = link.texts[-1] if link.texts else ""
-            raise LinkError(f"MAVSDK: {e.origin if hasattr(e, 'origin') else 'command'} "
-                            f"failed: {e.result.name}" + (f": {why}" if why else "")) from None
-        except TimeoutError:
-            raise LinkError("MAVSDK: no answer to arm / start mission") from None
-        landing = ends_on_ground(mission)
-        deadline, grace = t0 + timeout_s, math.inf
+        t0 = await _mavsdk_start(link, action, raw)
+        end = _Ending("MAVSDK", mission, t0, timeout_s, stop)
         while True:
             total = seen["total"] or len(mission.items)
             run.reached = min(seen["current"], total)
             run.finished = run.finished or seen["current"] >= total > 0
-            run.landed = seen["disarmed"]
-            if run.finished and (seen["disarmed"] or not landing):
+            if end.over(run, seen["disarmed"], seen["current"], total):
                 break
-            now = time.perf_counter()
-            if seen["disarmed"] or now > grace:
-                break
-            if stop() and grace == math.inf:
-                grace = now + GRACE_S
-            if now > deadline:
-                raise LinkError(f"MAVSDK: the flight did not end within {timeout_s:.0f} s "
-                                f"(at item {seen['current']} of {total})")
             await asyncio.sleep(POLL_S)
         run.wall_s = time.perf_counter() - t0
     finally:
@@ -170,6 +136,53 @@ async def _mavsdk_flight(link, mission, run, timeout_s, progress, stop) -> None:
             t.cancel()
         await asyncio.gather(*tasks, return_exceptions=True)
         run.texts = list(link.texts)
+
+
+async def _mavsdk_start(link, action, raw) -> float:
+    """Arm and start the mission; returns when it started (perf_counter seconds)."""
+    from mavsdk.asyncio.plugins.mission_raw import MissionRawError
+    from mavsdk.plugins.action import ActionError
+
+    try:
+        await asyncio.wait_for(action.arm(), HANDSHAKE_S)
+        t0 = time.perf_counter()
+        await asyncio.wait_for(raw.start_mission(), HANDSHAKE_S)
+    except (ActionError, MissionRawError) as e:
+        await asyncio.sleep(0.05)  # the STATUSTEXT that says why
+        why = link.texts[-1] if link.texts else ""
+        raise LinkError(f"MAVSDK: {e.origin if hasattr(e, 'origin') else 'command'} "
+                        f"failed: {e.result.name}" + (f": {why}" if why else "")) from None
+    except TimeoutError:
+        raise LinkError("MAVSDK: no answer to arm / start mission") from None
+    return t0
+
+
+class _Ending:
+    """When a client stops following the flight it started at ``t0``: once it saw the last
+    item completed (and, for a mission that lands, the vehicle disarmed), when the vehicle
+    disarms early (a crash), or GRACE_S after ``stop()`` says so; a LinkError after
+    ``timeout_s``."""
+
+    def __init__(self, client: str, mission: fm.Mission, t0: float, timeout_s: float,
+                 stop: Callable[[], bool]) -> None:
+        self.client, self.timeout_s, self.stop = client, timeout_s, stop
+        self.landing = ends_on_ground(mission)
+        self.deadline, self.grace = t0 + timeout_s, math.inf
+
+    def over(self, run: GcsRun, disarmed: bool, at: int, total: int) -> bool:
+        """Stop following now? (``run.finished`` is up to date; ``at`` is the client's item.)"""
+        run.landed = disarmed
+        if run.finished and (disarmed or not self.landing):
+            return True
+        now = time.perf_counter()
+        if disarmed or now > self.grace:
+            return True
+        if self.stop() and self.grace == math.inf:
+            self.grace = now + GRACE_S
+        if now > self.deadline:
+            raise LinkError(f"{self.client}: the flight did not end within "
+                            f"{self.timeout_s:.0f} s (at item {at} of {total})")
+        return False
 
 
 # -- pymavlink ----------------------------------------------------------------------------
@@ -187,9 +200,9 @@ def _command(conn, target, texts, command: int, *params: float, retries: int = 3
             if m.get_type() == "STATUSTEXT":
                 texts.add(m)
             elif m.command == command:
-                if m.result != mav.MAV_RESULT_ACCEPTED:
+                if m.result != mavlink.MAV_RESULT_ACCEPTED:
                     why = texts.texts[-1] if texts.texts else ""
-                    name = mav.enums["MAV_RESULT"][m.result].name
+                    name = mavlink.enums["MAV_RESULT"][m.result].name
                     raise LinkError(f"command {command} refused: {name}"
                                     + (f": {why}" if why else ""))
                 return
@@ -200,18 +213,20 @@ def _follow_pymavlink(link, mission, run, timeout_s, progress, stop) -> None:
     conn, client = link.conn, link.client
     target, texts = client.target, client.texts
     texts.texts.clear()
-    _command(conn, target, texts, mav.MAV_CMD_COMPONENT_ARM_DISARM, 1.0)
+    _command(conn, target, texts, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1.0)
     t0 = time.perf_counter()
-    _command(conn, target, texts, mav.MAV_CMD_DO_SET_MODE,
-             float(mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED), 4.0, 4.0)  # AUTO.MISSION
-    total, landing = len(mission.items), ends_on_ground(mission)
+    _command(conn, target, texts, mavlink.MAV_CMD_DO_SET_MODE,  # AUTO.MISSION
+             float(mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED),
+             float(mavutil.PX4_CUSTOM_MAIN_MODE_AUTO),
+             float(mavutil.PX4_CUSTOM_SUB_MODE_AUTO_MISSION))
+    total = len(mission.items)
     armed, disarmed, beat = False, False, 0.0
-    deadline, grace = t0 + timeout_s, math.inf
+    end = _Ending("pymavlink", mission, t0, timeout_s, stop)
     while True:
         now = time.perf_counter()
         if now > beat:  # a ground station's heartbeat, 1 Hz
-            conn.mav.heartbeat_send(mav.MAV_TYPE_GCS, mav.MAV_AUTOPILOT_INVALID, 0, 0,
-                                    mav.MAV_STATE_ACTIVE)
+            conn.mav.heartbeat_send(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0,
+                                    mavlink.MAV_STATE_ACTIVE)
             beat = now + 1.0
         m = conn.recv_match(type=["MISSION_ITEM_REACHED", "HEARTBEAT", "STATUSTEXT"],
                             blocking=True, timeout=POLL_S)
@@ -224,21 +239,12 @@ def _follow_pymavlink(link, mission, run, timeout_s, progress, stop) -> None:
                 if progress is not None:
                     progress(min(run.reached, total), total)
             elif name == "HEARTBEAT":
-                now_armed = bool(m.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED)
+                now_armed = bool(m.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
                 disarmed = disarmed or (armed and not now_armed)
                 armed = armed or now_armed
         run.finished = run.reached >= total
-        run.landed = disarmed
-        if run.finished and (disarmed or not landing):
+        if end.over(run, disarmed, run.reached, total):
             break
-        now = time.perf_counter()
-        if disarmed or now > grace:
-            break
-        if stop() and grace == math.inf:
-            grace = now + GRACE_S
-        if now > deadline:
-            raise LinkError(f"pymavlink: the flight did not end within {timeout_s:.0f} s "
-                            f"(at item {run.reached} of {total})")
     run.wall_s = time.perf_counter() - t0
     run.texts = list(texts.texts)
 
@@ -263,8 +269,8 @@ def fly_through_endpoint(mission: fm.Mission, scenario: Scenario, client: str = 
                          progress: Callable[[int, int], None] | None = None
                          ) -> tuple[FlightReport, GcsRun]:
     """Fly ``mission`` in ``scenario`` through an in-process endpoint with ``client``; the
-    endpoint's report (SPEC §3, ``link`` = the client) and the ground station's view."""
-    from sim.endpoint import Endpoint
+    endpoint's report (docs/formats.md §3, ``link`` = the client) and the ground station's view."""
+    from sim.px4.endpoint import Endpoint
 
     ep = Endpoint(scenario, vehicle=vehicle, speedup=speedup, tlog=tlog, wind=wind)
     ap = ep.autopilot
