@@ -61,7 +61,7 @@ from hypothesis import strategies as st
 from flight import mission as fm
 from flight.mission_protocol import item_from_msg, item_msg, mav
 from planner.errors import UserError
-from uavtp.output import write_json
+from planner.files import write_json
 
 ROOT = Path(__file__).resolve().parents[1]
 LOAD_LIMIT_S = 10.0  # one input through a loader (and the commands after it): more is a hang

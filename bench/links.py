@@ -32,7 +32,7 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from multiprocessing import get_context
 
-from uavtp.output import write_json
+from planner.files import write_json
 
 CLIENTS = ("mavsdk", "pymavlink")
 SETTLE_S = 8.0  # after a failed upload: time for the vehicle to finish or give up

@@ -19,11 +19,11 @@ import time
 from bench.perf_sim import _items, multirotor_case
 from flight import link as fl
 from flight import mission as fm
+from planner.files import write_json
 from sim.endpoint import Endpoint
 from sim.endpoint_gcs import fly_through_endpoint
 from sim.flight import fly
 from sim.vehicle import GeoFrame
-from uavtp.output import write_json
 
 TARGET_X = 300.0
 TARGET_RATIO = 0.8

@@ -15,11 +15,11 @@ import sys
 import time
 
 from flight import mission as fm
+from planner.files import write_json
 from planner.scenario import Scenario, parse_scenario
 from sim import fdm
 from sim.flight import FlightReport, fly
 from sim.vehicle import GeoFrame
-from uavtp.output import write_json
 
 TARGETS = {"multirotor": 300.0, "fixed-wing": 200.0}
 
