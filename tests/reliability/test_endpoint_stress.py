@@ -13,7 +13,6 @@ from dataclasses import replace
 
 import pytest
 
-from bench.links import survey, survey_scenario
 from flight import link as fl
 from flight import mission as fm
 from flight.errors import LinkError, MissionRejected
@@ -27,6 +26,7 @@ from flight.mission_protocol import (
     item_msg,
     mav,
 )
+from reliability.links import survey, survey_scenario
 from sim.endpoint import Endpoint
 
 CAPACITY = 10_000  # MissionServer's default: the documented limit of the endpoint
@@ -251,8 +251,9 @@ def test_a_mission_beyond_the_capacity_is_no_space_and_changes_nothing(scn, clie
 @pytest.mark.parametrize("op", ["upload", "download"])
 def test_a_mavsdk_transfer_that_runs_out_of_time_is_cancelled_not_left_busy(scn, op):
     # was: the abandoned MAVSDK call went on in the executor, every later transfer answered
-    # BUSY and closing the link hung for ever (found by bench/links.py at 30 % loss)
-    from sim.relay import Faults, Relay
+    # BUSY and closing the link hung for ever (found at 30 % loss by the links campaign,
+    # reliability/links.py)
+    from reliability.relay import Faults, Relay
 
     big, small = survey(scn, 500), survey(scn, 20, 30.0)
     with Endpoint(scn) as ep:

@@ -1,4 +1,4 @@
-"""The CI slice of the fuzzing campaign (bench/fuzz.py): a few hundred generated inputs per
+"""The CI slice of the fuzzing campaign (reliability/fuzz.py): a few hundred generated inputs per
 run, with a fixed seed, must give no crash, no hang and no invalid mission accepted; and the
 campaign's own checks must catch what they claim to catch."""
 
@@ -8,8 +8,8 @@ from dataclasses import replace
 
 import pytest
 
-from bench import fuzz
 from flight import mission as fm
+from reliability import fuzz
 
 SLICE = {"scenario": 100, "map": 40, "plan": 120, "wpl": 90, "mavlink": 80,
          "mavlink-signed": 30}

@@ -1,5 +1,6 @@
-"""One test per bug the fuzzing campaign (bench/fuzz.py) found: each input used to crash
-uavtp or to be accepted although it is invalid."""
+"""One test per bug the fuzzing campaign (reliability/fuzz.py, bench/fuzz.py when it found
+them: the commits say "found by bench/fuzz.py") found: each input used to crash uavtp or to
+be accepted although it is invalid."""
 
 from __future__ import annotations
 
@@ -166,10 +167,10 @@ def test_the_endpoint_refuses_items_with_infinite_params_or_flags_beyond_0_1(fie
     # invalid missions accepted by the campaign's MAVLink streams
     from dataclasses import replace
 
-    from bench.fuzz import base_mission, endpoint_scenario
     from flight import mission as fm
     from flight.feasibility import check, validator
     from flight.mission_protocol import INVALID, MissionServer, StatusTexts, item_msg, mav
+    from reliability.fuzz import base_mission, endpoint_scenario
 
     scn = endpoint_scenario()
     m = base_mission(scn)
@@ -204,8 +205,8 @@ def test_the_endpoint_refuses_items_with_infinite_params_or_flags_beyond_0_1(fie
 ])
 def test_commands_with_non_finite_numbers_are_denied_not_fatal(command, params):
     # was: OverflowError / ValueError in int(param) killed the endpoint's thread
-    from bench.fuzz import endpoint_scenario
     from flight.mission_protocol import connect, mav
+    from reliability.fuzz import endpoint_scenario
     from sim.endpoint import Endpoint
 
     with Endpoint(endpoint_scenario()) as ep:

@@ -15,11 +15,11 @@ from pathlib import Path
 
 import pytest
 
-from bench.fuzz import base_mission, endpoint_scenario
 from flight import link as fl
 from flight import mission as fm
 from flight.errors import LinkError
 from flight.mission_protocol import MissionClient, connect, mav
+from reliability.fuzz import base_mission, endpoint_scenario
 from sim.endpoint import DEFAULT_LISTEN, Endpoint
 from tests.reliability.helpers import command_ack
 
@@ -94,7 +94,7 @@ def test_a_replayed_signed_command_is_refused():
 
 
 def test_the_endpoint_listens_on_loopback_by_default():
-    from sim.relay import Relay
+    from reliability.relay import Relay
     from uavtp.cli import build_parser
 
     assert DEFAULT_LISTEN.startswith("udpin:127.0.0.1:")

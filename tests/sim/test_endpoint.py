@@ -21,10 +21,10 @@ from flight.errors import MissionRejected
 from flight.feasibility import validator
 from flight.mission import from_plan
 from planner.scenario import load_scenario
+from reliability.relay import Faults, Relay
 from sim.endpoint import Endpoint
 from sim.endpoint_gcs import fly_mission, fly_through_endpoint
 from sim.flight import fly
-from sim.relay import Faults, Relay
 from sim.vehicle import GeoFrame
 from tests.sim.helpers import mission, scenario
 

@@ -9,7 +9,7 @@ import time
 
 import pytest
 
-from sim.relay import Faults, Relay, main
+from reliability.relay import Faults, Relay, main
 
 N = 2000
 

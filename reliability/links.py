@@ -1,6 +1,6 @@
 """Mission transfers over lossy links: upload and download success and time for MAVSDK 4 and
-our pymavlink client, through :class:`sim.relay.Relay` dropping datagrams both ways, with the
-vehicle's side checked after every upload.
+our pymavlink client, through :class:`reliability.relay.Relay` dropping datagrams both ways,
+with the vehicle's side checked after every upload.
 
 For each client, mission size (50 and 500 items) and loss rate (0, 10, 20, 30 % each way) one
 endpoint and one relay run; the client connects once and uploads ``--trials`` missions in a
@@ -15,7 +15,7 @@ previous mission:
 * ``lost``: anything else (a partial list, a mix, nothing, or a client that says done for a
   list the vehicle does not have): must be 0.
 
-    python -m bench.links [--trials 20] [--loss 0,10,20,30] [--sizes 50,500]
+    python -m reliability.links [--trials 20] [--loss 0,10,20,30] [--sizes 50,500]
                           [--clients mavsdk,pymavlink] [--seed 1] [--workers 4] [--json FILE]
 
 Configurations run in parallel worker processes (the time is mostly waiting for lost
@@ -46,7 +46,7 @@ def survey_scenario():
         "world": {"size": [51, 51, 7], "resolution": 10.0},
         "mission": {"start": [10, 10, 20], "goal": [480, 480, 20], "h_min": 5.0,
                     "h_max": 60.0, "v_max": 12.0, "d_min": 0.0, "cruise_speed": 8.0}},
-        "<bench.links>")
+        "<reliability.links>")
 
 
 def survey(scn, n: int, altitude: float = 20.0):
@@ -130,8 +130,8 @@ def run_config(c: Config) -> Result:
     from flight import link as fl
     from flight import mission as fm
     from flight.errors import LinkError
+    from reliability.relay import Faults, Relay
     from sim.endpoint import Endpoint
-    from sim.relay import Faults, Relay
 
     fl.quiet_mavsdk_logs()
     res = Result(c)
@@ -225,7 +225,7 @@ def _floats(text: str, scale: float = 1.0) -> list[float]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m bench.links",
+    p = argparse.ArgumentParser(prog="python -m reliability.links",
                                 description=__doc__.split("\n")[0])
     p.add_argument("--trials", type=int, default=20)
     p.add_argument("--loss", type=lambda s: _floats(s, 0.01), default=[0.0, 0.1, 0.2, 0.3],
@@ -240,7 +240,7 @@ def main(argv: list[str] | None = None) -> int:
     bad = [c for c in clients if c not in CLIENTS]
     if bad or a.trials < 1 or a.workers < 1 or any(not 0 <= x < 1 for x in a.loss) or \
             any(n < 4 for n in a.sizes):
-        print("python -m bench.links: bad arguments (clients mavsdk,pymavlink; trials and "
+        print("python -m reliability.links: bad arguments (clients mavsdk,pymavlink; trials and "
               "workers >= 1; loss in [0, 100); sizes >= 4)", file=sys.stderr)
         return 2
     configs = [Config(c, n, x, a.trials, a.seed) for c in clients for n in a.sizes

@@ -27,7 +27,7 @@ file that does not read back the same, a scenario whose start is not traversable
 path with an illegal move, a stored mission the vehicle never received whole or that leaves
 the world, the altitude band or d_min).
 
-    python -m bench.fuzz [--seed N] [--cases N] [--targets a,b] [--json FILE] [--save DIR]
+    python -m reliability.fuzz [--seed N] [--cases N] [--targets a,b] [--json FILE] [--save DIR]
 
 ``--cases`` is the total over the targets (default 10 500); ``--save DIR`` writes the inputs
 that crashed, hung or were accepted invalid there.
@@ -1204,7 +1204,7 @@ def _row(label: str, t: Tally) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m bench.fuzz",
+    p = argparse.ArgumentParser(prog="python -m reliability.fuzz",
                                 description=__doc__.split("\n")[0])
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--cases", type=int, default=10_500, help="total over the targets")
@@ -1216,11 +1216,11 @@ def main(argv: list[str] | None = None) -> int:
     targets = [t.strip() for t in a.targets.split(",") if t.strip()]
     unknown = [t for t in targets if t not in SHARES]
     if unknown or a.cases < 1:
-        print(f"python -m bench.fuzz: unknown target {unknown[0]!r}" if unknown else
-              "python -m bench.fuzz: --cases must be >= 1", file=sys.stderr)
+        print(f"python -m reliability.fuzz: unknown target {unknown[0]!r}" if unknown else
+              "python -m reliability.fuzz: --cases must be >= 1", file=sys.stderr)
         return 2
     if a.save and not Path(a.save).is_dir():
-        print(f"python -m bench.fuzz: --save {a.save}: not a folder", file=sys.stderr)
+        print(f"python -m reliability.fuzz: --save {a.save}: not a folder", file=sys.stderr)
         return 2
     from flight.link import quiet_mavsdk_logs
 

@@ -6,7 +6,7 @@ Ground stations send to the relay's port; the relay forwards to ``target`` from 
 socket, and sends what comes back to the ground station heard last. Used by the endpoint's
 tests and by reliability campaigns::
 
-    python -m sim.relay --to 127.0.0.1:14540 --listen 127.0.0.1:14541 --drop 0.1 --seed 3
+    python -m reliability.relay --to 127.0.0.1:14540 --listen 127.0.0.1:14541 --drop 0.1 --seed 3
 """
 
 from __future__ import annotations
@@ -196,7 +196,8 @@ def _hostport(text: str) -> tuple[str, int]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m sim.relay", description=__doc__.split("\n")[0])
+    p = argparse.ArgumentParser(prog="python -m reliability.relay",
+                                description=__doc__.split("\n")[0])
     p.add_argument("--to", type=_hostport, required=True, metavar="HOST:PORT",
                    help="the vehicle (e.g. uavtp serve's udpin address)")
     p.add_argument("--listen", type=_hostport, default=("127.0.0.1", 14541),
@@ -215,7 +216,7 @@ def main(argv: list[str] | None = None) -> int:
         faults = Faults(a.drop, a.duplicate, a.reorder, a.delay, a.jitter)
         relay = Relay(a.to, listen=a.listen, up=faults, seed=a.seed)
     except (ValueError, OSError) as e:
-        print(f"python -m sim.relay: {e}", file=sys.stderr)
+        print(f"python -m reliability.relay: {e}", file=sys.stderr)
         return 2
     print(f"relaying {relay.url} -> {a.to[0]}:{a.to[1]} with {faults}", file=sys.stderr)
     try:
