@@ -10,6 +10,9 @@ import pytest
 
 from flight import mission as fm
 from reliability import fuzz
+from reliability.endpoint_target import base_mission, endpoint_scenario
+from reliability.invariants import mission_violations, stored_violations
+from reliability.outcomes import Tally, judge
 
 SLICE = {"scenario": 100, "map": 40, "plan": 120, "wpl": 90, "mavlink": 80,
          "mavlink-signed": 30}
@@ -47,9 +50,9 @@ def test_the_table_counts_every_input(tallies):
 
 
 def test_the_mission_checks_catch_what_mavlink_cannot_carry():
-    scn = fuzz.endpoint_scenario()
-    m = fuzz.base_mission(scn)
-    assert fuzz.mission_violations(m) == []
+    scn = endpoint_scenario()
+    m = base_mission(scn)
+    assert mission_violations(m) == []
     wp = m.items[2]
     for bad, why in ((replace(wp, x=2**31), "out of range"),
                      (replace(wp, param1=float("inf")), "has no float32"),
@@ -57,36 +60,36 @@ def test_the_mission_checks_catch_what_mavlink_cannot_carry():
                      (replace(wp, current=3), "current 3"),
                      (replace(wp, seq=7), "seq 7")):
         items = m.items[:2] + (bad,) + m.items[3:]
-        found = fuzz.mission_violations(fm.Mission(m.home, items))
+        found = mission_violations(fm.Mission(m.home, items))
         assert any(why in f for f in found), (why, found)
 
 
 def test_the_stored_mission_checks_catch_a_waypoint_in_the_building():
     from sim.vehicle import GeoFrame
 
-    scn = fuzz.endpoint_scenario()
-    m = fuzz.base_mission(scn)
-    assert fuzz.stored_violations(scn, m.home, fm.MISSION, m.items) == []
+    scn = endpoint_scenario()
+    m = base_mission(scn)
+    assert stored_violations(scn, m.home, fm.MISSION, m.items) == []
     lat, lon, _ = GeoFrame(scn.world.origin).geodetic(120.0, 70.0, 0.0)  # inside the box
     inside = replace(m.items[2], x=round(lat * 1e7), y=round(lon * 1e7))
     high = replace(m.items[3], z=80.0)
     items = m.items[:2] + (inside, high) + m.items[4:]
-    found = fuzz.stored_violations(scn, m.home, fm.MISSION, items)
+    found = stored_violations(scn, m.home, fm.MISSION, items)
     assert "item 2: closer than d_min to an obstacle" in found
     assert "item 3: altitude 80 outside the band" in found
     assert any(f.startswith("stored despite: ") for f in found)
 
 
 def test_a_crashing_loader_is_counted_not_raised():
-    t = fuzz.Tally("x")
-    fuzz.judge(lambda: [][1], t, b"")
-    fuzz.judge(lambda: ["bad"], t, b"")
-    fuzz.judge(lambda: [], t, b"")
+    t = Tally("x")
+    judge(lambda: [][1], t, b"")
+    judge(lambda: ["bad"], t, b"")
+    judge(lambda: [], t, b"")
 
     def two_lines():
         raise fm.MissionBuildError("one\ntwo")
 
-    fuzz.judge(two_lines, t, b"")
+    judge(two_lines, t, b"")
     assert t.counts == {"crash": 2, "invalid": 1, "accepted": 1}
     assert t.examples[0]["detail"].startswith("IndexError")
 
@@ -94,6 +97,7 @@ def test_a_crashing_loader_is_counted_not_raised():
 def test_a_hang_is_cut_off_at_the_limit():
     import time
 
-    t = fuzz.Tally("x")
-    fuzz.judge(lambda: time.sleep(5), t, b"", limit=0.2)
+    t = Tally("x")
+    judge(lambda: time.sleep(5), t, b"", limit=0.2)
     assert t.counts["hang"] == 1 and t.max_s < 1.0
+

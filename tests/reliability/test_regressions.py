@@ -170,7 +170,7 @@ def test_the_endpoint_refuses_items_with_infinite_params_or_flags_beyond_0_1(fie
     from flight import mission as fm
     from flight.feasibility import check, validator
     from flight.mission_protocol import INVALID, MissionServer, StatusTexts, item_msg, mav
-    from reliability.fuzz import base_mission, endpoint_scenario
+    from reliability.endpoint_target import base_mission, endpoint_scenario
 
     scn = endpoint_scenario()
     m = base_mission(scn)
@@ -206,7 +206,7 @@ def test_the_endpoint_refuses_items_with_infinite_params_or_flags_beyond_0_1(fie
 def test_commands_with_non_finite_numbers_are_denied_not_fatal(command, params):
     # was: OverflowError / ValueError in int(param) killed the endpoint's thread
     from flight.mission_protocol import connect, mav
-    from reliability.fuzz import endpoint_scenario
+    from reliability.endpoint_target import endpoint_scenario
     from sim.endpoint import Endpoint
 
     with Endpoint(endpoint_scenario()) as ep:

@@ -19,7 +19,7 @@ from flight import link as fl
 from flight import mission as fm
 from flight.errors import LinkError
 from flight.mission_protocol import MissionClient, connect, mav
-from reliability.fuzz import base_mission, endpoint_scenario
+from reliability.endpoint_target import base_mission, endpoint_scenario
 from sim.endpoint import DEFAULT_LISTEN, Endpoint
 from tests.reliability.helpers import command_ack
 
