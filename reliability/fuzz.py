@@ -6,8 +6,8 @@ Targets (hypothesis draws every case from the seed, so a run repeats exactly):
 * ``scenario``: scenario TOMLs mutated from the shipped ones and from small worlds with every
   obstacle kind (values swapped for hostile ones, keys deleted or added, text bytes flipped,
   cut or inserted), read by :func:`planner.scenario.load_scenario`; the accepted ones then go
-  through ``uavtp world`` and ``uavtp plan -a astar --json --plan`` in process
-  (:mod:`reliability.scenario_target`).
+  through what ``uavtp world`` and ``uavtp plan -a astar --json --plan`` do, in process
+  (:mod:`reliability.scenario_target`, :mod:`reliability.pipeline`).
 * ``map``: scenarios whose Moving AI ``.map`` / ``.3dmap`` file is mutated (headers, rows,
   voxels, bytes).
 * ``plan``: QGroundControl ``.plan`` files (the QGC test files and our own), mutated as JSON

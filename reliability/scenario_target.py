@@ -3,13 +3,11 @@ the shipped ones and from small worlds with every obstacle kind (values swapped 
 ones, keys deleted or added, text bytes flipped, cut or inserted), or scenarios whose Moving
 AI ``.map`` / ``.3dmap`` file is mutated (headers, rows, voxels, bytes). Each is read by
 :func:`planner.scenario.load_scenario`; an accepted one must pass
-:func:`reliability.invariants.scenario_violations`, and the small ones then go through
-``uavtp world`` and ``uavtp plan`` in process."""
+:func:`reliability.invariants.scenario_violations`, and the small ones then go through what
+``uavtp world`` and ``uavtp plan`` do (:mod:`reliability.pipeline`)."""
 
 from __future__ import annotations
 
-import contextlib
-import io
 import json
 import tomllib
 from pathlib import Path
@@ -23,10 +21,12 @@ from planner.scenario import load_scenario
 from reliability.invariants import mission_violations, scenario_violations
 from reliability.mutations import NASTY_INTS, byte_mutations, maybe_bytes, mutated_tree
 from reliability.outcomes import Tally, judge
+from reliability.pipeline import plan_status, world_status
 from reliability.toml_writer import to_toml
 
 ROOT = Path(__file__).resolve().parents[1]
 PIPELINE_NODES = 40_000  # accepted scenarios up to this size are also planned
+SMALL_BUDGET = (("ants", 4), ("iterations", 3), ("samples", 300))  # the file's own algorithm
 
 
 def _small_worlds() -> list[dict]:
@@ -146,37 +146,21 @@ class ScenarioRunner:
             out += self._commands(path, scn)
         return out
 
-    @staticmethod
-    def _own_algorithm(path: Path, scn, main) -> int:
-        """``uavtp plan`` with the file's algorithm and options, on a small budget."""
-        name = scn.planner.algorithm
-        small = []
-        if name in ALGORITHM_MODULES:
-            names = option_names(name)
-            small = [f"{k}={v}" for k, v in (("ants", 4), ("iterations", 3),
-                                              ("samples", 300))
-                     if k in names]
-        return main(["plan", str(path), "-q", *[a for o in small for a in ("-o", o)]])
-
     def _commands(self, path: Path, scn) -> list[str]:
-        """``uavtp world`` and ``uavtp plan -a astar`` on an accepted scenario; the JSON and
-        the .plan they write must describe a legal path and a readable mission."""
-        from uavtp.cli import main
-
+        """``uavtp world``, ``uavtp plan`` with the file's algorithm on a small budget, and
+        ``uavtp plan -a astar`` on an accepted scenario; the JSON and the .plan the last
+        writes must describe a legal path and a readable mission."""
         js, plan = self.folder / "out.json", self.folder / "out.plan"
         for f in (js, plan):
             f.unlink(missing_ok=True)
         out = []
-        sink = io.StringIO()
-        with contextlib.redirect_stdout(sink), contextlib.redirect_stderr(sink):
-            rc_world = main(["world", str(path), "--json", str(js)])
-            rc_own = self._own_algorithm(path, scn, main)
-            rc = main(["plan", str(path), "-a", "astar", "-q", "--json", str(js), "--plan",
-                       str(plan)])
+        rc_world = world_status(path, js)
+        rc_own = plan_status(path, options=small_budget(scn.planner.algorithm))
+        rc = plan_status(path, "astar", json_path=js, plan_path=plan)
         self.tally.notes[f"plan exit {rc}"] += 1
         self.tally.notes[f"own algorithm exit {rc_own}"] += 1
         if rc_world != 0:
-            out.append(f"uavtp world exit {rc_world} on an accepted scenario: {sink.getvalue()}")
+            out.append(f"uavtp world exit {rc_world} on an accepted scenario")
         if rc != 0:
             return out
         res = json.loads(js.read_text())
@@ -184,6 +168,14 @@ class ScenarioRunner:
         why = lat.check_path(res["grid_path"])
         if why:
             out.append(f"planned path: {why}")
-        m = read_plan(plan)
-        out += mission_violations(m)
+        out += mission_violations(read_plan(plan))
         return out
+
+
+def small_budget(algorithm: str) -> dict[str, object]:
+    """The options of :data:`SMALL_BUDGET` that ``algorithm`` has (none if it is unknown:
+    planning then fails with the user error the command line gives)."""
+    if algorithm not in ALGORITHM_MODULES:
+        return {}
+    names = option_names(algorithm)
+    return {k: v for k, v in SMALL_BUDGET if k in names}

@@ -4,7 +4,11 @@ campaign's own checks must catch what they claim to catch."""
 
 from __future__ import annotations
 
+import json
+import subprocess
+import sys
 from dataclasses import replace
+from pathlib import Path
 
 import pytest
 
@@ -13,6 +17,7 @@ from reliability import fuzz
 from reliability.endpoint_target import base_mission, endpoint_scenario
 from reliability.invariants import mission_violations, stored_violations
 from reliability.outcomes import Tally, judge
+from reliability.pipeline import exit_status, plan_status
 
 SLICE = {"scenario": 100, "map": 40, "plan": 120, "wpl": 90, "mavlink": 80,
          "mavlink-signed": 30}
@@ -101,3 +106,48 @@ def test_a_hang_is_cut_off_at_the_limit():
     judge(lambda: time.sleep(5), t, b"", limit=0.2)
     assert t.counts["hang"] == 1 and t.max_s < 1.0
 
+
+WALLED = """[world]
+size = [20, 20]
+resolution = RESOLUTION
+
+[[obstacle]]
+kind = "polygon"
+vertices = [[40, -5], [50, -5], [50, 105], [40, 105]]
+
+[mission]
+start = [0, 50]
+goal = [GOAL_X, 50]
+altitude = 20.0
+"""
+
+
+def test_the_command_line_exits_as_the_campaign_expects(tmp_path):
+    """The campaign plans through the library (reliability.pipeline), not the command line:
+    ``python -m uavtp plan`` must give the same exit status on the same files (a path, no
+    path, a bad file), and for the bad file one line, no traceback, nothing written."""
+    root = Path(__file__).resolve().parents[2]
+    files = {"path": ("5.0", "30"), "no path": ("5.0", "95"), "bad file": ("nan", "30")}
+    for name, (resolution, goal_x) in files.items():
+        scenario = tmp_path / f"{name}.toml"
+        scenario.write_text(WALLED.replace("RESOLUTION", resolution).replace("GOAL_X", goal_x))
+        cli_json, lib_json = tmp_path / f"{name}.cli.json", tmp_path / f"{name}.lib.json"
+        p = subprocess.run([sys.executable, "-m", "uavtp", "plan", str(scenario), "-a", "astar",
+                            "-q", "--json", str(cli_json)], cwd=root, capture_output=True,
+                           text=True, timeout=120)
+        expected = plan_status(scenario, "astar", json_path=lib_json)
+        assert (p.returncode, expected) == ({"path": 0, "no path": 1, "bad file": 2}[name],) * 2
+        if name == "bad file":
+            assert p.stderr.startswith("uavtp plan: ") and p.stderr.count("\n") == 1, p.stderr
+            assert "Traceback" not in p.stderr and not cli_json.exists()
+        else:
+            cli, lib = json.loads(cli_json.read_text()), json.loads(lib_json.read_text())
+            assert cli["found"] == lib["found"] == (name == "path")
+            assert cli["grid_path"] == lib["grid_path"]
+
+
+def test_a_command_error_of_more_than_one_line_is_a_crash():
+    t = Tally("x")
+    for message in ("one", "one\ntwo"):
+        judge(lambda m=message: [f"exit {exit_status(fm.MissionBuildError(m))}"], t, b"")
+    assert t.counts == {"invalid": 1, "crash": 1}  # one line: its status came back
