@@ -57,9 +57,13 @@ def test_seeds_are_one_to_n(results):
 def test_no_path_is_shorter_than_dijkstra(results):
     for name in ("scales", "simple", "complex", "classic"):
         for r in results[name]["rows"]:
+            found = [run for run in r["runs"] if run["found"]]
+            assert found, (name, r["label"])  # else the row checks nothing
             for run in r["runs"]:
-                if run.get("fitness") is not None:
-                    assert run["fitness"] <= 1 + 1e-9, (name, r["label"])
+                if run["found"]:
+                    assert 0 < run["fitness"] <= 1 + 1e-9, (name, r["label"])
+                else:
+                    assert run["fitness"] is None, (name, r["label"])
 
 
 def test_path_tables_reference_rows(results):

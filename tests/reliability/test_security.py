@@ -102,34 +102,34 @@ def test_the_endpoint_listens_on_loopback_by_default():
     assert args.listen == DEFAULT_LISTEN
     with Endpoint(endpoint_scenario()) as ep:
         assert ep.sock.getsockname()[0] == "127.0.0.1"
-        other = _non_loopback_address()
-        if other is not None:  # not reachable from the network
-            s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-            try:
-                hb = mav.MAVLink_heartbeat_message(6, 8, 0, 0, 4, 3).pack(mav.MAVLink(None))
-                before = ep.stats["datagrams"]
-                try:
-                    s.sendto(hb, (other, ep.port))
-                except OSError:
-                    pass
-                time.sleep(0.3)
-                assert ep.stats["datagrams"] == before
-            finally:
-                s.close()
+        # 127.0.0.2 is another address of this host: what is bound to 127.0.0.1 alone
+        # does not hear it, as it does not hear the network (every host has it, unlike a
+        # network interface)
+        assert _heard(ep, "127.0.0.2") == 0
         with Relay(("127.0.0.1", ep.port)) as relay:
             assert relay.front.getsockname()[0] == "127.0.0.1"
+    # told to listen on every address, it hears that one: the probe above can fail
+    with Endpoint(endpoint_scenario(), listen="udpin:0.0.0.0:0") as ep:
+        assert ep.sock.getsockname()[0] == "0.0.0.0"
+        assert _heard(ep, "127.0.0.2") == 1
 
 
-def _non_loopback_address() -> str | None:
+def _heard(ep: Endpoint, address: str) -> int:
+    """Datagrams the endpoint read of one HEARTBEAT sent to ``address``: 0 or 1. A second
+    one sent to 127.0.0.1 after it marks when the first would have been read."""
+    hb = mav.MAVLink_heartbeat_message(6, 8, 0, 0, 4, 3).pack(mav.MAVLink(None))
     s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     try:
-        s.connect(("192.0.2.1", 9))  # no packet is sent: this only picks a route
-        addr = s.getsockname()[0]
-    except OSError:
-        return None
+        before = ep.stats["datagrams"]
+        s.sendto(hb, (address, ep.port))
+        s.sendto(hb, ("127.0.0.1", ep.port))
+        deadline = time.monotonic() + 5
+        while ep.stats["datagrams"] == before and time.monotonic() < deadline:
+            time.sleep(0.01)
+        time.sleep(0.2)  # (the first, if it is heard, is read no later than the second)
+        return ep.stats["datagrams"] - before - 1
     finally:
         s.close()
-    return None if addr.startswith("127.") else addr
 
 
 def _files(root: Path) -> set[str]:
