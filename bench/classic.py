@@ -38,12 +38,8 @@ PAPER = {"rrt": {"length_m": 7.8, "turns": 10, "time_s": 1.34},
          "aco-apf": {"length_m": 5.3, "turns": 5, "time_s": 1.42}}
 
 
-def paper_for(key: str) -> dict[str, float]:
-    return PAPER.get("aco-apf" if key in ACO_APF else key, {})
-
-
 def measure(runs: int, quick: bool, progress=None) -> dict[str, Any]:
-    return path_rows(SCENARIO, KEYS, runs, quick, progress, COLUMNS, paper_for)
+    return path_rows(SCENARIO, KEYS, runs, quick, progress, COLUMNS, PAPER)
 
 
 def render(res: dict) -> str:

@@ -36,12 +36,8 @@ PAPER = {"aco": {"length_m": 38.57, "turns": 15, "unsafe_points": 5},
          "aco-apf": {"length_m": 27.59, "turns": 7, "unsafe_points": 0}}
 
 
-def paper_for(key: str) -> dict[str, float]:
-    return PAPER.get("aco-apf" if key in ACO_APF else key, {})
-
-
 def measure(runs: int, quick: bool, progress=None) -> dict[str, Any]:
-    return path_rows(SCENARIO, KEYS, runs, quick, progress, COLUMNS, paper_for)
+    return path_rows(SCENARIO, KEYS, runs, quick, progress, COLUMNS, PAPER)
 
 
 def render(res: dict) -> str:

@@ -23,7 +23,7 @@ from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-Progress = Callable[[int, int], None]
+from planner.api import Progress as ProgressCallback
 
 
 @dataclass(frozen=True)
@@ -154,7 +154,7 @@ def machine_text(m: dict[str, Any]) -> str:
 class Counter:
     """Counts finished units of work and forwards them to a progress callback."""
 
-    def __init__(self, total: int, progress: Progress | None) -> None:
+    def __init__(self, total: int, progress: ProgressCallback | None) -> None:
         self.total, self.done, self.progress = max(1, total), 0, progress
 
     def step(self, n: int = 1) -> None:

@@ -16,7 +16,8 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any
 
-from bench.report import Progress, machine, machine_text, seeds_text
+from bench.report import machine, machine_text, seeds_text
+from planner.api import Progress as ProgressCallback
 
 BENCHES: dict[str, str] = {
     "functions": "bench.functions",      # Table 3, Fig. 7
@@ -39,7 +40,7 @@ def command(name: str, runs: int, quick: bool) -> str:
 
 
 def run(name: str, runs: int = DEFAULT_RUNS, quick: bool = False,
-        progress: Progress | None = None) -> dict[str, Any]:
+        progress: ProgressCallback | None = None) -> dict[str, Any]:
     """Measure benchmark ``name``: its result with the common header fields."""
     mod = module(name)
     info = machine()

@@ -7,7 +7,7 @@ of ACO-APF (:mod:`bench.variants`), 80 ants x 400 iterations each: the iteration
 final best was first reached, the fitness, the planning time and the peak memory.
 
 * **fitness** = optimum length (Dijkstra on the same lattice) / found length: 1.0 is
-  optimal. The paper does not define its fitness (notes/paper.md 10); its values are
+  optimal. The paper does not define its fitness (docs/decisions.md P10); its values are
   printed beside ours on that understanding.
 * **time** is the wall time of ``plan()`` (numba's kernels already loaded).
 * **peak MB** is the peak RSS of a fresh interpreter that ran this one plan (every run is its

@@ -5,7 +5,7 @@
 One parameter at a time takes Table 1's five values while the others keep the chosen ones
 (80 ants, 400 iterations, rho 0.5, alpha 1.5, beta 2.0), for ACO-APF as published and ACO-APF
 with our additions (:mod:`bench.variants`). alpha and beta keep Eq. (1)'s meaning (alpha on
-the pheromone, beta on the heuristic; Table 1 swaps the names, notes/paper.md 6). Per
+the pheromone, beta on the heuristic; Table 1 swaps the names, docs/decisions.md P6). Per
 setting, over seeds 1..N: the iteration at which the final best was first reached, the
 standard deviation of the fitness (Table 1's "stability"), the mean fitness, the mean best
 length and the time. Fitness is the optimum length (Dijkstra) / the found length, 1.0 =

@@ -12,7 +12,7 @@ row. The figure draws the shortest path of each planner's runs (Fig. 8) and the 
 convergence curve (Fig. 9).
 
 The paper's lengths (38.57 / 32.92 / 27.59 m) are the same numbers as its 3-D study's km
-figures (notes/paper.md 11) and cannot describe a 30 x 30 grid of any one cell size together
+figures (docs/decisions.md P11) and cannot describe a 30 x 30 grid of any one cell size together
 with its 38-60 grids passed; they are printed beside ours as published. Our cells are 10 m.
 """
 
@@ -24,7 +24,7 @@ from typing import Any
 from bench import measure as bm
 from bench import trials
 from bench.report import Column, Counter, markdown, row
-from bench.variants import ACO_APF, LEGEND, get
+from bench.variants import ACO_APF, LEGEND, get, paper_key
 
 NAME = "simple"
 TITLE = "Table 5 / Figs. 8-9: the simple 2-D environment (paper_grid_30)"
@@ -46,19 +46,17 @@ PAPER = {"aco": dict(zip(_P, (38.57, 60, 19, 5, 39, 83.57), strict=True)),
          "aco-apf": dict(zip(_P, (27.59, 38, 16, 0, 13, 46.78), strict=True))}
 
 
-def paper_for(key: str) -> dict[str, float]:
-    return PAPER.get("aco-apf" if key in ACO_APF else key, {})
-
-
 def path_rows(scenario: str, keys: tuple[str, ...], runs: int, quick: bool, progress,
-              columns: tuple[Column, ...], paper) -> dict[str, Any]:
-    """The runs, rows, best paths and mean histories of ``keys`` on ``scenario``."""
+              columns: tuple[Column, ...], paper: dict[str, dict[str, float]]
+              ) -> dict[str, Any]:
+    """The runs, rows, best paths and mean histories of ``keys`` on ``scenario``, with the
+    paper's values (``paper`` by :func:`bench.variants.paper_key`) beside ours."""
     budget = QUICK_BUDGET if quick else None
     counter = Counter(len(keys) * runs + 1, progress)
     res = trials.collect(scenario, keys, {k: runs for k in keys}, budget, counter)
     ref = bm.run_once(scenario, "dijkstra", 1, paths=True)
     counter.step()
-    rows = [row(k, get(k).label, trials.strip(rs), columns, paper=paper(k),
+    rows = [row(k, get(k).label, trials.strip(rs), columns, paper=paper.get(paper_key(k), {}),
                 found=sum(r["found"] for r in rs)) for k, rs in res.items()]
     rows.append(row("dijkstra", "Dijkstra (optimum)", trials.strip([ref]), columns,
                     found=int(ref["found"])))
@@ -73,7 +71,7 @@ def path_rows(scenario: str, keys: tuple[str, ...], runs: int, quick: bool, prog
 
 
 def measure(runs: int, quick: bool, progress=None) -> dict[str, Any]:
-    return path_rows(SCENARIO, KEYS, runs, quick, progress, COLUMNS, paper_for)
+    return path_rows(SCENARIO, KEYS, runs, quick, progress, COLUMNS, PAPER)
 
 
 def notes(res: dict) -> list[str]:

@@ -7,7 +7,7 @@ ACO-APF is shown three ways in every table (``planner/aco.py`` documents each sw
   recombination (``erase``), no shortcut pass;
 * ``aco-apf-raw`` ("ACO-APF raw colony"): the colony without the two post-steps on each
   iteration's best path (``erase=False, shortcut=False``) but with our detour heuristic
-  (notes/paper.md 12) and the pruning of ants that can no longer come near the best;
+  (docs/decisions.md P12) and the pruning of ants that can no longer come near the best;
 * ``aco-apf`` ("ACO-APF + ours"): the planner's defaults, i.e. the raw colony plus path
   recombination and the shortcut pass.
 
@@ -63,3 +63,9 @@ LEGEND = ("ACO-APF as published = Eq. 6 heuristic literally, no pruning, no reco
 
 def get(key: str) -> Variant:
     return VARIANTS[key]
+
+
+def paper_key(key: str) -> str:
+    """The paper's row beside variant ``key``: its one ACO-APF stands beside each of our
+    three readings."""
+    return "aco-apf" if key in ACO_APF else key
