@@ -1,7 +1,9 @@
 """The fuzzing campaign: generated and mutated inputs fed to every way data gets into uavtp,
 and the counts that prove none of them crashes it, hangs it or slips an invalid mission in.
 
-Targets (hypothesis draws every case from the seed, so a run repeats exactly):
+Targets (hypothesis draws every case from the seed, so a run of the same code repeats exactly;
+hypothesis also draws literals it finds in the source of our loaded modules, so editing the code
+can change which cases a seed gives):
 
 * ``scenario``: scenario TOMLs mutated from the shipped ones and from small worlds with every
   obstacle kind (values swapped for hostile ones, keys deleted or added, text bytes flipped,
