@@ -15,11 +15,11 @@ import sys
 import time
 
 from flight import mission as fm
+from planner.files import write_json
 from planner.scenario import Scenario, parse_scenario
 from sim import fdm
 from sim.flight import FlightReport, fly
 from sim.vehicle import GeoFrame
-from uavtp.output import write_json
 
 TARGETS = {"multirotor": 300.0, "fixed-wing": 200.0}
 
@@ -76,7 +76,7 @@ def fixed_wing_case() -> tuple[fm.Mission, Scenario]:
 
 def raw_jsbsim(model: str, sim_time: float, dt: float = 1.0 / 120.0) -> float:
     """Wall seconds for JSBSim alone to step ``model`` through ``sim_time`` seconds."""
-    f = fdm.load(model, dt)
+    f = fdm.load_aircraft(model, dt)
     f["ic/h-agl-ft"] = 1000.0
     if model == "c172x":
         f["ic/vt-kts"] = 78.0

@@ -95,7 +95,7 @@ class Stream:
 
 
 class Telemetry:
-    """Builds the vehicle's messages from the :class:`sim.px4.Autopilot` and schedules the
+    """Builds the vehicle's messages from the :class:`sim.px4.autopilot.Autopilot` and schedules the
     streams (see the module docstring)."""
 
     def __init__(self, autopilot: Autopilot, *, log: bool = False) -> None:

@@ -1,0 +1,197 @@
+"""The fuzzing campaign: generated and mutated inputs fed to every way data gets into uavtp,
+and the counts that prove none of them crashes it, hangs it or slips an invalid mission in.
+
+Targets (hypothesis draws every case from the seed, so a run of the same code repeats exactly;
+hypothesis also draws literals it finds in the source of our loaded modules, so editing the code
+can change which cases a seed gives):
+
+* ``scenario``: scenario TOMLs mutated from the shipped ones and from small worlds with every
+  obstacle kind (values swapped for hostile ones, keys deleted or added, text bytes flipped,
+  cut or inserted), read by :func:`planner.scenario.load_scenario`; the accepted ones then go
+  through what ``uavtp world`` and ``uavtp plan -a astar --json --plan`` do, in process
+  (:mod:`reliability.scenario_target`, :mod:`reliability.pipeline`).
+* ``map``: scenarios whose Moving AI ``.map`` / ``.3dmap`` file is mutated (headers, rows,
+  voxels, bytes).
+* ``plan``: QGroundControl ``.plan`` files (the QGC test files and our own), mutated as JSON
+  and as bytes, read by :func:`flight.plan_file.read_mission`
+  (:mod:`reliability.mission_file_target`).
+* ``wpl``: ``QGC WPL 110`` files, mutated field by field and as bytes.
+* ``mavlink``: byte streams sent over UDP to a running :class:`sim.px4.endpoint.Endpoint`: random
+  bytes, valid frames of any message with random fields, mission and command frames with
+  hostile fields, truncated and bit-flipped frames, MAVLink 1 frames, and whole uploads of
+  mutated missions (:mod:`reliability.mavlink_streams`). After each stream the endpoint must
+  still answer a command (:mod:`reliability.endpoint_target`).
+* ``mavlink-signed``: the same streams, unsigned, to an endpoint that requires signing.
+
+Each input ends as a *clean error* (a one-line :class:`planner.errors.UserError`, or for the
+endpoint a datagram dropped and counted), *accepted*, a *crash* (any other exception, a
+multi-line message, or a dead endpoint), a *hang* (over the time limit, or an endpoint that
+stops answering) or an *invalid mission accepted* (an accepted input that breaks an invariant
+checked here independently: a mission item MAVLink cannot carry, a latitude out of range, a
+file that does not read back the same, a scenario whose start is not traversable, a planned
+path with an illegal move, a stored mission the vehicle never received whole or that leaves
+the world, the altitude band or d_min: :mod:`reliability.invariants`).
+
+    python -m reliability.fuzz [--seed N] [--cases N] [--targets a,b] [--json FILE] [--save DIR]
+
+``--cases`` is the total over the targets (default 10 500); ``--save DIR`` writes the inputs
+that crashed, hung or were accepted invalid there. Run from a checkout with the test extra
+(hypothesis; see :mod:`reliability`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import TextIO
+
+from hypothesis import HealthCheck, Phase, given, settings
+from hypothesis import seed as hypothesis_seed
+
+from flight.link import quiet_mavsdk_logs
+from planner.files import write_json
+from reliability.endpoint_target import EndpointRunner
+from reliability.mavlink_streams import stream
+from reliability.mission_file_target import MissionFileRunner, plan_cases, wpl_cases
+from reliability.outcomes import Tally
+from reliability.scenario_target import ScenarioRunner, scenario_cases, scenario_corpus
+
+# the share of the cases each target gets
+SHARES = {"scenario": 0.27, "map": 0.08, "plan": 0.22, "wpl": 0.18, "mavlink": 0.17,
+          "mavlink-signed": 0.08}
+
+LABELS = {"scenario": "scenario TOML", "map": "Moving AI map", "plan": ".plan file",
+          "wpl": "WPL 110 file", "mavlink": "MAVLink stream", "mavlink-signed":
+          "MAVLink, signing on"}
+
+
+def split_cases(total: int, targets: list[str]) -> dict[str, int]:
+    """``total`` cases shared out over ``targets`` by :data:`SHARES` (at least one each)."""
+    share = sum(SHARES[t] for t in targets)
+    n = {t: max(1, round(total * SHARES[t] / share)) for t in targets}
+    return n
+
+
+def run_cases(strategy, n: int, seed: int, body) -> None:
+    """Draw ``n`` cases of ``strategy`` (seeded) and call ``body(case)`` on each; ``body``
+    never raises (outcomes are tallied)."""
+    if n <= 0:
+        return
+
+    @hypothesis_seed(seed)
+    @settings(max_examples=n, database=None, deadline=None, phases=[Phase.generate],
+              suppress_health_check=list(HealthCheck), print_blob=False)
+    @given(strategy)
+    def drive(case):
+        body(case)
+
+    drive()
+
+
+def campaign(cases: dict[str, int], seed: int = 1) -> dict[str, Tally]:
+    """Run every target for its number of cases; the tallies by target."""
+    out = {}
+    with tempfile.TemporaryDirectory(prefix="uavtp-fuzz-") as d:
+        folder = Path(d)
+        for k, (name, n) in enumerate(cases.items()):
+            tally = Tally(name)
+            out[name] = tally
+            target_seed = seed * 1000 + k
+            if name in ("scenario", "map"):
+                corpus = scenario_corpus()
+                run_cases(scenario_cases(corpus, name == "map"), n, target_seed,
+                          ScenarioRunner(tally, folder))
+            elif name == "plan":
+                run_cases(plan_cases(), n, target_seed, MissionFileRunner(tally, folder,
+                                                                          ".plan"))
+            elif name == "wpl":
+                run_cases(wpl_cases(), n, target_seed, MissionFileRunner(tally, folder,
+                                                                         ".waypoints"))
+            elif name in ("mavlink", "mavlink-signed"):
+                runner = EndpointRunner(tally, signed=name == "mavlink-signed")
+                try:
+                    run_cases(stream(runner.base.items), n, target_seed, runner)
+                finally:
+                    runner.close()
+            else:
+                raise ValueError(f"unknown target {name!r}")
+    return out
+
+
+def table(tallies: dict[str, Tally]) -> list[str]:
+    head = (f"{'target':<20} {'inputs':>7} {'clean errors':>13} {'accepted':>9} "
+            f"{'crashes':>8} {'hangs':>6} {'invalid accepted':>17} {'max s':>6}")
+    rows = [head, "-" * len(head)]
+    total = Tally("total")
+    for t in tallies.values():
+        total.counts.update(t.counts)
+        total.max_s = max(total.max_s, t.max_s)
+        rows.append(_row(LABELS.get(t.name, t.name), t))
+    rows += ["-" * len(head), _row("total", total)]
+    return rows
+
+
+def _row(label: str, t: Tally) -> str:
+    c = t.counts
+    return (f"{label:<20} {t.tried:>7} {c['clean']:>13} {c['accepted']:>9} {c['crash']:>8} "
+            f"{c['hang']:>6} {c['invalid']:>17} {t.max_s:>6.2f}")
+
+
+def report(tallies: dict[str, Tally], seed: int, wall: float, out: TextIO) -> None:
+    """The table, each target's notes and its first failing examples."""
+    print(f"uavtp fuzzing campaign, seed {seed}, {wall:.0f} s", file=out)
+    print("\n".join(table(tallies)), file=out)
+    for t in tallies.values():
+        if t.notes:
+            print(f"  {t.name}: " + ", ".join(f"{k} {v}" for k, v in sorted(t.notes.items())),
+                  file=out)
+        for e in t.examples[:5]:
+            print(f"  {t.name} {e['outcome']}: {e['detail'][:300]}", file=out)
+
+
+def save_examples(tallies: dict[str, Tally], folder: Path) -> None:
+    """The inputs that crashed, hung or were accepted invalid, one file each."""
+    for t in tallies.values():
+        for n, e in enumerate(t.examples):
+            if e["data"] is not None:
+                (folder / f"{t.name}-{e['outcome']}-{n}.bin").write_bytes(e["data"])
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m reliability.fuzz",
+                                description=__doc__.split("\n")[0])
+    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--cases", type=int, default=10_500, help="total over the targets")
+    p.add_argument("--targets", default=",".join(SHARES),
+                   help=f"comma-separated (default: {','.join(SHARES)})")
+    p.add_argument("--json", metavar="FILE", help="write the counts as JSON ('-' for stdout)")
+    p.add_argument("--save", metavar="DIR", help="write failing inputs to DIR")
+    a = p.parse_args(argv)
+    targets = [t.strip() for t in a.targets.split(",") if t.strip()]
+    unknown = [t for t in targets if t not in SHARES]
+    if unknown or a.cases < 1:
+        print(f"python -m reliability.fuzz: unknown target {unknown[0]!r}" if unknown else
+              "python -m reliability.fuzz: --cases must be >= 1", file=sys.stderr)
+        return 2
+    if a.save and not Path(a.save).is_dir():
+        print(f"python -m reliability.fuzz: --save {a.save}: not a folder", file=sys.stderr)
+        return 2
+    quiet_mavsdk_logs()
+    t0 = time.perf_counter()
+    tallies = campaign(split_cases(a.cases, targets), a.seed)
+    wall = time.perf_counter() - t0
+    report(tallies, a.seed, wall, sys.stderr if a.json == "-" else sys.stdout)
+    if a.save:
+        save_examples(tallies, Path(a.save))
+    if a.json:
+        doc = {"seed": a.seed, "wall_s": round(wall, 1),
+               "targets": {k: v.to_json() for k, v in tallies.items()}}
+        write_json(doc, a.json)
+    return 1 if any(t.failures for t in tallies.values()) else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
