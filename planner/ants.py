@@ -1,4 +1,5 @@
-"""Compiled walks on the lattice (numba): ant tours, the local shortcut pass, field descent.
+"""Compiled walks on the lattice (numba): the ants' tours, their pheromone deposits and the
+potential-field descent of ``apf``; the per-step equations the tours use.
 
 Why compiled: every step of every ant draws a random successor from weights that depend on
 that ant's own tabu list and previous move, so steps cannot be vectorised across ants. numba
@@ -8,10 +9,11 @@ Reproducibility: each ant draws from its own splitmix64 stream seeded from (seed
 ant) and only reads shared state while it walks, so a run does not depend on the number of
 threads or on the order in which the ants run.
 
-Conventions shared with :mod:`planner.aco`: nodes are flat C-order indices; move ``m`` is row
-``m`` of :func:`planner.lattice.move_offsets` (``strides[m]`` its flat offset, ``mlen[m]`` its
-length in lattice spacings) and is legal from node ``i`` when bit ``m`` of ``mask[i]`` is set.
-Pheromone lives on nodes and is stored as ``tau**alpha / scale`` (see :mod:`planner.aco`).
+Conventions shared with :mod:`planner.colony`: nodes are flat C-order indices; move ``m`` is
+row ``m`` of :func:`planner.lattice.move_offsets` (``strides[m]`` its flat offset, ``mlen[m]``
+its length in lattice spacings) and is legal from node ``i`` when bit ``m`` of ``mask[i]`` is
+set. Pheromone lives on nodes and is stored as ``tau**alpha / scale``
+(:class:`planner.pheromone.Pheromone`).
 """
 
 from __future__ import annotations
@@ -23,6 +25,8 @@ from numba import get_thread_id, njit, prange
 FP_A, FP_B, FP_EPS, FP_BETA, FP_DELTA, FP_SCALE, FP_FLOOR, FP_BOUND = range(8)
 N_FP = 8
 H_INV_D, H_PAPER, H_DETOUR = 0, 1, 2  # heuristic: 1/d_ij (Eq. 1), Eq. 6, detour form
+# the heuristic forms of :meth:`planner.aco_variants.AntSystem.heuristic_form`
+HEURISTIC_MODES = {"distance": H_INV_D, "paper": H_PAPER, "detour": H_DETOUR}
 G_NONE, G_CODES = 0, 1  # force factor: none, or from per-move codes into a table of c^x
 # outcome of one ant (column 2 of ``counters``)
 REACHED, CAPPED, EXHAUSTED, PRUNED = 1, 2, 3, 4
@@ -55,6 +59,72 @@ def _uniform(state):
     return state, float(_mix(state) >> np.uint64(11)) * (1.0 / 9007199254740992.0)
 
 
+# -- the per-step equations: the walk calls these, and so do the tests ------------------------
+@njit(cache=True)
+def _inverse(x):
+    """1 / x, x floored at 1e-12: the goal itself under Eq. (6) with no turn has
+    d_je = s = 0."""
+    if x < 1e-12:
+        x = 1e-12
+    return 1.0 / x
+
+
+@njit(cache=True)
+def heuristic_distance(d_ij):
+    """Eq. (1)'s heuristic: eta = 1 / d_ij."""
+    return _inverse(d_ij)
+
+
+@njit(cache=True)
+def heuristic_paper(d_je, s, a, b):
+    """Eq. (6): eta = 1 / (a d_je + b s), s of Eq. (5)."""
+    return _inverse(a * d_je + b * s)
+
+
+@njit(cache=True)
+def heuristic_detour(d_ij, d_je, d_ie, s, a, b, eps):
+    """The detour form of Eq. (6): eta = 1 / (eps + a (d_ij + d_je - d_ie) + b s)."""
+    return _inverse(eps + a * (d_ij + d_je - d_ie) + b * s)
+
+
+@njit(cache=True)
+def force_factor(g, delta):
+    """Eqs. (15)-(16), decided: eta_F = (1 - delta) + delta g for g = c^(F_t cos phi)
+    (:func:`planner.aco.force_power`; the walk reads g from :func:`planner.aco.force_lut`).
+    Scalars or arrays."""
+    return (1.0 - delta) + delta * g
+
+
+@njit(cache=True)
+def choice_weight(tau_alpha, eta, beta):
+    """Eqs. (1)/(18) numerator tau_j^alpha eta_j^beta, given tau_j^alpha (the walk stores
+    pheromone raised to alpha). Scalars or arrays; :func:`planner.aco.probabilities`
+    normalises it and :func:`roulette` draws from it."""
+    if beta == 2.0:
+        h = eta * eta
+    elif beta != 1.0:
+        h = eta ** beta
+    else:
+        h = eta
+    return tau_alpha * h
+
+
+@njit(cache=True)
+def roulette(w, n, total, u):
+    """Eqs. (1)/(18) drawn: the candidate q < n whose slice of the cumulative weights holds
+    u * total (u uniform in [0, 1)), so P_q = w_q / total; uniform when every weight
+    underflowed (a plain ant system far from any trail)."""
+    if total > 0.0 and np.isfinite(total):
+        r = u * total
+        acc = 0.0
+        for c in range(n):
+            acc += w[c]
+            if r < acc:
+                return c
+        return n - 1
+    return min(n - 1, int(u * n))
+
+
 @njit(cache=True)
 def step_weights(cur, prev, goal_dist, stamp, sv, mask, strides, mlen, tau_x, stab, lut,
                  codes, hmode, gmode, fp, cand, cmove, w):
@@ -65,13 +135,12 @@ def step_weights(cur, prev, goal_dist, stamp, sv, mask, strides, mlen, tau_x, st
     ``cand`` (targets), ``cmove`` (moves) and ``w`` (weights) of the open moves; returns
     (count, sum).
 
-    eta by ``hmode``: ``1 / d_ij`` (Eq. 1); ``1 / (a d_je + b s)`` (Eq. 6, s of Eq. 5 from
-    ``stab[prev, m]``, whose row M is all 0); ``1 / (eps + a (d_ij + d_je - d_ie) + b s)``
-    (the detour form). The force factor (Eqs. 15-17, ``gmode``) multiplies eta:
-    ``(1 - delta) + delta * g``, ``g = lut[codes[cur * M + m]]`` = c**x for x = F cos phi
-    rounded to the nearest table point (``planner.aco.force_codes``). (Computing x here from
-    the field instead measured a third slower even when unused: it costs the loop its
-    optimisation.)
+    eta by ``hmode`` (:func:`heuristic_distance`, :func:`heuristic_paper` with s of Eq. 5 from
+    ``stab[prev, m]``, whose row M is all 0, or :func:`heuristic_detour`), times the force
+    factor (Eqs. 15-17, ``gmode``) :func:`force_factor` of ``g = lut[codes[cur * M + m]]``
+    = c**x for x = F cos phi rounded to the nearest table point
+    (``planner.aco.force_codes``). (Computing x here from the field instead measured a third
+    slower even when unused: it costs the loop its optimisation.)
     """
     n_moves = strides.shape[0]
     bits = mask[cur]
@@ -91,23 +160,15 @@ def step_weights(cur, prev, goal_dist, stamp, sv, mask, strides, mlen, tau_x, st
         t = tau_x[ju] * scale
         if t < floor:
             t = floor
-        s = stab[row, m]
         if hmode == H_INV_D:
-            x = mlen[m]
+            h = heuristic_distance(mlen[m])
         elif hmode == H_PAPER:
-            x = a * goal_dist[ju] + b * s
+            h = heuristic_paper(goal_dist[ju], stab[row, m], a, b)
         else:
-            x = eps + a * (mlen[m] + goal_dist[ju] - d_cur) + b * s
-        if x < 1e-12:
-            x = 1e-12  # the goal itself under Eq. 6 with no turn (d_je = s = 0)
-        h = 1.0 / x
+            h = heuristic_detour(mlen[m], goal_dist[ju], d_cur, stab[row, m], a, b, eps)
         if gmode == G_CODES:
-            h *= (1.0 - delta) + delta * lut[codes[np.uint64(cur * n_moves + m)]]
-        if beta == 2.0:
-            h = h * h
-        elif beta != 1.0:
-            h = h ** beta
-        wt = t * h
+            h *= force_factor(lut[codes[np.uint64(cur * n_moves + m)]], delta)
+        wt = choice_weight(t, h, beta)
         cand[n] = j
         cmove[n] = m
         w[n] = wt
@@ -170,17 +231,7 @@ def _walk_one(k, it, seed, start, goal, cap, stamp, mask, strides, mlen, tau_x, 
             back += 1
             continue
         state, u = _uniform(state)
-        q = n - 1
-        if total > 0.0 and np.isfinite(total):
-            r = u * total
-            acc = 0.0
-            for c in range(n):
-                acc += w[c]
-                if r < acc:
-                    q = c
-                    break
-        else:  # every weight underflowed (plain ant system far from any trail): uniform
-            q = min(n - 1, int(u * n))
+        q = roulette(w, n, total, u)
         depth += 1
         cur = cand[q]
         prev = cmove[q]
@@ -194,13 +245,17 @@ def _walk_one(k, it, seed, start, goal, cap, stamp, mask, strides, mlen, tau_x, 
     counters[k, 0] = steps
     counters[k, 1] = back
     counters[k, 2] = outcome
-    if outcome == REACHED:
-        length = 0.0  # summed afresh: backtracking added and took away
-        for d in range(1, depth + 1):
-            length += mlen[_move_of(strides, paths[k, d] - paths[k, d - 1])]
-        lengths[k] = length
-    else:
-        lengths[k] = np.inf
+    # summed afresh when it arrived: backtracking added and took away
+    lengths[k] = _walk_length(paths[k], depth, strides, mlen) if outcome == REACHED else np.inf
+
+
+@njit(cache=True)
+def _walk_length(row, depth, strides, mlen):
+    """The length (spacings) of the walk ``row[0 .. depth]``."""
+    length = 0.0
+    for d in range(1, depth + 1):
+        length += mlen[_move_of(strides, row[d] - row[d - 1])]
+    return length
 
 
 @njit(cache=True, parallel=True)
@@ -254,235 +309,6 @@ def deposit_all(tau_x, scale, floor, alpha, tau_min, tau_max, paths, plen, amoun
         if amounts[k] > 0.0:
             deposit(tau_x, scale, floor, alpha, tau_min, tau_max, paths[k, :plen[k]],
                     amounts[k])
-
-
-# -- local shortcut pass -----------------------------------------------------------------------
-@njit(cache=True)
-def join_walks(walks, lengths, extra, mask, strides, mlen, local_id):
-    """The shortest chain of legal moves from ``walks[0, 0]`` to ``extra[-1]`` that uses only
-    nodes of the walks (rows of ``walks``, the first ``lengths[r]`` of each) and of
-    ``extra`` (flat indices; repeats allowed). Empty when the two are not joined so.
-
-    Dijkstra on the induced subgraph of the distinct nodes, with a bucket queue (Dial's
-    algorithm; buckets one spacing wide, the shortest move, so a node is final when its
-    bucket comes up; first in, first out within a bucket). (A* toward the target finds
-    paths as short, but its ties fall the same way every time, and measured: a colony fed
-    those stalled at its first path on maze_100.) ``local_id`` is an int32 scratch array
-    over all nodes, -1 everywhere on entry and on return.
-    """
-    nodes = np.empty(min(local_id.shape[0], lengths.sum() + extra.shape[0]), dtype=np.int32)
-    k = 0
-    for r in range(walks.shape[0]):
-        for t in range(lengths[r]):
-            if local_id[walks[r, t]] < 0:
-                local_id[walks[r, t]] = k
-                nodes[k] = walks[r, t]
-                k += 1
-    for t in range(extra.shape[0]):
-        if local_id[extra[t]] < 0:
-            local_id[extra[t]] = k
-            nodes[k] = extra[t]
-            k += 1
-    source = np.int64(local_id[walks[0, 0]])
-    target = np.int64(local_id[extra[extra.shape[0] - 1]])
-    dist = np.full(k, np.inf)
-    prev = np.full(k, -1, dtype=np.int32)
-    cap = k * strides.shape[0] + 1  # every entry strictly lowers a distance
-    e_node = np.empty(cap, dtype=np.int32)
-    e_next = np.empty(cap, dtype=np.int32)
-    head = np.full(3, -1, dtype=np.int64)
-    tail = np.full(3, -1, dtype=np.int64)
-    dist[source] = 0.0
-    e_node[0], e_next[0] = source, -1
-    head[0] = tail[0] = 0
-    ne = 1
-    live = 1
-    b = 0
-    done = False
-    while live > 0 and not done:
-        slot = b % 3
-        while head[slot] >= 0:
-            e = head[slot]
-            head[slot] = e_next[e]
-            if head[slot] < 0:
-                tail[slot] = -1
-            live -= 1
-            u = np.int64(e_node[e])
-            if int(dist[u]) != b:
-                continue  # stale: settled in an earlier bucket
-            if u == target:
-                done = True
-                break
-            d = dist[u]
-            node = nodes[u]
-            bits = mask[node]
-            for m in range(strides.shape[0]):
-                if (bits >> np.uint32(m)) & np.uint32(1) == 0:
-                    continue
-                v = np.int64(local_id[node + strides[m]])
-                if v < 0:
-                    continue
-                nd = d + mlen[m]
-                if nd < dist[v] - 1e-12:
-                    dist[v] = nd
-                    prev[v] = u
-                    ts = int(nd) % 3
-                    e_node[ne] = v
-                    e_next[ne] = -1
-                    if tail[ts] >= 0:
-                        e_next[tail[ts]] = ne
-                    else:
-                        head[ts] = ne
-                    tail[ts] = ne
-                    ne += 1
-                    live += 1
-        b += 1
-    for t in range(k):
-        local_id[nodes[t]] = -1
-    if not np.isfinite(dist[target]):
-        return np.empty(0, dtype=np.int32)
-    count = 1
-    u = target
-    while u != source:
-        u = prev[u]
-        count += 1
-    out = np.empty(count, dtype=np.int32)
-    u = target
-    for r in range(count - 1, -1, -1):
-        out[r] = nodes[u]
-        u = prev[u]
-    return out
-
-
-@njit(cache=True)
-def erase_detours(path, mask, strides, mlen, local_id):
-    """:func:`join_walks` of one walk: its loops and space-filling snakes collapse to the
-    shortest way through its own nodes from its first to its last node."""
-    lengths = np.full(1, path.shape[0], dtype=np.int64)
-    return join_walks(path.reshape(1, -1), lengths, path[-1:], mask, strides, mlen, local_id)
-
-
-@njit(cache=True)
-def free_length(a, b):
-    """Shortest lattice-move length from a to b ignoring obstacles (octile, in 3-D too)."""
-    hi, mid, lo = 0, 0, 0
-    for ax in range(a.shape[0]):
-        v = abs(b[ax] - a[ax])
-        if v > hi:
-            hi, mid, lo = v, hi, mid
-        elif v > mid:
-            mid, lo = v, mid
-        elif v > lo:
-            lo = v
-    return np.sqrt(3.0) * lo + np.sqrt(2.0) * (mid - lo) + (hi - mid)
-
-
-@njit(cache=True)
-def _chain_ok(a, b, mask, cstrides, cur):
-    """Whether the chain from a to b that moves every unfinished axis at once (diagonals
-    first) is made of legal moves; ``cur`` is scratch space (ndim)."""
-    nd = a.shape[0]
-    centre = (3 ** nd - 1) // 2
-    for ax in range(nd):
-        cur[ax] = a[ax]
-    while True:
-        code = 0
-        flat = 0
-        done = True
-        for ax in range(nd):
-            d = (b[ax] > cur[ax]) - (b[ax] < cur[ax])
-            if d != 0:
-                done = False
-            code = code * 3 + d + 1
-            flat += cur[ax] * cstrides[ax]
-        if done:
-            return True
-        m = code if code < centre else code - 1
-        if (mask[flat] >> np.uint32(m)) & np.uint32(1) == 0:
-            return False
-        for ax in range(nd):
-            cur[ax] += (b[ax] > cur[ax]) - (b[ax] < cur[ax])
-
-
-@njit(cache=True)
-def _chain(a, b, out, o, reverse):
-    """Write the diagonal-first chain a -> b (without a) to ``out`` from row ``o``; with
-    ``reverse`` write the chain b -> a backwards instead (straight moves first, seen from a).
-    Returns the new row count."""
-    src, dst = (b, a) if reverse else (a, b)
-    cur = src.copy()
-    n = 0
-    buf = np.empty((np.max(np.abs(b - a)) + 1, a.shape[0]), dtype=a.dtype)
-    buf[0] = cur
-    while True:
-        moved = False
-        for ax in range(a.shape[0]):
-            s = (dst[ax] > cur[ax]) - (dst[ax] < cur[ax])
-            if s != 0:
-                cur[ax] += s
-                moved = True
-        if not moved:
-            break
-        n += 1
-        buf[n] = cur
-    if reverse:  # buf runs b .. a: emit buf[n-1] .. buf[0]
-        for r in range(n - 1, -1, -1):
-            out[o] = buf[r]
-            o += 1
-    else:
-        for r in range(1, n + 1):
-            out[o] = buf[r]
-            o += 1
-    return o
-
-
-@njit(cache=True)
-def shortcut(path, mask, cstrides, window, max_passes):
-    """Local shortcut pass: replace sub-paths of up to ``window`` moves by a shorter straight
-    chain of legal moves (diagonal-first or straight-first), repeated until nothing shortens.
-
-    ``path`` is (L, ndim) node coordinates; returns the new path (never longer). A chain
-    between two nodes with the obstacle-free lattice length (:func:`free_length`) is a
-    shortest move chain, so only chains strictly shorter than the sub-path are taken.
-    """
-    cur = path.copy()
-    scratch = np.empty(path.shape[1], dtype=path.dtype)
-    for _ in range(max_passes):
-        n = cur.shape[0]
-        if n < 3:
-            break
-        cum = np.zeros(n)
-        for i in range(1, n):
-            s = 0.0
-            for ax in range(cur.shape[1]):
-                s += (cur[i, ax] - cur[i - 1, ax]) ** 2
-            cum[i] = cum[i - 1] + np.sqrt(s)
-        out = np.empty_like(cur)
-        out[0] = cur[0]
-        o = 1
-        i = 0
-        changed = False
-        while i < n - 1:
-            best, mode = i + 1, 0
-            for j in range(min(n - 1, i + window), i + 1, -1):
-                if free_length(cur[i], cur[j]) < cum[j] - cum[i] - 1e-9:
-                    if _chain_ok(cur[i], cur[j], mask, cstrides, scratch):
-                        best, mode = j, 1
-                        break
-                    if _chain_ok(cur[j], cur[i], mask, cstrides, scratch):
-                        best, mode = j, 2
-                        break
-            if mode == 0:
-                out[o] = cur[i + 1]
-                o += 1
-            else:
-                o = _chain(cur[i], cur[best], out, o, mode == 2)
-                changed = True
-            i = best
-        cur = out[:o].copy()
-        if not changed:
-            break
-    return cur
 
 
 # -- potential-field descent -------------------------------------------------------------------

@@ -28,12 +28,12 @@ Algorithm = Callable[..., Search]
 
 # name -> module that registers it (imported on first use)
 ALGORITHM_MODULES: dict[str, str] = {
-    "aco-apf": "planner.aco",
-    "aco": "planner.aco",
-    "mmas": "planner.aco",
-    "eaco": "planner.aco",
-    "aco-improved": "planner.aco",
-    "apf-aco": "planner.aco",
+    "aco-apf": "planner.aco_variants",
+    "aco": "planner.aco_variants",
+    "mmas": "planner.aco_variants",
+    "eaco": "planner.aco_variants",
+    "aco-improved": "planner.aco_variants",
+    "apf-aco": "planner.aco_variants",
     "apf": "planner.apf",
     "dijkstra": "planner.dijkstra",
     "astar": "planner.astar",

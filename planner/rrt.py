@@ -28,6 +28,7 @@ from numba import njit
 
 from planner import graph_search as gs
 from planner.api import register
+from planner.errors import check_option
 from planner.lattice import Lattice
 from planner.result import Search
 
@@ -44,12 +45,12 @@ class RRTParams:
     goal_bias: float = 0.05
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.samples, int) and self.samples >= 1):
-            raise ValueError(f"samples must be a positive integer, got {self.samples!r}")
-        if self.step_m is not None and not (self.step_m > 0 and math.isfinite(self.step_m)):
-            raise ValueError(f"step_m must be > 0, got {self.step_m!r}")
-        if not 0.0 <= self.goal_bias <= 1.0:
-            raise ValueError(f"goal_bias must be in [0, 1], got {self.goal_bias!r}")
+        check_option(isinstance(self.samples, int) and self.samples >= 1, "samples",
+                     f"must be a positive integer, got {self.samples!r}")
+        check_option(self.step_m is None or (self.step_m > 0 and math.isfinite(self.step_m)),
+                     "step_m", f"must be > 0, got {self.step_m!r}")
+        check_option(0.0 <= self.goal_bias <= 1.0, "goal_bias",
+                     f"must be in [0, 1], got {self.goal_bias!r}")
 
 
 @dataclass(frozen=True)
@@ -62,8 +63,8 @@ class RRTStarParams(RRTParams):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        if self.gamma_m is not None and not self.gamma_m > 0:
-            raise ValueError(f"gamma_m must be > 0, got {self.gamma_m!r}")
+        check_option(self.gamma_m is None or self.gamma_m > 0, "gamma_m",
+                     f"must be > 0, got {self.gamma_m!r}")
 
 
 @njit(cache=True)

@@ -10,6 +10,7 @@ import pytest
 
 from planner import PlanningError, ants, plan
 from planner import aco as A
+from planner.aco_variants import ACOAPF
 from planner.world import World
 
 S2 = math.sqrt(2.0)
@@ -19,10 +20,21 @@ def test_eq3_initial_pheromone_larger_near_the_start_goal_line():
     start, goal = (0.0, 0.0), (4.0, 0.0)
     pts = np.array([[2.0, 0.0], [2.0, 1.5], [0.0, 3.0]])
     # d_si + d_ie = 4, 5, 8 with tau0' = 1, M = 4
-    np.testing.assert_allclose(A.initial_pheromone(pts, start, goal, 1.0, 4.0),
+    np.testing.assert_allclose(A.initial_pheromone(pts.T, start, goal, 1.0, 4.0),
                                [2.0, 1.8, 1.5], rtol=1e-12)
-    np.testing.assert_allclose(A.initial_pheromone(pts, start, goal, 0.5, 4.0),
+    np.testing.assert_allclose(A.initial_pheromone(pts.T, start, goal, 0.5, 4.0),
                                [1.0, 0.9, 0.75], rtol=1e-12)
+
+
+def test_eq3_on_a_sparse_lattice_grid_is_the_formula_at_every_node():
+    # the colony calls it so: one coordinate array per axis, broadcast, no (N, ndim) array
+    shape, start, goal = (7, 5, 3), (0, 4, 1), (6, 0, 2)
+    grids = np.meshgrid(*[np.arange(n) for n in shape], indexing="ij", sparse=True)
+    tau = A.initial_pheromone(grids, start, goal, 0.7, 3.0)
+    assert tau.shape == shape
+    for node in [(0, 0, 0), (3, 2, 1), (6, 4, 2), (0, 4, 1)]:
+        d = math.dist(node, start) + math.dist(node, goal)
+        assert tau[node] == pytest.approx(0.7 * (1 + 3.0 / d), rel=1e-12)
 
 
 def test_eq4_clamp():
@@ -41,17 +53,17 @@ def test_eq5_direction_factor_of_known_turns():
 
 def test_eq6_heuristic_for_a_45_degree_turn():
     s = 1 - S2 / 2  # a 45 degree turn
-    assert A.heuristic_paper(5.0, s, 0.6, 0.4) == pytest.approx(1 / (3.0 + 0.4 * 0.2928932),
+    assert ants.heuristic_paper(5.0, s, 0.6, 0.4) == pytest.approx(1 / (3.0 + 0.4 * 0.2928932),
                                                                 rel=1e-6)
-    assert A.heuristic_paper(5.0, s, 0.6, 0.4) == pytest.approx(0.320805, rel=1e-5)
+    assert ants.heuristic_paper(5.0, s, 0.6, 0.4) == pytest.approx(0.320805, rel=1e-5)
 
 
 def test_detour_heuristic_is_largest_straight_toward_the_goal():
     # from (0,0) toward the goal (10,0): diagonal move to (1,1), detour sqrt2 + sqrt82 - 10
-    eta = A.heuristic_detour(S2, math.sqrt(82), 10.0, 0.0, 0.6, 0.4, 0.2)
+    eta = ants.heuristic_detour(S2, math.sqrt(82), 10.0, 0.0, 0.6, 0.4, 0.2)
     assert eta == pytest.approx(1 / (0.2 + 0.6 * 0.4695985), rel=1e-6)
     assert eta == pytest.approx(2.07573, rel=1e-5)
-    straight = A.heuristic_detour(1.0, 9.0, 10.0, 0.0, 0.6, 0.4, 0.2)
+    straight = ants.heuristic_detour(1.0, 9.0, 10.0, 0.0, 0.6, 0.4, 0.2)
     assert straight == pytest.approx(5.0)  # zero detour, no turn: 1 / eps
 
 
@@ -77,11 +89,11 @@ def test_eqs15_16_force_influence_really_decays_with_the_iteration():
     contrast = []
     for n_c in (0, 200, 399):
         delta = A.regulation_factor(n_c, 400, 0.1)
-        f = A.force_factor(f_cos, c, delta)
+        f = ants.force_factor(A.force_power(f_cos, c), delta)
         contrast.append(f[0] / f[1])
     np.testing.assert_allclose(contrast, [4.0, 1.5 / 0.75, 1.1 / 0.95], rtol=1e-12)
-    p_early = A.probabilities([1, 1], A.force_factor(f_cos, c, 1.0), 1.5, 2.0)
-    p_late = A.probabilities([1, 1], A.force_factor(f_cos, c, 0.1), 1.5, 2.0)
+    p_early = A.probabilities([1, 1], ants.force_factor(A.force_power(f_cos, c), 1.0), 1.5, 2.0)
+    p_late = A.probabilities([1, 1], ants.force_factor(A.force_power(f_cos, c), 0.1), 1.5, 2.0)
     np.testing.assert_allclose(p_early, [16 / 17, 1 / 17], rtol=1e-12)
     assert p_late[0] == pytest.approx(1.1 ** 2 / (1.1 ** 2 + 0.95 ** 2))
 
@@ -89,6 +101,20 @@ def test_eqs15_16_force_influence_really_decays_with_the_iteration():
 def test_eq1_probabilities():
     p = A.probabilities([1.0, 4.0], [2.0, 1.0], 1.5, 2.0)  # weights 4 and 8
     np.testing.assert_allclose(p, [1 / 3, 2 / 3], rtol=1e-12)
+
+
+def test_the_walks_draw_follows_eq1_probabilities():
+    # the compiled roulette picks candidate q for u in [F_{q-1}, F_q) of the cumulative
+    # probabilities: P_q = w_q / total
+    tau, eta, alpha, beta = np.array([0.5, 1.0, 2.0, 1.5]), np.array([3.0, 1.0, 0.5, 2.0]), \
+        1.5, 2.0
+    w = ants.choice_weight(tau ** alpha, eta, beta)
+    cum = np.cumsum(A.probabilities(tau, eta, alpha, beta))
+    for u in np.linspace(0.0, 1.0, 1001, endpoint=False):
+        q = ants.roulette(w, 4, float(w.sum()), float(u))
+        assert q == min(3, int(np.searchsorted(cum, u, side="right"))), u
+    # every weight underflowed: uniform over the candidates
+    assert [ants.roulette(np.zeros(4), 4, 0.0, u) for u in (0.0, 0.3, 0.6, 0.99)] == [0, 1, 2, 3]
 
 
 def test_max_min_lower_bound_rule():
@@ -145,17 +171,17 @@ def test_step_weights_are_eq18_numerators():
             s = A.direction_factor(offsets[prev], offsets[m])
             d_je, d_ie = float(gd[j]), float(gd[cur])
             if form == "detour":
-                eta = A.heuristic_detour(np.linalg.norm(offsets[m]), d_je, d_ie, s,
+                eta = ants.heuristic_detour(np.linalg.norm(offsets[m]), d_je, d_ie, s,
                                          0.6, 0.4, 0.2)
             else:
-                eta = A.heuristic_paper(d_je, s, 0.6, 0.4)
+                eta = ants.heuristic_paper(d_je, s, 0.6, 0.4)
             # the table holds c^x at x = -1 .. 1 in 255 steps; x is rounded to the nearest
             x = unit[m] @ field[cur].astype(float)
             xq = np.round((x + 1) * 127.5) / 127.5 - 1
             assert abs(xq - x) <= 1 / 255 + 1e-12
-            eta_f = A.force_factor(xq, c, delta)
+            eta_f = ants.force_factor(A.force_power(xq, c), delta)
             assert w[q] == pytest.approx(tau[j] ** alpha * (eta * eta_f) ** beta, rel=1e-9)
-            exact = A.force_factor(x, c, delta)
+            exact = ants.force_factor(A.force_power(x, c), delta)
             assert w[q] == pytest.approx(tau[j] ** alpha * (eta * exact) ** beta, rel=5e-3)
         assert total == pytest.approx(w[:n].sum())
 
@@ -178,5 +204,5 @@ def test_parameters_are_checked():
         plan(world, (0, 0), (3, 3), "aco-improved", heuristic="straight")
     with pytest.raises(PlanningError, match="unknown option 'k_add'"):
         plan(world, (0, 0), (3, 3), "aco", k_add=1.0)
-    p = A.ACOAPF()
+    p = ACOAPF()
     assert (p.ants, p.iterations, p.alpha, p.beta, p.rho) == (80, 400, 1.5, 2.0, 0.5)

@@ -8,10 +8,11 @@ import math
 import numpy as np
 import pytest
 
-from planner import aco as A
-from planner import ants, plan, plan_scenario
+from planner import plan, plan_scenario
 from planner.dijkstra import distances
 from planner.lattice import Constraints, Lattice
+from planner.path_repair import join_walks, shortcut
+from planner.pheromone import Pheromone
 from planner.scenario import load_scenario
 from planner.world import World
 from tests.planner.random_worlds import cases
@@ -161,7 +162,7 @@ def test_shortcut_pass_never_lengthens_and_stays_legal():
                  ants=5, iterations=2, seed=case.seed)
         coords = r.grid_path.astype(np.int64)
         cst = np.array([int(np.prod(lat.shape[i + 1:])) for i in range(lat.ndim)])
-        out = ants.shortcut(coords, lat.move_mask.ravel(), cst, 16, 50)
+        out = shortcut(coords, lat.move_mask.ravel(), cst, 16, 50)
         assert lat.check_path(out) is None
         assert tuple(out[0]) == case.start and tuple(out[-1]) == case.goal
         before = np.linalg.norm(np.diff(coords, axis=0), axis=1).sum()
@@ -169,7 +170,12 @@ def test_shortcut_pass_never_lengthens_and_stays_legal():
         assert after <= before + 1e-9
 
 
-def test_erase_detours_is_the_shortest_way_through_the_walks_own_nodes():
+def one_walk(path, *args):
+    """:func:`join_walks` of a single walk, to its own last node."""
+    return join_walks(path.reshape(1, -1), np.array([len(path)]), path[-1:], *args)
+
+
+def test_erasing_one_walk_is_the_shortest_way_through_its_own_nodes():
     # an ant that snaked through a 6 x 6 room: the shortest chain through those nodes is
     # the diagonal
     w = World(occupied=np.zeros((6, 6), dtype=bool), resolution=1.0, altitude=20.0)
@@ -177,8 +183,8 @@ def test_erase_detours_is_the_shortest_way_through_the_walks_own_nodes():
     snake = [(x if y % 2 == 0 else 5 - x, y) for y in range(6) for x in range(6)]
     flat = np.array([lat.flat(n) for n in snake], dtype=np.int32)
     local = np.full(36, -1, dtype=np.int32)
-    out = ants.erase_detours(flat, lat.move_mask.ravel(), lat.strides.astype(np.int64),
-                             np.linalg.norm(lat.offsets, axis=1), local)
+    out = one_walk(flat, lat.move_mask.ravel(), lat.strides.astype(np.int64),
+                   np.linalg.norm(lat.offsets, axis=1), local)
     nodes = lat.unflat(out)
     assert tuple(nodes[0]) == (0, 0) and tuple(nodes[-1]) == snake[-1]
     assert lat.check_path(nodes) is None
@@ -188,7 +194,7 @@ def test_erase_detours_is_the_shortest_way_through_the_walks_own_nodes():
 
 
 def test_pheromone_store_reads_like_clamping_at_every_evaporation():
-    tau = A._Pheromone(np.array([1.0, 1.0, 2.0]), 1.5, 0.2, 2.0)
+    tau = Pheromone(np.array([1.0, 1.0, 2.0]), 1.5, 0.2, 2.0)
     nodes = np.array([2], dtype=np.int32)
     ref = np.array([1.0, 1.0, 2.0])
     for k in range(12):
@@ -214,7 +220,7 @@ def test_erasure_recombines_the_walks_of_several_ants():
             rows[r, :len(walk)] = [lat.flat(n) for n in walk]
         lengths = np.array([len(walk) for walk in walks])
         goal = np.array([lat.flat((5, 5))], dtype=np.int32)
-        nodes = lat.unflat(ants.join_walks(rows, lengths, goal, *args))
+        nodes = lat.unflat(join_walks(rows, lengths, goal, *args))
         return nodes, np.linalg.norm(np.diff(nodes, axis=0), axis=1).sum()
 
     assert through(a)[1] == pytest.approx(5 * np.sqrt(2) + 2)
@@ -223,4 +229,4 @@ def test_erasure_recombines_the_walks_of_several_ants():
     assert length == pytest.approx(5 * np.sqrt(2))  # the diagonal, half from each walk
     assert lat.check_path(nodes) is None
     # nothing joins the start to a goal that no walk touches
-    assert len(ants.erase_detours(np.array([0, 1, 35], dtype=np.int32), *args)) == 0
+    assert len(one_walk(np.array([0, 1, 35], dtype=np.int32), *args)) == 0

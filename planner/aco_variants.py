@@ -1,0 +1,381 @@
+"""The six ant colonies of :mod:`planner.aco` as frozen parameter classes: each one's options,
+their limits, and the rules in which the variant differs from Dorigo's ant system.
+
+The loop every variant runs (:func:`planner.colony.run_colony`) asks its parameters
+=============================== ==============================================================
+``heuristic_form()``             which eta the ants use, and Eq. (6)'s a, b and eps
+``prune_factor()``               drop an ant beyond this multiple of the best length
+``field()``, ``improved_field``  the potential field in the heuristic (None: none)
+``delta(it)``                    Eq. (17)'s weight of the field at iteration ``it``
+``initial_trails(query)``        the pheromone every node starts with, and its bounds
+``evaporation(it)``              rho at iteration ``it`` (Eq. 2; Eq. 7 for ``aco-improved``)
+``rebound(trails, query, ...)``  Eq. (4)'s bounds after a new best path
+``deposit(trails, rnd)``         who deposits how much (Eq. 2)
+``extra_stats()``                what the variant adds to ``Search.stats``
+=============================== ==============================================================
+
+This module imports no numba: a scenario file's ``[planner]`` options are checked against these
+classes when it is read. The algorithms register here and import the colony on first use.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+from functools import cached_property
+from typing import Any, ClassVar, Protocol
+
+import numpy as np
+
+from planner import apf as apf_mod
+from planner.aco import (
+    EXPONENT_MAX,
+    adaptive_rho,
+    initial_pheromone,
+    min_pheromone,
+    regulation_factor,
+)
+from planner.api import register
+from planner.errors import check_option
+from planner.lattice import Lattice
+from planner.result import Search
+
+HEURISTICS = ("detour", "paper")
+
+
+# -- what the rules read ----------------------------------------------------------------------
+@dataclass(frozen=True, eq=False)
+class Query:
+    """The start-goal problem as the rules see it; distances in lattice spacings."""
+
+    lattice: Lattice
+    start: tuple[int, ...]
+    goal: tuple[int, ...]
+    d_se: float  # straight-line start-goal distance
+    free: float  # obstacle-free lattice length from start to goal
+    Q: float  # Eq. (2)'s deposit constant
+
+    @cached_property
+    def n_nodes(self) -> int:
+        return int(np.prod(self.lattice.shape))
+
+    @cached_property
+    def mean_choices(self) -> float:
+        """Half the mean number of legal moves of a traversable node (the MAX-MIN rule's avg)."""
+        bits = self.lattice.move_mask[self.lattice.traversable]
+        n_moves = len(self.lattice.offsets)
+        return 0.5 * float(sum(((bits >> np.uint32(m)) & 1).sum() for m in range(n_moves))
+                           / max(1, len(bits)))
+
+
+@dataclass(frozen=True, eq=False)
+class Round:
+    """One iteration's outcome as the deposit rules read it (flat node paths, lengths in
+    spacings)."""
+
+    iteration: int
+    paths: np.ndarray  # every ant's walk: row k, the first plen[k] entries
+    plen: np.ndarray
+    lengths: np.ndarray  # inf for an ant that did not arrive
+    path: np.ndarray | None  # the iteration's best after erase / shortcut
+    length: float
+    best_path: np.ndarray | None  # the best so far, this iteration's included
+    best_len: float
+    Q: float
+
+
+class Trails(Protocol):
+    """What the rules may do to the colony's pheromone (:class:`planner.pheromone.Pheromone`)."""
+
+    tau_min: float
+
+    def rebound(self, tau_min: float, tau_max: float) -> None: ...
+
+    def deposit(self, nodes: np.ndarray, amount: float) -> None: ...
+
+    def deposit_all(self, paths: np.ndarray, plen: np.ndarray,
+                    amounts: np.ndarray) -> None: ...
+
+
+# -- the variants -----------------------------------------------------------------------------
+@dataclass(frozen=True)
+class AntSystem:
+    """``aco``: Dorigo's ant system. Table 1's choice: 80 ants, 400 iterations, rho 0.5,
+    alpha 1.5 on tau, beta 2.0 on eta (Eq. 1's meaning; the Table swaps the names).
+
+    ``tau0`` initial pheromone; ``Q`` deposit constant in metres (None: the straight-line
+    start-goal distance); ``step_cap`` moves per ant (0: automatic, see :mod:`planner.aco`);
+    ``erase`` detour erasure and ``shortcut`` / ``shortcut_window`` the local shortcut pass
+    of each iteration's best path (see :mod:`planner.aco`); ``threads`` ants walk on this
+    many cores (0 = all; the answer is the same). One by default: the walk is one parallel
+    region per iteration, and on a machine shared with other busy processes each region waits
+    for a descheduled worker, which measured several times slower than one thread.
+    """
+
+    ants: int = 80
+    iterations: int = 400
+    alpha: float = 1.5
+    beta: float = 2.0
+    rho: float = 0.5
+    tau0: float = 1.0
+    Q: float | None = None
+    step_cap: int = 0
+    erase: bool = False
+    shortcut: bool = False
+    shortcut_window: int = 16
+    threads: int = 1
+
+    improved_field: ClassVar[bool] = False  # with a field(): Eq. (14)'s, else Eq. (10)'s
+
+    def __post_init__(self) -> None:
+        check_option(self.ants >= 1, "ants", f"must be >= 1 (got {self.ants})")
+        check_option(self.iterations >= 1, "iterations",
+                     f"must be >= 1 (got {self.iterations})")
+        check_option(self.ants * self.iterations < 2**31 - 1, "iterations", "",
+                     "ants x iterations must be < 2^31")
+        for name in ("alpha", "beta"):
+            v = getattr(self, name)
+            check_option(0 <= v <= EXPONENT_MAX, name,
+                         f"must be in [0, {EXPONENT_MAX:g}] (got {v})")
+        check_option(0 < self.rho <= 1, "rho", f"must be in (0, 1] (got {self.rho})")
+        check_option(self.tau0 > 0, "tau0", f"must be > 0 (got {self.tau0})")
+        check_option(self.Q is None or self.Q > 0, "Q", f"must be > 0 (got {self.Q})")
+        check_option(self.step_cap >= 0, "step_cap", f"must be >= 0 (got {self.step_cap})")
+        check_option(self.shortcut_window >= 2, "shortcut_window",
+                     f"must be >= 2 (got {self.shortcut_window})")
+        check_option(self.threads >= 0, "threads", f"must be >= 0 (got {self.threads})")
+
+    # -- the rules (see the module) -----------------------------------------------------------
+    def heuristic_form(self) -> tuple[str, float, float, float]:
+        """(form, a, b, eps): Eq. (1)'s eta = 1/d_ij; Eq. (6)'s weights unused."""
+        return "distance", 0.0, 0.0, 0.0
+
+    def prune_factor(self) -> float:
+        return math.inf
+
+    def field(self) -> apf_mod.FieldParams | None:
+        return None
+
+    def delta(self, iteration: int) -> float:
+        return 0.0
+
+    def initial_trails(self, q: Query) -> tuple[np.ndarray, float, float]:
+        """(tau at every node, tau_min, tau_max): ``tau0`` everywhere, unbounded."""
+        return np.full(q.n_nodes, self.tau0), 0.0, math.inf
+
+    def evaporation(self, iteration: int) -> float:
+        return self.rho
+
+    def rebound(self, trails: Trails, q: Query, best_len: float, best_nodes: int) -> None:
+        """Eq. (4)'s bounds after a new best path of ``best_len`` spacings: none here."""
+
+    def deposit(self, trails: Trails, r: Round) -> None:
+        """Eq. (2): every ant that arrived deposits Q / L_k on its walk."""
+        amounts = np.where(np.isfinite(r.lengths), r.Q / r.lengths, 0.0)
+        trails.deposit_all(r.paths, r.plen, amounts)
+
+    def extra_stats(self) -> dict[str, Any]:
+        return {}
+
+
+@dataclass(frozen=True)
+class ElitistAntSystem(AntSystem):
+    """``eaco``: the best-so-far path gets ``elite`` extra ant deposits every iteration."""
+
+    elite: float = 8.0
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        check_option(self.elite >= 0, "elite", f"must be >= 0 (got {self.elite})")
+
+    def deposit(self, trails: Trails, r: Round) -> None:
+        super().deposit(trails, r)
+        if r.best_path is not None:
+            trails.deposit(r.best_path, self.elite * r.Q / r.best_len)
+
+
+@dataclass(frozen=True)
+class MaxMinAntSystem(AntSystem):
+    """``mmas``: the iteration-best ant deposits (the best-so-far every ``global_every``-th
+    iteration); tau in [tau_ratio tau_max, tau_max] with tau_max = Q / (rho L_best), and
+    tau starts at tau_max estimated from the straight-line length."""
+
+    tau_ratio: float = 0.01
+    global_every: int = 5
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        check_option(0 < self.tau_ratio < 1, "tau_ratio",
+                     f"must be in (0, 1) (got {self.tau_ratio})")
+        check_option(self.global_every >= 1, "global_every",
+                     f"must be >= 1 (got {self.global_every})")
+
+    def initial_trails(self, q: Query) -> tuple[np.ndarray, float, float]:
+        t_max = q.Q / (self.rho * q.d_se)  # Q / (rho L) with the straight-line length for L
+        return np.full(q.n_nodes, t_max), t_max * self.tau_ratio, t_max
+
+    def rebound(self, trails: Trails, q: Query, best_len: float, best_nodes: int) -> None:
+        t_max = q.Q / (self.rho * best_len)
+        trails.rebound(t_max * self.tau_ratio, t_max)
+
+    def deposit(self, trails: Trails, r: Round) -> None:
+        use_best = (r.iteration + 1) % self.global_every == 0 or r.path is None
+        path, length = (r.best_path, r.best_len) if use_best else (r.path, r.length)
+        if path is not None:
+            trails.deposit(path, r.Q / length)
+
+
+@dataclass(frozen=True)
+class ImprovedACO(AntSystem):
+    """``aco-improved`` (Sec. 3.1). ``rho`` is Eq. (7)'s peak r; ``rho_min``/``rho_max`` its
+    clip; ``a``/``b`` Eq. (6)'s weights (a + b = 1); ``M`` Eq. (3) (None: d(s, e) in
+    spacings); ``tau0`` Eq. (3)'s tau0'; ``tau_min``/``tau_max`` Eq. (4) (``tau_min`` None:
+    the MAX-MIN rule with ``p_best``, see :mod:`planner.aco`); ``heuristic`` "detour"
+    (default) or "paper" (Eq. 6 literally); ``eps`` the detour form's floor; ``prune`` drops
+    an ant beyond that multiple of the best length; ``erase`` / ``shortcut`` improve each
+    iteration's best path (see :mod:`planner.aco`)."""
+
+    rho_min: float = 0.05
+    rho_max: float = 0.9
+    a: float = 0.6
+    b: float = 0.4
+    M: float | None = None
+    tau_min: float | None = None
+    tau_max: float = 2.0
+    p_best: float = 0.05
+    heuristic: str = "detour"
+    eps: float = 0.2
+    prune: float = 1.05
+    erase: bool = True
+    shortcut: bool = True
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        check_option(0 < self.rho_min <= self.rho_max <= 1, "rho_min", "",
+                     f"need 0 < rho_min <= rho_max <= 1 (got {self.rho_min}, {self.rho_max})")
+        check_option(self.a >= 0 and self.b >= 0 and abs(self.a + self.b - 1) < 1e-9, "a", "",
+                     f"a and b must be >= 0 with a + b = 1 (got {self.a} + {self.b})")
+        check_option(self.M is None or self.M >= 0, "M", f"must be >= 0 (got {self.M})")
+        check_option(self.tau_max > 0 and (self.tau_min is None
+                                           or 0 < self.tau_min < self.tau_max), "tau_min", "",
+                     f"need 0 < tau_min < tau_max (got {self.tau_min}, {self.tau_max})")
+        check_option(0 < self.p_best < 1, "p_best", f"must be in (0, 1) (got {self.p_best})")
+        check_option(self.heuristic in HEURISTICS, "heuristic",
+                     f"must be one of {', '.join(HEURISTICS)} (got {self.heuristic!r})")
+        check_option(self.eps > 0, "eps", f"must be > 0 (got {self.eps})")
+        check_option(self.prune >= 1, "prune", f"must be >= 1 (got {self.prune})")
+
+    def heuristic_form(self) -> tuple[str, float, float, float]:
+        return self.heuristic, self.a, self.b, self.eps
+
+    def prune_factor(self) -> float:
+        return self.prune
+
+    def initial_trails(self, q: Query) -> tuple[np.ndarray, float, float]:
+        """Eq. (3) on the whole lattice, tau0' (1 + M / (d_si + d_ie)); tau_min by
+        :meth:`tau_floor` for the obstacle-free length."""
+        shape = q.lattice.shape
+        grids = np.meshgrid(*[np.arange(n) for n in shape], indexing="ij", sparse=True)
+        M = q.d_se if self.M is None else self.M
+        tau = initial_pheromone(grids, q.start, q.goal, self.tau0, M)
+        return tau.ravel(), self.tau_floor(max(2.0, q.free), q), self.tau_max
+
+    def tau_floor(self, n_nodes: float, q: Query) -> float:
+        """Eq. (4)'s tau_min for a best path of ``n_nodes`` nodes (see :mod:`planner.aco`)."""
+        if self.tau_min is not None:
+            return self.tau_min
+        return min_pheromone(self.tau_max, n_nodes, q.mean_choices, self.p_best, self.alpha)
+
+    def evaporation(self, iteration: int) -> float:
+        return adaptive_rho(iteration, self.iterations, self.rho, self.rho_min, self.rho_max)
+
+    def rebound(self, trails: Trails, q: Query, best_len: float, best_nodes: int) -> None:
+        """The lower bound only rises as the best path shortens."""
+        trails.tau_min = max(trails.tau_min, self.tau_floor(best_nodes, q))
+
+    def deposit(self, trails: Trails, r: Round) -> None:
+        """The iteration-best path (weight 2) and the best-so-far (weight 1)."""
+        if r.path is not None:
+            trails.deposit(r.path, 2.0 * r.Q / r.length)
+        if r.best_path is not None:
+            trails.deposit(r.best_path, r.Q / r.best_len)
+
+    def extra_stats(self) -> dict[str, Any]:
+        return {"heuristic": self.heuristic}
+
+
+_F = apf_mod.FieldParams
+
+
+@dataclass(frozen=True)
+class ACOAPF(ImprovedACO):
+    """``aco-apf``: ``aco-improved`` plus the improved field (gains and ranges as
+    :class:`planner.apf.FieldParams`), Eq. (15)'s base ``c`` and Eq. (17)'s ``delta_min``."""
+
+    k_att: float = _F.k_att
+    k_rep: float = _F.k_rep
+    d0: float = _F.d0
+    lam: float = _F.lam
+    k_add: float = _F.k_add
+    d_a: float = _F.d_a
+    c: float = 2.0
+    delta_min: float = 0.1
+
+    improved_field: ClassVar[bool] = True
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        self.field()
+        check_option(self.c > 0, "c", f"must be > 0 (got {self.c})")
+        check_option(0 <= self.delta_min <= 1, "delta_min",
+                     f"must be in [0, 1] (got {self.delta_min})")
+
+    def field(self) -> apf_mod.FieldParams:
+        names = {f.name for f in fields(apf_mod.FieldParams)}
+        return apf_mod.FieldParams(**{n: getattr(self, n) for n in names})
+
+    def delta(self, iteration: int) -> float:
+        return regulation_factor(iteration, self.iterations, self.delta_min)
+
+
+@dataclass(frozen=True)
+class APFACO(AntSystem):
+    """``apf-aco``: ``aco`` whose heuristic 1/d_ij is multiplied by c^(F cos phi) of the
+    classic field, Eqs. (8)-(10), at full weight (delta = 1)."""
+
+    k_att: float = _F.k_att
+    k_rep: float = _F.k_rep
+    d0: float = _F.d0
+    c: float = 2.0
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        self.field()
+        check_option(self.c > 0, "c", f"must be > 0 (got {self.c})")
+
+    def field(self) -> apf_mod.FieldParams:
+        return apf_mod.FieldParams(k_att=self.k_att, k_rep=self.k_rep, d0=self.d0)
+
+    def delta(self, iteration: int) -> float:
+        return 1.0
+
+
+# -- registration -----------------------------------------------------------------------------
+def _entry(kind: str, default: type[AntSystem]):
+    def run(lattice: Lattice, start: tuple[int, ...], goal: tuple[int, ...], *, seed: int = 1,
+            progress=None, params: AntSystem | None = None) -> Search:
+        from planner.colony import run_colony  # compiled: imported when a colony runs
+
+        return run_colony(lattice, start, goal, seed, progress, params or default())
+
+    run.__name__ = run.__qualname__ = kind.replace("-", "_")
+    run.__doc__ = (default.__doc__ or "").split("\n")[0]
+    return register(kind, params=default)(run)
+
+
+aco = _entry("aco", AntSystem)
+eaco = _entry("eaco", ElitistAntSystem)
+mmas = _entry("mmas", MaxMinAntSystem)
+aco_improved = _entry("aco-improved", ImprovedACO)
+apf_aco = _entry("apf-aco", APFACO)
+aco_apf = _entry("aco-apf", ACOAPF)

@@ -1,0 +1,247 @@
+"""The loop every ant colony of :mod:`planner.aco_variants` runs: walk, improve the
+iteration's best path, evaporate, bound, deposit, adapt the step cap.
+
+The variant's parameters decide everything in which the colonies differ (their rules, listed
+in :mod:`planner.aco_variants`); the decisions shared by all are in :mod:`planner.aco`.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import time
+
+import numba
+import numpy as np
+
+from planner import ants
+from planner import apf as apf_mod
+from planner.aco import force_codes, force_lut, turn_table
+from planner.aco_variants import AntSystem, Query, Round
+from planner.lattice import Lattice
+from planner.path_repair import free_length, join_walks, shortcut
+from planner.pheromone import Pheromone
+from planner.result import Search
+
+WALK_BUFFER = 1 << 21  # nodes of all walks of an iteration kept at most (8 MB), see the cap
+OUTCOMES = {"reached": ants.REACHED, "capped": ants.CAPPED, "exhausted": ants.EXHAUSTED,
+            "pruned": ants.PRUNED}
+
+
+def run_colony(lattice: Lattice, start: tuple[int, ...], goal: tuple[int, ...], seed: int,
+               progress, p: AntSystem) -> Search:
+    """Run the colony ``p`` describes from ``start`` to ``goal``."""
+    if tuple(start) == tuple(goal):  # nothing to search (and d(s, e) = 0 scales everything)
+        return Search(path=np.array([start]), history=[0.0] * p.iterations,
+                      converged_iteration=1)
+    c = Colony(lattice, start, goal, seed, p)
+    history: list[float] = []
+    with _numba_threads(c.threads):
+        for it in range(p.iterations):
+            c.walk(it)
+            path, length = c.iteration_best()
+            new_best = c.offer(path, length)
+            # Eq. 2 (evaporation, deposit) and Eq. 4 (bounds), by the variant's rules
+            c.trails.evaporate(p.evaporation(it))
+            if new_best:
+                p.rebound(c.trails, c.query, c.best_len, len(c.best_path))
+            p.deposit(c.trails, Round(it, c.paths, c.plen, c.lengths, path, length,
+                                      c.best_path, c.best_len, c.query.Q))
+            c.adapt_cap()
+            history.append(c.best_len * lattice.world.resolution)
+            if progress:
+                progress(it + 1, p.iterations)
+    return c.result(history)
+
+
+@contextlib.contextmanager
+def _numba_threads(n: int):
+    old = numba.get_num_threads()
+    numba.set_num_threads(n)
+    try:
+        yield
+    finally:
+        numba.set_num_threads(old)
+
+
+def _threads(requested: int) -> int:
+    return max(1, min(requested or numba.config.NUMBA_NUM_THREADS,
+                      numba.config.NUMBA_NUM_THREADS))
+
+
+class Colony:
+    """One run's arrays and what it has found so far. Lengths are in lattice spacings."""
+
+    def __init__(self, lattice: Lattice, start: tuple[int, ...], goal: tuple[int, ...],
+                 seed: int, p: AntSystem) -> None:
+        self.lattice, self.p = lattice, p
+        d_se = float(np.linalg.norm(np.subtract(goal, start)))
+        free = float(free_length(np.array(start, dtype=np.int64),
+                                 np.array(goal, dtype=np.int64)))
+        Q = (p.Q / lattice.world.resolution) if p.Q is not None else d_se
+        self.query = Query(lattice, tuple(start), tuple(goal), d_se, free, Q)
+        self.s_flat, self.g_flat = lattice.flat(start), lattice.flat(goal)
+        self.seed64 = int(seed) & 0xFFFFFFFFFFFFFFFF
+        self.mask = np.ascontiguousarray(lattice.move_mask.ravel())
+        self.strides = lattice.strides.astype(np.int64)
+        self.mlen = np.linalg.norm(lattice.offsets, axis=1)  # spacings
+        self.cstrides = np.array([int(np.prod(lattice.shape[i + 1:]))
+                                  for i in range(lattice.ndim)], dtype=np.int64)
+        self._heuristic(goal)
+        self._field(goal, d_se)
+        tau, tau_min, tau_max = p.initial_trails(self.query)
+        self.trails = Pheromone(tau, p.alpha, tau_min, tau_max)
+        del tau
+        self._buffers(free)
+        self.best_len, self.best_path, self.best_raw = math.inf, None, math.inf
+        self.totals = {"ant_steps": 0, "backtracks": 0, **{k: 0 for k in OUTCOMES}}
+        self.memo = None  # the last shortcut pass: (in, out, length)
+        self.walk_s = 0.0
+
+    # -- set-up ---------------------------------------------------------------------------------
+    def _heuristic(self, goal: tuple[int, ...]) -> None:
+        """Eq. 6's inputs: d_je at every node (also the lower bound that drops hopeless
+        ants), Eq. 5's turn table, the form and weights."""
+        p = self.p
+        form, a, b, eps = p.heuristic_form()
+        self.hmode = ants.HEURISTIC_MODES[form]
+        self.goal_dist = np.ascontiguousarray(
+            apf_mod.goal_distance(self.lattice.shape, goal).ravel(), dtype=np.float32)
+        self.stab = turn_table(self.lattice.offsets)
+        self.prune = p.prune_factor()
+        self.fp = np.zeros(ants.N_FP)
+        self.fp[ants.FP_A], self.fp[ants.FP_B], self.fp[ants.FP_EPS] = a, b, eps
+        self.fp[ants.FP_BETA] = p.beta
+
+    def _field(self, goal: tuple[int, ...], d_se: float) -> None:
+        """The force factor's table and per-(node, move) codes (Eqs. 15-16), if any."""
+        self.gmode, self.lut, self.codes = ants.G_NONE, np.ones(2), np.zeros(1, dtype=np.uint8)
+        params = self.p.field()
+        if params is None:
+            return
+        world, nd = self.lattice.world, self.lattice.ndim
+        F = apf_mod.force_field(world.occupied, goal, params, improved=self.p.improved_field)
+        F = F.reshape(-1, nd)
+        field = np.ascontiguousarray(apf_mod.normalised(F, params.k_att * d_se),
+                                     dtype=np.float32)
+        del F
+        self.gmode, self.lut = ants.G_CODES, force_lut(self.p.c)
+        self.codes = force_codes(field, apf_mod.unit_moves(self.lattice.offsets), len(self.lut))
+
+    def _buffers(self, free: float) -> None:
+        """The walks' rows, the step cap (see :mod:`planner.aco`) and the scratch arrays."""
+        p, n_nodes = self.p, self.query.n_nodes
+        self.n_trav = int(self.lattice.traversable.sum())
+        self.cap_open = 2 * self.n_trav + 1  # a backtracking ant always ends within this
+        self.cap = p.step_cap or min(self.cap_open, max(1000, int(10 * free)))
+        self.row_max = max(min(self.cap, self.n_trav), WALK_BUFFER // p.ants)
+        self.paths = self._rows(self.cap)
+        self.plen = np.zeros(p.ants, dtype=np.int64)
+        self.lengths = np.zeros(p.ants)
+        self.counters = np.zeros((p.ants, 3), dtype=np.int64)
+        self.threads = _threads(p.threads)
+        self.stamps = np.zeros((self.threads, n_nodes), dtype=np.int32)
+        self.local_id = np.full(n_nodes if p.erase else 1, -1, dtype=np.int32)
+
+    def _row(self, cap: int) -> int:
+        return min(cap, self.n_trav, self.row_max) + 1  # a walk holds distinct nodes
+
+    def _rows(self, cap: int) -> np.ndarray:
+        return np.zeros((self.p.ants, self._row(cap)), dtype=np.int32)
+
+    # -- one iteration ----------------------------------------------------------------------------
+    def walk(self, it: int) -> None:
+        """Every ant of iteration ``it``, then the counts."""
+        fp, tau = self.fp, self.trails
+        fp[ants.FP_DELTA], fp[ants.FP_SCALE], fp[ants.FP_FLOOR] = (self.p.delta(it), tau.scale,
+                                                                   tau.floor)
+        fp[ants.FP_BOUND] = self.prune * self.best_len
+        t0 = time.perf_counter()
+        args = (it, self.seed64, self.s_flat, self.g_flat, self.cap, self.stamps, self.mask,
+                self.strides, self.mlen, tau.x, self.goal_dist, self.stab, self.lut,
+                self.codes, self.hmode, self.gmode, fp, self.paths, self.plen, self.lengths,
+                self.counters)
+        if self.threads == 1:
+            ants.walk_colony_serial(*args)
+        else:
+            with numba.parallel_chunksize(1):
+                ants.walk_colony(*args)
+        self.walk_s += time.perf_counter() - t0
+        self.totals["ant_steps"] += int(self.counters[:, 0].sum())
+        self.totals["backtracks"] += int(self.counters[:, 1].sum())
+        outcome = self.counters[:, 2]
+        for name, code in OUTCOMES.items():
+            self.totals[name] += int((outcome == code).sum())
+
+    def iteration_best(self) -> tuple[np.ndarray | None, float]:
+        """The iteration's best walk (flat nodes, length), after ``erase`` and ``shortcut``."""
+        p, paths, plen = self.p, self.paths, self.plen
+        k = int(np.argmin(self.lengths))
+        length = float(self.lengths[k])
+        path = paths[k, :plen[k]].copy() if math.isfinite(length) else None
+        if path is not None:
+            self.best_raw = min(self.best_raw, length)
+        if p.erase:
+            # every walk of this iteration, arrived or not, and the best-so-far path
+            extra = np.array([self.g_flat], dtype=np.int32)
+            if self.best_path is not None:
+                extra = np.concatenate([self.best_path, extra])
+            joined = join_walks(paths, plen, extra, self.mask, self.strides, self.mlen,
+                                self.local_id)
+            path = joined if len(joined) else None
+        if path is not None and (p.erase or p.shortcut):
+            if self.memo is None or not np.array_equal(self.memo[0], path):
+                self.memo = (path, *self._shortcut(path))
+            path, length = self.memo[1], self.memo[2]
+        return path, length
+
+    def _shortcut(self, flat_path: np.ndarray) -> tuple[np.ndarray, float]:
+        """A path after the shortcut pass (when on) and its length. The pass is skipped for a
+        path that does not beat the best by recombination alone: the best-so-far had the
+        pass already, and ties gain nothing from it."""
+        p = self.p
+        out = np.ascontiguousarray(self.lattice.unflat(flat_path).astype(np.int64))
+        if p.shortcut and (not p.erase or _length(out) < self.best_len - 1e-9):
+            out = shortcut(out, self.mask, self.cstrides, p.shortcut_window, 50)
+        return (out @ self.cstrides).astype(np.int32), _length(out)
+
+    def offer(self, path: np.ndarray | None, length: float) -> bool:
+        """Whether ``path`` is a new best (and keep it if so)."""
+        if path is None or not length < self.best_len - 1e-9:
+            return False
+        self.best_len, self.best_path = length, path
+        return True
+
+    def adapt_cap(self) -> None:
+        """The automatic step cap after an iteration: from the best path once there is one,
+        doubled while ants hit it and none arrived; the walk rows follow it."""
+        if self.p.step_cap:
+            return
+        if self.best_path is not None:
+            self.cap = min(self.cap_open, max(4 * len(self.best_path),
+                                              int(4 * self.query.free) + 4))
+        elif (self.counters[:, 2] == ants.CAPPED).any():
+            self.cap = min(self.cap_open, 2 * self.cap)  # let them walk farther
+        want = self._row(self.cap)
+        if want > self.paths.shape[1] or 4 * want < self.paths.shape[1]:
+            self.paths = None
+            self.paths = self._rows(self.cap)
+
+    # -- the answer -------------------------------------------------------------------------------
+    def result(self, history: list[float]) -> Search:
+        p, res = self.p, self.lattice.world.resolution
+        stats = {**self.totals, "step_cap": int(self.cap), "threads": self.threads,
+                 "walk_s": round(self.walk_s, 6), "colony_length_m": self.best_raw * res,
+                 "erase": bool(p.erase), "shortcut": bool(p.shortcut), **p.extra_stats()}
+        if self.best_path is None:
+            return Search(history=history, stats=stats,
+                          message=f"no path: no ant reached the goal in {p.iterations} "
+                                  f"iterations of {p.ants} ants")
+        final = history[-1]
+        conv = next(i for i, h in enumerate(history, start=1) if h <= final + 1e-9)
+        return Search(path=self.lattice.unflat(self.best_path), history=history,
+                      converged_iteration=conv, stats=stats)
+
+
+def _length(nodes: np.ndarray) -> float:
+    return float(np.linalg.norm(np.diff(nodes, axis=0), axis=1).sum())
