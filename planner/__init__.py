@@ -18,8 +18,9 @@ def plan_scenario(scenario: Scenario, algorithm: str | None = None, seed: int | 
                   progress=None, **options) -> PlanResult:
     """Plan a loaded scenario with its ``[planner]`` defaults, overridden by the arguments.
 
-    The file's defaults apply where the chosen algorithm has such an option (``ants`` means
-    nothing to Dijkstra); options given here must all be valid for it.
+    The file's options apply where the chosen algorithm has such an option (``ants`` means
+    nothing to Dijkstra, so ``algorithm="dijkstra"`` drops it); options given here must all
+    be valid for it.
     """
     d = scenario.planner
     algorithm = algorithm or d.algorithm

@@ -7,19 +7,19 @@ distance and direction to the goal q_g come from broadcasting. Nothing loops ove
 obstacles.
 
 Units: lattice spacings (metres / resolution), so the gains and ranges mean the same on every
-world. Decisions where the paper is open or inconsistent (``notes/paper.md``):
+world. Decisions where the paper is open or inconsistent (``docs/decisions.md``):
 
 * Eq. (10) sums the repulsion of "n obstacles". On a lattice the obstacles are occupied nodes;
   summing over every occupied node within d_0 would make a wall push in proportion to its
   length, so each node is repelled by its nearest occupied node only (n = 1 per point).
-* Eq. (11)'s condition ``d(q, q_g) <= d_0`` is a misprint for ``d(q, q_0) <= d_0`` (note 3),
-  as in Eqs. (9) and (12).
+* Eq. (11)'s condition ``d(q, q_g) <= d_0`` is a misprint for ``d(q, q_0) <= d_0``
+  (decisions P3), as in Eqs. (9) and (12).
 * Eq. (12), lambda = 2: F_rep1 points from the obstacle to the UAV (along n) and F_rep2 from
-  the UAV toward the goal (note 5): the minus sign of Eq. (12) is that of -grad, whose
+  the UAV toward the goal (decisions P5): the minus sign of Eq. (12) is that of -grad, whose
   d^lambda(q, q_g) part pulls toward the goal. Both vanish at the goal.
 * Eq. (13): -grad U_add points *into* the obstacle, contradicting the text ("pointing in the
   direction of the target"); we keep the magnitude k_add / rho^3 and the text's direction,
-  toward the goal (note 4), within d_a of an obstacle.
+  toward the goal (decisions P4), within d_a of an obstacle.
 * F_att of Eq. (8) is the vector k_att (q_g - q): magnitude k_att d(q, q_g), toward the goal.
 """
 
@@ -31,6 +31,7 @@ import numpy as np
 from scipy import ndimage
 
 from planner.api import register
+from planner.errors import check_option
 from planner.lattice import Lattice
 from planner.result import Search
 
@@ -55,11 +56,11 @@ class FieldParams:
 
     def __post_init__(self) -> None:
         for name in ("k_att", "k_rep", "k_add"):
-            if getattr(self, name) < 0:
-                raise ValueError(f"{name} must be >= 0 (got {getattr(self, name)})")
+            v = getattr(self, name)
+            check_option(not v < 0, name, f"must be >= 0 (got {v})")
         for name in ("d0", "d_a", "lam"):
-            if getattr(self, name) <= 0:
-                raise ValueError(f"{name} must be > 0 (got {getattr(self, name)})")
+            v = getattr(self, name)
+            check_option(not v <= 0, name, f"must be > 0 (got {v})")
 
 
 @dataclass(frozen=True)
@@ -71,8 +72,7 @@ class APFParams(FieldParams):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        if self.max_steps < 0:
-            raise ValueError(f"max_steps must be >= 0 (got {self.max_steps})")
+        check_option(not self.max_steps < 0, "max_steps", f"must be >= 0 (got {self.max_steps})")
 
 
 # -- the equations, on arrays (rho, d_g: distances; n, u_g: unit vectors, last axis) ---------

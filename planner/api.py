@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
+import numbers
 import time
+import typing
 from collections.abc import Callable
 from typing import Any
 
@@ -17,7 +19,7 @@ import numpy as np
 from scipy import ndimage
 
 from planner import metrics
-from planner.errors import PlanningError
+from planner.errors import BadOption, OptionError, PlanningError
 from planner.lattice import Constraints, Lattice
 from planner.postprocess import prune_line_of_sight
 from planner.result import PlanResult, Search
@@ -81,20 +83,62 @@ def option_names(name: str) -> set[str]:
 
 
 def make_params(cls: type | None, options: dict[str, Any], algorithm: str) -> Any:
-    """Build an algorithm's frozen parameter dataclass from keyword options, checking names."""
+    """Build an algorithm's frozen parameter dataclass from keyword options, checking their
+    names, types and the class's limits; a bad one raises :class:`BadOption`."""
     if cls is None:
         if options:
-            raise PlanningError(f"{algorithm}: takes no options (got {sorted(options)[0]!r})")
+            key = sorted(options)[0]
+            raise BadOption(key, f"unknown option of {algorithm!r} (it takes none)",
+                            f"{algorithm}: takes no options (got {key!r})")
         return None
-    names = {f.name for f in dataclasses.fields(cls)}
-    unknown = sorted(set(options) - names)
+    names = sorted(f.name for f in dataclasses.fields(cls))
+    unknown = sorted(set(options) - set(names))
     if unknown:
-        raise PlanningError(f"{algorithm}: unknown option {unknown[0]!r} "
-                            f"(expected one of: {', '.join(sorted(names))})")
+        expected = f"(expected one of: {', '.join(names)})"
+        raise BadOption(unknown[0], f"unknown option of {algorithm!r} {expected}",
+                        f"{algorithm}: unknown option {unknown[0]!r} {expected}")
+    kinds = option_kinds(cls)
+    for key, value in options.items():
+        what = _type_mismatch(kinds[key], value)
+        if what:
+            reason = f"must be {what} (got {value!r})"
+            raise BadOption(key, reason, f"{algorithm}: {key} {reason}")
     try:
         return cls(**options)
+    except OptionError as e:
+        raise BadOption(e.key, e.reason, f"{algorithm}: {e}") from None
     except (TypeError, ValueError) as e:
         raise PlanningError(f"{algorithm}: {e}") from None
+
+
+def option_kinds(cls: type) -> dict[str, tuple[type, ...]]:
+    """Per option of a parameter dataclass, the types its annotation allows (bool, int, float,
+    str; type(None) for an optional one)."""
+    hints = typing.get_type_hints(cls)
+    return {f.name: typing.get_args(hints[f.name]) or (hints[f.name],)
+            for f in dataclasses.fields(cls)}
+
+
+_KIND_NAMES = {bool: "a boolean", int: "an integer", float: "a number", str: "a string"}
+
+
+def _type_mismatch(kinds: tuple[type, ...], value: Any) -> str:
+    """'' when ``value`` fits one of ``kinds``, else what was expected. An integer is a
+    number; a boolean is neither (but 0 and 1 are booleans); numpy scalars count."""
+    if value is None and type(None) in kinds:
+        return ""
+    for kind in kinds:
+        if kind is bool and (isinstance(value, bool) or value in (0, 1)
+                             and isinstance(value, numbers.Integral)):
+            return ""
+        if kind is int and isinstance(value, numbers.Integral) and not isinstance(value, bool):
+            return ""
+        if kind is float and isinstance(value, numbers.Real) and not isinstance(value, bool):
+            return ""
+        if kind is str and isinstance(value, str):
+            return ""
+    names = [_KIND_NAMES.get(k, k.__name__) for k in kinds if k is not type(None)]
+    return " or ".join(names) + (" or none" if type(None) in kinds else "")
 
 
 def reachable(lattice: Lattice, start: tuple[int, ...], goal: tuple[int, ...]) -> bool:

@@ -1,4 +1,5 @@
-"""Scenario files (SPEC §2): TOML -> validated, frozen dataclasses -> a :class:`World`.
+"""Scenario files (``docs/formats.md`` §1): TOML -> validated, frozen dataclasses -> a
+:class:`World`.
 
 Every problem is reported as one line ``FILE: KEY: reason`` (a :class:`ScenarioError`).
 Units: metres, metres per second, degrees for geodetic coordinates.
@@ -15,8 +16,8 @@ from typing import Any
 import numpy as np
 
 from planner import movingai
-from planner.aco import EXPONENT_MAX
-from planner.errors import ScenarioError, read_user_text
+from planner.api import get_algorithm, make_params, option_kinds
+from planner.errors import BadOption, PlanningError, ScenarioError, read_user_text
 from planner.lattice import Constraints
 from planner.obstacles import KINDS, Box, Cylinder, Hill, Obstacle, Polygon, Sphere
 from planner.world import BYTES_PER_NODE, Origin, World, rasterise
@@ -47,22 +48,16 @@ class Mission:
 
 @dataclass(frozen=True)
 class PlannerDefaults:
-    """The ``[planner]`` table: defaults of ``uavtp plan``; unknown keys are algorithm options."""
+    """The ``[planner]`` table: the algorithm and seed of ``uavtp plan``; every other key is an
+    option of that algorithm, checked by its parameter class when the file is read."""
 
     algorithm: str = "aco-apf"
     seed: int = 1
-    ants: int | None = None
-    iterations: int | None = None
-    alpha: float | None = None
-    beta: float | None = None
-    rho: float | None = None
     options: dict[str, Any] = field(default_factory=dict)
 
     def as_options(self) -> dict[str, Any]:
-        """The colony settings given in the file plus the extra options, ready for ``plan()``."""
-        out = {k: getattr(self, k) for k in ("ants", "iterations", "alpha", "beta", "rho")
-               if getattr(self, k) is not None}
-        return {**out, **self.options}
+        """The options given in the file, ready for ``plan()``."""
+        return dict(self.options)
 
 
 @dataclass(frozen=True, eq=False)
@@ -392,10 +387,11 @@ def _obstacle(rd: _Reader, t: Any, n: int, ndim: int) -> Obstacle:
 
 
 def _planner(rd: _Reader, p: dict) -> PlannerDefaults:
-    known = {"algorithm", "seed", "ants", "iterations", "alpha", "beta", "rho"}
+    algorithm = rd.string(p, "algorithm", "planner", "aco-apf")
+    seed = rd.integer(p, "seed", "planner", 1, lo=0, hi=2**32 - 1)
     options = {}
     for k, v in p.items():
-        if k in known:
+        if k in ("algorithm", "seed"):
             continue
         if not isinstance(v, bool | int | float | str):
             raise rd.fail(f"planner.{k}", f"options must be numbers, booleans or strings, got "
@@ -403,16 +399,22 @@ def _planner(rd: _Reader, p: dict) -> PlannerDefaults:
         if isinstance(v, float) and not math.isfinite(v):
             raise rd.fail(f"planner.{k}", f"must be finite, got {v}")
         options[k] = v
-    return PlannerDefaults(
-        algorithm=rd.string(p, "algorithm", "planner", "aco-apf"),
-        seed=rd.integer(p, "seed", "planner", 1, lo=0, hi=2**32 - 1),
-        ants=rd.integer(p, "ants", "planner", None, lo=1, hi=100_000),
-        iterations=rd.integer(p, "iterations", "planner", None, lo=1, hi=1_000_000),
-        alpha=rd.number(p, "alpha", "planner", None, lo=0, hi=EXPONENT_MAX),
-        beta=rd.number(p, "beta", "planner", None, lo=0, hi=EXPONENT_MAX),
-        rho=rd.number(p, "rho", "planner", None, lo=0, hi=1, lo_open=True),
-        options=options,
-    )
+    try:
+        cls = get_algorithm(algorithm)[1]
+        make_params(cls, options, algorithm)
+    except BadOption as e:
+        raise rd.fail(f"planner.{e.key}", e.reason) from None
+    except PlanningError as e:  # the algorithm itself is unknown
+        raise rd.fail("planner.algorithm", str(e)) from None
+    # a whole number where the option is a real one is read as a float (alpha = 2 is 2.0)
+    kinds = option_kinds(cls) if cls else {}
+    options = {k: float(v) if _is_int(v) and int not in kinds[k] and float in kinds[k] else v
+               for k, v in options.items()}
+    return PlannerDefaults(algorithm, seed, options)
+
+
+def _is_int(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
 
 
 def _check_endpoint(rd: _Reader, world: World, mission: Mission, which: str) -> None:

@@ -60,7 +60,8 @@ def test_good_scenario_loads(tmp_path):
     s = load_scenario(write(tmp_path, GOOD))
     assert s.world.shape == (25, 25, 15)
     assert s.start_node == (0, 15, 1) and s.goal_node == (24, 7, 1)
-    assert s.mission.d_min == 5.0 and s.planner.ants == 80
+    assert s.mission.d_min == 5.0 and s.planner.options == {"ants": 80}
+    assert (s.planner.algorithm, s.planner.seed) == ("aco-apf", 1)
     assert len(s.world.obstacles) == 3
 
 
@@ -105,7 +106,21 @@ BAD = [
      "must be one of"),
     (lambda t: t.replace("size = [25, 25, 15]", "size = [25, 25.5, 15]"), "world.size[1]",
      "must be an integer"),
-    (lambda t: t.replace("ants = 80", "ants = 0"), "planner.ants", "must be in"),
+    (lambda t: t.replace("ants = 80", "ants = 0"), "planner.ants", "must be >= 1 (got 0)"),
+    (lambda t: t.replace("ants = 80", "alpha = 30"), "planner.alpha",
+     "must be in [0, 20] (got 30)"),
+    (lambda t: t.replace("ants = 80", "ants = 'many'"), "planner.ants",
+     "must be an integer (got 'many')"),
+    (lambda t: t.replace("ants = 80", "heuristic = 'straight'"), "planner.heuristic",
+     "must be one of detour, paper (got 'straight')"),
+    (lambda t: t.replace("ants = 80", "a = 0.5"), "planner.a", "a + b = 1"),
+    (lambda t: t.replace("ants = 80", "Q = inf"), "planner.Q", "must be finite"),
+    (lambda t: t.replace("ants = 80", "k_add = 1.0").replace('"aco-apf"', '"aco"'),
+     "planner.k_add", "unknown option of 'aco' (expected one of: Q, alpha, ants, beta,"),
+    (lambda t: t.replace('"aco-apf"', '"astar"'), "planner.ants",
+     "unknown option of 'astar' (it takes none)"),
+    (lambda t: t.replace('"aco-apf"', '"aco-afp"'), "planner.algorithm",
+     "unknown algorithm 'aco-afp' (expected one of: aco-apf, aco,"),
     (lambda t: t.replace("[mission]", "[mission]\naltitude = 30.0"), "mission.altitude",
      "only for 2-D"),
     (lambda t: t.replace("lat = 47.397742", "lat = 97.0"), "world.origin.lat", "<= 90"),
@@ -123,6 +138,19 @@ def test_bad_scenario_gives_one_line_naming_the_key(tmp_path, capsys, edit, key,
     assert err.count("\n") == 1, err
     assert f"{path}: {key}" in err
     assert reason in err, err
+
+
+def test_planner_options_are_those_of_the_named_algorithm(tmp_path):
+    text = GOOD.replace("ants = 80", "ants = 12\nalpha = 2\nheuristic = 'paper'\nerase = false")
+    s = load_scenario(write(tmp_path, text))
+    assert s.planner.options == {"ants": 12, "alpha": 2.0, "heuristic": "paper",
+                                 "erase": False}
+    # a whole number for a real option reads as a float, as alpha and beta always did
+    assert type(s.planner.options["alpha"]) is float and type(s.planner.options["ants"]) is int
+    assert s.planner.as_options() == s.planner.options
+    no_table = load_scenario(write(tmp_path, GOOD.split("[planner]")[0], "bare.toml"))
+    assert (no_table.planner.algorithm, no_table.planner.seed) == ("aco-apf", 1)
+    assert no_table.planner.options == {}
 
 
 def test_invalid_toml_and_missing_file_and_not_a_text(tmp_path, capsys):

@@ -1,5 +1,5 @@
-"""``uavtp plan``: the SPEC §3 JSON, defaults from the file, failures as one line with the
-right exit status, the picture, and the mission files."""
+"""``uavtp plan``: the JSON of docs/formats.md §3, defaults from the file, failures as one line
+with the right exit status, the picture, and the mission files."""
 
 from __future__ import annotations
 
@@ -90,6 +90,32 @@ def test_bad_options_are_exit_2(capsys):
     assert "rho must be in (0, 1]" in capsys.readouterr().err
     assert main(["plan", MAZE, "-a", "nope"]) == 2
     assert "unknown algorithm 'nope'" in capsys.readouterr().err
+
+
+def test_a_bad_planner_option_in_the_file_is_one_line_exit_2(tmp_path, capsys):
+    scn = tmp_path / "x.toml"
+    for line, reason in (("alpha = 30", "planner.alpha: must be in [0, 20] (got 30)"),
+                         ("ants = 1.5", "planner.ants: must be an integer (got 1.5)"),
+                         ("elite = 2.0", "planner.elite: unknown option of 'aco-apf' "
+                                         "(expected one of: M, Q, a, alpha,")):
+        scn.write_text(WALLED.replace("iterations = 5", line))
+        assert main(["plan", str(scn)]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith(f"uavtp plan: {scn}: {reason}") and err.count("\n") == 1, err
+
+
+def test_another_algorithm_keeps_only_the_file_options_it_has(tmp_path):
+    from planner import plan_scenario
+
+    scn = tmp_path / "open.toml"
+    scn.write_text(WALLED.replace("min = [40, -10]", "min = [40, 20]").replace(
+        "iterations = 5", "iterations = 3\nants = 6\nheuristic = 'paper'"))
+    s = load_scenario(scn)
+    r = plan_scenario(s, "aco", seed=2)  # aco has no heuristic: the file's is left out
+    assert r.found and len(r.history) == 3 and "heuristic" not in r.stats
+    assert r.stats["reached"] + r.stats["capped"] + r.stats["exhausted"] <= 6 * 3
+    assert plan_scenario(s).stats["heuristic"] == "paper"  # the file's own algorithm has it
+    assert plan_scenario(s, "astar").found  # and no option at all
 
 
 def test_parse_option_types():

@@ -2,9 +2,10 @@
 
 The scenario's [planner] table gives the defaults; --algorithm, --seed, --ants, --iterations
 and --option KEY=VALUE (any parameter of the algorithm, e.g. --option heuristic=paper)
-override them. Prints a summary, or with --json the SPEC §3 object. --plan / --wpl write the
-mission (QGroundControl .plan, QGC WPL 110); --plot draws the world, the path and the
-convergence curve. Exit status 1 when no path is found, or when --timeout SECONDS (reading
+override them (the file's options that another --algorithm lacks are left out). Prints a
+summary, or with --json the object of docs/formats.md §3. --plan / --wpl write the mission
+(QGroundControl .plan, QGC WPL 110); --plot draws the world, the path and the convergence
+curve. Exit status 1 when no path is found, or when --timeout SECONDS (reading
 the scenario and planning) runs out; then nothing is written.
 """
 
