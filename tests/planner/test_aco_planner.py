@@ -48,8 +48,7 @@ def test_aco_apf_reaches_the_optimum_on_the_papers_small_maps(name):
     r = plan_scenario(scn, "aco-apf", seed=1)  # the paper's 80 ants x 400 iterations
     legal(r, lat)
     assert tuple(r.grid_path[-1]) == scn.goal_node
-    assert r.length_m == pytest.approx(opt, rel=1e-9) or name == "paper_grid_30"
-    assert r.length_m <= 1.02 * opt  # paper_grid_30 has a second route 1.2 % longer
+    assert r.length_m == pytest.approx(opt, rel=1e-9)
 
 
 def test_aco_apf_is_optimal_on_a_wall_world_keeping_d_min():
