@@ -1,6 +1,6 @@
 """World model, planning algorithms and path metrics. Imports nothing else of uavtp."""
 
-from planner.api import algorithms, option_names, plan, register
+from planner.api import ProgressCallback, algorithms, option_names, plan, register
 from planner.errors import PlanningError, ScenarioError, UserError
 from planner.lattice import Constraints, Lattice
 from planner.result import PlanResult, Search
@@ -8,14 +8,14 @@ from planner.scenario import Mission, Scenario, load_scenario
 from planner.world import Origin, World
 
 __all__ = [
-    "Constraints", "Lattice", "Mission", "Origin", "PlanResult", "PlanningError", "Scenario",
-    "ScenarioError", "Search", "UserError", "World", "algorithms", "load_scenario", "plan",
-    "plan_scenario", "register",
+    "Constraints", "Lattice", "Mission", "Origin", "PlanResult", "PlanningError",
+    "ProgressCallback", "Scenario", "ScenarioError", "Search", "UserError", "World",
+    "algorithms", "load_scenario", "plan", "plan_scenario", "register",
 ]
 
 
 def plan_scenario(scenario: Scenario, algorithm: str | None = None, seed: int | None = None,
-                  progress=None, **options) -> PlanResult:
+                  progress: ProgressCallback | None = None, **options) -> PlanResult:
     """Plan a loaded scenario with its ``[planner]`` defaults, overridden by the arguments.
 
     The file's options apply where the chosen algorithm has such an option (``ants`` means

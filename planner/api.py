@@ -25,7 +25,7 @@ from planner.postprocess import prune_line_of_sight
 from planner.result import PlanResult, Search
 from planner.world import World
 
-Progress = Callable[[int, int], None]
+ProgressCallback = Callable[[int, int], None]  # (done, total) as a planner advances
 Algorithm = Callable[..., Search]
 
 # name -> module that registers it (imported on first use)
@@ -153,7 +153,7 @@ def reachable(lattice: Lattice, start: tuple[int, ...], goal: tuple[int, ...]) -
 
 def plan(world: World, start: tuple[int, ...], goal: tuple[int, ...],
          algorithm: str = "aco-apf", *, constraints: Constraints | None = None, seed: int = 1,
-         progress: Progress | None = None, **options: Any) -> PlanResult:
+         progress: ProgressCallback | None = None, **options: Any) -> PlanResult:
     """Plan from node ``start`` to node ``goal`` on ``world`` under ``constraints``."""
     fn, cls = get_algorithm(algorithm)
     params = make_params(cls, options, algorithm)

@@ -37,7 +37,7 @@ def turn_radius(speed_mps: float, bank_deg: float, g: float = G0) -> float:
 
 
 @dataclass(frozen=True)
-class FixedWing:
+class Airframe:
     """The limits that shape a path: airspeed, bank limit and climb-angle limit."""
 
     speed_mps: float
@@ -51,7 +51,7 @@ class FixedWing:
 
 
 @dataclass(frozen=True)
-class Finding:
+class ShapingProblem:
     """One problem or change: ``leg`` j joins waypoints j and j+1 (``corner`` i is waypoint i)."""
 
     severity: str  # "error" (not flyable) or "warning" (reshaped)
@@ -80,7 +80,7 @@ class Shaped:
     points: np.ndarray
     radius: float
     turns: list[Turn] = field(default_factory=list)
-    findings: list[Finding] = field(default_factory=list)
+    findings: list[ShapingProblem] = field(default_factory=list)
 
     @property
     def feasible(self) -> bool:
@@ -177,7 +177,7 @@ def _turn(u: np.ndarray, w: np.ndarray) -> float:
     return math.acos(c)
 
 
-def check_climbs(waypoints: np.ndarray, aircraft: FixedWing) -> list[Finding]:
+def check_climbs(waypoints: np.ndarray, aircraft: Airframe) -> list[ShapingProblem]:
     """Legs steeper than the climb limit, or vertical."""
     p = np.asarray(waypoints, dtype=float)
     out = []
@@ -186,20 +186,20 @@ def check_climbs(waypoints: np.ndarray, aircraft: FixedWing) -> list[Finding]:
         dz = float(p[j + 1, 2] - p[j, 2])
         if h <= 1e-9:
             if abs(dz) > 1e-9:
-                out.append(Finding("error", "vertical-leg",
+                out.append(ShapingProblem("error", "vertical-leg",
                                    f"leg {j}: climbs {dz:+.1f} m straight up or down, which a "
                                    f"fixed-wing aircraft cannot fly", leg=j))
             continue
         ang = math.degrees(math.atan2(abs(dz), h))
         if ang > aircraft.max_climb_deg + 1e-9:
-            out.append(Finding("error", "climb-angle",
+            out.append(ShapingProblem("error", "climb-angle",
                                f"leg {j}: climb angle {ang:.1f} deg exceeds "
                                f"{aircraft.max_climb_deg:g} deg ({dz:+.1f} m over {h:.1f} m)",
                                leg=j))
     return out
 
 
-def shape_fixed_wing(waypoints: np.ndarray, aircraft: FixedWing, lattice: Lattice | None = None,
+def shape_fixed_wing(waypoints: np.ndarray, aircraft: Airframe, lattice: Lattice | None = None,
                      max_step_deg: float = 5.0) -> Shaped:
     """Reshape ENU waypoints (N, 3) into a path a fixed-wing aircraft can fly (module doc).
 
@@ -219,7 +219,7 @@ def shape_fixed_wing(waypoints: np.ndarray, aircraft: FixedWing, lattice: Lattic
     hlen = np.linalg.norm(hv, axis=1)
     if (hlen <= 1e-9).any():
         if not any(f.code == "vertical-leg" for f in findings):
-            findings.append(Finding("error", "vertical-leg", "two waypoints at one spot"))
+            findings.append(ShapingProblem("error", "vertical-leg", "two waypoints at one spot"))
         return Shaped(p.copy(), R, [], findings)
     theta = np.zeros(n)
     for i in range(1, n - 1):
@@ -242,12 +242,12 @@ def shape_fixed_wing(waypoints: np.ndarray, aircraft: FixedWing, lattice: Lattic
         need = R * (math.tan(min(theta[j], 3.0) / 2) + math.tan(min(theta[j + 1], 3.0) / 2))
         why = (f"its turns need {need:.1f} m" if need > hlen[j] else "a fillet there clips an "
                "obstacle or turns back")
-        findings.append(Finding("warning", "short-leg" if need > hlen[j] else "dubins",
+        findings.append(ShapingProblem("warning", "short-leg" if need > hlen[j] else "dubins",
                                 f"leg {j}: {hlen[j]:.1f} m long, {why} at R = {R:.1f} m; flown "
                                 f"as a Dubins path of {lengths[j]:.1f} m through both waypoints",
                                 leg=j))
     if clash is not None:
-        findings.append(Finding("error", "clearance", clash[2], leg=clash[1]))
+        findings.append(ShapingProblem("error", "clearance", clash[2], leg=clash[1]))
     findings += _climbs_along(pts, aircraft)
     return Shaped(pts, R, turns, findings)
 
@@ -379,7 +379,7 @@ def _checker(lattice: Lattice | None):
     return check
 
 
-def _climbs_along(pts: np.ndarray, aircraft: FixedWing) -> list[Finding]:
+def _climbs_along(pts: np.ndarray, aircraft: Airframe) -> list[ShapingProblem]:
     # the shaped pieces (arcs are shorter than the corners they cut) must respect it too
     d = np.diff(pts, axis=0)
     h = np.hypot(d[:, 0], d[:, 1])
@@ -387,7 +387,7 @@ def _climbs_along(pts: np.ndarray, aircraft: FixedWing) -> list[Finding]:
     worst = int(np.argmax(ang)) if len(ang) else 0
     if len(ang) and ang[worst] > aircraft.max_climb_deg + 1e-6:
         x, y, z = pts[worst]
-        return [Finding("error", "climb-angle",
+        return [ShapingProblem("error", "climb-angle",
                         f"shaped path near ({x:.0f}, {y:.0f}, {z:.0f}): climb angle "
                         f"{ang[worst]:.1f} deg exceeds {aircraft.max_climb_deg:g} deg in a turn")]
     return []

@@ -10,7 +10,7 @@ import pytest
 
 from planner.errors import PlanningError
 from planner.lattice import Constraints, Lattice
-from planner.shaping import FixedWing, dubins, dubins_words, shape_fixed_wing, turn_radius
+from planner.shaping import Airframe, dubins, dubins_words, shape_fixed_wing, turn_radius
 from planner.world import World
 
 
@@ -40,7 +40,7 @@ def test_turn_radius_by_hand():
 
 
 def test_right_angle_corner_at_25_mps_gets_a_fillet_of_radius_at_least_r():
-    ac = FixedWing(speed_mps=25.0, bank_deg=30.0, max_climb_deg=10.0)
+    ac = Airframe(speed_mps=25.0, bank_deg=30.0, max_climb_deg=10.0)
     R = turn_radius(25.0, 30.0)
     wp = np.array([[0.0, 0.0, 60.0], [800.0, 0.0, 60.0], [800.0, 800.0, 60.0]])
     s = shape_fixed_wing(wp, ac)
@@ -62,7 +62,7 @@ def test_right_angle_corner_at_25_mps_gets_a_fillet_of_radius_at_least_r():
 
 
 def test_steep_and_vertical_legs_are_infeasible_with_the_reason():
-    ac = FixedWing(25.0)
+    ac = Airframe(25.0)
     steep = np.array([[0.0, 0.0, 50.0], [1000.0, 0.0, 50.0],
                       [2000.0, 0.0, 50.0 + 1000.0 * math.tan(math.radians(15.0))]])
     s = shape_fixed_wing(steep, ac)
@@ -77,7 +77,7 @@ def test_steep_and_vertical_legs_are_infeasible_with_the_reason():
 
 
 def test_short_leg_is_flown_as_a_dubins_path_through_both_waypoints():
-    ac = FixedWing(25.0)
+    ac = Airframe(25.0)
     R = ac.radius
     wp = np.array([[0.0, 0.0, 50.0], [1000.0, 0.0, 50.0], [1050.0, 50.0, 50.0],
                    [1050.0, 1000.0, 50.0]])
@@ -106,7 +106,7 @@ def test_fillet_clipping_an_obstacle_is_flown_through_the_waypoint_instead():
     lat = Lattice(w, Constraints(h_min=0.0, h_max=200.0, d_min=20.0))
     wp = np.array([[100.0, 100.0, 60.0], [500.0, 100.0, 60.0], [500.0, 600.0, 60.0]])
     assert all(lat.segment_ok(a[:2], b[:2]) for a, b in zip(wp[:-1], wp[1:], strict=True))
-    ac = FixedWing(25.0)
+    ac = Airframe(25.0)
     s = shape_fixed_wing(wp, ac, lattice=lat)
     assert s.feasible, s.reason
     assert {t.kind for t in s.turns} == {"dubins"} and all(t.radius >= ac.radius

@@ -160,10 +160,10 @@ def shape(result: PlanResult, scenario: Scenario) -> Shaped | None:
         return None
     from flight.feasibility import FW_BANK_DEG, FW_T_CLMB_MAX
     from planner.lattice import Lattice
-    from planner.shaping import FixedWing, shape_fixed_wing
+    from planner.shaping import Airframe, shape_fixed_wing
 
     v = scenario.mission.cruise_speed
-    aircraft = FixedWing(v, FW_BANK_DEG, math.degrees(math.asin(min(1.0, FW_T_CLMB_MAX / v))))
+    aircraft = Airframe(v, FW_BANK_DEG, math.degrees(math.asin(min(1.0, FW_T_CLMB_MAX / v))))
     return shape_fixed_wing(result.waypoints, aircraft,
                             Lattice(scenario.world, scenario.constraints))
 
