@@ -1,4 +1,5 @@
-"""What a mission asks of the world, and the move rules every planner shares (SPEC §2).
+"""What a mission asks of the world, and the move rules every planner shares
+(``docs/formats.md`` §1).
 
 A node is *traversable* when it is not occupied, its clearance is >= d_min and
 h_min <= z <= h_max. Moves go to the 8 (2-D) or 26 (3-D) neighbours at Euclidean cost; a

@@ -1,4 +1,5 @@
-"""Path metrics shared by every planner and benchmark (SPEC §3 ``uavtp plan --json``)."""
+"""Path metrics shared by every planner and benchmark (``uavtp plan --json``,
+``docs/formats.md`` §3)."""
 
 from __future__ import annotations
 

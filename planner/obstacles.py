@@ -1,4 +1,4 @@
-"""Obstacle shapes of the scenario format (SPEC §2) as point-membership tests.
+"""Obstacle shapes of the scenario format (``docs/formats.md`` §1) as point-membership tests.
 
 Every shape answers ``contains(x, y, z)`` on broadcastable coordinate arrays (metres, ENU), with
 "inside or on the boundary" counting as inside. ``EPS`` absorbs the float error of ``i * r``

@@ -28,7 +28,8 @@ class Search:
 
 @dataclass
 class PlanResult:
-    """Every field of SPEC §3's ``uavtp plan --json`` object, plus ``message`` and ``stats``."""
+    """Every field of the ``uavtp plan --json`` object (``docs/formats.md`` §3), plus
+    ``message`` and ``stats``."""
 
     algorithm: str
     seed: int

@@ -1,4 +1,4 @@
-"""The world: a lattice of nodes, their occupancy and their clearance (SPEC §2).
+"""The world: a lattice of nodes, their occupancy and their clearance (``docs/formats.md`` §1).
 
 Node (i, j[, k]) sits at (i*r, j*r[, k*r]) metres in the local ENU frame whose origin is home.
 A node is occupied when it lies inside (or on) any obstacle or is blocked in the map.

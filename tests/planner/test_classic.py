@@ -27,8 +27,9 @@ CASES_3D = cases(250, 3, first_seed=10_000)
 
 
 def reference(lattice: Lattice, start, goal) -> float:
-    """Dijkstra by scipy on a graph built here from the traversable mask alone (SPEC §2: a
-    move is legal when every node of the cell it crosses is traversable)."""
+    """Dijkstra by scipy on a graph built here from the traversable mask alone
+    (docs/formats.md §1: a move is legal when every node of the cell it crosses is
+    traversable)."""
     trav = lattice.traversable
     shape, nd = trav.shape, trav.ndim
     idx = np.arange(trav.size).reshape(shape)
