@@ -202,14 +202,8 @@ def rrt_kernel(occ, clr, shape, res, d_min, lo, span, draws, ndim, goal_bias, st
     """
     n = state[0]
     for it in range(it0, it1):
-        # sample (the goal with probability goal_bias)
         x = n
-        if draws[it, ndim] < goal_bias:
-            V[x, 0], V[x, 1], V[x, 2] = V[1, 0], V[1, 1], V[1, 2]
-        else:
-            for i in range(3):
-                u = draws[it, i] if i < ndim else 0.0
-                V[x, i] = lo[i] + u * span[i]
+        _sample(V, x, draws, it, ndim, goal_bias, lo, span)
         # nearest vertex (index 1, the goal, is not in the tree)
         best, bd = _nearest(V, n, x, lo, cell, dims, head, nxt)
         if bd <= 1e-12:
@@ -225,51 +219,86 @@ def rrt_kernel(occ, clr, shape, res, d_min, lo, span, draws, ndim, goal_bias, st
         p, cx = best, cost[best] + _dist(V, best, x)
         m = 0
         if star:
-            r = step
-            if n > 2:
-                r = min(step, gamma * (math.log(n - 1) / (n - 1)) ** (1.0 / ndim))
-            m = _within(V, x, r, lo, cell, dims, head, nxt, best, near)
-            for k in range(m):
-                v = near[k]
-                c = cost[v] + _dist(V, v, x)
-                near_ok[k] = False
-                if c < cx and _clear(occ, clr, shape, res, d_min, V, v, x):
-                    near_ok[k] = True
-                    p, cx = v, c
+            p, cx, m = _choose_parent(occ, clr, shape, res, d_min, V, x, p, cx, cost, n, step,
+                                      gamma, ndim, lo, cell, dims, head, nxt, near, near_ok)
         parent[x], cost[x], child[x] = -1, cx, -1
         _reparent(parent, child, sibling, x, p)
         b = _cell(V, x, lo, cell, dims)
         nxt[x], head[b] = head[b], x
         n += 1
         if star:
-            for k in range(m):
-                v = near[k]
-                if v == p:
-                    continue
-                c = cx + _dist(V, x, v)
-                if c < cost[v] and (near_ok[k]
-                                    or _clear(occ, clr, shape, res, d_min, V, x, v)):
-                    delta = cost[v] - c
-                    _reparent(parent, child, sibling, v, x)
-                    cost[v] = c
-                    _propagate(cost, child, sibling, stack, v, delta)
-        # does the new vertex see the goal?
-        dg = _dist(V, x, 1)
-        if dg <= step and _clear(occ, clr, shape, res, d_min, V, x, 1):
-            seen[state[2]] = x
-            state[2] += 1
-        bestlen = math.inf
-        for k in range(state[2]):
-            v = seen[k]
-            c = cost[v] + _dist(V, v, 1)
-            if c < bestlen:
-                bestlen, state[1] = c, v
-        history[it] = bestlen
+            _rewire(occ, clr, shape, res, d_min, V, x, p, cx, m, near, near_ok, cost, parent,
+                    child, sibling, stack)
+        history[it] = _best_to_goal(occ, clr, shape, res, d_min, V, x, step, cost, seen, state)
         state[0] = n
         if not star and state[2] > 0:
             return it + 1
     state[0] = n
     return it1
+
+
+@njit(cache=True)
+def _sample(V, x, draws, it, ndim, goal_bias, lo, span):
+    """Sample ``it`` into V[x]: the goal with probability goal_bias, else uniform in the box."""
+    if draws[it, ndim] < goal_bias:
+        V[x, 0], V[x, 1], V[x, 2] = V[1, 0], V[1, 1], V[1, 2]
+    else:
+        for i in range(3):
+            u = draws[it, i] if i < ndim else 0.0
+            V[x, i] = lo[i] + u * span[i]
+
+
+@njit(cache=True)
+def _choose_parent(occ, clr, shape, res, d_min, V, x, p, cx, cost, n, step, gamma, ndim, lo,
+                   cell, dims, head, nxt, near, near_ok):
+    """RRT*: the cheapest parent of V[x] among the vertices within the shrinking radius that
+    see it (``near_ok`` marks them); returns (parent, cost, neighbour count)."""
+    r = step
+    if n > 2:
+        r = min(step, gamma * (math.log(n - 1) / (n - 1)) ** (1.0 / ndim))
+    m = _within(V, x, r, lo, cell, dims, head, nxt, p, near)
+    for k in range(m):
+        v = near[k]
+        c = cost[v] + _dist(V, v, x)
+        near_ok[k] = False
+        if c < cx and _clear(occ, clr, shape, res, d_min, V, v, x):
+            near_ok[k] = True
+            p, cx = v, c
+    return p, cx, m
+
+
+@njit(cache=True)
+def _rewire(occ, clr, shape, res, d_min, V, x, p, cx, m, near, near_ok, cost, parent, child,
+            sibling, stack):
+    """RRT*: the neighbours that are cheaper to reach through the new vertex x hang from it
+    now, with their subtrees."""
+    for k in range(m):
+        v = near[k]
+        if v == p:
+            continue
+        c = cx + _dist(V, x, v)
+        if c < cost[v] and (near_ok[k] or _clear(occ, clr, shape, res, d_min, V, x, v)):
+            delta = cost[v] - c
+            _reparent(parent, child, sibling, v, x)
+            cost[v] = c
+            _propagate(cost, child, sibling, stack, v, delta)
+
+
+@njit(cache=True)
+def _best_to_goal(occ, clr, shape, res, d_min, V, x, step, cost, seen, state):
+    """Whether the new vertex x sees the goal, then the best length to the goal so far
+    (its last vertex in state[1])."""
+    dg = _dist(V, x, 1)
+    if dg <= step and _clear(occ, clr, shape, res, d_min, V, x, 1):
+        seen[state[2]] = x
+        state[2] += 1
+    bestlen = math.inf
+    for k in range(state[2]):
+        v = seen[k]
+        c = cost[v] + _dist(V, v, 1)
+        if c < bestlen:
+            bestlen, state[1] = c, v
+    return bestlen
 
 
 def _gamma(lattice: Lattice, span: np.ndarray, ndim: int) -> float:
@@ -285,54 +314,30 @@ def _run(lattice: Lattice, start: tuple[int, ...], goal: tuple[int, ...], seed: 
     w = lattice.world
     nd = w.ndim
     res = float(w.resolution)
-    c = lattice.constraints
-    ext = np.zeros(3)
-    ext[:nd] = w.extent
-    lo = np.zeros(3)
-    hi = ext.copy()
-    if nd == 3:
-        lo[2], hi[2] = max(0.0, c.h_min), min(ext[2], c.h_max)
-    span = hi - lo
+    lo, span = _box(lattice)
     step = float(params.step_m) if params.step_m is not None else 4.0 * res
     gamma = float(getattr(params, "gamma_m", None) or _gamma(lattice, span, nd))
     k = int(params.samples)
     draws = np.random.default_rng(seed).random((k, nd + 1))
-    V = np.zeros((k + 2, 3))
-    V[0, :nd] = np.asarray(start, dtype=float) * res
-    V[1, :nd] = np.asarray(goal, dtype=float) * res
-    parent = np.full(k + 2, -1, dtype=np.int64)
-    child = np.full(k + 2, -1, dtype=np.int64)
-    sibling = np.full(k + 2, -1, dtype=np.int64)
-    cost = np.zeros(k + 2)
-    stack = np.zeros(k + 2, dtype=np.int64)
-    seen = np.zeros(k + 2, dtype=np.int64)
-    near = np.zeros(k + 2, dtype=np.int64)
-    near_ok = np.zeros(k + 2, dtype=np.bool_)
-    state = np.array([2, -1, 0], dtype=np.int64)
-    history = np.full(k, np.inf)
+    tree = _Tree(k, start, goal, res, nd)
+    V, state, history = tree.V, tree.state, np.full(k, np.inf)
+    cell, dims, head, nxt = _buckets(V, lo, span, step, k)
+    c = lattice.constraints
     occ = w.occupied.ravel()
     clr = np.ascontiguousarray(w.clearance, dtype=float).ravel()
-    # buckets of side >= step (so the rewiring radius spans at most one bucket each way)
-    cell = step
-    while np.prod(np.floor(span / cell) + 1) > 4e6:
-        cell *= 2.0
-    dims = (np.floor(span / cell) + 1).astype(np.int64)
-    head = np.full(int(np.prod(dims)), -1, dtype=np.int64)
-    nxt = np.full(k + 2, -1, dtype=np.int64)
-    head[_cell(V, 0, lo, cell, dims)] = 0
     sh = gs.shape3(lattice)
-    d_min = float(c.d_min)
     # the start may see the goal straight away (plain RRT is then done)
     if np.linalg.norm(V[0] - V[1]) <= step and gs.SegmentChecker(lattice).ok(V[0, :nd],
                                                                              V[1, :nd]):
-        seen[0], state[1], state[2] = 0, 0, 1
+        tree.seen[0], state[1], state[2] = 0, 0, 1
     done = 0
     if star or state[2] == 0:
         while done < k:
             end = min(k, done + CHUNK)
-            done = rrt_kernel(occ, clr, sh, res, d_min, lo, span, draws, nd, params.goal_bias,
-                              step, star, gamma, V, parent, cost, child, sibling, stack, seen,
-                              near, near_ok, state, history, done, end, cell, dims, head, nxt)
+            done = rrt_kernel(occ, clr, sh, res, float(c.d_min), lo, span, draws, nd,
+                              params.goal_bias, step, star, gamma, V, tree.parent, tree.cost,
+                              tree.child, tree.sibling, tree.stack, tree.seen, tree.near,
+                              tree.near_ok, state, history, done, end, cell, dims, head, nxt)
             if progress is not None:
                 progress(done, k)
             if not star and state[2] > 0:
@@ -346,17 +351,69 @@ def _run(lattice: Lattice, start: tuple[int, ...], goal: tuple[int, ...], seed: 
     if state[2] == 0:
         return Search(history=list(history), stats=stats,
                       message=f"no path: {done} samples did not reach the goal")
-    chain = [1, int(state[1])]
-    while chain[-1] != 0:
-        chain.append(int(parent[chain[-1]]))
-    pts = V[chain[::-1], :nd].copy()
-    # a goal sample within reach puts a vertex on the goal itself: drop the repeated point
-    keep = np.ones(len(pts), dtype=bool)
-    keep[1:] = np.linalg.norm(np.diff(pts, axis=0), axis=1) > 1e-9
-    pts = pts[keep]
     best = history[-1]
     conv = int(np.argmax(history <= best)) + 1 if len(history) else 0
-    return Search(points=pts, history=list(history), converged_iteration=conv, stats=stats)
+    return Search(points=tree.path(nd), history=list(history), converged_iteration=conv,
+                  stats=stats)
+
+
+def _box(lattice: Lattice) -> tuple[np.ndarray, np.ndarray]:
+    """The sampling box (lower corner and extent, metres, 3 values): the world, within the
+    altitude band in 3-D."""
+    w, c = lattice.world, lattice.constraints
+    ext = np.zeros(3)
+    ext[:w.ndim] = w.extent
+    lo = np.zeros(3)
+    hi = ext.copy()
+    if w.ndim == 3:
+        lo[2], hi[2] = max(0.0, c.h_min), min(ext[2], c.h_max)
+    return lo, hi - lo
+
+
+class _Tree:
+    """The arrays of a tree of up to k samples: V[0] the start, V[1] the goal (not a vertex);
+    ``state`` = [vertex count, best goal parent, goal candidates count]."""
+
+    def __init__(self, k: int, start: tuple[int, ...], goal: tuple[int, ...], res: float,
+                 nd: int) -> None:
+        self.V = np.zeros((k + 2, 3))
+        self.V[0, :nd] = np.asarray(start, dtype=float) * res
+        self.V[1, :nd] = np.asarray(goal, dtype=float) * res
+        self.parent = np.full(k + 2, -1, dtype=np.int64)
+        self.child = np.full(k + 2, -1, dtype=np.int64)
+        self.sibling = np.full(k + 2, -1, dtype=np.int64)
+        self.cost = np.zeros(k + 2)
+        self.stack = np.zeros(k + 2, dtype=np.int64)
+        self.seen = np.zeros(k + 2, dtype=np.int64)
+        self.near = np.zeros(k + 2, dtype=np.int64)
+        self.near_ok = np.zeros(k + 2, dtype=np.bool_)
+        self.state = np.array([2, -1, 0], dtype=np.int64)
+
+    def path(self, nd: int) -> np.ndarray:
+        """Start to goal through the best goal parent, without a repeated point (a goal sample
+        within reach puts a vertex on the goal itself)."""
+        chain = [1, int(self.state[1])]
+        while chain[-1] != 0:
+            chain.append(int(self.parent[chain[-1]]))
+        pts = self.V[chain[::-1], :nd].copy()
+        keep = np.ones(len(pts), dtype=bool)
+        keep[1:] = np.linalg.norm(np.diff(pts, axis=0), axis=1) > 1e-9
+        return pts[keep]
+
+
+def _buckets(V: np.ndarray, lo: np.ndarray, span: np.ndarray, step: float, k: int
+             ) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+    """Buckets of side >= step (so the rewiring radius spans at most one bucket each way),
+    at most ~4 M of them: (side, counts per axis, first vertex per bucket, next vertex), the
+    start in its bucket."""
+    cell = step
+    while np.prod(np.floor(span / cell) + 1) > 4e6:
+        cell *= 2.0
+    dims = (np.floor(span / cell) + 1).astype(np.int64)
+    head = np.full(int(np.prod(dims)), -1, dtype=np.int64)
+    nxt = np.full(k + 2, -1, dtype=np.int64)
+    head[_cell(V, 0, lo, cell, dims)] = 0
+    return cell, dims, head, nxt
 
 
 @register("rrt", params=RRTParams)
