@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from planner.api import register
-from planner.graph_search import chain, search
+from planner.graph_search import search, shortest_path
 from planner.lattice import Lattice
 from planner.result import Search
 
@@ -27,8 +27,4 @@ def distances(lattice: Lattice, source: tuple[int, ...]) -> tuple[np.ndarray, np
 @register("dijkstra")
 def dijkstra(lattice: Lattice, start: tuple[int, ...], goal: tuple[int, ...], *, seed: int = 0,
              progress=None, params=None) -> Search:
-    s, g = lattice.flat(start), lattice.flat(goal)
-    dist, pred, expanded = search(lattice, s, g, use_h=False, progress=progress)
-    if not np.isfinite(dist[g]):
-        return Search(message="no path: the goal is not reachable from the start")
-    return Search(path=lattice.unflat(chain(pred, s, g)), stats={"expanded": expanded})
+    return shortest_path(lattice, start, goal, use_h=False, progress=progress)

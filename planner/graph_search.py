@@ -18,6 +18,7 @@ import numpy as np
 from numba import njit
 
 from planner.lattice import Lattice
+from planner.result import Search
 
 NO_PRED = -9999  # predecessor of the source and of unreached nodes (as scipy.sparse.csgraph)
 CHUNK = 1 << 17  # expansions between progress reports
@@ -74,17 +75,22 @@ OPEN_NONE, OPEN_CLOSED = -1, -2  # pos[] of a node never opened / already expand
 
 
 @njit(cache=True, inline='always')
+def _put(hf, hg, hv, pos, i, f, g, v):
+    """Heap slot i holds node v with key (f, g)."""
+    hf[i], hg[i], hv[i] = f, g, v
+    pos[v] = i
+
+
+@njit(cache=True, inline='always')
 def iheap_up(hf, hg, hv, pos, i):
     f, g, v = hf[i], hg[i], hv[i]
     while i > 0:
         p = (i - 1) >> 1
         if not _before(f, g, hf[p], hg[p]):
             break
-        hf[i], hg[i], hv[i] = hf[p], hg[p], hv[p]
-        pos[hv[i]] = i
+        _put(hf, hg, hv, pos, i, hf[p], hg[p], hv[p])
         i = p
-    hf[i], hg[i], hv[i] = f, g, v
-    pos[v] = i
+    _put(hf, hg, hv, pos, i, f, g, v)
 
 
 @njit(cache=True, inline='always')
@@ -104,12 +110,15 @@ def iheap_pop(hf, hg, hv, pos, size):
                 c += 1
             if not _before(hf[c], hg[c], f, g):
                 break
-            hf[i], hg[i], hv[i] = hf[c], hg[c], hv[c]
-            pos[hv[i]] = i
+            _put(hf, hg, hv, pos, i, hf[c], hg[c], hv[c])
             i = c
-        hf[i], hg[i], hv[i] = f, g, v
-        pos[v] = i
+        _put(hf, hg, hv, pos, i, f, g, v)
     return u, size
+
+
+def new_heap(cap: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Empty heap arrays (f, g, node) for ``cap`` open nodes."""
+    return np.empty(cap), np.empty(cap), np.empty(cap, dtype=np.int64)
 
 
 def grow(hf: np.ndarray, hg: np.ndarray, hv: np.ndarray,
@@ -185,24 +194,41 @@ def search(lattice: Lattice, source: int, target: int, use_h: bool,
 
     Memory: 8 (dist) + 4 (pred) + 4 (heap position) bytes per node, plus the open list.
     """
-    mask = lattice.move_mask.ravel()
-    n = mask.size
-    itype = np.int32 if n < 2**31 else np.int64
-    dist = np.full(n, np.inf)
-    pred = np.full(n, NO_PRED, dtype=itype)
-    pos = np.full(n, OPEN_NONE, dtype=itype)
-    cap = 1 << 12
-    hf, hg, hv = np.empty(cap), np.empty(cap), np.empty(cap, dtype=np.int64)
+    mask, dist, pred, pos = node_arrays(lattice, NO_PRED)
+    hf, hg, hv = new_heap(1 << 12)
     res = float(lattice.world.resolution)
     dist[source] = 0.0
     h0 = float(octile(source, target, shape3(lattice), res)) if use_h else 0.0
     size = iheap_set(hf, hg, hv, pos, 0, source, h0, 0.0)
-    total = int(lattice.traversable.sum())
-    expanded = 0
     args = (mask, lattice.strides.astype(np.int64), lattice.step_lengths.astype(np.float64),
-            shape3(lattice), res, int(target), bool(use_h))
+            shape3(lattice), res, int(target), bool(use_h), dist, pred, pos)
+    _, expanded = drive(best_first, args, (hf, hg, hv), size, (), progress,
+                        int(lattice.traversable.sum()))
+    return dist, pred, expanded
+
+
+def node_arrays(lattice: Lattice, no_parent: int = -1
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """A search's arrays of one entry per node: the move masks (flat), the costs (inf), the
+    parents (``no_parent``) and the heap positions (OPEN_NONE), indices as narrow as the
+    node count allows."""
+    mask = lattice.move_mask.ravel()
+    n = mask.size
+    itype = np.int32 if n < 2**31 else np.int64
+    return (mask, np.full(n, np.inf), np.full(n, no_parent, dtype=itype),
+            np.full(n, OPEN_NONE, dtype=itype))
+
+
+def drive(kernel: Callable, args: tuple, heap: tuple[np.ndarray, np.ndarray, np.ndarray],
+          size: int, extra: tuple, progress: Callable[[int, int], None] | None,
+          total: int) -> tuple[int, int]:
+    """Run a resumable best-first kernel, ``kernel(*args, hf, hg, hv, size, budget, *extra)``
+    returning (status, size, expanded), to its end: the heap grows when it is full and
+    ``progress`` hears (expanded, total) after every chunk. Returns (status, expanded)."""
+    hf, hg, hv = heap
+    expanded = 0
     while True:
-        status, size, done = best_first(*args, dist, pred, pos, hf, hg, hv, size, CHUNK)
+        status, size, done = kernel(*args, hf, hg, hv, size, CHUNK, *extra)
         expanded += done
         if status == HEAP_FULL:
             hf, hg, hv = grow(hf, hg, hv, size)
@@ -210,7 +236,17 @@ def search(lattice: Lattice, source: int, target: int, use_h: bool,
         if progress is not None:
             progress(min(expanded, total), total)
         if status != RUNNING:
-            return dist, pred, expanded
+            return status, expanded
+
+
+def shortest_path(lattice: Lattice, start: tuple[int, ...], goal: tuple[int, ...],
+                  use_h: bool, progress: Callable[[int, int], None] | None) -> Search:
+    """Dijkstra (``use_h`` False) or A* from ``start`` to ``goal`` as a :class:`Search`."""
+    s, g = lattice.flat(start), lattice.flat(goal)
+    dist, pred, expanded = search(lattice, s, g, use_h=use_h, progress=progress)
+    if not np.isfinite(dist[g]):
+        return Search(message="no path: the goal is not reachable from the start")
+    return Search(path=lattice.unflat(chain(pred, s, g)), stats={"expanded": expanded})
 
 
 def chain(pred: np.ndarray, source: int, target: int) -> np.ndarray:
@@ -230,6 +266,19 @@ def _point_segment(ox, oy, oz, ax, ay, az, dx, dy, dz, ll):
         t = min(1.0, max(0.0, t))
     ex, ey, ez = ax + t * dx - ox, ay + t * dy - oy, az + t * dz - oz
     return math.sqrt(ex * ex + ey * ey + ez * ez)
+
+
+@njit(cache=True, inline='always')
+def _node_near(arc, length, ax, ay, az, dx, dy, dz, res, nx, ny, nz):
+    """The node nearest to the point ``arc`` metres along segment a + t d (clipped to the
+    world), and that point's distance from it."""
+    t = arc / length if length > 0.0 else 0.0
+    qx, qy, qz = ax + t * dx, ay + t * dy, az + t * dz
+    ci = min(nx - 1, max(0, int(round(qx / res))))
+    cj = min(ny - 1, max(0, int(round(qy / res))))
+    ck = min(nz - 1, max(0, int(round(qz / res))))
+    off = math.sqrt((qx - ci * res) ** 2 + (qy - cj * res) ** 2 + (qz - ck * res) ** 2)
+    return ci, cj, ck, off
 
 
 @njit(cache=True)
@@ -259,12 +308,7 @@ def segment_clear(occ, clr, shape, res, ax, ay, az, bx, by, bz, d_min):
     done = 0.0  # arc length up to which the segment is verified
     while True:
         # try to certify a ball around the first unverified point
-        t = done / length if length > 0.0 else 0.0
-        qx, qy, qz = ax + t * dx, ay + t * dy, az + t * dz
-        ci = min(nx - 1, max(0, int(round(qx / res))))
-        cj = min(ny - 1, max(0, int(round(qy / res))))
-        ck = min(nz - 1, max(0, int(round(qz / res))))
-        off = math.sqrt((qx - ci * res) ** 2 + (qy - cj * res) ** 2 + (qz - ck * res) ** 2)
+        ci, cj, ck, off = _node_near(done, length, ax, ay, az, dx, dy, dz, res, nx, ny, nz)
         radius = clr[(ci * ny + cj) * nz + ck] - off - thr
         if radius >= 0.25 * res:
             done += radius
@@ -272,12 +316,8 @@ def segment_clear(occ, clr, shape, res, ax, ay, az, bx, by, bz, d_min):
             # exact check of the stretch [done, done + h] around its midpoint
             s1 = min(length, done + h)
             half = 0.5 * (s1 - done)
-            t = (done + half) / length if length > 0.0 else 0.0
-            qx, qy, qz = ax + t * dx, ay + t * dy, az + t * dz
-            ci = min(nx - 1, max(0, int(round(qx / res))))
-            cj = min(ny - 1, max(0, int(round(qy / res))))
-            ck = min(nz - 1, max(0, int(round(qz / res))))
-            off = math.sqrt((qx - ci * res) ** 2 + (qy - cj * res) ** 2 + (qz - ck * res) ** 2)
+            ci, cj, ck, off = _node_near(done + half, length, ax, ay, az, dx, dy, dz, res, nx,
+                                         ny, nz)
             reach = thr + off + half
             w = int(math.ceil(reach / res))
             for i in range(max(0, ci - w), min(nx, ci + w + 1)):

@@ -122,67 +122,32 @@ def forced(mask, strides, full, cand, swap, alt_n, alt1, alt2, z, d):
 
 
 @njit(cache=True)
-def _ray1(mask, strides, full, cand, swap, alt_n, alt1, alt2, z, e, target, visits):
+def _ray(mask, strides, full, cand, swap, alt_n, alt1, alt2, subs, nsub, z, e, target, visits):
+    """The ray from z along move e: (the node where it stops, or -1 where it hits a wall; its
+    steps). It stops at the target, at a node with a forced move, and, for a diagonal e, at a
+    node from which the ray along one of e's natural sub-moves stops somewhere (an axis move
+    has none). ``visits`` counts every step of every ray."""
     k = 0
     while (mask[z] >> e) & 1:
         z += strides[e]
         k += 1
-        if z == target or (mask[z] != full
-                           and forced(mask, strides, full, cand, swap, alt_n, alt1, alt2, z, e)):
+        stop = z == target or (mask[z] != full and forced(mask, strides, full, cand, swap,
+                                                          alt_n, alt1, alt2, z, e))
+        s = 0
+        while not stop and s < nsub[e]:
+            stop = _ray(mask, strides, full, cand, swap, alt_n, alt1, alt2, subs, nsub, z,
+                        subs[e, s], target, visits)[0] >= 0
+            s += 1
+        if stop:
             visits[0] += k
             return z, k
-    visits[0] += k
-    return -1, k
-
-
-@njit(cache=True)
-def _ray2(mask, strides, full, cand, swap, alt_n, alt1, alt2, subs, nsub, z, e, target, visits):
-    k = 0
-    while (mask[z] >> e) & 1:
-        z += strides[e]
-        k += 1
-        if z == target or (mask[z] != full
-                           and forced(mask, strides, full, cand, swap, alt_n, alt1, alt2, z, e)):
-            visits[0] += k
-            return z, k
-        for s in range(nsub[e]):
-            if _ray1(mask, strides, full, cand, swap, alt_n, alt1, alt2, z, subs[e, s], target,
-                     visits)[0] >= 0:
-                visits[0] += k
-                return z, k
-    visits[0] += k
-    return -1, k
-
-
-@njit(cache=True)
-def _ray3(mask, strides, full, cand, swap, alt_n, alt1, alt2, subs, nsub, supp, z, e, target,
-          visits):
-    k = 0
-    while (mask[z] >> e) & 1:
-        z += strides[e]
-        k += 1
-        if z == target or (mask[z] != full
-                           and forced(mask, strides, full, cand, swap, alt_n, alt1, alt2, z, e)):
-            visits[0] += k
-            return z, k
-        for s in range(nsub[e]):
-            sub = subs[e, s]
-            if supp[sub] == 2:
-                hit = _ray2(mask, strides, full, cand, swap, alt_n, alt1, alt2, subs, nsub, z,
-                            sub, target, visits)[0]
-            else:
-                hit = _ray1(mask, strides, full, cand, swap, alt_n, alt1, alt2, z, sub, target,
-                            visits)[0]
-            if hit >= 0:
-                visits[0] += k
-                return z, k
     visits[0] += k
     return -1, k
 
 
 @njit(cache=True)
 def jps_kernel(mask, strides, steps, shape, res, natmask, cand, subs, nsub, swap, alt_n, alt1,
-               alt2, supp, target, g, par, arrived, done, pos, hf, hg, hv, size, budget,
+               alt2, target, g, par, arrived, done, pos, hf, hg, hv, size, budget,
                visits):
     """Expand up to ``budget`` jump points; (status, size, expanded) as ``best_first``.
 
@@ -218,15 +183,8 @@ def jps_kernel(mask, strides, steps, shape, res, natmask, cand, subs, nsub, swap
         for e in range(nm):
             if not (succ >> e) & 1:
                 continue
-            if supp[e] == 1:
-                y, k = _ray1(mask, strides, full, cand, swap, alt_n, alt1, alt2, u, e, target,
-                             visits)
-            elif supp[e] == 2:
-                y, k = _ray2(mask, strides, full, cand, swap, alt_n, alt1, alt2, subs, nsub, u,
-                             e, target, visits)
-            else:
-                y, k = _ray3(mask, strides, full, cand, swap, alt_n, alt1, alt2, subs, nsub,
-                             supp, u, e, target, visits)
+            y, k = _ray(mask, strides, full, cand, swap, alt_n, alt1, alt2, subs, nsub, u, e,
+                        target, visits)
             if y < 0:
                 continue
             ng = gu + k * steps[e]
@@ -249,9 +207,9 @@ def jps_kernel(mask, strides, steps, shape, res, natmask, cand, subs, nsub, swap
     return gs.EXHAUSTED, size, expanded
 
 
-def _unfold(lattice: Lattice, jumps: list[int]) -> np.ndarray:
+def _unfold(lattice: Lattice, jumps: np.ndarray) -> np.ndarray:
     """Jump points (flat) -> every node between them (each leg is one straight ray)."""
-    pts = lattice.unflat(np.array(jumps, dtype=np.int64))
+    pts = lattice.unflat(jumps)
     out = [pts[:1]]
     for a, b in zip(pts[:-1], pts[1:], strict=True):
         k = int(np.abs(b - a).max())
@@ -263,43 +221,26 @@ def _unfold(lattice: Lattice, jumps: list[int]) -> np.ndarray:
 @register("jps")
 def jps(lattice: Lattice, start: tuple[int, ...], goal: tuple[int, ...], *, seed: int = 0,
         progress=None, params=None) -> Search:
-    natmask, cand, subs, nsub, swap, alt_n, alt1, alt2, supp = tables(lattice.ndim)
-    mask = lattice.move_mask.ravel()
-    n = mask.size
-    itype = np.int32 if n < 2**31 else np.int64
+    natmask, cand, subs, nsub, swap, alt_n, alt1, alt2, _ = tables(lattice.ndim)
+    mask, g, par, pos = gs.node_arrays(lattice)
     s, t = lattice.flat(start), lattice.flat(goal)
-    g = np.full(n, np.inf)
-    par = np.full(n, -1, dtype=itype)
-    arrived = np.zeros(n, dtype=np.uint32)
-    done = np.zeros(n, dtype=np.uint32)
-    pos = np.full(n, gs.OPEN_NONE, dtype=itype)
-    hf, hg, hv = np.empty(1024), np.empty(1024), np.empty(1024, dtype=np.int64)
+    arrived = np.zeros(mask.size, dtype=np.uint32)
+    done = np.zeros(mask.size, dtype=np.uint32)
+    hf, hg, hv = gs.new_heap(1024)
     res = float(lattice.world.resolution)
     sh = gs.shape3(lattice)
     g[s] = 0.0
     arrived[s] = np.uint32(1 << len(lattice.offsets))
     size = gs.iheap_set(hf, hg, hv, pos, 0, s, float(gs.octile(s, t, sh, res)), 0.0)
     visits = np.zeros(1, dtype=np.int64)
-    expanded = 0
-    total = int(lattice.traversable.sum())
     args = (mask, lattice.strides.astype(np.int64), lattice.step_lengths.astype(np.float64), sh,
-            res, natmask, cand, subs, nsub, swap, alt_n, alt1, alt2, supp, t, g, par, arrived,
+            res, natmask, cand, subs, nsub, swap, alt_n, alt1, alt2, t, g, par, arrived,
             done, pos)
-    while True:
-        status, size, k = jps_kernel(*args, hf, hg, hv, size, gs.CHUNK, visits)
-        expanded += k
-        if status == gs.HEAP_FULL:
-            hf, hg, hv = gs.grow(hf, hg, hv, size)
-            continue
-        if progress is not None:
-            progress(min(expanded, total), total)
-        if status != gs.RUNNING:
-            break
+    status, expanded = gs.drive(jps_kernel, args, (hf, hg, hv), size, (visits,), progress,
+                                int(lattice.traversable.sum()))
     if status != gs.FOUND or not math.isfinite(g[t]):
         return Search(message="no path: the goal is not reachable from the start")
-    jumps = [t]
-    while jumps[-1] != s:
-        jumps.append(int(par[jumps[-1]]))
-    path = _unfold(lattice, jumps[::-1])
+    jumps = gs.chain(par, s, t)
+    path = _unfold(lattice, jumps)
     return Search(path=path, stats={"expanded": expanded, "jump_points": len(jumps),
                                     "ray_steps": int(visits[0])})

@@ -115,14 +115,19 @@ class _Reader:
                 raise self.fail(f"{prefix}.{k}" if prefix else k,
                                 f"unknown key (expected one of: {', '.join(sorted(allowed))})")
 
+    def given(self, t: dict, key: str, prefix: str, default: Any) -> bool:
+        """Whether ``key`` is in ``t``; a missing key without a default is an error."""
+        if key in t:
+            return True
+        if default is ...:
+            raise self.fail(f"{prefix}.{key}", "missing key")
+        return False
+
     def number(self, t: dict, key: str, prefix: str, default: Any = ..., *, lo: float | None = None,
                hi: float | None = None, lo_open: bool = False) -> float:
-        name = f"{prefix}.{key}"
-        if key not in t:
-            if default is ...:
-                raise self.fail(name, "missing key")
+        if not self.given(t, key, prefix, default):
             return default
-        return self.check_number(t[key], name, lo=lo, hi=hi, lo_open=lo_open)
+        return self.check_number(t[key], f"{prefix}.{key}", lo=lo, hi=hi, lo_open=lo_open)
 
     def check_number(self, v: Any, name: str, *, lo: float | None = None, hi: float | None = None,
                      lo_open: bool = False) -> float:
@@ -139,12 +144,9 @@ class _Reader:
 
     def integer(self, t: dict, key: str, prefix: str, default: Any = ..., *, lo: int = 0,
                 hi: int | None = None) -> int:
-        name = f"{prefix}.{key}"
-        if key not in t:
-            if default is ...:
-                raise self.fail(name, "missing key")
+        if not self.given(t, key, prefix, default):
             return default
-        v = t[key]
+        name, v = f"{prefix}.{key}", t[key]
         if isinstance(v, bool) or not isinstance(v, int):
             raise self.fail(name, f"must be an integer, got {_tname(v)}")
         if v < lo or (hi is not None and v > hi):
@@ -153,12 +155,9 @@ class _Reader:
 
     def vector(self, t: dict, key: str, prefix: str, lengths: tuple[int, ...],
                default: Any = ...) -> tuple[float, ...]:
-        name = f"{prefix}.{key}"
-        if key not in t:
-            if default is ...:
-                raise self.fail(name, "missing key")
+        if not self.given(t, key, prefix, default):
             return default
-        v = t[key]
+        name, v = f"{prefix}.{key}", t[key]
         if not isinstance(v, list):
             raise self.fail(name, f"must be an array of {_or(lengths)} numbers, got {_tname(v)}")
         if len(v) not in lengths:
@@ -167,12 +166,9 @@ class _Reader:
 
     def string(self, t: dict, key: str, prefix: str, default: Any = ...,
                choices: tuple[str, ...] | None = None) -> str:
-        name = f"{prefix}.{key}"
-        if key not in t:
-            if default is ...:
-                raise self.fail(name, "missing key")
+        if not self.given(t, key, prefix, default):
             return default
-        v = t[key]
+        name, v = f"{prefix}.{key}", t[key]
         if not isinstance(v, str):
             raise self.fail(name, f"must be a string, got {_tname(v)}")
         if choices and v not in choices:

@@ -75,14 +75,9 @@ def theta_kernel(mask, strides, steps, shape, res, occ, clr, d_min, target, g, p
 def theta(lattice: Lattice, start: tuple[int, ...], goal: tuple[int, ...], *, seed: int = 0,
           progress=None, params=None) -> Search:
     w = lattice.world
-    mask = lattice.move_mask.ravel()
-    n = mask.size
-    itype = np.int32 if n < 2**31 else np.int64
+    mask, g, par, pos = gs.node_arrays(lattice)
     s, t = lattice.flat(start), lattice.flat(goal)
-    g = np.full(n, np.inf)
-    par = np.full(n, -1, dtype=itype)
-    pos = np.full(n, gs.OPEN_NONE, dtype=itype)
-    hf, hg, hv = np.empty(1024), np.empty(1024), np.empty(1024, dtype=np.int64)
+    hf, hg, hv = gs.new_heap(1024)
     res = float(w.resolution)
     sh = gs.shape3(lattice)
     g[s], par[s] = 0.0, s
@@ -91,22 +86,9 @@ def theta(lattice: Lattice, start: tuple[int, ...], goal: tuple[int, ...], *, se
     args = (mask, lattice.strides.astype(np.int64), lattice.step_lengths.astype(np.float64), sh,
             res, w.occupied.ravel(), np.ascontiguousarray(w.clearance, dtype=float).ravel(),
             float(lattice.constraints.d_min), t, g, par, pos)
-    expanded = 0
-    total = int(lattice.traversable.sum())
-    while True:
-        status, size, k = theta_kernel(*args, hf, hg, hv, size, gs.CHUNK, checks)
-        expanded += k
-        if status == gs.HEAP_FULL:
-            hf, hg, hv = gs.grow(hf, hg, hv, size)
-            continue
-        if progress is not None:
-            progress(min(expanded, total), total)
-        if status != gs.RUNNING:
-            break
+    status, expanded = gs.drive(theta_kernel, args, (hf, hg, hv), size, (checks,), progress,
+                                int(lattice.traversable.sum()))
     if status != gs.FOUND:
         return Search(message="no path: the goal is not reachable from the start")
-    nodes = [t]
-    while nodes[-1] != s:
-        nodes.append(int(par[nodes[-1]]))
-    return Search(path=lattice.unflat(np.array(nodes[::-1], dtype=np.int64)),
+    return Search(path=lattice.unflat(gs.chain(par, s, t)),
                   stats={"expanded": expanded, "sight_checks": int(checks[0])})
