@@ -107,7 +107,7 @@ def make_params(cls: type | None, options: dict[str, Any], algorithm: str) -> An
         return cls(**options)
     except OptionError as e:
         raise BadOption(e.key, e.reason, f"{algorithm}: {e}") from None
-    except (TypeError, ValueError) as e:
+    except (TypeError, ValueError, ArithmeticError) as e:
         raise PlanningError(f"{algorithm}: {e}") from None
 
 

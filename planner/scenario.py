@@ -397,11 +397,14 @@ def _planner(rd: _Reader, p: dict) -> PlannerDefaults:
         options[k] = v
     try:
         cls = get_algorithm(algorithm)[1]
+    except PlanningError as e:  # an unknown algorithm
+        raise rd.fail("planner.algorithm", str(e)) from None
+    try:
         make_params(cls, options, algorithm)
     except BadOption as e:
         raise rd.fail(f"planner.{e.key}", e.reason) from None
-    except PlanningError as e:  # the algorithm itself is unknown
-        raise rd.fail("planner.algorithm", str(e)) from None
+    except PlanningError as e:  # a limit that names no option
+        raise rd.fail("planner", str(e)) from None
     # a whole number where the option is a real one is read as a float (alpha = 2 is 2.0)
     kinds = option_kinds(cls) if cls else {}
     options = {k: float(v) if _is_int(v) and int not in kinds[k] and float in kinds[k] else v
