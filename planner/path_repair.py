@@ -75,7 +75,8 @@ def _dial(nodes, source, target, mask, strides, mlen, local_id):
     head = np.full(3, -1, dtype=np.int64)
     tail = np.full(3, -1, dtype=np.int64)
     dist[source] = 0.0
-    _push(e_node, e_next, head, tail, 0, 0, source)
+    e_node[0], e_next[0] = source, -1
+    head[0] = tail[0] = 0
     ne = 1
     popped = 0
     b = 0
@@ -92,45 +93,30 @@ def _dial(nodes, source, target, mask, strides, mlen, local_id):
                 continue  # stale: settled in an earlier bucket
             if u == target:
                 return dist, prev
-            ne = _relax(u, nodes, dist, prev, mask, strides, mlen, local_id, e_node, e_next,
-                        head, tail, ne)
+            d = dist[u]
+            node = nodes[u]
+            bits = mask[node]
+            for m in range(strides.shape[0]):
+                if (bits >> np.uint32(m)) & np.uint32(1) == 0:
+                    continue
+                v = np.int64(local_id[node + strides[m]])
+                if v < 0:
+                    continue
+                nd = d + mlen[m]
+                if nd < dist[v] - 1e-12:
+                    dist[v] = nd
+                    prev[v] = u
+                    ts = int(nd) % 3
+                    e_node[ne] = v
+                    e_next[ne] = -1
+                    if tail[ts] >= 0:
+                        e_next[tail[ts]] = ne
+                    else:
+                        head[ts] = ne
+                    tail[ts] = ne
+                    ne += 1
         b += 1
     return dist, prev
-
-
-@njit(cache=True)
-def _relax(u, nodes, dist, prev, mask, strides, mlen, local_id, e_node, e_next, head, tail,
-           ne):
-    """Queue every neighbour of ``u`` that is shorter to reach through it; returns the new
-    number of queue entries."""
-    d = dist[u]
-    node = nodes[u]
-    bits = mask[node]
-    for m in range(strides.shape[0]):
-        if (bits >> np.uint32(m)) & np.uint32(1) == 0:
-            continue
-        v = np.int64(local_id[node + strides[m]])
-        if v < 0:
-            continue
-        nd = d + mlen[m]
-        if nd < dist[v] - 1e-12:
-            dist[v] = nd
-            prev[v] = u
-            _push(e_node, e_next, head, tail, ne, int(nd) % 3, v)
-            ne += 1
-    return ne
-
-
-@njit(cache=True)
-def _push(e_node, e_next, head, tail, e, slot, v):
-    """Append entry ``e`` (local node ``v``) to bucket ``slot``."""
-    e_node[e] = v
-    e_next[e] = -1
-    if tail[slot] >= 0:
-        e_next[tail[slot]] = e
-    else:
-        head[slot] = e
-    tail[slot] = e
 
 
 @njit(cache=True)

@@ -218,9 +218,18 @@ def rrt_kernel(occ, clr, shape, res, d_min, lo, span, draws, ndim, goal_bias, st
             continue
         p, cx = best, cost[best] + _dist(V, best, x)
         m = 0
-        if star:
-            p, cx, m = _choose_parent(occ, clr, shape, res, d_min, V, x, p, cx, cost, n, step,
-                                      gamma, ndim, lo, cell, dims, head, nxt, near, near_ok)
+        if star:  # the cheapest parent among the vertices within the shrinking radius
+            r = step
+            if n > 2:
+                r = min(step, gamma * (math.log(n - 1) / (n - 1)) ** (1.0 / ndim))
+            m = _within(V, x, r, lo, cell, dims, head, nxt, best, near)
+            for k in range(m):
+                v = near[k]
+                c = cost[v] + _dist(V, v, x)
+                near_ok[k] = False
+                if c < cx and _clear(occ, clr, shape, res, d_min, V, v, x):
+                    near_ok[k] = True
+                    p, cx = v, c
         parent[x], cost[x], child[x] = -1, cx, -1
         _reparent(parent, child, sibling, x, p)
         b = _cell(V, x, lo, cell, dims)
@@ -246,25 +255,6 @@ def _sample(V, x, draws, it, ndim, goal_bias, lo, span):
         for i in range(3):
             u = draws[it, i] if i < ndim else 0.0
             V[x, i] = lo[i] + u * span[i]
-
-
-@njit(cache=True)
-def _choose_parent(occ, clr, shape, res, d_min, V, x, p, cx, cost, n, step, gamma, ndim, lo,
-                   cell, dims, head, nxt, near, near_ok):
-    """RRT*: the cheapest parent of V[x] among the vertices within the shrinking radius that
-    see it (``near_ok`` marks them); returns (parent, cost, neighbour count)."""
-    r = step
-    if n > 2:
-        r = min(step, gamma * (math.log(n - 1) / (n - 1)) ** (1.0 / ndim))
-    m = _within(V, x, r, lo, cell, dims, head, nxt, p, near)
-    for k in range(m):
-        v = near[k]
-        c = cost[v] + _dist(V, v, x)
-        near_ok[k] = False
-        if c < cx and _clear(occ, clr, shape, res, d_min, V, v, x):
-            near_ok[k] = True
-            p, cx = v, c
-    return p, cx, m
 
 
 @njit(cache=True)
