@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from flight.feasibility import FW_BANK_DEG, FW_T_CLMB_MAX
+from flight.aircraft import shape
 from flight.mission import from_plan
 from flight.plan_file import write_plan
 from planner import plan_scenario
@@ -18,9 +18,7 @@ from planner.api import reachable
 from planner.errors import UserError
 from planner.files import write_json
 from planner.lattice import Lattice
-from planner.result import PlanResult
-from planner.scenario import Scenario, load_scenario
-from planner.shaping import FixedWing, Shaped, shape_fixed_wing
+from planner.scenario import load_scenario
 from reliability.outcomes import one_line
 
 
@@ -92,12 +90,3 @@ def plan_status(scenario: str | Path, algorithm: str | None = None,
     return 0
 
 
-def shape(result: PlanResult, scn: Scenario) -> Shaped | None:
-    """A found fixed-wing path shaped as ``uavtp plan`` shapes it: fillets of the turn
-    radius at cruise speed and the feasibility check's bank, and the climb PX4's
-    FW_T_CLMB_MAX allows at that speed. ``None`` for other vehicles."""
-    if scn.mission.vehicle != "fixed-wing" or not result.found:
-        return None
-    v = scn.mission.cruise_speed
-    aircraft = FixedWing(v, FW_BANK_DEG, math.degrees(math.asin(min(1.0, FW_T_CLMB_MAX / v))))
-    return shape_fixed_wing(result.waypoints, aircraft, Lattice(scn.world, scn.constraints))

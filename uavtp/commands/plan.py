@@ -151,23 +151,6 @@ def summary(result, scenario) -> list[str]:
     return lines
 
 
-def shape(result: PlanResult, scenario: Scenario) -> Shaped | None:
-    """A fixed-wing scenario's waypoints shaped to what the aircraft can fly
-    (:func:`planner.shaping.shape_fixed_wing`): fillets of the turn radius at cruise speed
-    and the feasibility check's bank, Dubins legs where a fillet does not fit, and the climb
-    limit PX4's FW_T_CLMB_MAX gives at that speed. ``None`` for other vehicles."""
-    if scenario.mission.vehicle != "fixed-wing" or not result.found:
-        return None
-    from flight.feasibility import FW_BANK_DEG, FW_T_CLMB_MAX
-    from planner.lattice import Lattice
-    from planner.shaping import Airframe, shape_fixed_wing
-
-    v = scenario.mission.cruise_speed
-    aircraft = Airframe(v, FW_BANK_DEG, math.degrees(math.asin(min(1.0, FW_T_CLMB_MAX / v))))
-    return shape_fixed_wing(result.waypoints, aircraft,
-                            Lattice(scenario.world, scenario.constraints))
-
-
 def shaping_json(shaped: Shaped) -> dict:
     return {"radius_m": round(shaped.radius, 3), "feasible": shaped.feasible,
             "fillets": sum(t.kind == "fillet" for t in shaped.turns),
@@ -207,7 +190,7 @@ def plot(target: str, result: PlanResult, scenario: Scenario, shaped: Shaped | N
 def run(args: argparse.Namespace) -> int:
     from planner import plan_scenario
     from planner.scenario import load_scenario
-    from uavtp.output import Progress, output_path, write_json
+    from uavtp.output import ProgressBar, output_path, write_json
 
     for target in (args.json, args.plan, args.wpl, args.plot):
         if target and target != "-":
@@ -215,7 +198,7 @@ def run(args: argparse.Namespace) -> int:
     if args.timeout is not None and not (args.timeout > 0 and math.isfinite(args.timeout)):
         raise UserError(f"--timeout must be a number of seconds > 0, got {args.timeout:g}")
     opts = options(args)
-    with Progress(args.algorithm or "plan", enabled=not args.quiet) as bar, \
+    with ProgressBar(args.algorithm or "plan", enabled=not args.quiet) as bar, \
             Deadline(args.timeout, args.scenario, bar).armed() as deadline:
         scenario = load_scenario(args.scenario)
         deadline.label = f"{args.scenario}: {args.algorithm or scenario.planner.algorithm}"
@@ -223,6 +206,8 @@ def run(args: argparse.Namespace) -> int:
         result = plan_scenario(scenario, args.algorithm, args.seed, progress=deadline, **opts)
         if time.monotonic() > deadline.end:  # ran out after the last report
             deadline.expire()
+    from flight.aircraft import shape
+
     shaped = shape(result, scenario)
     if args.json:
         out = result.to_json()

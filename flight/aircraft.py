@@ -1,0 +1,28 @@
+"""The fixed-wing airframe a planned path is shaped for before it becomes a mission: turns of
+the radius at cruise speed and the feasibility check's bank, climbs within FW_T_CLMB_MAX."""
+
+from __future__ import annotations
+
+import math
+
+from flight.feasibility import FW_BANK_DEG, FW_T_CLMB_MAX
+from planner.lattice import Lattice
+from planner.result import PlanResult
+from planner.scenario import Scenario, VehicleKind
+from planner.shaping import Airframe, Shaped, shape_fixed_wing
+
+
+def airframe(cruise_speed: float) -> Airframe:
+    """The limits :func:`planner.shaping.shape_fixed_wing` shapes for at ``cruise_speed``."""
+    v = cruise_speed
+    return Airframe(v, FW_BANK_DEG, math.degrees(math.asin(min(1.0, FW_T_CLMB_MAX / v))))
+
+
+def shape(result: PlanResult, scenario: Scenario) -> Shaped | None:
+    """A fixed-wing scenario's found path shaped to what the aircraft can fly: fillets of the
+    turn radius, Dubins legs where a fillet does not fit, the climb limit. ``None`` for other
+    vehicles or when nothing was found."""
+    if scenario.mission.vehicle != VehicleKind.FIXED_WING or not result.found:
+        return None
+    return shape_fixed_wing(result.waypoints, airframe(scenario.mission.cruise_speed),
+                            Lattice(scenario.world, scenario.constraints))
