@@ -16,12 +16,12 @@ import time
 
 from flight import mission as fm
 from planner.files import write_json
-from planner.scenario import Scenario, parse_scenario
+from planner.scenario import Scenario, VehicleKind, parse_scenario
 from sim import fdm
 from sim.flight import FlightReport, fly
 from sim.vehicle import GeoFrame
 
-TARGETS = {"multirotor": 300.0, "fixed-wing": 200.0}
+TARGETS = {VehicleKind.MULTIROTOR: 300.0, VehicleKind.FIXED_WING: 200.0}
 
 
 def _items(geo: GeoFrame, pts: list[tuple[float, float, float]], speed: float,
@@ -71,7 +71,7 @@ def fixed_wing_case() -> tuple[fm.Mission, Scenario]:
     lat, lon, _ = geo.geodetic(1000.0, 200.0, 0.0)
     items[-1] = fm.MissionItem(items[-1].seq, fm.FRAME_GLOBAL_RELATIVE_ALT_INT, fm.NAV_LAND,
                                x=round(lat * 1e7), y=round(lon * 1e7), z=0.0)
-    return fm.Mission((o.lat, o.lon, o.alt), tuple(items), vehicle="fixed-wing"), scn
+    return fm.Mission((o.lat, o.lon, o.alt), tuple(items), vehicle=VehicleKind.FIXED_WING), scn
 
 
 def raw_jsbsim(model: str, sim_time: float, dt: float = 1.0 / 120.0) -> float:
@@ -97,8 +97,8 @@ def raw_jsbsim(model: str, sim_time: float, dt: float = 1.0 / 120.0) -> float:
 
 
 def measure(kind: str, runs: int = 1) -> dict:
-    m, scn = multirotor_case() if kind == "multirotor" else fixed_wing_case()
-    model = "F450" if kind == "multirotor" else "c172x"
+    m, scn = multirotor_case() if kind == VehicleKind.MULTIROTOR else fixed_wing_case()
+    model = "F450" if kind == VehicleKind.MULTIROTOR else "c172x"
     best_fly: FlightReport | None = None
     best_raw = float("inf")
     for _ in range(runs):
@@ -124,7 +124,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--runs", type=int, default=3, help="best of N (default 3)")
     ap.add_argument("--json", metavar="FILE", help="write the rows as JSON ('-': stdout)")
     args = ap.parse_args(argv)
-    rows = [measure(k, max(1, args.runs)) for k in ("multirotor", "fixed-wing")]
+    rows = [measure(k, max(1, args.runs)) for k in tuple(VehicleKind)]
     if args.json:
         write_json(rows, args.json)
     if args.json != "-":

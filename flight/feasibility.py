@@ -45,7 +45,6 @@ from flight.mission import (
     RALLY,
     RELATIVE_FRAMES,
     TERRAIN_FRAMES,
-    VEHICLES,
     Mission,
     MissionItem,
     fence_zones,
@@ -53,16 +52,17 @@ from flight.mission import (
     wire_problem,
 )
 from planner.errors import UserError
+from planner.scenario import VehicleKind
 from planner.shaping import turn_radius
 from planner.world import Origin, World
 
 # PX4 defaults the checks use (flight.px4_params)
-_MC, _FW = px4_params.defaults("multirotor"), px4_params.defaults("fixed-wing")
+_MC, _FW = px4_params.defaults(VehicleKind.MULTIROTOR), px4_params.defaults(VehicleKind.FIXED_WING)
 MIS_DIST_1WP = _MC["MIS_DIST_1WP"]
 MIS_DIST_WPS = _MC["MIS_DIST_WPS"]
-ALT_ACCEPTANCE = {v: px4_params.altitude_acceptance(v) for v in VEHICLES}
-DEFAULT_SPEED = {v: px4_params.default_speed(v)[0] for v in VEHICLES}
-DEFAULT_SPEED_PARAM = {v: px4_params.default_speed(v)[1] for v in VEHICLES}
+ALT_ACCEPTANCE = {v: px4_params.altitude_acceptance(v) for v in VehicleKind}
+DEFAULT_SPEED = {v: px4_params.default_speed(v)[0] for v in VehicleKind}
+DEFAULT_SPEED_PARAM = {v: px4_params.default_speed(v)[1] for v in VehicleKind}
 FW_AIRSPD_MIN = _FW["FW_AIRSPD_MIN"]
 FW_T_CLMB_MAX = _FW["FW_T_CLMB_MAX"]
 FW_T_SINK_MAX = _FW["FW_T_SINK_MAX"]
@@ -106,7 +106,7 @@ class Finding:
 @dataclass
 class Report:
     findings: list[Finding] = field(default_factory=list)
-    vehicle: str = "multirotor"
+    vehicle: str = VehicleKind.MULTIROTOR
 
     @property
     def errors(self) -> list[Finding]:
@@ -177,7 +177,7 @@ class _Checker:
         self.fence(pts, legs)
         if self.scn is not None:
             self.scenario_checks(pts, legs, items)
-        if self.vehicle == "fixed-wing":
+        if self.vehicle == VehicleKind.FIXED_WING:
             self.fixed_wing(pts, legs)
         return self.out
 
@@ -207,7 +207,7 @@ class _Checker:
                     if v > v_max + 1e-9:
                         self.err(n, "speed", f"item {n}: speed {v:g} m/s exceeds v_max "
                                  f"{v_max:g} m/s")
-                    if self.vehicle == "fixed-wing" and v < FW_AIRSPD_MIN:
+                    if self.vehicle == VehicleKind.FIXED_WING and v < FW_AIRSPD_MIN:
                         self.err(n, "speed-stall", f"item {n}: {v:g} m/s is below the "
                                  f"fixed-wing minimum airspeed {FW_AIRSPD_MIN:g} m/s "
                                  "(FW_AIRSPD_MIN)")
@@ -479,8 +479,8 @@ def check(mission: Mission, scenario=None, vehicle: str | None = None, *,
     ``vehicle`` overrides the scenario's, which overrides the mission's.
     """
     v = vehicle or (scenario.mission.vehicle if scenario is not None else mission.vehicle)
-    if v not in VEHICLES:
-        raise UserError(f"unknown vehicle {v!r} (expected one of: {', '.join(VEHICLES)})")
+    if v not in tuple(VehicleKind):
+        raise UserError(f"unknown vehicle {v!r} (expected one of: {', '.join(VehicleKind)})")
     return Report(_Checker(mission, scenario, v, bank_deg).run(), v)
 
 

@@ -18,6 +18,7 @@ from pymavlink.dialects.v20 import common as mavlink
 from flight import px4_params
 from flight.errors import MissionBuildError
 from flight.geofence import Zone, world_zones
+from planner.scenario import VehicleKind
 
 # MAVLink numbers by their pymavlink names (MAV_MISSION_TYPE, MAV_FRAME, MAV_CMD)
 MISSION = mavlink.MAV_MISSION_TYPE_MISSION
@@ -116,7 +117,7 @@ class Mission:
     fence: tuple[MissionItem, ...] = ()
     rally: tuple[MissionItem, ...] = ()
     cruise_speed: float | None = None  # .plan "cruiseSpeed"/"hoverSpeed" hint, m/s
-    vehicle: str = "multirotor"
+    vehicle: str = VehicleKind.MULTIROTOR
     meta: dict = field(default_factory=dict, compare=False)
 
     def of_type(self, mission_type: int) -> tuple[MissionItem, ...]:
@@ -143,12 +144,11 @@ def resequence(items: list[MissionItem] | tuple[MissionItem, ...],
 # =============================================================================================
 # Waypoints -> mission (added by the flight layer)
 # =============================================================================================
-VEHICLES = ("multirotor", "fixed-wing")
-ACCEPTANCE_RADIUS = {v: px4_params.acceptance_radius(v) for v in VEHICLES}  # NAV_ACC_RAD
+ACCEPTANCE_RADIUS = {v: px4_params.acceptance_radius(v) for v in VehicleKind}  # NAV_ACC_RAD
 # NAV_TAKEOFF param1: minimum pitch, used by fixed-wing aircraft only
-TAKEOFF_PITCH_DEG = {"multirotor": 0.0, "fixed-wing": 15.0}
-MAV_TYPE = {"multirotor": mavlink.MAV_TYPE_QUADROTOR,  # .plan "vehicleType"
-            "fixed-wing": mavlink.MAV_TYPE_FIXED_WING}
+TAKEOFF_PITCH_DEG = {VehicleKind.MULTIROTOR: 0.0, VehicleKind.FIXED_WING: 15.0}
+MAV_TYPE = {VehicleKind.MULTIROTOR: mavlink.MAV_TYPE_QUADROTOR,  # .plan "vehicleType"
+            VehicleKind.FIXED_WING: mavlink.MAV_TYPE_FIXED_WING}
 SPEED_TYPE_GROUND = mavlink.SPEED_TYPE_GROUNDSPEED  # DO_CHANGE_SPEED param1
 
 RELATIVE_FRAMES = frozenset({FRAME_GLOBAL_RELATIVE_ALT, FRAME_GLOBAL_RELATIVE_ALT_INT})
@@ -159,7 +159,7 @@ END_COMMANDS = {"land": NAV_LAND, "rtl": NAV_RETURN_TO_LAUNCH, "loiter": NAV_LOI
 # How a planned mission ends unless told: a multirotor lands at the goal; a fixed-wing holds
 # there (a landing needs a glide-slope approach the planned path does not contain, and a return
 # to launch would fly a leg nobody planned through the obstacles).
-DEFAULT_END = {"multirotor": "land", "fixed-wing": "loiter"}
+DEFAULT_END = {VehicleKind.MULTIROTOR: "land", VehicleKind.FIXED_WING: "loiter"}
 
 
 def f32(v: float) -> float:
@@ -302,7 +302,7 @@ def from_plan(result, scenario, *, end: str | None = None) -> Mission:
             raise MissionBuildError(
                 f"{src}: waypoint {i} at z = {z:g} m is outside [h_min, h_max] = "
                 f"[{m.h_min:g}, {m.h_max:g}] m; altitudes are never clamped")
-    if m.vehicle not in VEHICLES:
+    if m.vehicle not in tuple(VehicleKind):
         raise MissionBuildError(f"{src}: unknown vehicle {m.vehicle!r}")
     if not 0 < m.cruise_speed <= m.v_max:
         raise MissionBuildError(f"{src}: cruise speed {m.cruise_speed:g} m/s must be in "

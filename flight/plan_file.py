@@ -44,6 +44,7 @@ from flight.mission import (
 )
 from flight.wpl import read_wpl
 from planner.errors import read_user_text
+from planner.scenario import VehicleKind
 
 FILE_VERSION, MISSION_VERSION, FENCE_VERSION, RALLY_VERSIONS = 1, 2, 2, (1, 2)
 FIRMWARE_PX4 = 12
@@ -71,7 +72,7 @@ def plan_dict(mission: Mission, source: str = "<plan>") -> dict[str, Any]:
             raise PlanFileError(source, f"mission item {it.seq}",
                                 f"has mission_type {it.mission_type}, not mission (0)")
         items.append(_simple_item(it, source))
-    fixed_wing = mission.vehicle == "fixed-wing"
+    fixed_wing = mission.vehicle == VehicleKind.FIXED_WING
     cruise = mission.cruise_speed
     return {
         "fileType": "Plan",
@@ -80,7 +81,7 @@ def plan_dict(mission: Mission, source: str = "<plan>") -> dict[str, Any]:
         "mission": {
             "version": MISSION_VERSION,
             "firmwareType": FIRMWARE_PX4,
-            "vehicleType": MAV_TYPE.get(mission.vehicle, MAV_TYPE["multirotor"]),
+            "vehicleType": MAV_TYPE.get(mission.vehicle, MAV_TYPE[VehicleKind.MULTIROTOR]),
             "globalPlanAltitudeMode": ALT_RELATIVE,
             "cruiseSpeed": cruise if fixed_wing and cruise is not None else QGC_DEFAULT_CRUISE,
             "hoverSpeed": cruise if not fixed_wing and cruise is not None else QGC_DEFAULT_HOVER,
@@ -279,10 +280,11 @@ def plan_from_dict(data: Any, source: str = "<plan>") -> Mission:
                       f"altitude must be a number, got {_jtype(home_v[2])}")
     home = (lat, lon, float(home_v[2]))
     vtype = rd.get(m, "vehicleType", "mission", "int", required=False, default=2)
-    vehicle = "fixed-wing" if vtype == MAV_TYPE["fixed-wing"] else "multirotor"
+    fw = VehicleKind.FIXED_WING
+    vehicle = fw if vtype == MAV_TYPE[fw] else VehicleKind.MULTIROTOR
     cruise = rd.get(m, "cruiseSpeed", "mission", "number", required=False)
     hover = rd.get(m, "hoverSpeed", "mission", "number", required=False)
-    speed = cruise if vehicle == "fixed-wing" else hover
+    speed = cruise if vehicle == VehicleKind.FIXED_WING else hover
     items: list[MissionItem] = []
     for n, js in enumerate(rd.get(m, "items", "mission", "array")):
         items.extend(_mission_items(rd, js, f"mission.items[{n}]"))

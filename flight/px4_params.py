@@ -10,6 +10,8 @@ from __future__ import annotations
 
 from types import MappingProxyType
 
+from planner.scenario import VehicleKind
+
 _COMMON = {
     "NAV_ACC_RAD": 10.0,  # m: horizontal acceptance radius of a waypoint
     "NAV_MC_ALT_RAD": 0.8,  # m: altitude acceptance, multicopter
@@ -28,8 +30,8 @@ _COMMON = {
     "FW_LND_ANG": 5.0,  # deg: landing glide slope
 }
 _VEHICLE = {
-    "multirotor": {"NAV_ACC_RAD": 2.0},
-    "fixed-wing": {},
+    VehicleKind.MULTIROTOR: {"NAV_ACC_RAD": 2.0},
+    VehicleKind.FIXED_WING: {},
 }
 
 
@@ -46,10 +48,10 @@ def acceptance_radius(vehicle: str) -> float:
 def altitude_acceptance(vehicle: str) -> float:
     """NAV_MC_ALT_RAD or NAV_FW_ALT_RAD: how close in altitude an item counts as reached."""
     p = defaults(vehicle)
-    return p["NAV_FW_ALT_RAD"] if vehicle == "fixed-wing" else p["NAV_MC_ALT_RAD"]
+    return p["NAV_FW_ALT_RAD"] if vehicle == VehicleKind.FIXED_WING else p["NAV_MC_ALT_RAD"]
 
 
 def default_speed(vehicle: str) -> tuple[float, str]:
     """The speed flown before any DO_CHANGE_SPEED, and the parameter it comes from."""
-    name = "FW_AIRSPD_TRIM" if vehicle == "fixed-wing" else "MPC_XY_CRUISE"
+    name = "FW_AIRSPD_TRIM" if vehicle == VehicleKind.FIXED_WING else "MPC_XY_CRUISE"
     return defaults(vehicle)[name], name

@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 import tomllib
 from dataclasses import dataclass, field
+from enum import StrEnum
 from pathlib import Path
 from typing import Any
 
@@ -23,8 +24,15 @@ from planner.obstacles import KINDS, Box, Cylinder, Hill, Obstacle, Polygon, Sph
 from planner.world import BYTES_PER_NODE, Origin, World, rasterise
 
 MAX_NODES = 20_000_000  # ~0.8 GB of working arrays; larger worlds are refused up front
-VEHICLES = ("multirotor", "fixed-wing")
 DEFAULT_2D_ALTITUDE = 20.0
+
+
+class VehicleKind(StrEnum):
+    """The simulated airframes: the JSBSim F450 and c172x (the value is the scenario's
+    ``vehicle`` string, so a kind compares equal to its name)."""
+
+    MULTIROTOR = "multirotor"
+    FIXED_WING = "fixed-wing"
 
 
 @dataclass(frozen=True)
@@ -37,7 +45,7 @@ class Mission:
     h_max: float = 120.0
     v_max: float = 12.0
     d_min: float = 0.0
-    vehicle: str = "multirotor"
+    vehicle: str = VehicleKind.MULTIROTOR
     cruise_speed: float = 10.0
     altitude: float | None = None  # 2-D scenarios: flight altitude above home
 
@@ -301,7 +309,8 @@ def _mission(rd: _Reader, m: dict, ndim: int) -> Mission:
         raise rd.fail("mission.h_min", f"must be below h_max ({_g(h_min)} >= {_g(h_max)})")
     v_max = rd.number(m, "v_max", "mission", 12.0, lo=0, lo_open=True)
     d_min = rd.number(m, "d_min", "mission", 0.0, lo=0)
-    vehicle = rd.string(m, "vehicle", "mission", "multirotor", VEHICLES)
+    vehicle = VehicleKind(rd.string(m, "vehicle", "mission", VehicleKind.MULTIROTOR,
+                                       tuple(VehicleKind)))
     cruise = rd.number(m, "cruise_speed", "mission", min(10.0, v_max), lo=0, lo_open=True)
     if cruise > v_max:
         raise rd.fail("mission.cruise_speed", f"{_g(cruise)} m/s exceeds v_max ({_g(v_max)} m/s)")

@@ -17,6 +17,7 @@ import math
 
 import jsbsim
 
+from planner.scenario import VehicleKind
 from planner.shaping import turn_radius
 from planner.world import Origin
 from sim.fdm import FT, KT, Nodes
@@ -56,7 +57,7 @@ def fixed_wing_limits(v_max: float, cruise: float) -> Limits:
 class FixedWing(JsbsimVehicle):
     """The c172x with course, altitude and airspeed loops (see the module docstring)."""
 
-    kind = "fixed-wing"
+    kind = VehicleKind.FIXED_WING
     model = "c172x"
     ROLL_LOST_DEG, PITCH_LOST_DEG = 70.0, 45.0
 

@@ -19,9 +19,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from flight import mission as fm
-from flight.mission import VEHICLES
 from planner.errors import UserError
-from planner.scenario import Scenario
+from planner.scenario import Scenario, VehicleKind
 from planner.world import World
 from sim.fdm import TURBULENCE
 from sim.fixed_wing import FixedWing, fixed_wing_limits
@@ -38,7 +37,7 @@ from sim.vehicle import GeoFrame, Limits, Setpoint, State, Vec3, Vehicle, headin
 
 LINGER_S = 3.0  # seconds flown after the last item when the mission ends in the air
 FLUSH_EVERY = 64  # monitor samples between vectorised checks
-RATE_HZ = {"multirotor": 20.0, "fixed-wing": 10.0}  # guidance and monitor rates
+RATE_HZ = {VehicleKind.MULTIROTOR: 20.0, VehicleKind.FIXED_WING: 10.0}  # guidance and monitor rates
 
 
 @dataclass(frozen=True)
@@ -123,17 +122,17 @@ class FlightReport:
 
 def vehicle_limits(kind: str, scenario: Scenario) -> Limits:
     m = scenario.mission
-    if kind == "fixed-wing":
+    if kind == VehicleKind.FIXED_WING:
         return fixed_wing_limits(m.v_max, m.cruise_speed)
     return Limits(v_max=m.v_max, cruise=min(m.cruise_speed, m.v_max))
 
 
 def make_vehicle(kind: str, scenario: Scenario) -> Vehicle:
     """A fresh JSBSim vehicle of ``kind`` for the scenario's world (origin, hills, limits)."""
-    if kind not in VEHICLES:
-        raise UserError(f"unknown vehicle {kind!r} (expected one of: {', '.join(VEHICLES)})")
+    if kind not in tuple(VehicleKind):
+        raise UserError(f"unknown vehicle {kind!r} (expected one of: {', '.join(VehicleKind)})")
     w = scenario.world
-    cls = FixedWing if kind == "fixed-wing" else Multirotor
+    cls = FixedWing if kind == VehicleKind.FIXED_WING else Multirotor
     return cls(w.origin, vehicle_limits(kind, scenario), terrain=terrain_of(w))
 
 
@@ -141,7 +140,7 @@ def standing_height(world: World, kind: str) -> Callable[[float, float], float]:
     """The height (metres above home) of a vehicle of ``kind`` standing on the ground at
     (x, y): the world's hills there, plus the multirotor's centre of gravity on its gear."""
     terrain = terrain_of(world)
-    cg = CG_ON_GROUND if kind == "multirotor" else 0.0
+    cg = CG_ON_GROUND if kind == VehicleKind.MULTIROTOR else 0.0
 
     def ground(x: float, y: float) -> float:
         return (terrain(x, y) if terrain is not None else 0.0) + cg
@@ -163,7 +162,7 @@ def start_pose(mission: fm.Mission, geo: GeoFrame, kind: str) -> tuple[Vec3, flo
     ahead = next((p for p in enu if math.hypot(p[0] - sx, p[1] - sy) > 1.0), None)
     hdg = heading_deg(ahead[0] - sx, ahead[1] - sy) if ahead is not None else 0.0
     z = 0.0
-    if kind == "fixed-wing" and enu:
+    if kind == VehicleKind.FIXED_WING and enu:
         z = enu[0][2]
     return (sx, sy, z), hdg
 
@@ -293,7 +292,7 @@ class Flight:
         speed = max(min(lim.cruise, self.guidance.speed, lim.v_max), 1.0)
         holds = sum(st.hold for st in self.guidance.steps)
         loiter = 0.0
-        if self.kind == "fixed-wing":  # turns, altitude loiters and the landing approach
+        if self.kind == VehicleKind.FIXED_WING:  # turns, altitude loiters and the landing approach
             loiter = 2 * math.pi * 1.2 * getattr(self.vehicle, "turn_radius", 0.0) / speed * (
                 len(self.guidance.steps) + 2)
         return 2.0 * (horiz / speed + vert / min(lim.sink, lim.climb, 1.0) + holds) + loiter \

@@ -30,6 +30,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from flight import mission as fm
+from flight import px4_params
+from planner.scenario import VehicleKind
 from sim.landing import landing_track
 from sim.vehicle import (
     GOTO,
@@ -44,10 +46,10 @@ from sim.vehicle import (
     Vec3,
 )
 
-# PX4 defaults: NAV_ACC_RAD for a multirotor (ours is tighter, our legs are tens of metres),
-# NAV_FW_ACC_RAD-like radius for the fixed-wing, NAV_MC_ALT_RAD, NAV_FW_ALT_RAD
-ACCEPT = {"multirotor": 2.0, "fixed-wing": 50.0}
-ALT_ACCEPT = {"multirotor": 0.8, "fixed-wing": 10.0}
+# NAV_ACC_RAD and NAV_MC_ALT_RAD / NAV_FW_ALT_RAD: the ones the mission writer and the
+# feasibility check use (flight.px4_params)
+ACCEPT = {v: px4_params.acceptance_radius(v) for v in VehicleKind}
+ALT_ACCEPT = {v: px4_params.altitude_acceptance(v) for v in VehicleKind}
 
 
 @dataclass(frozen=True)
@@ -104,7 +106,7 @@ def planned_track(steps: list[Step], home: Vec3, start: Vec3, kind: str,
     for st in steps:
         last = pts[-1]
         if st.command == fm.NAV_TAKEOFF and st.position is not None:
-            if kind == "multirotor":
+            if kind == VehicleKind.MULTIROTOR:
                 pts.append((last[0], last[1], st.position[2]))
             else:
                 pts.append((last[0], last[1], max(last[2], st.position[2])))
@@ -112,7 +114,7 @@ def planned_track(steps: list[Step], home: Vec3, start: Vec3, kind: str,
             pts.append(st.position)
         elif st.command == fm.NAV_LAND and st.position is not None:
             x, y = st.position[0], st.position[1]
-            if kind == "multirotor":
+            if kind == VehicleKind.MULTIROTOR:
                 pts.append((x, y, last[2]))
                 pts.append((x, y, gz(x, y)))
             else:
@@ -121,7 +123,7 @@ def planned_track(steps: list[Step], home: Vec3, start: Vec3, kind: str,
                 pts.extend(landing_track(last, (x, y, gz(x, y)), course))
         elif st.command == fm.NAV_RETURN_TO_LAUNCH:
             pts.append((home[0], home[1], last[2]))
-            if kind == "multirotor":
+            if kind == VehicleKind.MULTIROTOR:
                 pts.append((home[0], home[1], gz(home[0], home[1])))
     return pts
 
@@ -133,7 +135,8 @@ def mission_proper(steps: list[Step], kind: str) -> list[bool]:
     multirotor's return to launch also leaves it once it descends above home, which only the
     flight (``rtl_phase`` 2) or the positions flown (in a replay) show."""
     last = steps[-1].command if steps else None
-    lands = last == fm.NAV_LAND or (last == fm.NAV_RETURN_TO_LAUNCH and kind == "multirotor")
+    lands = last == fm.NAV_LAND or (last == fm.NAV_RETURN_TO_LAUNCH
+                                    and kind == VehicleKind.MULTIROTOR)
     return [st.command not in (fm.NAV_TAKEOFF, fm.NAV_LAND) for st in steps] + [not lands]
 
 
@@ -255,7 +258,8 @@ class MissionGuidance:
         if self._leg is None:  # what stays fixed while flying to this waypoint
             nxt = self._next_position()
             accept = st.accept
-            if self.kind == "fixed-wing" and nxt is not None and st.command == fm.NAV_WAYPOINT:
+            if self.kind == VehicleKind.FIXED_WING and nxt is not None and \
+                    st.command == fm.NAV_WAYPOINT:
                 accept = max(accept, self._switch_distance(prev, tgt, nxt))
             self._leg = (nxt, accept)
         nxt, accept = self._leg
@@ -267,7 +271,7 @@ class MissionGuidance:
         dh = math.hypot(tgt[0] - s.x, tgt[1] - s.y)
         alt_ok = abs(tgt[2] - s.z) <= self.alt_accept
         passed = False
-        if self.kind == "fixed-wing":  # PX4 FW: a waypoint overflown counts as reached
+        if self.kind == VehicleKind.FIXED_WING:  # PX4 FW: a waypoint overflown counts as reached
             dx, dy = tgt[0] - prev[0], tgt[1] - prev[1]
             L = math.hypot(dx, dy)
             if L > 1e-6:
@@ -282,7 +286,7 @@ class MissionGuidance:
                 return Setpoint(LOITER, tgt, speed=self.speed)
             self._advance(st, s)
             return None
-        if passed or (self.kind == "fixed-wing" and dh <= accept):
+        if passed or (self.kind == VehicleKind.FIXED_WING and dh <= accept):
             # there but not at its altitude: circle it until the altitude is reached
             return Setpoint(LOITER, tgt, speed=self.speed)
         if st.command == fm.NAV_LOITER_UNLIM:
@@ -307,7 +311,7 @@ class MissionGuidance:
     def _rtl(self, st: Step, s: State) -> Setpoint | None:
         hx, hy, _ = self.home
         z = max(s.z, self._last[2] if self._last is not None else s.z)
-        if self.kind == "fixed-wing":
+        if self.kind == VehicleKind.FIXED_WING:
             if math.hypot(hx - s.x, hy - s.y) <= max(st.accept, self.turn_radius):
                 self._advance(st, s)
                 return None
@@ -322,7 +326,7 @@ class MissionGuidance:
             self._rtl_from = (s.x, s.y, z)
             self._rtl_phase = 1
         if self._rtl_phase == 1:
-            if math.hypot(hx - s.x, hy - s.y) <= ACCEPT["multirotor"]:
+            if math.hypot(hx - s.x, hy - s.y) <= ACCEPT[VehicleKind.MULTIROTOR]:
                 self._rtl_phase = 2
             else:
                 return Setpoint(GOTO, (hx, hy, self._rtl_from[2]), self._rtl_from,

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 
+from planner.scenario import VehicleKind
 from planner.world import Origin
 from sim.fdm import FT
 from sim.jsbsim_vehicle import JsbsimVehicle
@@ -44,7 +45,7 @@ CG_ON_GROUND = 0.155  # height of the centre of gravity when standing on the gea
 class Multirotor(JsbsimVehicle):
     """The F450 with its cascaded position controller (see the module docstring)."""
 
-    kind = "multirotor"
+    kind = VehicleKind.MULTIROTOR
     model = "F450"
     ROLL_LOST_DEG = PITCH_LOST_DEG = 80.0
 

@@ -34,7 +34,7 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from flight import mission as fm
 from planner.errors import UserError
-from planner.scenario import Scenario
+from planner.scenario import Scenario, VehicleKind
 from sim.flight import FlightReport, standing_height
 from sim.guidance import ACCEPT, ALT_ACCEPT, Step, mission_proper, planned_track, resolve
 from sim.monitor import (
@@ -354,9 +354,10 @@ def _band(steps: list[Step], cur: np.ndarray, rows: np.ndarray, launch: tuple, k
     """Samples of the mission proper (:func:`sim.guidance.mission_proper`) given the step
     each heads for (``cur``)."""
     band = np.array(mission_proper(steps, kind))[cur]
-    if kind == "multirotor":  # a return to launch descends once above home
+    if kind == VehicleKind.MULTIROTOR:  # a return to launch descends once above home
         rtl = np.array([st.command == fm.NAV_RETURN_TO_LAUNCH for st in steps] + [False])[cur]
-        home = np.hypot(rows[:, X] - launch[0], rows[:, Y] - launch[1]) <= ACCEPT["multirotor"]
+        home = np.hypot(rows[:, X] - launch[0], rows[:, Y] - launch[1]) <= \
+            ACCEPT[VehicleKind.MULTIROTOR]
         edges = np.diff(np.concatenate([[0], rtl.astype(np.int8), [0]]))
         for a, b in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True):
             hit = np.flatnonzero(home[a:b])

@@ -21,6 +21,7 @@ from pymavlink.dialects.v20 import common as mavlink
 from flight import mission as fm
 from flight.mission_protocol import item_from_msg, mavutil
 from planner.errors import UserError
+from planner.scenario import VehicleKind
 
 MULTIROTOR_TYPES = frozenset({mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_TYPE_COAXIAL,
                               mavlink.MAV_TYPE_HELICOPTER, mavlink.MAV_TYPE_HEXAROTOR,
@@ -58,7 +59,8 @@ class Tlog:
             return None
         home = self.home or (0.0, 0.0, 0.0)
         return fm.Mission(home, items, self.lists.get(fm.FENCE, ()),
-                          self.lists.get(fm.RALLY, ()), vehicle=self.vehicle or "multirotor")
+                          self.lists.get(fm.RALLY, ()),
+                          vehicle=self.vehicle or VehicleKind.MULTIROTOR)
 
 
 
@@ -260,5 +262,5 @@ def _airframe(beats: list[tuple]) -> str | None:
     if not types:
         return None
     mtype = types.most_common(1)[0][0]
-    return "multirotor" if mtype in MULTIROTOR_TYPES else \
-        "fixed-wing" if mtype in FIXED_WING_TYPES else None
+    return VehicleKind.MULTIROTOR if mtype in MULTIROTOR_TYPES else \
+        VehicleKind.FIXED_WING if mtype in FIXED_WING_TYPES else None

@@ -26,7 +26,7 @@ from flight import mission as fm
 from flight.errors import LinkError
 from flight.link import Transfer, open_link, require_verified, transfer
 from flight.mission_protocol import mavutil
-from planner.scenario import Scenario
+from planner.scenario import Scenario, VehicleKind
 from sim.flight import FlightReport, Wind
 
 HANDSHAKE_S = 10.0  # connect, arm, start
@@ -58,7 +58,7 @@ def ends_on_ground(mission: fm.Mission) -> bool:
         return False
     last = max(mission.items, key=lambda i: i.seq).command
     return last == fm.NAV_LAND or (last == fm.NAV_RETURN_TO_LAUNCH
-                                   and mission.vehicle == "multirotor")
+                                   and mission.vehicle == VehicleKind.MULTIROTOR)
 
 
 def fly_mission(url: str, mission: fm.Mission, client: str = "mavsdk", *,

@@ -10,12 +10,14 @@ from __future__ import annotations
 
 import argparse
 
+from planner.scenario import VehicleKind
+
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("mission", metavar="MISSION.plan", help="QGroundControl .plan (or WPL) file")
     p.add_argument("--scenario", metavar="SCENARIO",
                    help="scenario file (TOML) to check obstacles, band and speed against")
-    p.add_argument("--vehicle", choices=("multirotor", "fixed-wing"),
+    p.add_argument("--vehicle", choices=tuple(VehicleKind),
                    help="vehicle type (default: the scenario's, else the file's)")
     p.add_argument("--bank", type=float, default=30.0, metavar="DEG",
                    help="bank angle of fixed-wing turns, degrees (default 30)")

@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import argparse
 
+from planner.scenario import VehicleKind
+
 LINKS = ("mavsdk", "pymavlink", "none")
 
 
@@ -24,7 +26,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("mission", metavar="MISSION.plan", help="QGroundControl .plan (or WPL) file")
     p.add_argument("--scenario", metavar="SCENARIO", required=True,
                    help="scenario file (TOML): the world and constraints to fly against")
-    p.add_argument("--vehicle", choices=("multirotor", "fixed-wing"),
+    p.add_argument("--vehicle", choices=tuple(VehicleKind),
                    help="vehicle (default: the scenario's)")
     p.add_argument("--link", choices=LINKS, default="mavsdk",
                    help="mavsdk (default) or pymavlink: through the mock PX4 endpoint with "
@@ -44,7 +46,7 @@ def run(args: argparse.Namespace) -> int:
     from flight.plan_file import read_mission
     from planner.scenario import load_scenario
     from sim.flight import Wind, fly
-    from uavtp.output import Progress, output_path, write_json
+    from uavtp.output import ProgressBar, output_path, write_json
 
     for target in (args.json, args.plot, args.tlog):
         if target and target != "-":
@@ -54,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
     mission = read_mission(args.mission)
     vehicle = args.vehicle or scenario.mission.vehicle
     if args.link == "none":
-        with Progress("flying", enabled=not args.quiet) as bar:
+        with ProgressBar("flying", enabled=not args.quiet) as bar:
             report = fly(mission, scenario, vehicle, wind, link=args.link, progress=bar)
         if args.tlog:
             from sim.telemetry import write_tlog
@@ -67,7 +69,7 @@ def run(args: argparse.Namespace) -> int:
             from flight.link import quiet_mavsdk_logs
 
             quiet_mavsdk_logs()
-        with Progress("flying", enabled=not args.quiet) as bar:
+        with ProgressBar("flying", enabled=not args.quiet) as bar:
             report, _ = fly_through_endpoint(mission, scenario, args.link, vehicle=vehicle,
                                              wind=wind, tlog=args.tlog, progress=bar)
     if args.plot:

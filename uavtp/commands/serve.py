@@ -17,6 +17,8 @@ import argparse
 import signal
 import sys
 
+from planner.scenario import VehicleKind
+
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     from sim.px4.endpoint import DEFAULT_LISTEN
@@ -26,7 +28,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help=f"udpin:HOST:PORT waits for ground stations (default {DEFAULT_LISTEN}, "
                         "loopback only); udpout:HOST:PORT sends to one (QGroundControl: "
                         "udpout:127.0.0.1:14550)")
-    p.add_argument("--vehicle", choices=("multirotor", "fixed-wing"),
+    p.add_argument("--vehicle", choices=tuple(VehicleKind),
                    help="vehicle (default: the scenario's)")
     p.add_argument("--speedup", default="1", metavar="X|max",
                    help="simulated seconds per wall second, or max (default 1)")
