@@ -23,7 +23,7 @@ from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from planner.api import Progress as ProgressCallback
+from planner.api import ProgressCallback
 
 
 @dataclass(frozen=True)

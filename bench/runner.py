@@ -17,7 +17,7 @@ from types import ModuleType
 from typing import Any
 
 from bench.report import machine, machine_text, seeds_text
-from planner.api import Progress as ProgressCallback
+from planner.api import ProgressCallback
 
 BENCHES: dict[str, str] = {
     "functions": "bench.functions",      # Table 3, Fig. 7

@@ -10,10 +10,10 @@ from typing import TextIO
 
 from planner.files import output_path, write_json, write_text
 
-__all__ = ["Progress", "output_path", "write_json", "write_text"]
+__all__ = ["ProgressBar", "output_path", "write_json", "write_text"]
 
 
-class Progress:
+class ProgressBar:
     """A one-line progress bar on stderr, shown only on a terminal and not with ``--quiet``."""
 
     def __init__(self, label: str, enabled: bool = True, stream: TextIO | None = None) -> None:
@@ -43,7 +43,7 @@ class Progress:
             self.stream.flush()
             self._shown = False
 
-    def __enter__(self) -> Progress:
+    def __enter__(self) -> ProgressBar:
         return self
 
     def __exit__(self, *exc: object) -> None:

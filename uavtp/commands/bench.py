@@ -28,7 +28,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from bench import runner
     from planner.errors import UserError
-    from uavtp.output import Progress, output_path, write_json
+    from uavtp.output import ProgressBar, output_path, write_json
 
     if args.name not in runner.BENCHES:
         raise UserError(f"unknown benchmark {args.name!r} (expected one of: "
@@ -40,7 +40,7 @@ def run(args: argparse.Namespace) -> int:
     plot_path = output_path(args.plot or f"bench-{args.name}.png")
     if plot_path.suffix.lower() != ".png":
         raise UserError(f"--plot {args.plot}: must be a .png file")
-    with Progress(f"bench {args.name}", enabled=not args.quiet) as progress:
+    with ProgressBar(f"bench {args.name}", enabled=not args.quiet) as progress:
         res = runner.run(args.name, runs=args.runs, quick=args.quick, progress=progress)
     runner.plot(res, plot_path)
     res["plot"] = str(plot_path)

@@ -88,10 +88,10 @@ def _plan(args: argparse.Namespace, scenario, out: Path, png: Path, show: bool,
     """Plan with ACO-APF; plan.json and plan.png. The result (``found`` may be False)."""
     from planner import plan_scenario
     from uavtp.commands.plan import plot as plan_plot
-    from uavtp.output import Progress, write_json
+    from uavtp.output import ProgressBar, write_json
 
     opts = {k: getattr(args, k) for k in ("ants", "iterations") if getattr(args, k)}
-    with Progress("planning", enabled=show) as bar:
+    with ProgressBar("planning", enabled=show) as bar:
         result = plan_scenario(scenario, "aco-apf", args.seed, progress=bar, **opts)
     write_json(result.to_json(), str(out / "plan.json"))
     plan_plot(str(png), result, scenario)
@@ -136,10 +136,10 @@ def _fly(mission, scenario, out: Path, tlog: Path, show: bool, lines: list[str])
     endpoint's report."""
     from flight.link import quiet_mavsdk_logs
     from sim.px4.ground_station import fly_through_endpoint
-    from uavtp.output import Progress, write_json
+    from uavtp.output import ProgressBar, write_json
 
     quiet_mavsdk_logs()
-    with Progress("flying", enabled=show) as bar:
+    with ProgressBar("flying", enabled=show) as bar:
         flown, run_ = fly_through_endpoint(mission, scenario, "mavsdk", tlog=str(tlog),
                                            progress=bar)
     write_json({**flown.to_json(), "ground_station": run_.to_json()},
