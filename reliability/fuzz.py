@@ -48,6 +48,7 @@ import time
 from pathlib import Path
 from typing import TextIO
 
+import numpy as np
 from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import seed as hypothesis_seed
 
@@ -91,8 +92,23 @@ def run_cases(strategy, n: int, seed: int, body) -> None:
     drive()
 
 
+def warm_up() -> None:
+    """Plan once with every algorithm in a tiny 2-D and 3-D world, so that the numba
+    kernels compile before any timed case (a first compile on a fresh checkout and a busy
+    machine can take longer than the per-input limit and would read as a hang)."""
+    from planner import algorithms, plan
+    from planner.world import World
+
+    for shape in ((6, 6), (4, 4, 4)):
+        w = World(np.zeros(shape, dtype=bool), 1.0)
+        goal = tuple(n - 1 for n in shape)
+        for name in algorithms():
+            plan(w, (0,) * len(shape), goal, name)
+
+
 def campaign(cases: dict[str, int], seed: int = 1) -> dict[str, Tally]:
     """Run every target for its number of cases; the tallies by target."""
+    warm_up()
     out = {}
     with tempfile.TemporaryDirectory(prefix="uavtp-fuzz-") as d:
         folder = Path(d)
