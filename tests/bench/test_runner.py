@@ -109,8 +109,12 @@ def test_perf_has_the_peer_or_says_why_not(results):
     if res["peer_missing"]:
         assert "peer" not in keys
     else:
+        # the peer against its own mean: mean(ref / x_i) with ref = mean(x_i), from the runs'
+        # own numbers (>= 1 by Jensen, = 1 only when the runs take the same time)
+        steps = [run["us_per_step"] for run in res["rows"][0]["runs"]]
+        ref = sum(steps) / len(steps)
         assert keys[0] == "peer" and res["rows"][0]["values"]["ratio"]["mean"] == (
-            pytest.approx(1.0, rel=0.1))
+            pytest.approx(sum(ref / x for x in steps) / len(steps), rel=1e-9))
         ours = res["rows"][1]["values"]
         assert ours["ratio"]["mean"] == pytest.approx(
             res["rows"][0]["values"]["us_per_step"]["mean"] / ours["us_per_step"]["mean"],

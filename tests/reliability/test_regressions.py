@@ -296,7 +296,7 @@ def test_a_huge_exponent_is_refused_in_the_file_and_as_an_option(key):
     doc = {"world": WORLD, "mission": MISSION, "planner": {key: 2147483647}}
     with pytest.raises(ScenarioError) as e:
         parse_scenario(doc, "x.toml")
-    assert str(e.value) == f"x.toml: planner.{key}: must be <= 20, got 2.14748e+09"
+    assert str(e.value) == f"x.toml: planner.{key}: must be in [0, 20] (got 2147483647)"
     scn = parse_scenario({"world": WORLD, "mission": MISSION}, "x.toml")
     with pytest.raises(PlanningError, match=rf"^aco-apf: {key} must be in \[0, 20\] \(got 21\)$"):
         plan_scenario(scn, "aco-apf", **{key: 21})
