@@ -270,10 +270,11 @@ class _Checker:
         nav = [q for q in pts if q.item.command not in TAKEOFFS]
         if nav:
             d = float(np.linalg.norm(nav[0].p[:2] - home[:2]))
-            if d > MIS_DIST_1WP:
-                self.warn(nav[0].item.seq, "first-waypoint-distance",
-                          f"item {nav[0].item.seq}: first waypoint is {d:.0f} m from home; "
-                          f"PX4's default limit is {MIS_DIST_1WP:g} m (MIS_DIST_1WP)")
+            if d > MIS_DIST_1WP:  # PX4's feasibility check refuses the mission
+                self.err(nav[0].item.seq, "first-waypoint-distance",
+                         f"item {nav[0].item.seq}: first waypoint is {d:.0f} m from home; "
+                         f"PX4 refuses a mission whose first waypoint is farther than "
+                         f"{MIS_DIST_1WP:g} m (MIS_DIST_1WP)")
         for a, b in zip(pts, pts[1:], strict=False):
             d = float(np.linalg.norm(b.p[:2] - a.p[:2]))
             n = b.item.seq

@@ -15,8 +15,11 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from flight.errors import PlanFileError
 from flight.mission import (
@@ -42,8 +45,9 @@ from flight.mission import (
     resequence,
     wire_problem,
 )
-from flight.wpl import read_wpl
-from planner.errors import read_user_text
+from flight.wpl import home_altitude_problem, read_wpl
+from planner import files
+from planner.files import write_text
 from planner.scenario import VehicleKind
 
 FILE_VERSION, MISSION_VERSION, FENCE_VERSION, RALLY_VERSIONS = 1, 2, 2, (1, 2)
@@ -58,10 +62,7 @@ def write_plan(mission: Mission, path: str | Path) -> None:
     """Write ``mission`` as a QGroundControl ``.plan`` file."""
     text = json.dumps(plan_dict(mission, str(path)), indent=4, sort_keys=True,
                       allow_nan=False) + "\n"
-    try:
-        Path(path).write_text(text)
-    except OSError as e:
-        raise PlanFileError(str(path), "", f"cannot write: {e.strerror or e}") from None
+    write_text(path, text)
 
 
 def plan_dict(mission: Mission, source: str = "<plan>") -> dict[str, Any]:
@@ -167,22 +168,71 @@ def _finite(v: float, source: str, key: str) -> float:
 # -- reading -----------------------------------------------------------------------------------
 def read_plan(path: str | Path) -> Mission:
     """Read a QGroundControl ``.plan`` file; every problem is one :class:`PlanFileError`."""
-    return parse_plan(read_user_text(path, PlanFileError, "a .plan file"), str(path))
+    return parse_plan(files.read_user_text(path, files.PLAN, PlanFileError), str(path))
 
 
 def _no_constants(name: str) -> Any:
     raise ValueError(f"{name} is not a JSON value (QGroundControl writes null)")
 
 
+MAX_DEPTH = 64  # our .plan nests 5 deep, QGroundControl's complex items about 8
+_STRING = re.compile(r'"(?:[^"\\]|\\.)*"')
+
+
+class _OutOfRange:
+    """A JSON number no float holds (``1e400``, an integer of 400 digits): kept as its text,
+    so that no conversion overflows and the key it is under can be named."""
+
+    __slots__ = ("text",)
+
+    def __init__(self, text: str) -> None:
+        self.text = text
+
+    def __repr__(self) -> str:
+        t = self.text
+        return f"{t[:12]}...({len(t)} characters)" if len(t) > 15 else t
+
+
+def _json_int(text: str) -> Any:
+    if len(text) <= 18:  # any integer of 18 digits converts exactly
+        return int(text)
+    v = float(text)  # no digit limit, no overflow: inf when out of range
+    return v if math.isfinite(v) else _OutOfRange(text)
+
+
+def _json_float(text: str) -> Any:
+    v = float(text)
+    return v if math.isfinite(v) else _OutOfRange(text)
+
+
+def _depth(text: str) -> int:
+    """How deep arrays and objects nest in ``text`` (brackets inside strings do not count)."""
+    def deepest(t: str) -> int:
+        b = np.frombuffer(t.encode("utf-8", "surrogatepass"), dtype=np.uint8)
+        step = (np.isin(b, (0x5B, 0x7B)).astype(np.int32)
+                - np.isin(b, (0x5D, 0x7D)).astype(np.int32))
+        return int(np.cumsum(step).max(initial=0))
+
+    d = deepest(text)  # an upper bound: a string can hold brackets
+    return d if d <= MAX_DEPTH else deepest(_STRING.sub('""', text))
+
+
 def parse_plan(text: str, source: str = "<plan>") -> Mission:
     """Parse the text of a ``.plan`` file."""
+    depth = _depth(text)
+    if depth > MAX_DEPTH:  # before the parser recurses that deep
+        raise PlanFileError(source, "", f"not a .plan file: arrays and objects nested {depth} "
+                            f"deep (a .plan nests at most {MAX_DEPTH})")
     try:
-        data = json.loads(text, parse_constant=_no_constants)
+        data = json.loads(text, parse_constant=_no_constants, parse_int=_json_int,
+                          parse_float=_json_float)
     except json.JSONDecodeError as e:
         raise PlanFileError(source, "", f"not valid JSON: {e.msg} at line {e.lineno} "
                             f"column {e.colno}") from None
     except ValueError as e:
         raise PlanFileError(source, "", f"not valid JSON: {e}") from None
+    except RecursionError:  # cannot happen within MAX_DEPTH; kept one line all the same
+        raise PlanFileError(source, "", "not valid JSON: nested too deeply") from None
     return plan_from_dict(data, source)
 
 
@@ -246,12 +296,20 @@ class _Reader:
 
 
 def _is_number(x: Any) -> bool:
-    return isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
+    if isinstance(x, bool):
+        return False
+    if isinstance(x, int):  # a float holds it (math.isfinite of a larger one overflows)
+        return x.bit_length() <= 1023
+    return isinstance(x, float) and math.isfinite(x)
 
 
 def _jtype(v: Any) -> str:
     if v is None:
         return "null"
+    if isinstance(v, _OutOfRange):
+        return f"{v!r}, a number beyond any a .plan can hold"
+    if isinstance(v, int) and not isinstance(v, bool) and v.bit_length() > 1023:
+        return f"an integer of {v.bit_length()} bits, beyond any a .plan can hold"
     return {bool: "a boolean", int: "an integer", float: "a number", str: "a string",
             list: "an array", dict: "an object"}.get(type(v), type(v).__name__)
 
@@ -278,8 +336,12 @@ def plan_from_dict(data: Any, source: str = "<plan>") -> Mission:
     if not _is_number(home_v[2]):
         raise rd.fail("mission.plannedHomePosition[2]",
                       f"altitude must be a number, got {_jtype(home_v[2])}")
+    why = home_altitude_problem(float(home_v[2]))
+    if why:
+        raise rd.fail("mission.plannedHomePosition[2]", why)
     home = (lat, lon, float(home_v[2]))
     vtype = rd.get(m, "vehicleType", "mission", "int", required=False, default=2)
+    fw_type = m.get("firmwareType")
     fw = VehicleKind.FIXED_WING
     vehicle = fw if vtype == MAV_TYPE[fw] else VehicleKind.MULTIROTOR
     cruise = rd.get(m, "cruiseSpeed", "mission", "number", required=False)
@@ -318,7 +380,7 @@ def plan_from_dict(data: Any, source: str = "<plan>") -> Mission:
                    fence=resequence(fence_items, FENCE), rally=resequence(rally_items, RALLY),
                    cruise_speed=None if speed is None else float(speed), vehicle=vehicle,
                    meta={"source": source, "notes": rd.notes, "vehicleType": vtype,
-                         "firmwareType": m.get("firmwareType")})
+                         "firmwareType": fw_type if _is_number(fw_type) else None})
 
 
 def _mission_items(rd: _Reader, js: Any, key: str) -> list[MissionItem]:
@@ -435,11 +497,7 @@ def _e7(deg: float) -> int:
 
 def read_mission(path: str | Path) -> Mission:
     """A ``.plan`` file, or a ``QGC WPL 110`` file when it starts with that header."""
-    try:
-        with open(path, "rb") as f:
-            head = f.read(16)
-    except OSError:
-        head = b""  # read_plan names the problem
-    if head.startswith(b"QGC WPL"):
+    head = files.read_head(path, 16, files.PLAN, PlanFileError)
+    if head.removeprefix(files.BOM).startswith(b"QGC WPL"):
         return read_wpl(path)
     return read_plan(path)

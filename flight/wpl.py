@@ -22,17 +22,28 @@ from flight.mission import (
     MissionItem,
     wire_problem,
 )
-from planner.errors import read_user_text
+from planner import files
+from planner.files import write_text
 
 HEADER = "QGC WPL 110"
+# MAVLink carries a home altitude as int32 millimetres (HOME_POSITION, GLOBAL_POSITION_INT):
+# beyond this it cannot be sent, and the distances computed from it lose their meaning
+HOME_ALT_MAX_M = 2_147_483.647
+
+
+def home_altitude_problem(alt: float) -> str | None:
+    """Why ``alt`` (metres above sea level) cannot be a home altitude, or None."""
+    if math.isnan(alt):
+        return "home altitude is nan"
+    if not -HOME_ALT_MAX_M <= alt <= HOME_ALT_MAX_M:
+        return (f"home altitude {alt:g} m is beyond the +-{HOME_ALT_MAX_M:,.0f} m MAVLink "
+                "carries (int32 millimetres)")
+    return None
 
 
 def write_wpl(mission: Mission, path: str | Path) -> None:
     """Write the home position and the mission items of ``mission`` as a WPL 110 file."""
-    try:
-        Path(path).write_text(wpl_text(mission, str(path)))
-    except OSError as e:
-        raise WplFileError(str(path), "", f"cannot write: {e.strerror or e}") from None
+    write_text(path, wpl_text(mission, str(path)))
 
 
 def wpl_text(mission: Mission, source: str = "<wpl>") -> str:
@@ -66,14 +77,14 @@ def _f(v: float) -> str:
 
 def read_wpl(path: str | Path) -> Mission:
     """Read a WPL 110 file: row 0 is home, the rest are mission items."""
-    return parse_wpl(read_user_text(path, WplFileError, "a waypoint file"), str(path))
+    return parse_wpl(files.read_user_text(path, files.WPL, WplFileError), str(path))
 
 
 def parse_wpl(text: str, source: str = "<wpl>") -> Mission:
     lines = text.splitlines()
     if not lines or lines[0].strip() != HEADER:
-        first = lines[0].strip()[:40] if lines else ""
-        raise WplFileError(source, "line 1", f"expected {HEADER!r}, got {first!r}")
+        first = _show(lines[0].strip()) if lines else "''"
+        raise WplFileError(source, "line 1", f"expected {HEADER!r}, got {first}")
     home = None
     items: list[MissionItem] = []
     for n, raw in enumerate(lines[1:], start=2):
@@ -96,8 +107,9 @@ def parse_wpl(text: str, source: str = "<wpl>") -> Mission:
         if home is None:
             lat, lon = _deg(source, key, xv, 90, "latitude"), _deg(source, key, yv, 180,
                                                                     "longitude")
-            if math.isnan(z):
-                raise WplFileError(source, key, "home altitude is nan")
+            why = home_altitude_problem(z)
+            if why:
+                raise WplFileError(source, key, why)
             home = (lat, lon, z)
             continue
         if frame == FRAME_MISSION:
@@ -118,11 +130,20 @@ def parse_wpl(text: str, source: str = "<wpl>") -> Mission:
     return Mission(home=home, items=tuple(items), meta={"source": source})
 
 
+def _show(s: str) -> str:
+    """A field for a message, cut short (a field can be megabytes long)."""
+    return repr(s) if len(s) <= 24 else f"{s[:20]!r}... ({len(s)} characters)"
+
+
 def _int(source: str, key: str, s: str, name: str) -> int:
+    # bounded before int(): no field of the format needs more than 10 digits (uint32)
+    if len(s.lstrip("+-").lstrip("0")) > 10:
+        raise WplFileError(source, key, f"{name} must be an integer of at most 10 digits, "
+                           f"got {_show(s)}")
     try:
         v = int(s)
     except ValueError:
-        raise WplFileError(source, key, f"{name} must be an integer, got {s!r}") from None
+        raise WplFileError(source, key, f"{name} must be an integer, got {_show(s)}") from None
     if v < 0:
         raise WplFileError(source, key, f"{name} must be >= 0, got {v}")
     return v
@@ -130,11 +151,11 @@ def _int(source: str, key: str, s: str, name: str) -> int:
 
 def _float(source: str, key: str, s: str, name: str) -> float:
     try:
-        v = float(s)
+        v = float(s)  # no digit limit and no overflow (inf), unlike int()
     except ValueError:
-        raise WplFileError(source, key, f"{name} must be a number, got {s!r}") from None
+        raise WplFileError(source, key, f"{name} must be a number, got {_show(s)}") from None
     if math.isinf(v):
-        raise WplFileError(source, key, f"{name} must be finite, got {s!r}")
+        raise WplFileError(source, key, f"{name} must be finite, got {_show(s)}")
     return v
 
 

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 from scipy import ndimage
 
+from planner.files import write_text
 from planner.movingai import write_map
 
 HERE = Path(__file__).parent
@@ -133,8 +134,8 @@ def city(seed: int = 2026) -> str:
 def main() -> None:
     for name, (n, r, seed) in MAZES.items():
         write_map(HERE / f"{name}.map", maze(n, seed))
-        (HERE / f"{name}.toml").write_text(maze_toml(name, n, r))
-    (HERE / "city_3d.toml").write_text(city())
+        write_text(HERE / f"{name}.toml", maze_toml(name, n, r))
+    write_text(HERE / "city_3d.toml", city())
 
 
 if __name__ == "__main__":

@@ -19,7 +19,9 @@ from pathlib import Path
 
 import numpy as np
 
-from planner.errors import ScenarioError, read_user_text
+from planner import files
+from planner.errors import ScenarioError
+from planner.files import write_text
 
 PASSABLE = frozenset(".GS")
 MAX_CELLS = 2_000_000_000
@@ -37,7 +39,7 @@ class Problem:
 
 
 def _read_text(path: Path) -> list[str]:
-    return read_user_text(path, ScenarioError, "a map file", encoding="ascii").splitlines()
+    return files.read_user_text(path, files.MAP, ScenarioError, encoding="ascii").splitlines()
 
 
 def declared_shape(path: str | Path) -> tuple[int, ...] | None:
@@ -45,10 +47,10 @@ def declared_shape(path: str | Path) -> tuple[int, ...] | None:
     first few kilobytes only, so that a world too large is refused before it is read or
     allocated; None when there is no readable header (the readers then say why)."""
     try:
-        with open(path, "rb") as f:
-            head = f.read(4096).decode("ascii", errors="replace").splitlines()
-    except OSError:
+        head = files.read_head(path, 4096, files.MAP, ScenarioError)
+    except ScenarioError:
         return None
+    head = head.decode("ascii", errors="replace").splitlines()
     words = [line.split() for line in head]
     try:
         if Path(path).suffix == ".3dmap":
@@ -178,11 +180,11 @@ def write_map(path: str | Path, occupied: np.ndarray) -> None:
     """Write a 2-D occupancy [x, y] as an octile ``.map`` (``@`` blocked, ``.`` free)."""
     w, h = occupied.shape
     rows = ["".join("@" if c else "." for c in occupied[:, y]) for y in range(h)]
-    Path(path).write_text(f"type octile\nheight {h}\nwidth {w}\nmap\n" + "\n".join(rows) + "\n")
+    write_text(path, f"type octile\nheight {h}\nwidth {w}\nmap\n" + "\n".join(rows) + "\n")
 
 
 def write_3dmap(path: str | Path, occupied: np.ndarray) -> None:
     """Write a 3-D occupancy [x, y, z] as a ``.3dmap`` voxel list."""
     xyz = np.argwhere(occupied)
     body = "\n".join(f"{x} {y} {z}" for x, y, z in xyz)
-    Path(path).write_text(f"voxel {' '.join(map(str, occupied.shape))}\n{body}\n")
+    write_text(path, f"voxel {' '.join(map(str, occupied.shape))}\n{body}\n")

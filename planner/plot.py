@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from planner.files import write_figure
 from planner.world import World
 
 MAX_VOXELS_PER_AXIS = 30
@@ -115,6 +116,8 @@ def world_figure(world: World, path: str | Path, start: Sequence[float] | None =
         hx.legend()
     fig.tight_layout()
     out = Path(path)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
+    try:
+        write_figure(fig, out, dpi=110)
+    finally:
+        plt.close(fig)
     return out

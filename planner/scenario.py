@@ -16,15 +16,24 @@ from typing import Any
 
 import numpy as np
 
-from planner import movingai
+from planner import files, local_frame, movingai
 from planner.api import get_algorithm, make_params, option_kinds
-from planner.errors import BadOption, PlanningError, ScenarioError, read_user_text
+from planner.errors import BadOption, PlanningError, ScenarioError
 from planner.lattice import Constraints
 from planner.obstacles import KINDS, Box, Cylinder, Hill, Obstacle, Polygon, Sphere
 from planner.world import BYTES_PER_NODE, Origin, World, rasterise
 
 MAX_NODES = 20_000_000  # ~0.8 GB of working arrays; larger worlds are refused up front
 DEFAULT_2D_ALTITUDE = 20.0
+# Every number of a scenario is bounded, so that nothing derived from it (squares, node
+# indices, extents) overflows or loses its meaning: lengths within 10 000 km (a quarter of
+# the Earth's circumference; the world itself spans at most local_frame.MAX_EXTENT_M), nodes
+# from 1 mm (finer than any vehicle knows its position) to 10 km apart, speeds up to
+# 1 000 m/s (three times the speed of sound).
+MAX_METRES = 1e7
+MIN_RESOLUTION, MAX_RESOLUTION = 1e-3, 1e4
+MAX_SPEED = 1000.0
+MIN_LENGTH = 1e-3  # a radius or a hill's sigma: below a millimetre its square underflows
 
 
 class VehicleKind(StrEnum):
@@ -141,9 +150,13 @@ class _Reader:
                      lo_open: bool = False) -> float:
         if isinstance(v, bool) or not isinstance(v, int | float):
             raise self.fail(name, f"must be a number, got {_tname(v)}")
+        if isinstance(v, int) and abs(v) > MAX_METRES:  # before float(): it may overflow
+            raise self.fail(name, f"must be within +-{_g(MAX_METRES)}, got {_int_text(v)}")
         v = float(v)
         if not math.isfinite(v):
             raise self.fail(name, f"must be finite, got {v}")
+        if abs(v) > MAX_METRES:
+            raise self.fail(name, f"must be within +-{_g(MAX_METRES)}, got {_g(v)}")
         if lo is not None and (v < lo or (lo_open and v == lo)):
             raise self.fail(name, f"must be {'>' if lo_open else '>='} {_g(lo)}, got {_g(v)}")
         if hi is not None and v > hi:
@@ -158,7 +171,8 @@ class _Reader:
         if isinstance(v, bool) or not isinstance(v, int):
             raise self.fail(name, f"must be an integer, got {_tname(v)}")
         if v < lo or (hi is not None and v > hi):
-            raise self.fail(name, f"must be in [{lo}, {hi if hi is not None else 'inf'}], got {v}")
+            raise self.fail(name, f"must be in [{lo}, {hi if hi is not None else 'inf'}], got "
+                            f"{_int_text(v)}")
         return v
 
     def vector(self, t: dict, key: str, prefix: str, lengths: tuple[int, ...],
@@ -193,6 +207,14 @@ def _g(v: float) -> str:
     return f"{v:g}"
 
 
+def _int_text(v: int) -> str:
+    """An integer for a message: its digits, or how many there are when that is too many."""
+    if v.bit_length() <= 64:
+        return str(v)
+    digits = math.floor(v.bit_length() * math.log10(2)) + 1  # str() of a huge int may refuse
+    return f"{'-' if v < 0 else ''}an integer of about {digits} digits"
+
+
 def _or(lengths: tuple[int, ...]) -> str:
     return " or ".join(str(n) for n in lengths)
 
@@ -202,11 +224,15 @@ def load_scenario(path: str | Path) -> Scenario:
     """Read, validate and build a scenario file."""
     path = Path(path)
     src = str(path)
-    text = read_user_text(path, ScenarioError, "a scenario file")
+    text = files.read_user_text(path, files.SCENARIO, ScenarioError)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise ScenarioError(src, "", f"invalid TOML: {e}") from None
+    except ValueError as e:  # an integer of more than 4300 digits (Python's int limit)
+        raise ScenarioError(src, "", f"invalid TOML: {str(e).split(';')[0]}") from None
+    except RecursionError:  # tomllib reads nested arrays and tables recursively
+        raise ScenarioError(src, "", "invalid TOML: arrays or tables nested too deeply") from None
     return parse_scenario(data, src, path.parent)
 
 
@@ -228,17 +254,25 @@ def parse_scenario(data: dict, source: str = "<scenario>", base_dir: Path | None
     else:
         origin = Origin()
 
-    resolution = rd.number(w, "resolution", "world", lo=0, lo_open=True)
+    resolution = rd.number(w, "resolution", "world", lo=0, lo_open=True, hi=MAX_RESOLUTION)
+    if resolution < MIN_RESOLUTION:
+        raise rd.fail("world.resolution", f"{_g(resolution)} m is finer than the "
+                      f"{_g(MIN_RESOLUTION)} m a world's nodes may be apart")
 
     # map
     map_occ, map_name = None, None
     if "map" in w:
         name = rd.string(w, "map", "world")
         mp = (base_dir or Path(".")) / name
-        if not mp.is_file():
-            raise rd.fail("world.map", f"map file {str(mp)!r} does not exist")
         if mp.suffix not in (".map", ".3dmap"):
             raise rd.fail("world.map", f"{name!r}: expected a Moving AI .map or .3dmap file")
+
+        def map_error(src: str, key: str, reason: str) -> ScenarioError:
+            if reason.startswith("no such file"):
+                return rd.fail("world.map", f"map file {src!r} does not exist")
+            return rd.fail("world.map", f"map file {src!r}: {reason}")
+
+        files.check_input(mp, files.MAP, map_error)  # a device or FIFO is never opened
         declared = movingai.declared_shape(mp)
         if declared is not None:  # before reading it: a few bytes can declare any size
             _check_nodes(rd, "world.map", declared)
@@ -254,7 +288,7 @@ def parse_scenario(data: dict, source: str = "<scenario>", base_dir: Path | None
             if isinstance(n, bool) or not isinstance(n, int):
                 raise rd.fail(f"world.size[{i}]", f"must be an integer, got {_tname(n)}")
             if n < 1:
-                raise rd.fail(f"world.size[{i}]", f"must be >= 1, got {n}")
+                raise rd.fail(f"world.size[{i}]", f"must be >= 1, got {_int_text(n)}")
         size = tuple(v)
         if map_occ is not None and size != map_occ.shape:
             raise rd.fail("world.size",
@@ -271,6 +305,7 @@ def parse_scenario(data: dict, source: str = "<scenario>", base_dir: Path | None
     rd.no_unknown(m, "mission", {"start", "goal", "h_min", "h_max", "v_max", "d_min", "vehicle",
                                  "cruise_speed", "altitude"})
     mission = _mission(rd, m, ndim)
+    _check_frame(rd, origin, "origin" in w, size, resolution, mission)
 
     # obstacles
     obs_raw = data.get("obstacle", [])
@@ -293,11 +328,29 @@ def parse_scenario(data: dict, source: str = "<scenario>", base_dir: Path | None
 
 def _check_nodes(rd: _Reader, key: str, size: tuple[int, ...]) -> None:
     """Refuse a world of more than MAX_NODES nodes, with the memory it would take."""
-    nodes = int(np.prod(size, dtype=object))
+    nodes = math.prod(size)  # Python integers: no overflow
     if nodes > MAX_NODES:
-        need = nodes * BYTES_PER_NODE / 1e9
-        raise rd.fail(key, f"{nodes:.3g} nodes exceed the limit of {MAX_NODES:,} "
-                      f"(would need about {need:,.1f} GB); use a coarser resolution")
+        if nodes.bit_length() < 1000:  # a float holds it and its memory
+            count, gb = f"{nodes:.3g}", f"{nodes * BYTES_PER_NODE / 1e9:,.1f}"
+        else:
+            exp = math.floor(nodes.bit_length() * math.log10(2))
+            count, gb = f"about 1e{exp}", f"1e{exp - 7}"
+        raise rd.fail(key, f"{count} nodes exceed the limit of {MAX_NODES:,} "
+                      f"(would need about {gb} GB); use a coarser resolution")
+
+
+def _check_frame(rd: _Reader, origin: Origin, given: bool, size: tuple[int, ...],
+                 resolution: float, mission: Mission) -> None:
+    """Refuse an origin where the world's local east-north-up frame does not hold
+    (:mod:`planner.local_frame`: a pole, longitude +-180, too large, altitudes)."""
+    extent = tuple((n - 1) * resolution for n in size)
+    if len(size) == 3:
+        band = (max(mission.h_min, 0.0), max(min(mission.h_max, extent[2]), 0.0))
+    else:
+        band = (mission.altitude, mission.altitude)
+    why = local_frame.frame_problem(origin.lat, origin.lon, origin.alt, extent, band)
+    if why:
+        raise rd.fail("world.origin" if given else "world", why)
 
 
 def _mission(rd: _Reader, m: dict, ndim: int) -> Mission:
@@ -307,7 +360,7 @@ def _mission(rd: _Reader, m: dict, ndim: int) -> Mission:
     h_max = rd.number(m, "h_max", "mission", 120.0)
     if h_min >= h_max:
         raise rd.fail("mission.h_min", f"must be below h_max ({_g(h_min)} >= {_g(h_max)})")
-    v_max = rd.number(m, "v_max", "mission", 12.0, lo=0, lo_open=True)
+    v_max = rd.number(m, "v_max", "mission", 12.0, lo=0, lo_open=True, hi=MAX_SPEED)
     d_min = rd.number(m, "d_min", "mission", 0.0, lo=0)
     vehicle = VehicleKind(rd.string(m, "vehicle", "mission", VehicleKind.MULTIROTOR,
                                        tuple(VehicleKind)))
@@ -370,11 +423,11 @@ def _obstacle(rd: _Reader, t: Any, n: int, ndim: int) -> Obstacle:
         return Box(lo, hi, name)
     if kind == "cylinder":
         c = rd.vector(t, "center", pre, (2,))
-        r = rd.number(t, "radius", pre, lo=0, lo_open=True)
+        r = _length(rd, t, "radius", pre)
         return Cylinder(c, r, zrange(), name)
     if kind == "sphere":
         c = rd.vector(t, "center", pre, dims)
-        r = rd.number(t, "radius", pre, lo=0, lo_open=True)
+        r = _length(rd, t, "radius", pre)
         return Sphere(c, r, name)
     if kind == "polygon":
         v = t.get("vertices")
@@ -387,8 +440,30 @@ def _obstacle(rd: _Reader, t: Any, n: int, ndim: int) -> Obstacle:
             raise rd.fail(f"{pre}.vertices", "polygon has zero area")
         return Polygon(verts, zrange(), name)
     c = rd.vector(t, "center", pre, (2,))
-    return Hill(c, rd.number(t, "height", pre, lo=0, lo_open=True),
-                rd.number(t, "sigma", pre, lo=0, lo_open=True), name)
+    return Hill(c, rd.number(t, "height", pre, lo=0, lo_open=True), _length(rd, t, "sigma", pre),
+                name)
+
+
+def _length(rd: _Reader, t: dict, key: str, prefix: str) -> float:
+    """A radius or a width: > 0, and at least :data:`MIN_LENGTH` (it is squared)."""
+    v = rd.number(t, key, prefix, lo=0, lo_open=True)
+    if v < MIN_LENGTH:
+        raise rd.fail(f"{prefix}.{key}", f"must be at least {_g(MIN_LENGTH)} m, got {_g(v)}")
+    return v
+
+
+MAX_OPTION_INT = 2**31 - 1  # the planners' kernels count in 32-bit integers
+
+
+def option_value_problem(v: Any) -> str | None:
+    """Why ``v`` cannot be the value of an algorithm option (from a file or the command
+    line), before any conversion: a number that is not finite or an integer beyond 32 bits;
+    None when the algorithm's own limits decide."""
+    if isinstance(v, float) and not math.isfinite(v):
+        return f"must be finite, got {v}"
+    if _is_int(v) and abs(v) > MAX_OPTION_INT:
+        return f"must be within +-{MAX_OPTION_INT}, got {_int_text(v)}"
+    return None
 
 
 def _planner(rd: _Reader, p: dict) -> PlannerDefaults:
@@ -401,8 +476,9 @@ def _planner(rd: _Reader, p: dict) -> PlannerDefaults:
         if not isinstance(v, bool | int | float | str):
             raise rd.fail(f"planner.{k}", f"options must be numbers, booleans or strings, got "
                           f"{_tname(v)}")
-        if isinstance(v, float) and not math.isfinite(v):
-            raise rd.fail(f"planner.{k}", f"must be finite, got {v}")
+        why = option_value_problem(v)
+        if why:
+            raise rd.fail(f"planner.{k}", why)
         options[k] = v
     try:
         cls = get_algorithm(algorithm)[1]

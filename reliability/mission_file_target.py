@@ -17,6 +17,7 @@ from flight import mission as fm
 from flight.feasibility import check
 from flight.plan_file import plan_dict, read_mission
 from flight.wpl import wpl_text
+from planner.files import write_bytes
 from planner.scenario import load_scenario
 from reliability.invariants import mission_violations, round_trip_plan, round_trip_wpl
 from reliability.mutations import byte_mutations, maybe_bytes, mutated_tree
@@ -70,7 +71,7 @@ class MissionFileRunner:
         self.scenario = load_scenario(ROOT / "missions" / "paper_3d.toml")
 
     def __call__(self, data: bytes) -> None:
-        self.path.write_bytes(data)
+        write_bytes(self.path, data)
         judge(self._check, self.tally, data)
 
     def _check(self) -> list[str]:

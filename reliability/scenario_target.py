@@ -16,6 +16,7 @@ from hypothesis import strategies as st
 
 from flight.plan_file import read_plan
 from planner.api import ALGORITHM_MODULES, option_names
+from planner.files import write_bytes
 from planner.lattice import Lattice
 from planner.scenario import load_scenario
 from reliability.invariants import mission_violations, scenario_violations
@@ -131,11 +132,11 @@ class ScenarioRunner:
     def __call__(self, case: tuple[bytes, str, bytes]) -> None:
         text, map_name, map_bytes = case
         path = self.folder / "s.toml"
-        path.write_bytes(text)
+        write_bytes(path, text)
         for old in self.folder.glob("*map"):
             old.unlink()
         if map_name:
-            (self.folder / map_name).write_bytes(map_bytes)
+            write_bytes(self.folder / map_name, map_bytes)
         data = text + b"\n#--- map " + map_name.encode() + b"\n" + map_bytes
         judge(lambda: self._check(path), self.tally, data)
 

@@ -2,16 +2,22 @@
 :mod:`uavtp.commands`.
 
 Exit status: 0 done, 1 the job ran and failed, 2 bad input. User errors print one line, no
-traceback.
+traceback; so does an OSError on a file the user named (or one beside it, or in a folder
+named) and a stdout that cannot be written (a full disk: exit 2; a reader that closed the
+pipe: exit 1, silently). Any other exception is a programming error and keeps its traceback.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
+from pathlib import Path
 
 from planner.errors import UserError
+from planner.files import ClosedStdout, discard_stdout
+from uavtp.output import GuardedStdout
 
 COMMANDS = {
     "demo": "plan, write, check, upload and fly the bundled scenario; print the report",
@@ -62,8 +68,13 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "_run", None):
         parser.print_help(sys.stderr)
         return 2
+    stdout, sys.stdout = sys.stdout, GuardedStdout(sys.stdout)
     try:
-        return int(args._run(args) or 0)
+        rc = int(args._run(args) or 0)
+        sys.stdout.flush()  # a full stdout fails here, inside the handlers, not at exit
+        return rc
+    except ClosedStdout:
+        return 1
     except UserError as e:
         print(f"uavtp {args.command}: {e}", file=sys.stderr)
         return e.exit_status
@@ -71,4 +82,39 @@ def main(argv: list[str] | None = None) -> int:
         print(f"uavtp {args.command}: interrupted", file=sys.stderr)
         return 130
     except BrokenPipeError:
+        discard_stdout()
         return 1
+    except OSError as e:
+        message = _os_error(e, args)
+        if message is None:
+            raise
+        print(f"uavtp {args.command}: {message}", file=sys.stderr)
+        return 2
+    finally:
+        sys.stdout = stdout
+
+
+def _os_error(e: OSError, args: argparse.Namespace) -> str | None:
+    """The one line for an OSError on one of the user's files (one the planner.files helpers
+    did not already turn into a UserError); None for any other (a programming error, shown
+    with its traceback)."""
+    reason = e.strerror or str(e)
+    for name in (e.filename, e.filename2):
+        if name is not None and _users_file(os.fsdecode(name), args):
+            return f"{os.fsdecode(name)}: {reason}"
+    return None
+
+
+def _users_file(name: str, args: argparse.Namespace) -> bool:
+    """Whether ``name`` is a path the user gave, lies beside one (a temporary file, a map
+    named by a scenario) or inside one (``demo --out``)."""
+    given = [v for v in vars(args).values() if isinstance(v, str) and v and v != "-"]
+    try:
+        path = Path(os.path.abspath(name))
+        for g in given:
+            p = Path(os.path.abspath(g))
+            if path == p or path.parent in (p, p.parent):
+                return True
+    except (OSError, ValueError):
+        return False
+    return False

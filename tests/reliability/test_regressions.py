@@ -260,7 +260,9 @@ def test_clearance_of_a_point_far_outside_is_exact_and_silent():
 
 def test_obstacles_reaching_far_beyond_the_world_are_fenced_inside_it():
     # was: a box from y = -1e300 became fence vertices with NaN latitudes, and
-    # `uavtp plan --plan` died with "cannot convert float NaN to integer"
+    # `uavtp plan --plan` died with "cannot convert float NaN to integer"; since issue 15
+    # a coordinate beyond 1e7 m is refused when the scenario is read, so the farthest an
+    # obstacle may reach is what is fenced here
     import numpy as np
 
     from flight.geofence import world_zones
@@ -269,8 +271,8 @@ def test_obstacles_reaching_far_beyond_the_world_are_fenced_inside_it():
     scn = parse_scenario({"world": {"size": [30, 30], "resolution": 10.0},
                           "mission": {"start": [0, 0], "goal": [290, 290], "altitude": 30.0},
                           "obstacle": [
-                              {"kind": "box", "min": [90, -1e300], "max": [110, 80]},
-                              {"kind": "polygon", "vertices": [[200, 200], [1e9, 210],
+                              {"kind": "box", "min": [90, -1e7], "max": [110, 80]},
+                              {"kind": "polygon", "vertices": [[200, 200], [1e7, 210],
                                                                [200, 220]]},
                               {"kind": "cylinder", "center": [-5000, 0], "radius": 100},
                               {"kind": "sphere", "center": [-50, 150], "radius": 60}]},
@@ -286,6 +288,11 @@ def test_obstacles_reaching_far_beyond_the_world_are_fenced_inside_it():
     far = type(zones[1])(False, ((0.0, 0.0), (1e300, 0.0), (0.0, 1e300)), name="far")
     with pytest.raises(MissionBuildError, match="too far from home"):
         zone_items([far], scn.world.to_geodetic)
+    with pytest.raises(ScenarioError, match=r"box\)\.min\[1\]: must be within \+-1e\+07"):
+        parse_scenario({"world": {"size": [30, 30], "resolution": 10.0},
+                        "mission": {"start": [0, 0], "goal": [290, 290], "altitude": 30.0},
+                        "obstacle": [{"kind": "box", "min": [90, -1e300], "max": [110, 80]}]},
+                       "x.toml")
 
 
 @pytest.mark.parametrize("key", ["alpha", "beta"])

@@ -75,7 +75,9 @@ def test_fly_writes_report_plot_and_tlog(tmp_path, capsys, link):
         if m.get_type() == "MISSION_ITEM_REACHED":
             reached.append(m.seq)
         elif m.get_type() == "GLOBAL_POSITION_INT":
-            positions += 1
+            # during the flight: a served vehicle streams on (at real time) until the
+            # client has closed, which takes longer on a loaded machine
+            positions += m.time_boot_ms <= r["sim_time_s"] * 1000
             last = m
     assert reached == [0, 1, 2, 3, 4]
     assert positions == pytest.approx(r["sim_time_s"] * 10, abs=2)

@@ -85,11 +85,15 @@ def test_bad_options_are_exit_2(capsys):
     assert main(["plan", MAZE, "--option", "beta"]) == 2
     assert "expected KEY=VALUE" in capsys.readouterr().err
     assert main(["plan", MAZE, "-a", "dijkstra", "--ants", "4"]) == 2
-    assert "dijkstra: takes no options" in capsys.readouterr().err
+    assert "uavtp plan: --ants 4: dijkstra: takes no options" in capsys.readouterr().err
     assert main(["plan", MAZE, "-o", "rho=2"]) == 2
-    assert "rho must be in (0, 1]" in capsys.readouterr().err
+    assert "uavtp plan: --option rho=2: aco-apf: rho must be in (0, 1]" in \
+        capsys.readouterr().err
     assert main(["plan", MAZE, "-a", "nope"]) == 2
-    assert "unknown algorithm 'nope'" in capsys.readouterr().err
+    assert capsys.readouterr().err.startswith(
+        "uavtp plan: --algorithm 'nope': unknown algorithm (expected one of: aco-apf, ")
+    assert main(["plan", MAZE, "--seed", "-1"]) == 2
+    assert capsys.readouterr().err == "uavtp plan: --seed must be in [0, 4294967295], got -1\n"
 
 
 def test_a_bad_planner_option_in_the_file_is_one_line_exit_2(tmp_path, capsys):

@@ -28,6 +28,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from bench import runner
     from planner.errors import UserError
+    from planner.files import replacing
     from uavtp.output import ProgressBar, output_path, write_json
 
     if args.name not in runner.BENCHES:
@@ -42,7 +43,8 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"--plot {args.plot}: must be a .png file")
     with ProgressBar(f"bench {args.name}", enabled=not args.quiet) as progress:
         res = runner.run(args.name, runs=args.runs, quick=args.quick, progress=progress)
-    runner.plot(res, plot_path)
+    with replacing(plot_path) as tmp:  # the figure appears whole or not at all
+        runner.plot(res, tmp)
     res["plot"] = str(plot_path)
     out = sys.stderr if args.json == "-" else sys.stdout
     print(runner.text(res), file=out)

@@ -44,6 +44,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from flight.plan_file import read_mission
+    from planner.files import write_to_path
     from planner.scenario import load_scenario
     from sim.flight import Wind, fly
     from uavtp.output import ProgressBar, output_path, write_json
@@ -61,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
         if args.tlog:
             from sim.telemetry import write_tlog
 
-            write_tlog(args.tlog, report, scenario.world, mission)
+            write_to_path(args.tlog, lambda p: write_tlog(p, report, scenario.world, mission))
     else:
         from sim.px4.ground_station import fly_through_endpoint
 
@@ -76,10 +77,10 @@ def run(args: argparse.Namespace) -> int:
         from sim.plot import flight_figure
 
         m = scenario.mission
-        flight_figure(scenario.world, report.samples, report.planned, args.plot,
-                      h_min=m.h_min, h_max=m.h_max, v_max=m.v_max,
-                      violations=report.violations,
-                      title=f"{args.mission} ({report.vehicle})")
+        write_to_path(args.plot, lambda p: flight_figure(
+            scenario.world, report.samples, report.planned, p, h_min=m.h_min, h_max=m.h_max,
+            v_max=m.v_max, violations=report.violations,
+            title=f"{args.mission} ({report.vehicle})"))
     if args.json:
         write_json(report.to_json(), args.json)
     if not args.quiet and args.json != "-":

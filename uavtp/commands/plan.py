@@ -113,16 +113,23 @@ def parse_option(text: str) -> tuple[str, object]:
         return key, low == "true"
     if low in ("none", "null"):
         return key, None
-    for conv in (int, float):
+    if len(raw) <= 30:  # int() of a longer number is refused below anyway (32 bits)
         try:
-            return key, conv(raw)
+            return key, int(raw)
         except ValueError:
             pass
+    try:
+        return key, float(raw)  # no digit limit: a huge number is inf
+    except ValueError:
+        pass
     return key, raw
 
 
 def options(args: argparse.Namespace) -> dict[str, object]:
-    """The algorithm options given on the command line."""
+    """The algorithm options given on the command line (their values bounded as a scenario
+    file's are: finite, integers within 32 bits)."""
+    from planner.scenario import option_value_problem
+
     opts: dict[str, object] = {}
     for text in args.option:
         k, v = parse_option(text)
@@ -130,7 +137,15 @@ def options(args: argparse.Namespace) -> dict[str, object]:
     for name in ("ants", "iterations"):
         if getattr(args, name) is not None:
             opts[name] = getattr(args, name)
+    for k, v in opts.items():
+        why = option_value_problem(v)
+        if why:
+            raise UserError(f"{_flag(k, _short(str(v)))}: {why}")
     return opts
+
+
+def _short(text: str) -> str:
+    return text if len(text) <= 24 else f"{text[:20]}...({len(text)} characters)"
 
 
 def summary(result, scenario) -> list[str]:
@@ -187,23 +202,52 @@ def plot(target: str, result: PlanResult, scenario: Scenario, shaped: Shaped | N
                  title=f"{scenario.source}: {result.algorithm}")
 
 
+MAX_SEED = 2**32 - 1  # as a scenario's planner.seed
+
+
+def check_arguments(args: argparse.Namespace) -> None:
+    """The command line's own values, before any file is read: a one-line error naming the
+    option."""
+    from planner.api import ALGORITHM_MODULES
+
+    if args.algorithm is not None and args.algorithm not in ALGORITHM_MODULES:
+        raise UserError(f"--algorithm {args.algorithm[:40]!r}: unknown algorithm (expected one "
+                        f"of: {', '.join(ALGORITHM_MODULES)})")
+    if args.seed is not None and not 0 <= args.seed <= MAX_SEED:
+        raise UserError(f"--seed must be in [0, {MAX_SEED}], got "
+                        f"{args.seed if args.seed.bit_length() <= 64 else 'a larger number'}")
+    if args.timeout is not None and not (args.timeout > 0 and math.isfinite(args.timeout)):
+        raise UserError(f"--timeout must be a number of seconds > 0, got {args.timeout:g}")
+
+
+def _flag(key: str, value: object) -> str:
+    """How the command line gave option ``key``."""
+    return f"--{key} {value}" if key in ("ants", "iterations") else f"--option {key}={value}"
+
+
 def run(args: argparse.Namespace) -> int:
     from planner import plan_scenario
+    from planner.errors import BadOption
     from planner.scenario import load_scenario
     from uavtp.output import ProgressBar, output_path, write_json
 
     for target in (args.json, args.plan, args.wpl, args.plot):
         if target and target != "-":
             output_path(target)
-    if args.timeout is not None and not (args.timeout > 0 and math.isfinite(args.timeout)):
-        raise UserError(f"--timeout must be a number of seconds > 0, got {args.timeout:g}")
+    check_arguments(args)
     opts = options(args)
     with ProgressBar(args.algorithm or "plan", enabled=not args.quiet) as bar, \
             Deadline(args.timeout, args.scenario, bar).armed() as deadline:
         scenario = load_scenario(args.scenario)
         deadline.label = f"{args.scenario}: {args.algorithm or scenario.planner.algorithm}"
         bar.label = args.algorithm or scenario.planner.algorithm
-        result = plan_scenario(scenario, args.algorithm, args.seed, progress=deadline, **opts)
+        try:
+            result = plan_scenario(scenario, args.algorithm, args.seed, progress=deadline,
+                                   **opts)
+        except BadOption as e:
+            if e.key not in opts:  # not one of ours: the message says whose it is
+                raise
+            raise UserError(f"{_flag(e.key, opts[e.key])}: {e}") from None
         if time.monotonic() > deadline.end:  # ran out after the last report
             deadline.expire()
     from flight.aircraft import shape

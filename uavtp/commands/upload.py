@@ -25,15 +25,19 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    import math
+
     from flight.link import quiet_mavsdk_logs, require_verified, upload_and_verify
+    from flight.link_url import check_url
     from flight.plan_file import read_mission
     from planner.errors import UserError
     from uavtp.output import output_path, write_json
 
     if args.json and args.json != "-":
         output_path(args.json)
-    if not args.timeout > 0:
+    if not (args.timeout > 0 and math.isfinite(args.timeout)):
         raise UserError(f"--timeout must be > 0 seconds, got {args.timeout:g}")
+    check_url(args.url)
     mission = read_mission(args.mission)
     if args.client == "mavsdk":
         quiet_mavsdk_logs()

@@ -1,6 +1,7 @@
 """Validate and summarise a scenario: nodes, occupied and traversable share, start/goal clearance.
 
---npy saves the traversable mask (bool, shape = world.size, indexed [i, j(, k)]).
+--npy saves the traversable mask (bool, shape = world.size, indexed [i, j(, k)]) in the .npy
+format, under exactly the name given.
 """
 
 from __future__ import annotations
@@ -65,16 +66,10 @@ def run(args: argparse.Namespace) -> int:
     scn = load_scenario(args.scenario)
     s = summary(scn)
     if args.npy:
-        import numpy as np
-
+        from planner.files import write_npy
         from planner.lattice import traversable_mask
 
-        try:
-            np.save(args.npy, traversable_mask(scn.world, scn.constraints))
-        except OSError as e:
-            from planner.errors import UserError
-
-            raise UserError(f"{args.npy}: cannot write: {e.strerror or e}") from None
+        write_npy(args.npy, traversable_mask(scn.world, scn.constraints))
     if args.plot:
         from planner.lattice import traversable_mask
         from planner.plot import world_figure

@@ -1,0 +1,215 @@
+"""Issue 15, point 9: a write never destroys the old file. ``uavtp plan --plan OUT`` killed
+mid-write (kill -9, or dead at the file size limit) leaves OUT as it was; a write that fails
+mid-way (file size limit, a full disk) is one line and leaves OUT as it was, with no
+temporary file behind; a log being recorded is readable up to a kill. And no product code
+writes a file but through :mod:`planner.files`."""
+
+from __future__ import annotations
+
+import os
+import re
+import signal
+import stat
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from planner import files
+from planner.errors import UserError
+from reliability.forked import run_forked
+from reliability.write_faults import tmpfs_possible
+from uavtp.cli import main
+
+ROOT = Path(__file__).resolve().parents[2]
+SCN = str(ROOT / "missions" / "paper_grid_30.toml")
+OLD = b"the previous file, 7 kB of plan in the report\n" * 150
+OUTPUTS = {"--plan": ".plan", "--wpl": ".waypoints", "--json": ".json", "--plot": ".png"}
+
+
+def plan_args(option: str, out: Path) -> list[str]:
+    return ["plan", SCN, "-a", "astar", "-q", option, str(out)]
+
+
+@pytest.fixture(scope="module")
+def new(tmp_path_factory) -> dict[str, bytes]:
+    """What each output of the plan is when it is written whole (and every module the
+    command needs, imported before the children fork)."""
+    d = tmp_path_factory.mktemp("whole")
+    out = {}
+    for option, suffix in OUTPUTS.items():
+        assert main(plan_args(option, d / f"p{suffix}")) == 0
+        out[option] = (d / f"p{suffix}").read_bytes()
+    return out
+
+
+def others(folder: Path, keep: Path) -> list[str]:
+    return sorted(p.name for p in folder.iterdir() if p != keep)
+
+
+@pytest.mark.parametrize("option", list(OUTPUTS))
+@pytest.mark.parametrize("where", ["first byte", "second byte", "half way", "near the end"])
+def test_a_writer_killed_mid_write_leaves_the_old_file(tmp_path, new, option, where):
+    # was: the file opened with truncation and written in place: killed at byte K, OUT held
+    # K bytes of the new file and nothing of the old
+    size = len(new[option])  # the JSON's timings make it a few bytes longer or shorter
+    at = {"first byte": 0, "second byte": 1, "half way": size // 2,
+          "near the end": size - 200}
+    out = tmp_path / f"out{OUTPUTS[option]}"
+    out.write_bytes(OLD)
+    child = run_forked(lambda: main(plan_args(option, out)), fsize=at[where],
+                       kill_at_fsize=True, timeout=120)
+    assert (child.status, child.signum) == ("signal", signal.SIGXFSZ), child
+    assert out.read_bytes() == OLD
+
+
+@pytest.mark.parametrize("option", ["--plan", "--json"])
+def test_kill_9_while_plan_writes_leaves_the_old_file(tmp_path, option):
+    # the real thing: a separate `uavtp plan` killed with SIGKILL the moment anything in
+    # the output's folder changes (the temporary file appearing, or OUT itself)
+    out = tmp_path / f"out{OUTPUTS[option]}"
+    out.write_bytes(OLD)
+    before = (set(os.listdir(tmp_path)), out.stat().st_mtime_ns, out.stat().st_size)
+    p = subprocess.Popen([sys.executable, "-m", "uavtp", *plan_args(option, out)], cwd=ROOT,
+                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 120
+    try:
+        while p.poll() is None and time.monotonic() < deadline:
+            st = out.stat()
+            if (set(os.listdir(tmp_path)), st.st_mtime_ns, st.st_size) != before:
+                p.kill()
+                break
+            time.sleep(0.0002)
+    finally:
+        p.kill()
+        p.wait(timeout=30)
+    assert p.returncode == -signal.SIGKILL  # killed while writing, not after it finished
+    assert out.read_bytes() == OLD
+
+
+@pytest.mark.parametrize("option", list(OUTPUTS))
+def test_a_write_that_fails_half_way_is_one_line_and_keeps_the_old_file(tmp_path, new, option):
+    # was: half a JSON (plan, WPL, PNG) file in place of the old one
+    out = tmp_path / f"out{OUTPUTS[option]}"
+    out.write_bytes(OLD)
+    child = run_forked(lambda: main(plan_args(option, out)), fsize=len(new[option]) // 2,
+                       timeout=120)
+    assert child.status == "returned" and child.value == 2, child
+    assert child.stderr == f"uavtp plan: {out}: cannot write: File too large\n"
+    assert out.read_bytes() == OLD
+    assert others(tmp_path, out) == []  # the temporary file went with the failure
+
+
+@pytest.mark.skipif(not tmpfs_possible(), reason="filling a disk needs a tmpfs of our own: "
+                    "only root can mount one")
+def test_a_full_disk_is_one_line_and_keeps_the_old_file(tmp_path, new):
+    disk = tmp_path / "disk"
+    disk.mkdir()
+    assert subprocess.run(["mount", "-t", "tmpfs", "-o", "size=256k", "tmpfs", str(disk)]
+                          ).returncode == 0
+    try:
+        out = disk / "out.json"
+        out.write_bytes(OLD)
+        free = os.statvfs(disk).f_bavail * os.statvfs(disk).f_frsize
+        (disk / "filler").write_bytes(b"\0" * free)  # not a byte left
+        rc = run_forked(lambda: main(plan_args("--json", out)), timeout=120)
+        assert rc.status == "returned" and rc.value == 2, rc
+        assert rc.stderr == f"uavtp plan: {out}: cannot write: No space left on device\n"
+        assert out.read_bytes() == OLD and others(disk, out) == ["filler"]
+    finally:
+        subprocess.run(["umount", str(disk)])
+
+
+def test_a_recording_killed_mid_way_is_readable_up_to_the_kill(tmp_path):
+    out = tmp_path / "flight.tlog"
+    out.write_bytes(OLD)
+    records = [n.to_bytes(4, "big") * 8 for n in range(20_000)]
+
+    def record() -> None:
+        rec = files.Recording(out, flush_s=0.0, flush_bytes=1024)
+        for n, r in enumerate(records):
+            rec.write(r)
+            if n == 15_000:
+                os.kill(os.getpid(), signal.SIGKILL)
+        rec.close()
+
+    child = run_forked(record)
+    assert child.signum == signal.SIGKILL
+    assert out.read_bytes() == OLD  # the previous log is untouched
+    part = (tmp_path / "flight.tlog.part").read_bytes()
+    assert len(part) % 32 == 0 and len(part) >= 32 * 14_000  # whole records, flushed as it went
+    assert part == b"".join(records)[:len(part)]
+
+
+def test_a_recording_appears_whole_when_closed(tmp_path):
+    out = tmp_path / "flight.tlog"
+    with files.Recording(out) as rec:
+        for n in range(1000):
+            rec.write(bytes([n % 256]) * 40)
+        assert not out.exists()
+    assert out.stat().st_size == 40_000 and others(tmp_path, out) == []
+
+
+def test_a_recording_on_a_full_disk_keeps_whole_records_and_says_so(tmp_path):
+    out = tmp_path / "flight.tlog"
+
+    def record() -> None:
+        rec = files.Recording(out, flush_bytes=100)
+        for _ in range(1000):
+            rec.write(b"r" * 30)
+        rec.close()
+
+    child = run_forked(record, fsize=2000)
+    assert child.status == "user_error"
+    assert child.detail == (f"{out}: cannot write: File too large; the log up to then is in "
+                            f"{out}.part")
+    assert not out.exists() and (tmp_path / "flight.tlog.part").stat().st_size % 30 == 0
+
+
+def test_special_files_are_written_through_and_links_followed(tmp_path, capsys):
+    plan = str(ROOT / "tests" / "data" / "qgc" / "simple_square.plan")
+    assert main(["check", plan, "--json", "/dev/null"]) == 0
+    assert stat.S_ISCHR(os.stat("/dev/null").st_mode)  # not replaced by a regular file
+    real = tmp_path / "real.json"
+    real.write_text("old")
+    real.chmod(0o600)
+    link = tmp_path / "link.json"
+    link.symlink_to(real)
+    assert main(["check", plan, "--json", str(link)]) == 0
+    assert link.is_symlink() and real.read_text().startswith("{")
+    assert stat.S_IMODE(real.stat().st_mode) == 0o600  # the file keeps its permissions
+
+
+def test_output_path_refuses_before_the_work(tmp_path):
+    (tmp_path / "afile").write_text("x")
+    for target, why in ((tmp_path, "is a directory"),
+                        (tmp_path / "no" / "x.json", "does not exist"),
+                        (tmp_path / "afile" / "x.json", "is not a folder")):
+        with pytest.raises(UserError, match=why):
+            files.output_path(target)
+
+
+# product code writes files only through planner.files: these call sites in sim/ are
+# rewritten on another branch, each as one call to it (see planner.files)
+NOT_YET = {
+    "sim/plot.py": "fig.savefig(out, dpi=110)",  # -> files.write_figure(fig, out, dpi=110)
+    "sim/telemetry.py": "p.write_bytes(data)",  # -> files.write_bytes(p, data)
+    "sim/px4/endpoint.py": 'self._tlog = open(tlog, "wb")',  # -> files.Recording(tlog)
+}
+RAW_WRITE = re.compile(r"""open\([^)]*['"](w|wb|a)['"]|\.write_text\(|\.write_bytes\(|"""
+                       r"""np\.save\(|savefig\(""")
+
+
+def test_product_code_writes_only_through_planner_files():
+    bad = []
+    for path in sorted(ROOT.glob("*/**/*.py")):
+        rel = path.relative_to(ROOT).as_posix()
+        if rel.split("/")[0] in ("tests", "bench", ".venv", ".ci-venv") or \
+                rel == "planner/files.py":
+            continue
+        for n, line in enumerate(path.read_text().splitlines(), 1):
+            if RAW_WRITE.search(line) and NOT_YET.get(rel, "\0") not in line:
+                bad.append(f"{rel}:{n}: {line.strip()}")
+    assert bad == []
