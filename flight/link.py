@@ -7,6 +7,11 @@ download-and-compare that proves what the vehicle stored.
 (``udpout:127.0.0.1:14540``, ``udpin:0.0.0.0:14540``, ``tcp:host:port``,
 ``/dev/ttyUSB0,57600``) and are translated for MAVSDK. An empty list is sent as a clear (MAVSDK
 refuses to upload an empty list). Every failure is a :class:`flight.errors.LinkError` (exit 1).
+
+A ``udpout`` link's socket is bound to the address that reaches the vehicle (the loopback for
+a vehicle on this machine), never to every address: :mod:`flight.udp`, and for MAVSDK
+:mod:`flight.mavsdk_bridge`. An upload the vehicle is still checking is sent again until the
+vehicle gives its verdict (:func:`until_checked`).
 """
 
 from __future__ import annotations
@@ -15,6 +20,7 @@ import asyncio
 import contextlib
 import json
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from flight.errors import LinkError, MissionRejected, VerifyError
@@ -32,6 +38,7 @@ CLIENTS = ("mavsdk", "pymavlink")
 TYPES = (MISSION, FENCE, RALLY)  # the order QGroundControl uploads them in
 DEFAULT_URL = "udpout:127.0.0.1:14540"
 CANCEL_TIMEOUT_S = 5.0  # for MAVSDK to drop a transfer that ran out of time
+CHECK_WAIT_S = 120.0  # how long an upload waits for the vehicle's check of a large mission
 
 
 def mavsdk_url(url: str) -> str:
@@ -52,6 +59,23 @@ def mavsdk_url(url: str) -> str:
                     "tcp:HOST:PORT or a serial device")
 
 
+def until_checked(upload: Callable[[], None]) -> None:
+    """``upload()`` again while the vehicle answers that the same list is still being checked
+    (a large mission's check can outlast the time a client waits for the final ACK; the
+    vehicle keeps checking and answers the next upload of that list with its verdict), for up
+    to CHECK_WAIT_S; then the refusal stands."""
+    from flight.mission_server import check_pending
+
+    deadline = time.monotonic() + CHECK_WAIT_S
+    while True:
+        try:
+            upload()
+            return
+        except MissionRejected as e:
+            if not check_pending(e.reason) or time.monotonic() > deadline:
+                raise
+
+
 # -- pymavlink ---------------------------------------------------------------------------------
 class PymavlinkLink:
     """Our own mission-protocol client (:class:`flight.mission_protocol.MissionClient`)."""
@@ -67,7 +91,7 @@ class PymavlinkLink:
 
     def upload(self, mission_type: int, items: tuple[MissionItem, ...]) -> None:
         if items:
-            self.client.upload(items, mission_type)
+            until_checked(lambda: self.client.upload(items, mission_type))
         else:
             self.client.clear(mission_type)
 
@@ -101,20 +125,41 @@ def from_raw(r, mission_type: int | None = None) -> MissionItem:
 
 
 async def mavsdk_connect(url: str, timeout_s: float = 10.0):
-    """``(Mavsdk, System)`` for the first autopilot on ``url`` (a pymavlink or MAVSDK URL)."""
+    """``(Mavsdk, System, bridge)`` for the first autopilot on ``url`` (a pymavlink or MAVSDK
+    URL). A ``udpout`` URL goes through a :class:`flight.mavsdk_bridge.RawUdpBridge` (MAVSDK's
+    own socket would listen on every address), returned to be closed before MAVSDK; None
+    otherwise."""
     from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
 
-    mav = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
+    from flight.mavsdk_bridge import RawUdpBridge
+
+    config = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
+    ids = (config.system_id, config.component_id)
+    mav = Mavsdk(config)
+    target, bridge = mavsdk_url(url), None
     try:
-        await mav.add_any_connection(mavsdk_url(url))
-    except Exception as e:  # MavsdkConnectionError and friends
+        if target.startswith("udpout://"):
+            host, _, port = target[len("udpout://"):].rpartition(":")
+            await mav.add_any_connection("raw://")
+            bridge = RawUdpBridge(mav._mavsdk, host, _port(port), ids)  # (raw bytes: sync API)
+        else:
+            await mav.add_any_connection(target)
+    except Exception as e:  # MavsdkConnectionError, OSError and friends
         mav.destroy()
         raise LinkError(f"MAVSDK cannot open {url}: {e}") from None
     system = await mav.first_autopilot(timeout_s=timeout_s)
     if system is None:
+        if bridge is not None:
+            bridge.close()
         mav.destroy()
         raise LinkError(f"no vehicle heartbeat on {url} within {timeout_s:g} s (MAVSDK)")
-    return mav, system
+    return mav, system, bridge
+
+
+def _port(text: str) -> int:
+    if not text.isdigit():
+        raise OSError(f"port {text!r} is not a number")
+    return int(text)
 
 
 class MavsdkLink:
@@ -131,7 +176,8 @@ class MavsdkLink:
         self.loop = asyncio.new_event_loop()
         self.texts: list[str] = []
         try:
-            self.mav, self.system = self._run(mavsdk_connect(url, timeout_s), timeout_s + 5)
+            self.mav, self.system, self.bridge = self._run(mavsdk_connect(url, timeout_s),
+                                                           timeout_s + 5)
         except BaseException:
             self._close_loop()
             raise
@@ -187,8 +233,10 @@ class MavsdkLink:
             return
         fn = {MISSION: self.raw.upload_mission, FENCE: self.raw.upload_geofence,
               RALLY: self.raw.upload_rally_points}[mission_type]
-        self._run(self._call(f"{MISSION_TYPE_NAMES[mission_type]} upload", fn,
-                             [to_raw(it) for it in items]), cancel=self.raw.cancel_mission_upload)
+        raw = [to_raw(it) for it in items]
+        until_checked(lambda: self._run(
+            self._call(f"{MISSION_TYPE_NAMES[mission_type]} upload", fn, raw),
+            cancel=self.raw.cancel_mission_upload))
 
     def download(self, mission_type: int) -> tuple[MissionItem, ...]:
         fn = {MISSION: self.raw.download_mission, FENCE: self.raw.download_geofence,
@@ -260,6 +308,8 @@ class MavsdkLink:
             if task is not None:
                 task.cancel()
                 self.loop.run_until_complete(asyncio.gather(task, return_exceptions=True))
+            if self.bridge is not None:
+                self.bridge.close()
             self.mav.destroy()
         finally:
             self._close_loop()

@@ -16,6 +16,7 @@ from flight.mission_protocol import item_from_msg, item_msg, mav
 from planner.scenario import parse_scenario
 from reliability.invariants import stored_violations
 from reliability.outcomes import Tally, describe
+from reliability.raw_gcs import taken
 from sim.px4.endpoint import Endpoint, signing_timestamp
 from sim.vehicle import GeoFrame
 
@@ -85,7 +86,7 @@ class EndpointRunner:
         self._send_all([m.pack(self.prober) for m in
                         [mav.MAVLink_mission_count_message(1, 1, len(self.base.items), 0)]
                         + [item_msg(it, (1, 1)) for it in self.base.items]])
-        if not (self._settle() and self._answers()):  # answered: everything before is read
+        if not (self._settle() and self._answers() and self._checked()):  # all read
             raise RuntimeError("the endpoint does not answer")
         st_ = self.ep.autopilot.server.items(fm.MISSION)
         if len(st_) != len(self.base.items):
@@ -108,9 +109,20 @@ class EndpointRunner:
                 time.sleep(0.001)
 
     def _settle(self, timeout: float = ANSWER_LIMIT_S) -> bool:
-        """Wait until the endpoint has read every datagram sent."""
+        """Wait until the endpoint has taken every datagram sent (handled, or dropped beyond
+        its sender's share)."""
         deadline = time.monotonic() + timeout
-        while self.ep.stats["datagrams"] < self.sent:
+        while taken(self.ep) < self.sent:
+            if time.monotonic() > deadline or not self.ep.alive:
+                return False
+            time.sleep(0.0005)
+        return True
+
+    def _checked(self, timeout: float = ANSWER_LIMIT_S) -> bool:
+        """Wait until the endpoint has checked every list it received whole (call after an
+        answer to the probe: the lists that came before it are then under their check)."""
+        deadline = time.monotonic() + timeout
+        while self.ep.autopilot.server.checking:
             if time.monotonic() > deadline or not self.ep.alive:
                 return False
             time.sleep(0.0005)
@@ -150,7 +162,7 @@ class EndpointRunner:
         t0 = time.perf_counter()
         self._send_all(frames)
         settled = self._settle()
-        answers = settled and self._answers()
+        answers = settled and self._answers() and self._checked()
         s = time.perf_counter() - t0
         data = b"".join(len(f).to_bytes(2, "big") + f for f in frames)
         if not ep.alive or ep.error is not None:

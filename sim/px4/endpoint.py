@@ -2,24 +2,37 @@
 stations (MAVSDK, pymavlink, QGroundControl, MAVProxy) talk to unchanged, and that flies the
 missions it accepts in JSBSim (:mod:`sim.px4.autopilot` decides, this module does the I/O).
 
-* Link: pymavlink ``mavutil`` UDP, MAVLink 2. ``udpin:HOST:PORT`` (the default,
-  ``udpin:127.0.0.1:14540``: loopback only) waits for ground stations and answers every
-  address it has heard valid MAVLink from (at most ``MAX_CLIENTS``, silent ones expire);
-  ``udpout:HOST:PORT`` sends to one ground station (QGroundControl listens on 14550).
+* Link: MAVLink 2 on UDP. ``udpin:HOST:PORT`` (the default, ``udpin:127.0.0.1:14540``:
+  loopback only) waits for ground stations: every address it hears valid MAVLink from asks
+  for a place in the client table (:mod:`sim.px4.clients`: at most ``MAX_CLIENTS``, silent
+  ones expire, no flood displaces a client still talking). ``udpout:HOST:PORT`` sends to one
+  ground station (QGroundControl listens on 14550) from a socket connected to it
+  (:mod:`flight.udp`: bound to the address that reaches it, deaf to anyone else).
+* Addressing: heartbeats, telemetry and what the vehicle says of itself (MISSION_CURRENT,
+  MISSION_ITEM_REACHED, STATUSTEXTs of the flight) go to every client; answers (COMMAND_ACK,
+  the messages a command asks for, every mission-protocol message, the STATUSTEXT that says
+  why) go to the address that asked only.
 * Time: HEARTBEATs go out at ``HEARTBEAT_HZ`` in wall time (and at once when the armed flag
   or the mode changes). The simulation runs in lockstep at ``speedup`` times real time, or as
   fast as the machine allows (``math.inf``, ``--speedup max``) while the vehicle is on its
   way somewhere; holding or standing it runs at real time then, so an idle server does not
   race its clock. Telemetry streams follow :mod:`sim.px4.streams`. A flight depends
-  only on the mission and the seed, never on the I/O.
-* Robustness: each datagram is parsed on its own; garbage, wrong target ids, unknown
-  messages and floods are counted and dropped (at most ``MAX_DATAGRAMS`` per round, bounded
-  queues), never fatal.
-* Security: with a signing key every message out is signed (MAVLink 2) and unsigned or badly
-  signed messages in are refused, HEARTBEATs excepted; :attr:`Endpoint.stats` counts the
-  refusals by message name.
+  only on the mission and the seed, never on the I/O. Nothing stops the loop for long: the
+  check of an uploaded mission runs in a worker thread (answered within
+  ``CHECK_BUDGET_S``, :mod:`flight.mission_server`), and :attr:`Endpoint.longest_round_s`
+  keeps the longest time between two looks at the socket and the timers.
+* Robustness: datagrams are read into fair per-sender queues (:mod:`sim.px4.intake`) and each
+  is parsed on its own; garbage, wrong target ids, unknown messages and floods are counted and
+  dropped, never fatal.
+* Security: with a signing key every message out is signed (MAVLink 2, timestamps following
+  the wall clock) and unsigned or badly signed messages in are refused, unsigned HEARTBEATs
+  and RADIO_STATUS excepted (:mod:`sim.px4.signing`: a refused frame changes no state, and
+  timestamps more than a minute ahead are refused); :attr:`Endpoint.refused` counts the
+  refusals by message name, :attr:`Endpoint.refused_why` by reason.
 * ``tlog``: every message in and out, plus the telemetry streams at their nominal rates, in
-  pymavlink's tlog format with simulated-time stamps.
+  pymavlink's tlog format with simulated-time stamps; recorded into ``TLOG.part`` and flushed
+  as it goes (a killed server leaves the log up to the kill), renamed to ``TLOG`` on close
+  (:class:`planner.files.Recording`).
 
 In process (``uavtp fly``, ``uavtp demo``)::
 
@@ -32,7 +45,6 @@ As a server (``uavtp serve``): ``Endpoint(...).serve_forever()`` until Ctrl-C.
 
 from __future__ import annotations
 
-import errno
 import math
 import select
 import socket
@@ -40,27 +52,36 @@ import struct
 import threading
 import time
 from collections import Counter
+from collections.abc import Hashable
 from pathlib import Path
 
 from pymavlink.dialects.v20 import common as mavlink
 
 from flight.mission_protocol import mavutil
+from flight.udp import connect_to
 from planner.errors import UserError
+from planner.files import Recording
 from planner.scenario import Scenario
 from sim.flight import Wind
 from sim.px4.autopilot import Autopilot
+from sim.px4.clients import CLIENT_TIMEOUT_S, MAX_CLIENTS, ClientTable
 from sim.px4.commands import Commands
+from sim.px4.intake import Intake
+from sim.px4.signing import OK, UNSIGNED, SignatureCheck, signing_timestamp
 from sim.px4.streams import Telemetry
 
 SYSTEM, COMPONENT = 1, mavlink.MAV_COMP_ID_AUTOPILOT1
 DEFAULT_LISTEN = "udpin:127.0.0.1:14540"
 HEARTBEAT_HZ = 4.0
-MAX_CLIENTS = 8
-CLIENT_TIMEOUT_S = 30.0
-MAX_DATAGRAMS = 256  # read per round before the simulation gets its turn
 SLICE_S = 0.01  # wall seconds of simulation between looks at the socket
+RCVBUF = 1 << 21  # bytes the kernel may hold for the socket (it caps this at rmem_max)
 UNSIGNED_OK = {mavlink.MAVLINK_MSG_ID_HEARTBEAT, mavlink.MAVLINK_MSG_ID_RADIO_STATUS}
-SIGNING_EPOCH = 1420070400  # 2015-01-01, MAVLink 2 signing timestamps count 10 us from it
+# The verdict on an upload must reach the client before it stops waiting for the final ACK:
+# MAVSDK gives up about 2 s after its last item (1.5 s after a lost one), our client after
+# 1.5 s per try; a check that takes longer is answered DENIED ("still being checked").
+CHECK_BUDGET_S = 1.0
+__all__ = ["CLIENT_TIMEOUT_S", "DEFAULT_LISTEN", "MAX_CLIENTS", "Endpoint", "parse_key",
+           "parse_listen", "parse_speedup", "signing_timestamp"]
 
 
 def parse_listen(text: str) -> tuple[str, str, int]:
@@ -101,10 +122,6 @@ def parse_key(text: str) -> bytes:
     return key
 
 
-def signing_timestamp() -> int:
-    return int((time.time() - SIGNING_EPOCH) * 100_000)
-
-
 class Endpoint:
     """The vehicle on UDP (see the module docstring). ``url`` is the pymavlink URL a ground
     station connects with; :attr:`autopilot` the vehicle's state and flights."""
@@ -120,30 +137,31 @@ class Endpoint:
         self.autopilot = Autopilot(scenario, vehicle, wind)
         self.telemetry = Telemetry(self.autopilot, log=tlog is not None)
         self.commands = Commands(self.autopilot, self.telemetry)
-        try:
-            self.conn = mavutil.mavlink_connection(f"{kind}:{host}:{port}",
-                                                   source_system=SYSTEM,
-                                                   source_component=COMPONENT)
-        except OSError as e:
-            raise UserError(f"cannot listen on {listen}: {e.strerror or e}") from None
+        self.autopilot.server.check_budget_s = CHECK_BUDGET_S  # checks in a worker thread
         self.kind = kind
+        self.conn = self._open(kind, host, port, listen)
         self.sock: socket.socket = self.conn.port
         self.host, self.port = (host, self.sock.getsockname()[1]) if kind == "udpin" \
             else (host, port)
         self.stats: Counter = Counter()
         self.refused: Counter = Counter()  # unsigned / badly signed messages, by name
-        self.clients: dict[tuple, float] = {}  # address -> wall time last heard
-        self._signing = None
+        self.refused_why: Counter = Counter()  # ... by reason (sim.px4.signing's verdicts)
+        self.clients = ClientTable(MAX_CLIENTS)
+        self.intake = Intake(self.sock)
+        self.longest_round_s = 0.0  # the longest time between two rounds of the loop
+        self._signature: SignatureCheck | None = None
         if signing_key is not None:
-            self._setup_signing(signing_key)
-        self._tlog = None
+            self._signature = SignatureCheck(signing_key)
+            self.conn.setup_signing(signing_key, sign_outgoing=True,
+                                    initial_timestamp=signing_timestamp())
+        self._tlog: Recording | None = None
         self._log_mav = mavlink.MAVLink(None, SYSTEM, COMPONENT)  # packs log-only frames
         if tlog is not None:
-            try:
-                self._tlog = open(tlog, "wb")  # noqa: SIM115 (closed by close())
-            except OSError as e:
+            try:  # TLOG.part, flushed as it goes: a killed server leaves a readable log
+                self._tlog = Recording(tlog)
+            except UserError:
                 self.conn.close()
-                raise UserError(f"{tlog}: cannot write: {e.strerror or e}") from None
+                raise
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self.error: BaseException | None = None
@@ -153,6 +171,27 @@ class Endpoint:
         self._next_beat = 0.0
         self._next_expiry = 0.0
         self._beat_key: tuple | None = None
+
+    @staticmethod
+    def _open(kind: str, host: str, port: int, listen: str):
+        """The pymavlink connection (used to pack and sign; the socket is read and written
+        here). A ``udpout`` socket is connected to its ground station first."""
+        try:
+            conn = mavutil.mavlink_connection(f"{kind}:{host}:{port}", source_system=SYSTEM,
+                                              source_component=COMPONENT)
+        except OSError as e:
+            raise UserError(f"cannot listen on {listen}: {e.strerror or e}") from None
+        try:  # room for a burst: the intake empties the socket every round
+            conn.port.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, RCVBUF)
+        except OSError:
+            pass
+        if kind == "udpout":
+            try:
+                connect_to(conn.port, host, port)
+            except OSError as e:
+                conn.close()
+                raise UserError(f"cannot send to {listen}: {e.strerror or e}") from None
+        return conn
 
     # -- public -------------------------------------------------------------------------
     @property
@@ -217,8 +256,11 @@ class Endpoint:
     def _loop(self) -> None:
         ap = self.autopilot
         self._anchor(time.monotonic())
+        last = time.monotonic()
         while not self._stop.is_set():
             wall = time.monotonic()
+            self.longest_round_s = max(self.longest_round_s, wall - last)
+            last = wall
             self._receive(wall)
             self._timers(wall)
             if ap.simulating:
@@ -273,8 +315,8 @@ class Endpoint:
 
     def _wait(self, now: float) -> None:
         ap = self.autopilot
-        if ap.simulating and math.isinf(self._pace):
-            return  # as fast as possible: the socket is polled between slices
+        if (ap.simulating and math.isinf(self._pace)) or self.intake.pending:
+            return  # as fast as possible (the socket is polled between slices), or work queued
         nxt = ap.t + (ap.flight.every * ap.vehicle.dt if ap.simulating else 0.0)
         if not ap.simulating:
             nxt = self.telemetry.next_due
@@ -293,111 +335,118 @@ class Endpoint:
             self._beat_key = key
             self._next_beat = wall + 1.0 / HEARTBEAT_HZ
             self._send([self.telemetry.heartbeat()])
-        out = ap.server.tick(wall)
-        if out:
-            self._send(out)
+        for addr, m in ap.server.tick_addressed(wall):
+            self._send([m], addr)
         if wall >= self._next_expiry:
             self._next_expiry = wall + 1.0
-            for addr in [a for a, t in self.clients.items() if wall - t > CLIENT_TIMEOUT_S]:
-                self._drop_client(addr)
+            self.clients.expire(wall)
 
     # -- input --------------------------------------------------------------------------
     def _receive(self, wall: float) -> None:
-        for _ in range(MAX_DATAGRAMS):
-            try:
-                data, addr = self.sock.recvfrom(65535)
-            except (BlockingIOError, InterruptedError):
-                return
-            except ConnectionRefusedError:  # an ICMP "port unreachable" for an earlier send
-                continue
-            except OSError as e:
-                if e.errno in (errno.EAGAIN, errno.EWOULDBLOCK):
-                    return
-                raise
+        self.intake.fill()
+        self.stats["shed"] = self.intake.dropped
+        for data, addr in self.intake.take(self.clients.favoured):
             self.stats["datagrams"] += 1
             for m in self._parse(data):
                 self._dispatch(m, addr, wall)
 
     def _parse(self, data: bytes) -> list:
         """The messages of one datagram (a fresh parser each: a broken frame cannot swallow
-        the next datagram), in the dialect of the connection (it knows every message)."""
+        the next datagram), in the dialect of the connection (it knows every message).
+        Signatures are checked afterwards, by :meth:`_verified`."""
         p = mavutil.mavlink.MAVLink(None, SYSTEM, COMPONENT)
         p.robust_parsing = True
-        if self._signing is not None:
-            p.signing = self._signing
         try:
             return p.parse_buffer(data) or []
         except Exception:  # pymavlink raises bare errors on some malformed frames
             self.stats["bad_data"] += 1
             return []
 
-    def _dispatch(self, m, addr: tuple, wall: float) -> None:
-        """Handle one message; the sender of valid MAVLink becomes a client (answers go to
-        it)."""
+    def _verified(self, m, name: str) -> bool | None:
+        """With signing on: True for a verified frame, False for an unsigned one that may
+        pass, None (counted) for one refused. Without signing: False."""
+        if self._signature is None:
+            return False
+        verdict = self._signature.verify(m.get_msgbuf())
+        if verdict == OK:
+            return True
+        if verdict == UNSIGNED and m.get_msgId() in UNSIGNED_OK:
+            return False
+        self.refused[name if not name.startswith("UNKNOWN") else "UNKNOWN"] += 1
+        self.refused_why[verdict] += 1
+        return None
+
+    def _dispatch(self, m, addr: Hashable, wall: float) -> None:
+        """Handle one message; answers go to its sender ``addr``, which asks for a place
+        among the clients."""
         name = m.get_type()
         if name == "BAD_DATA":
             self.stats["bad_data"] += 1
             return
-        self._heard(addr, wall)
+        signed = self._verified(m, name)
+        if signed is None:
+            return
+        self._heard(addr, wall, signed)
         if name.startswith("UNKNOWN"):
             self.stats["unknown"] += 1
             return
         self.stats["received"] += 1
         self._record(m.get_msgbuf())
+        out = None
         if name in ("COMMAND_LONG", "COMMAND_INT"):
-            if not self._for_us(m):
-                self.stats["wrong_target"] += 1
-                return
-            self.stats["commands"] += 1
-            self._send(self.commands.handle(m))
-        elif name.startswith("MISSION_"):
-            self._send(self.autopilot.handle_mission(m, wall))
-        elif name == "SET_MODE":
-            if m.target_system == SYSTEM:
-                self._send(self.commands.set_mode_message(m))
+            if self._for_us(m):
+                self.stats["commands"] += 1
+                out = self.commands.handle(m)
             else:
                 self.stats["wrong_target"] += 1
+        elif name.startswith("MISSION_"):
+            with self.autopilot.server.heard_from(addr):  # a partner is address and ids
+                out = self.autopilot.handle_mission(m, wall)
+        elif name == "SET_MODE":
+            if m.target_system == SYSTEM:
+                out = self.commands.set_mode_message(m)
+            else:
+                self.stats["wrong_target"] += 1
+        if out:
+            self._heard(addr, wall, signed, served=True)
+            self._send(out, addr)
 
     @staticmethod
     def _for_us(m) -> bool:
         return m.target_system in (0, SYSTEM) and m.target_component in (0, COMPONENT)
 
-    def _heard(self, addr: tuple, wall: float) -> None:
-        if self.kind != "udpin":
-            return
-        if addr not in self.clients:
-            if len(self.clients) >= MAX_CLIENTS:
-                self._drop_client(min(self.clients, key=self.clients.get))
+    def _heard(self, addr: Hashable, wall: float, signed: bool, served: bool = False) -> None:
+        if self.kind == "udpin" and self.clients.heard(addr, wall, signed=signed,
+                                                        served=served):
             self._next_beat = 0.0  # a new ground station: show it a heartbeat at once
-        self.clients[addr] = wall
-        self.conn.clients.add(addr)
-
-    def _drop_client(self, addr: tuple) -> None:
-        self.clients.pop(addr, None)
-        self.conn.clients.discard(addr)
-
-    def _setup_signing(self, key: bytes) -> None:
-        ts = signing_timestamp()
-        self.conn.setup_signing(key, sign_outgoing=True, initial_timestamp=ts)
-        s = mavutil.mavlink.MAVLinkSigning()
-        s.secret_key = key
-        s.timestamp = ts
-        s.allow_unsigned_callback = self._allow_unsigned
-        self._signing = s
-
-    def _allow_unsigned(self, _mav, msg_id: int) -> bool:
-        if msg_id in UNSIGNED_OK:
-            return True
-        cls = mavutil.mavlink.mavlink_map.get(msg_id)
-        self.refused[cls.msgname if cls is not None else "UNKNOWN"] += 1  # bounded keys
-        return False
 
     # -- output -------------------------------------------------------------------------
-    def _send(self, msgs: list) -> None:
+    def _send(self, msgs: list, to: Hashable = None) -> None:
+        """Pack and send ``msgs`` to ``to`` (an answer), or to every client (None)."""
+        mav = self.conn.mav
         for m in msgs:
-            self.conn.mav.send(m)
+            if mav.signing.sign_outgoing:  # keep up with the wall clock (pymavlink adds 1)
+                mav.signing.timestamp = max(mav.signing.timestamp, signing_timestamp())
+            buf = m.pack(mav)
+            mav.seq = (mav.seq + 1) % 256
+            if self.kind == "udpout":
+                self._sendto(buf, None)
+            elif to is not None:
+                self._sendto(buf, to)
+            else:
+                for addr in self.clients.addresses():
+                    self._sendto(buf, addr)
             self.stats["sent"] += 1
-            self._record(m.get_msgbuf())
+            self._record(buf)
+
+    def _sendto(self, buf: bytes, addr: Hashable) -> None:
+        try:
+            if addr is None:
+                self.sock.send(buf)  # connected (udpout)
+            else:
+                self.sock.sendto(buf, addr)
+        except OSError:  # a full buffer, an ICMP error of an earlier send: UDP loses it
+            self.stats["send_errors"] += 1
 
     def _send_outbox(self) -> None:
         box = self.autopilot.outbox

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import threading
+
 import pytest
 
 from flight import mission_protocol as mp
+from flight import mission_server as ms
 from flight.mission import FENCE, MISSION, RALLY, MissionItem, resequence
 from flight.mission_protocol import MissionServer, StatusTexts, mav
 
@@ -128,8 +131,11 @@ def test_one_transfer_at_a_time_and_no_space():
     s = MissionServer(capacity=10)
     s.handle(count(3), 0.0)
     other = s.handle(count(2, src=(200, 1)), 0.1)
-    assert names(other) == ["MISSION_ACK"] and other[0].type == mp.DENIED
-    assert (other[0].target_system, other[0].target_component) == (200, 1)
+    assert names(other) == ["STATUSTEXT", "MISSION_ACK"] and other[1].type == mp.DENIED
+    assert (other[1].target_system, other[1].target_component) == (200, 1)
+    texts = StatusTexts()
+    texts.add(wire(other[0], (1, 1)))
+    assert texts.texts == ["mission upload denied: another upload runs"]
     s.tick(10)  # the first one times out eventually
     big = s.handle(count(11), 20.0)
     assert big[0].type == mp.NO_SPACE
@@ -194,3 +200,102 @@ def test_statustext_chunks(n):
 def test_result_text():
     assert mp.result_text(12) == "MAV_MISSION_INVALID_PARAM7 (z / altitude is invalid)"
     assert mp.result_text(14).startswith("MAV_MISSION_DENIED")
+
+
+# -- partners, answers, background checks (issue 15) ----------------------------------------
+A, B = ("127.0.0.1", 5000), ("127.0.0.1", 5001)  # two ground stations with the same ids
+
+
+def test_a_partner_is_its_address_and_its_ids():
+    s = MissionServer()
+    its, other = items(4), items(4, z0=50.0)
+    assert names(s.handle(count(4), 0.0, A)) == ["MISSION_REQUEST_INT"]
+    s.handle(item(its[0]), 0.0, A)
+    denied = s.handle(count(4), 0.1, B)  # same ids, another address
+    assert names(denied)[-1] == "MISSION_ACK" and denied[-1].type == mp.DENIED
+    assert s.handle(item(other[1]), 0.1, B) == []  # not its transfer
+    for it in its[1:]:
+        out = s.handle(item(it), 0.2, A)
+    assert out[-1].type == mp.ACCEPTED
+    assert all(a.same_as(b) for a, b in zip(s.items(MISSION), its, strict=True))
+
+
+def test_timer_messages_say_whom_they_are_for():
+    s = MissionServer()
+    s.handle(count(3), 0.0, A)
+    assert [(to, m.get_type()) for to, m in s.tick_addressed(0.3)] == \
+        [(A, "MISSION_REQUEST_INT")]
+    with s.heard_from(B):  # (for callers that reach handle() through another object)
+        s.handle(count(2, src=(200, 1)), 0.4)
+    assert s.upload.partner == (A, *GCS)
+
+
+def test_a_cancel_or_a_new_transfer_ends_the_partners_upload_without_a_word():
+    s = MissionServer()
+    s.handle(count(3), 0.0, A)
+    assert s.handle(wire(mav.MAVLink_mission_ack_message(1, 1, mp.OPERATION_CANCELLED, 0)),
+                    0.1, A) == []
+    assert s.upload is None and s.tick(5.0) == []  # no late OPERATION_CANCELLED
+    s.handle(count(3), 6.0, A)
+    out = s.handle(wire(mav.MAVLink_mission_request_list_message(1, 1, MISSION)), 6.1, A)
+    assert names(out) == ["MISSION_COUNT"] and s.upload is None and s.tick(10.0) == []
+
+
+def test_download_snapshots_are_bounded():
+    s = MissionServer()
+    upload(s, items(2))
+    for k in range(3 * ms.MAX_DOWNLOADS):
+        s.handle(wire(mav.MAVLink_mission_request_list_message(1, 1, MISSION), (100 + k, 1)),
+                 1.0)
+    assert len(s._downloads) == ms.MAX_DOWNLOADS
+
+
+def _gated(gate):
+    def validate(mt, its):
+        assert gate.wait(10.0)
+        return (mp.ACCEPTED, "")
+    return validate
+
+
+def test_a_check_in_the_background_answers_when_it_is_done():
+    gate = threading.Event()
+    s = MissionServer(_gated(gate), check_budget_s=1.0)
+    old, new = items(2), items(3, z0=40.0)
+    s.stored[MISSION] = tuple(old)
+    assert upload(s, new, t=0.0) == []  # complete: the check runs, no answer yet
+    assert s.checking and s.tick_addressed(0.5) == [] and s.items(MISSION) == tuple(old)
+    assert names(s.handle(count(5, src=(200, 1)), 0.6)) == ["STATUSTEXT", "MISSION_ACK"]
+    gate.set()
+    assert s._check.job.wait(5.0)
+    out = s.tick_addressed(0.7)
+    assert [(to, m.get_type()) for to, m in out] == [(None, "MISSION_ACK")]
+    assert out[0][1].type == mp.ACCEPTED and not s.checking
+    assert all(a.same_as(b) for a, b in zip(s.items(MISSION), new, strict=True))
+
+
+def test_a_check_over_the_budget_is_denied_and_answers_the_same_list_later():
+    gate = threading.Event()
+    s = MissionServer(_gated(gate), check_budget_s=1.0)
+    new = items(3, z0=40.0)
+    upload(s, new, t=0.0)
+    out = s.tick(1.01)
+    assert names(out) == ["STATUSTEXT", "MISSION_ACK"] and out[-1].type == mp.DENIED
+    texts = StatusTexts()
+    texts.add(wire(out[0], (1, 1)))
+    assert mp.check_pending(texts.texts[0]) and s.slow_checks == 1
+    gate.set()
+    assert s._check.job.wait(5.0)
+    s.tick(1.1)
+    assert s.items(MISSION) == () and not s.checking  # its uploader was told it failed
+    out = upload(s, new, t=2.0)  # the same list again: the verdict at once
+    assert out[-1].type == mp.ACCEPTED and len(s.items(MISSION)) == 3
+
+
+def test_a_validator_that_raises_refuses_the_list():
+    def broken(mt, its):
+        raise ValueError("no")
+    s = MissionServer(broken, check_budget_s=1.0)
+    upload(s, items(2))
+    assert s._check.job.wait(5.0)
+    out = s.tick(0.1)
+    assert out[-1].type == mp.ERROR and s.items(MISSION) == ()

@@ -106,11 +106,13 @@ def test_two_clients_uploading_together_never_leave_a_mixed_mission(scn):
             link = fl.open_link(ep.url, name, timeout_s=10)
             try:
                 for m in missions[name]:
-                    try:
-                        link.upload(fm.MISSION, m.items)
-                        done[name].append(m.items)
-                    except LinkError:  # DENIED while the other one uploads
-                        pass
+                    for _ in range(20):  # as a user does: again after a refusal
+                        try:
+                            link.upload(fm.MISSION, m.items)
+                            done[name].append(m.items)
+                            break
+                        except LinkError:  # DENIED while the other one uploads or checks
+                            time.sleep(0.05)
             finally:
                 link.close()
 
@@ -170,7 +172,10 @@ def test_a_flood_of_heartbeats_and_param_requests_does_not_stop_an_upload(scn):
             stop.set()
             t.join(timeout=5)
         assert _same(_stored(ep), m.items) and _same(got, m.items)
-        assert ep.stats["received"] > 0.5 * sent[0] > 2000  # the flood did arrive
+        # the flood did arrive: handled, or dropped beyond its senders' share (counted)
+        assert ep.stats["datagrams"] + ep.intake.dropped > 0.5 * sent[0] > 2000
+        print(f"flood: {sent[0]} sent, {ep.stats['datagrams']} handled, "
+              f"{ep.intake.dropped} dropped; upload and download {elapsed:.1f} s")
         assert ep.alive and ep.error is None
     assert elapsed < 30
 
