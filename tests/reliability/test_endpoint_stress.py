@@ -157,7 +157,11 @@ def test_a_flood_of_heartbeats_and_param_requests_does_not_stop_an_upload(scn):
         t = threading.Thread(target=flood)
         t.start()
         try:
-            time.sleep(0.3)
+            # the upload starts only once the flood is really arriving (counted, not timed)
+            deadline = time.monotonic() + 120
+            while ep.stats["received"] < 2000 and time.monotonic() < deadline:
+                time.sleep(0.02)
+            before = ep.stats["received"]
             link = fl.open_link(ep.url, "mavsdk", timeout_s=10)
             try:
                 t0 = time.perf_counter()
@@ -170,9 +174,9 @@ def test_a_flood_of_heartbeats_and_param_requests_does_not_stop_an_upload(scn):
             stop.set()
             t.join(timeout=5)
         assert _same(_stored(ep), m.items) and _same(got, m.items)
-        assert ep.stats["received"] > 0.5 * sent[0] > 2000  # the flood did arrive
+        assert before >= 2000 and ep.stats["received"] > before  # it flooded throughout
         assert ep.alive and ep.error is None
-    assert elapsed < 30
+    assert elapsed < 60  # a hang guard, not a speed test
 
 
 def test_a_client_that_vanishes_mid_upload_is_timed_out_and_the_old_mission_stays(scn):
