@@ -23,6 +23,29 @@ can change which cases a seed gives):
   still answer a command (:mod:`reliability.endpoint_target`).
 * ``mavlink-signed``: the same streams, unsigned, to an endpoint that requires signing.
 
+Nine systematic classes enumerate their cases instead of drawing them (``--sample N`` runs a
+seeded N of each; by default all):
+
+* ``writes``: every kind of file uavtp writes, killed (at every stage, by SIGXFSZ at a byte
+  and by a real SIGKILL) or failing (file size limit, a full tmpfs) mid-write, over an older
+  version (:mod:`reliability.write_faults`): the old file or the whole new one must remain.
+* ``devices``: devices, FIFOs, sockets, links, sparse files over the limit given to every
+  reader (:mod:`reliability.special_inputs`).
+* ``extremes``: every numeric field of every format set to each extreme value
+  (:mod:`reliability.numeric_extremes`).
+* ``permissions``: every writer and reader run as an unprivileged user against files and
+  folders it may not use (:mod:`reliability.permissions`; needs root to switch users).
+
+and five of hostile ground stations, each against a fresh endpoint:
+
+* ``signing``: forged, replayed, future-dated and stale signed frames, on every link id
+  (:mod:`reliability.signed_abuse`): none obeyed, nobody locked out.
+* ``uploaders``: two stations uploading at once, same ids or not, in seeded orders
+  (:mod:`reliability.concurrent_uploads`): never a mixed list.
+* ``replies``: one station's answers never reach another (:mod:`reliability.addressed_replies`).
+* ``large-uploads``: up to 10 000 items, and a slow check, timed against the heartbeats;
+  ``floods``: the client table flooded from up to 500 addresses (:mod:`reliability.peer_load`).
+
 Each input ends as a *clean error* (a one-line :class:`planner.errors.UserError`, or for the
 endpoint a datagram dropped and counted), *accepted*, a *crash* (any other exception, a
 multi-line message, or a dead endpoint), a *hang* (over the time limit, or an endpoint that
@@ -32,11 +55,12 @@ file that does not read back the same, a scenario whose start is not traversable
 path with an illegal move, a stored mission the vehicle never received whole or that leaves
 the world, the altitude band or d_min: :mod:`reliability.invariants`).
 
-    python -m reliability.fuzz [--seed N] [--cases N] [--targets a,b] [--json FILE] [--save DIR]
+    python -m reliability.fuzz [--seed N] [--cases N] [--sample N] [--targets a,b]
+                               [--json FILE] [--save DIR]
 
-``--cases`` is the total over the targets (default 10 500); ``--save DIR`` writes the inputs
-that crashed, hung or were accepted invalid there. Run from a checkout with the test extra
-(hypothesis; see :mod:`reliability`).
+``--cases`` is the total over the drawn targets (default 10 500); ``--save DIR`` writes the
+inputs that crashed, hung or were accepted invalid (or, for ``writes``, lost a file) there.
+Run from a checkout with the test extra (hypothesis; see :mod:`reliability`).
 """
 
 from __future__ import annotations
@@ -53,7 +77,17 @@ from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import seed as hypothesis_seed
 
 from flight.link import quiet_mavsdk_logs
-from planner.files import write_json
+from planner.files import write_bytes, write_json
+from reliability import (
+    addressed_replies,
+    concurrent_uploads,
+    numeric_extremes,
+    peer_load,
+    permissions,
+    signed_abuse,
+    special_inputs,
+    write_faults,
+)
 from reliability.endpoint_target import EndpointRunner
 from reliability.mavlink_streams import stream
 from reliability.mission_file_target import MissionFileRunner, plan_cases, wpl_cases
@@ -64,16 +98,46 @@ from reliability.scenario_target import ScenarioRunner, scenario_cases, scenario
 SHARES = {"scenario": 0.27, "map": 0.08, "plan": 0.22, "wpl": 0.18, "mavlink": 0.17,
           "mavlink-signed": 0.08}
 
+# the systematic classes: (every case, the runner of one case)
+SYSTEMATIC = {
+    "writes": (write_faults.cases, write_faults.WriteFaultRunner),
+    "devices": (special_inputs.cases, special_inputs.SpecialInputRunner),
+    "extremes": (numeric_extremes.cases, numeric_extremes.ExtremeRunner),
+    "permissions": (permissions.cases, permissions.PermissionRunner),
+    "signing": (signed_abuse.cases, signed_abuse.SignedAbuseRunner),
+    "uploaders": (concurrent_uploads.cases, concurrent_uploads.ConcurrentUploadRunner),
+    "replies": (addressed_replies.cases, addressed_replies.AddressedReplyRunner),
+    "large-uploads": (peer_load.upload_cases, peer_load.LargeUploadRunner),
+    "floods": (peer_load.flood_cases, peer_load.FloodRunner),
+}
+
 LABELS = {"scenario": "scenario TOML", "map": "Moving AI map", "plan": ".plan file",
           "wpl": "WPL 110 file", "mavlink": "MAVLink stream", "mavlink-signed":
-          "MAVLink, signing on"}
+          "MAVLink, signing on", "writes": "kill / full disk", "devices": "devices, FIFOs",
+          "extremes": "numeric extremes", "permissions": "as another user",
+          "signing": "signed-frame abuse", "uploaders": "concurrent uploaders",
+          "replies": "addressed replies", "large-uploads": "large uploads",
+          "floods": "client-table floods"}
 
 
 def split_cases(total: int, targets: list[str]) -> dict[str, int]:
-    """``total`` cases shared out over ``targets`` by :data:`SHARES` (at least one each)."""
-    share = sum(SHARES[t] for t in targets)
-    n = {t: max(1, round(total * SHARES[t] / share)) for t in targets}
+    """``total`` cases shared out over the drawn ``targets`` by :data:`SHARES` (at least one
+    each); the systematic ones are left out (see :func:`sample`)."""
+    drawn = [t for t in targets if t in SHARES]
+    share = sum(SHARES[t] for t in drawn)
+    n = {t: max(1, round(total * SHARES[t] / share)) for t in drawn}
     return n
+
+
+def sample(cases: list, n: int | None, seed: int) -> list:
+    """``n`` of a systematic class's ``cases`` (all when ``n`` is None or not fewer), chosen
+    by ``seed`` and kept in their order."""
+    if n is None or n >= len(cases):
+        return cases
+    import random
+
+    keep = sorted(random.Random(seed).sample(range(len(cases)), n))
+    return [cases[i] for i in keep]
 
 
 def run_cases(strategy, n: int, seed: int, body) -> None:
@@ -106,8 +170,9 @@ def warm_up() -> None:
             plan(w, (0,) * len(shape), goal, name)
 
 
-def campaign(cases: dict[str, int], seed: int = 1) -> dict[str, Tally]:
-    """Run every target for its number of cases; the tallies by target."""
+def campaign(cases: dict[str, int | None], seed: int = 1) -> dict[str, Tally]:
+    """Run every target for its number of cases (a systematic class: None for all of its
+    cases); the tallies by target."""
     warm_up()
     out = {}
     with tempfile.TemporaryDirectory(prefix="uavtp-fuzz-") as d:
@@ -116,7 +181,15 @@ def campaign(cases: dict[str, int], seed: int = 1) -> dict[str, Tally]:
             tally = Tally(name)
             out[name] = tally
             target_seed = seed * 1000 + k
-            if name in ("scenario", "map"):
+            if name in SYSTEMATIC:
+                every, runner_class = SYSTEMATIC[name]
+                runner = runner_class(tally, folder)
+                try:
+                    for case in sample(every(), n, target_seed):
+                        runner(case)
+                finally:
+                    getattr(runner, "close", lambda: None)()
+            elif name in ("scenario", "map"):
                 corpus = scenario_corpus()
                 run_cases(scenario_cases(corpus, name == "map"), n, target_seed,
                           ScenarioRunner(tally, folder))
@@ -173,31 +246,35 @@ def save_examples(tallies: dict[str, Tally], folder: Path) -> None:
     for t in tallies.values():
         for n, e in enumerate(t.examples):
             if e["data"] is not None:
-                (folder / f"{t.name}-{e['outcome']}-{n}.bin").write_bytes(e["data"])
+                write_bytes(folder / f"{t.name}-{e['outcome']}-{n}.bin", e["data"])
 
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m reliability.fuzz",
                                 description=__doc__.split("\n")[0])
     p.add_argument("--seed", type=int, default=1)
-    p.add_argument("--cases", type=int, default=10_500, help="total over the targets")
-    p.add_argument("--targets", default=",".join(SHARES),
-                   help=f"comma-separated (default: {','.join(SHARES)})")
+    p.add_argument("--cases", type=int, default=10_500, help="total over the drawn targets")
+    p.add_argument("--sample", type=int, metavar="N",
+                   help="cases of each systematic class (default: all of them)")
+    p.add_argument("--targets", default=",".join([*SHARES, *SYSTEMATIC]),
+                   help=f"comma-separated (default: {','.join([*SHARES, *SYSTEMATIC])})")
     p.add_argument("--json", metavar="FILE", help="write the counts as JSON ('-' for stdout)")
     p.add_argument("--save", metavar="DIR", help="write failing inputs to DIR")
     a = p.parse_args(argv)
     targets = [t.strip() for t in a.targets.split(",") if t.strip()]
-    unknown = [t for t in targets if t not in SHARES]
-    if unknown or a.cases < 1:
+    unknown = [t for t in targets if t not in SHARES and t not in SYSTEMATIC]
+    if unknown or a.cases < 1 or (a.sample is not None and a.sample < 1):
         print(f"python -m reliability.fuzz: unknown target {unknown[0]!r}" if unknown else
-              "python -m reliability.fuzz: --cases must be >= 1", file=sys.stderr)
+              "python -m reliability.fuzz: --cases and --sample must be >= 1", file=sys.stderr)
         return 2
     if a.save and not Path(a.save).is_dir():
         print(f"python -m reliability.fuzz: --save {a.save}: not a folder", file=sys.stderr)
         return 2
     quiet_mavsdk_logs()
     t0 = time.perf_counter()
-    tallies = campaign(split_cases(a.cases, targets), a.seed)
+    counts: dict[str, int | None] = dict(split_cases(a.cases, targets))
+    counts.update({t: a.sample for t in targets if t in SYSTEMATIC})
+    tallies = campaign(counts, a.seed)
     wall = time.perf_counter() - t0
     report(tallies, a.seed, wall, sys.stderr if a.json == "-" else sys.stdout)
     if a.save:

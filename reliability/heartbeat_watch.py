@@ -11,6 +11,12 @@ import time
 
 from flight.mission_protocol import connect, mav
 
+# The most a heartbeat may be late before the campaign counts a hang: six periods of the
+# vehicle's 4 Hz (a loaded machine delays a thread now and then), half what a ground station
+# waits before it calls the link lost (MAVSDK: 3 s). An endpoint whose loop a check stops
+# misses it by seconds.
+GAP_LIMIT_S = 1.5
+
 
 class HeartbeatWatch:
     """``with HeartbeatWatch(url) as w: ...; w.longest_gap`` (see the module docstring)."""

@@ -127,10 +127,24 @@ class RawGcs:
                          timeout)
 
     def ping(self, timeout: float = DEADLINE_S) -> bool:
-        """A REQUEST_MESSAGE(AUTOPILOT_VERSION) answered: the vehicle still serves us (and,
-        the link being FIFO, everything it sent us before has arrived)."""
-        ack = self.command(mav.MAV_CMD_REQUEST_MESSAGE, 148.0, timeout=timeout)
-        return ack is not None and ack.result == mav.MAV_RESULT_ACCEPTED
+        """A REQUEST_MESSAGE(AUTOPILOT_VERSION) answered, its COMMAND_ACK and the message
+        after it: the vehicle still serves us (and, the link being FIFO, everything it sent
+        us before has arrived, its answer included)."""
+        start = len(self.got)
+        self.send(mav.MAVLink_command_long_message(1, 1, mav.MAV_CMD_REQUEST_MESSAGE, 0,
+                                                   148.0, 0, 0, 0, 0, 0, 0))
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            self.poll()
+            new = self.got[start:]
+            ack = next((m for m in new if m.get_type() == "COMMAND_ACK"
+                        and m.command == mav.MAV_CMD_REQUEST_MESSAGE), None)
+            if ack is not None and ack.result != mav.MAV_RESULT_ACCEPTED:
+                return False
+            if ack is not None and any(m.get_type() == "AUTOPILOT_VERSION" for m in new):
+                return True
+            time.sleep(0.002)
+        return False
 
     def close(self) -> None:
         self.sock.close()

@@ -17,8 +17,8 @@ Faults, per writer:
 
 A :class:`planner.files.Recording` (a log recorded as it goes) must in addition leave, after
 a kill, ``TARGET.part`` holding the records written so far (a prefix of the whole log).
-The writers of ``sim/`` are run and counted like the others (:data:`PENDING` names them
-until they write through :mod:`planner.files`)."""
+The writers of ``sim/`` (a flight's tlog and plot) are run as ``uavtp fly`` runs them, through
+:func:`planner.files.write_to_path`."""
 
 from __future__ import annotations
 
@@ -45,9 +45,6 @@ from reliability.outcomes import Tally, one_line
 ROOT = Path(__file__).resolve().parents[1]
 RECORD = 48  # bytes per record of the Recording writer (a MAVLink frame is 12-280)
 KILL_DELAYS_MS = (0, 1, 2, 5, 10, 20, 50, 100)
-# writers that do not go through planner.files yet (the branch rewriting sim/ adopts it)
-PENDING = frozenset({"sim.telemetry.write_tlog", "sim.plot.flight_figure"})
-PENDING_NOTE = "failures in sim/ code not yet through planner.files"
 
 
 @dataclass(frozen=True)
@@ -143,14 +140,16 @@ def _sim_tlog(path: Path, v: int) -> None:
     from sim.telemetry import write_tlog
 
     report, world, mission = _flight()
-    write_tlog(path, report, world, mission, rate_hz=5.0 + 5 * v)
+    files.write_to_path(path, lambda p: write_tlog(p, report, world, mission,
+                                                   rate_hz=5.0 + 5 * v))
 
 
 def _sim_png(path: Path, v: int) -> None:
     from sim.plot import flight_figure
 
     report, world, _ = _flight()
-    flight_figure(world, report.samples, report.planned, path, title=f"version {v}")
+    files.write_to_path(path, lambda p: flight_figure(world, report.samples, report.planned, p,
+                                                      title=f"version {v}"))
 
 
 WRITERS = (
@@ -294,8 +293,6 @@ class WriteFaultRunner:
         verdict, detail = self._verdict(w, case, child, data, old, new, left, target)
         if verdict == "invalid" and "lost" in detail:
             self.tally.notes["files lost"] += 1
-        if verdict in ("crash", "hang", "invalid") and w.name in PENDING:
-            self.tally.notes[PENDING_NOTE] += 1
         if child.status == "signal":
             self.tally.notes["writers killed"] += 1
         self.tally.add(verdict, f"{case.label}: {detail}", json.dumps(case.__dict__).encode(),

@@ -20,6 +20,7 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from flight import mission as fm
 from flight.mission_protocol import item_from_msg, mavutil
+from planner import files
 from planner.errors import UserError
 from planner.scenario import VehicleKind
 
@@ -138,12 +139,10 @@ def read_tlog(path: str | Path) -> Tlog:
 
 
 def _size(path: str | Path, p: Path) -> int:
-    """The size of the file at ``p``, which must be a non-empty file."""
-    if not p.exists():
-        raise UserError(f"{path}: no such file")
-    if p.is_dir():
-        raise UserError(f"{path}: is a directory, not a telemetry log")
-    size = p.stat().st_size
+    """The size of the file at ``p``, which must be a non-empty regular file within the
+    size of a telemetry log (:data:`planner.files.TLOG`: a device or a FIFO is never
+    opened)."""
+    size = files.check_input(p, files.TLOG, lambda src, key, why: UserError(f"{path}: {why}"))
     if size == 0:
         raise UserError(f"{path}: empty file, not a telemetry log")
     return size

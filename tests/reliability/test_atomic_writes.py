@@ -191,12 +191,12 @@ def test_output_path_refuses_before_the_work(tmp_path):
             files.output_path(target)
 
 
-# product code writes files only through planner.files: these call sites in sim/ are
-# rewritten on another branch, each as one call to it (see planner.files)
+# product code writes files only through planner.files: these two writers of sim/ (being
+# rewritten on another branch) are called only through files.write_to_path (uavtp fly), which
+# gives them a temporary file beside the target to write
 NOT_YET = {
     "sim/plot.py": "fig.savefig(out, dpi=110)",  # -> files.write_figure(fig, out, dpi=110)
     "sim/telemetry.py": "p.write_bytes(data)",  # -> files.write_bytes(p, data)
-    "sim/px4/endpoint.py": 'self._tlog = open(tlog, "wb")',  # -> files.Recording(tlog)
 }
 RAW_WRITE = re.compile(r"""open\([^)]*['"](w|wb|a)['"]|\.write_text\(|\.write_bytes\(|"""
                        r"""np\.save\(|savefig\(""")

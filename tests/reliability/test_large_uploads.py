@@ -7,7 +7,6 @@ gets the verdict: the vehicle never stores a mission its client was told failed.
 from __future__ import annotations
 
 import threading
-import time
 
 import pytest
 
@@ -15,14 +14,13 @@ from flight import link as fl
 from flight import mission as fm
 from flight.errors import MissionRejected
 from flight.mission_protocol import DENIED, MissionClient, check_pending, item_msg, mav
-from reliability.heartbeat_watch import HeartbeatWatch
+from reliability.heartbeat_watch import GAP_LIMIT_S, HeartbeatWatch
 from reliability.links import survey, survey_scenario
-from reliability.peer_load import long_survey
+from reliability.peer_load import busy_for, long_survey
 from reliability.raw_gcs import RawGcs, taken, wait_until
-from sim.px4.endpoint import HEARTBEAT_HZ, Endpoint
+from sim.px4.endpoint import Endpoint
 
 SLOW_S = 3.0  # a check three times longer than the budget, twice MAVSDK's wait
-GAP_LIMIT_S = 4.0 / HEARTBEAT_HZ  # a heartbeat period, with room for a loaded machine
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -42,18 +40,6 @@ def _same(a, b) -> bool:
 
 def _stored(ep):
     return ep.autopilot.server.items(fm.MISSION)
-
-
-def busy_for(seconds: float, validator):
-    """``validator`` after ``seconds`` of pure-Python work (it holds the GIL as the real
-    check does, unlike a sleep)."""
-    def slow(mt, items):
-        end = time.perf_counter() + seconds
-        n = 0
-        while time.perf_counter() < end:
-            n += 1
-        return validator(mt, items)
-    return slow
 
 
 def gated(gate: threading.Event, validator):

@@ -52,11 +52,13 @@ def run(args: argparse.Namespace) -> int:
 
 
 def plot(target: str, result, scenario, title: str = "") -> None:
+    from planner.files import write_to_path
     from sim.plot import flight_figure
 
     r, m = result.report, scenario.mission
-    flight_figure(scenario.world, r.samples, r.planned, target, h_min=m.h_min, h_max=m.h_max,
-                  v_max=m.v_max, violations=r.violations, title=title, view="3d")
+    write_to_path(target, lambda p: flight_figure(
+        scenario.world, r.samples, r.planned, p, h_min=m.h_min, h_max=m.h_max, v_max=m.v_max,
+        violations=r.violations, title=title, view="3d"))
 
 
 def summary(result, scenario, name: str) -> list[str]:
