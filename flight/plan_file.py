@@ -9,6 +9,9 @@ computed from an altitude above terrain, 4 terrain frame), ``Altitude`` and
 ``AMSLAltAboveTerrain``. ``null`` is NaN ("unset"). Fence polygons and circles become
 5001/5002 vertex items (param1 = vertex count) and 5003/5004 circle items (param1 = radius),
 rally points 5100 items in frame GLOBAL_RELATIVE_ALT, as MAVSDK's importer produces them.
+
+(Over 450 lines: the writer and the reader of the format stay together, so that what one
+writes the other reads back.)
 """
 
 from __future__ import annotations

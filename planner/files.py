@@ -19,6 +19,10 @@ killed mid-way leaves ``TARGET.part`` readable up to the kill (it ends on a reco
 and the previous ``TARGET`` untouched.
 
 Every error is a one-line :class:`UserError` naming the file.
+
+(One module of ~500 lines on purpose: every read and every write of a user's file goes
+through it, which ``tests/reliability/test_atomic_writes.py`` checks by looking for writes
+anywhere else.)
 """
 
 from __future__ import annotations

@@ -3,6 +3,9 @@
 
 Every problem is reported as one line ``FILE: KEY: reason`` (a :class:`ScenarioError`).
 Units: metres, metres per second, degrees for geodetic coordinates.
+
+(Over 450 lines: the reader of every key of the format, its bounds and its one-line errors
+are kept in one place, next to the dataclasses they fill.)
 """
 
 from __future__ import annotations
@@ -266,13 +269,7 @@ def parse_scenario(data: dict, source: str = "<scenario>", base_dir: Path | None
         mp = (base_dir or Path(".")) / name
         if mp.suffix not in (".map", ".3dmap"):
             raise rd.fail("world.map", f"{name!r}: expected a Moving AI .map or .3dmap file")
-
-        def map_error(src: str, key: str, reason: str) -> ScenarioError:
-            if reason.startswith("no such file"):
-                return rd.fail("world.map", f"map file {src!r} does not exist")
-            return rd.fail("world.map", f"map file {src!r}: {reason}")
-
-        files.check_input(mp, files.MAP, map_error)  # a device or FIFO is never opened
+        _check_map_file(rd, mp)
         declared = movingai.declared_shape(mp)
         if declared is not None:  # before reading it: a few bytes can declare any size
             _check_nodes(rd, "world.map", declared)
@@ -324,6 +321,17 @@ def parse_scenario(data: dict, source: str = "<scenario>", base_dir: Path | None
     _check_endpoint(rd, world, mission, "start")
     _check_endpoint(rd, world, mission, "goal")
     return Scenario(source, world, mission, planner)
+
+
+def _check_map_file(rd: _Reader, path: Path) -> None:
+    """Refuse a ``world.map`` that is not a regular file within the size of a map (a device
+    or a FIFO is never opened)."""
+    def map_error(src: str, key: str, reason: str) -> ScenarioError:
+        if reason.startswith("no such file"):
+            return rd.fail("world.map", f"map file {src!r} does not exist")
+        return rd.fail("world.map", f"map file {src!r}: {reason}")
+
+    files.check_input(path, files.MAP, map_error)
 
 
 def _check_nodes(rd: _Reader, key: str, size: tuple[int, ...]) -> None:

@@ -41,6 +41,10 @@ In process (``uavtp fly``, ``uavtp demo``)::
         report = ep.autopilot.report("mavsdk")
 
 As a server (``uavtp serve``): ``Endpoint(...).serve_forever()`` until Ctrl-C.
+
+(Over 450 lines: the loop, its input and its output share the socket, the clients and the
+clock; what can live apart does: :mod:`sim.px4.clients`, :mod:`sim.px4.intake`,
+:mod:`sim.px4.signing`, :mod:`sim.px4.streams`, :mod:`sim.px4.commands`.)
 """
 
 from __future__ import annotations

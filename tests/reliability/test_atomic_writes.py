@@ -213,3 +213,54 @@ def test_product_code_writes_only_through_planner_files():
             if RAW_WRITE.search(line) and NOT_YET.get(rel, "\0") not in line:
                 bad.append(f"{rel}:{n}: {line.strip()}")
     assert bad == []
+
+
+def _records(data: bytes) -> list[int]:
+    """The message ids of a tlog's records (8-byte stamp + MAVLink 2 frame); the data must end
+    on a record boundary."""
+    ids, off = [], 0
+    while off < len(data):
+        assert data[off + 8] == 0xFD, f"not a MAVLink 2 frame at byte {off + 8}"
+        length = 12 + data[off + 9] + (13 if data[off + 10] & 1 else 0)
+        ids.append(int.from_bytes(data[off + 15:off + 18], "little"))
+        off += 8 + length
+    assert off == len(data), "the log ends inside a record"
+    return ids
+
+
+def test_a_served_vehicle_killed_mid_flight_leaves_its_log_up_to_the_kill(tmp_path):
+    # was: the tlog opened in place (the previous one gone at once) and written through an
+    # 8 kB buffer: after kill -9 it held what the buffer had let out, cut mid-record
+    from flight.mission_protocol import connect, mav
+
+    out = tmp_path / "serve.tlog"
+    out.write_bytes(OLD)
+    part = tmp_path / "serve.tlog.part"
+    proc = subprocess.Popen([sys.executable, "-m", "uavtp", "serve", SCN, "--listen",
+                             "udpin:127.0.0.1:0", "--tlog", str(out)], stderr=subprocess.PIPE,
+                            stdout=subprocess.DEVNULL, text=True, cwd=ROOT)
+    try:
+        banner = proc.stderr.readline()
+        url = banner.split("connect with ")[1].split(" (MAVSDK: ")[0]
+        conn, _ = connect(url, timeout_s=30)
+        try:
+            conn.mav.command_long_send(1, 1, mav.MAV_CMD_REQUEST_MESSAGE, 0, 148.0,
+                                       *[0.0] * 6)
+            assert conn.recv_match(type="COMMAND_ACK", blocking=True, timeout=30) is not None
+        finally:
+            conn.close()
+        deadline = time.monotonic() + 60  # a hang guard: the log is flushed every 0.2 s
+        while time.monotonic() < deadline:
+            data = part.read_bytes() if part.exists() else b""
+            if len(data) > 2000 and mav.MAVLINK_MSG_ID_COMMAND_LONG in _records(data):
+                break
+            time.sleep(0.05)
+        proc.kill()
+        proc.wait(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert out.read_bytes() == OLD  # the previous log is untouched
+    ids = _records(part.read_bytes())  # whole records only
+    assert mav.MAVLINK_MSG_ID_COMMAND_LONG in ids and mav.MAVLINK_MSG_ID_HEARTBEAT in ids

@@ -120,7 +120,10 @@ def test_a_full_stdout_is_one_line():
     assert one_line(p) == "uavtp check: stdout: cannot write: No space left on device"
 
 
-def test_an_unknown_algorithm_names_the_file_and_the_key(tmp_path):
+def test_an_unknown_algorithm_names_where_it_was_given(tmp_path):
+    # was: "unknown algorithm 'rm -rf'" for -a, naming neither the option nor the file
+    line = one_line(uavtp("plan", str(GRID), "-a", "rm -rf", "-q"))
+    assert line.startswith("uavtp plan: --algorithm 'rm -rf': unknown algorithm (expected")
     scn = tmp_path / "a.toml"
     scn.write_text(GRID.read_text().replace('algorithm = "aco-apf"', 'algorithm = "rm -rf"'))
     line = one_line(uavtp("plan", str(scn), "-q"))
