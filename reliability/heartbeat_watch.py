@@ -11,11 +11,11 @@ import time
 
 from flight.mission_protocol import connect, mav
 
-# The most a heartbeat may be late before the campaign counts a hang: six periods of the
-# vehicle's 4 Hz (a loaded machine delays a thread now and then), half what a ground station
-# waits before it calls the link lost (MAVSDK: 3 s). An endpoint whose loop a check stops
-# misses it by seconds.
-GAP_LIMIT_S = 1.5
+# The longest silence before the campaign counts a hang: what a ground station waits for a
+# heartbeat before it calls the link lost (MAVSDK: 3 s). The vehicle beats at 4 Hz, so a
+# loaded machine's delays stay far below it; a loop stopped by a mission's check (9.6 s for
+# 9 999 items before issue 15) does not.
+GAP_LIMIT_S = 3.0
 
 
 class HeartbeatWatch:

@@ -20,7 +20,7 @@ from reliability.peer_load import busy_for, long_survey
 from reliability.raw_gcs import RawGcs, taken, wait_until
 from sim.px4.endpoint import Endpoint
 
-SLOW_S = 3.0  # a check three times longer than the budget, twice MAVSDK's wait
+SLOW_S = 6.0  # a check six times longer than the budget, twice GAP_LIMIT_S
 
 
 @pytest.fixture(scope="module", autouse=True)
