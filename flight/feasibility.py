@@ -267,12 +267,11 @@ class _Checker:
 
     def spacing(self, pts: list[_Point]) -> None:
         home = self.geo.from_geodetic(np.array([self.m.home]))[0]
-        nav = [q for q in pts if q.item.command not in TAKEOFFS]
-        if nav:
-            d = float(np.linalg.norm(nav[0].p[:2] - home[:2]))
-            if d > MIS_DIST_1WP:  # PX4's feasibility check refuses the mission
-                self.err(nav[0].item.seq, "first-waypoint-distance",
-                         f"item {nav[0].item.seq}: first waypoint is {d:.0f} m from home; "
+        if pts:  # PX4 measures to the first item with a position, a takeoff too, and refuses
+            d = float(np.linalg.norm(pts[0].p[:2] - home[:2]))
+            if d > MIS_DIST_1WP:
+                self.err(pts[0].item.seq, "first-waypoint-distance",
+                         f"item {pts[0].item.seq}: first waypoint is {d:.0f} m from home; "
                          f"PX4 refuses a mission whose first waypoint is farther than "
                          f"{MIS_DIST_1WP:g} m (MIS_DIST_1WP)")
         for a, b in zip(pts, pts[1:], strict=False):

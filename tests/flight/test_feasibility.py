@@ -163,9 +163,10 @@ def test_geofence_waypoints_and_segments():
 
 def test_qgc_fixture_without_scenario():
     r = check(read_plan(QGC / "PX4SITL-PX4-MultiRotor.plan"))
-    # its first waypoint lies 2.1 km from its planned home: PX4 refuses it (MIS_DIST_1WP)
-    assert errors(r) == [(5, "altitude-unknown"), (7, "altitude-unknown"),
-                         (1, "first-waypoint-distance")]
+    # its waypoints lie 2 km from home, but PX4 measures MIS_DIST_1WP to the first item with
+    # a position: its takeoff, at home
+    assert errors(r) == [(5, "altitude-unknown"), (7, "altitude-unknown")]
+    assert "first-waypoint-distance" not in [f.code for f in r.findings]
     square = check(read_plan(QGC / "simple_square.plan"))
     assert square.feasible and [(f.item, f.code) for f in square.warnings] == \
         [(4, "no-landing")]

@@ -133,7 +133,7 @@ def test_fixed_wing_in_the_shipped_valley(tmp_path):
     scn_path = ROOT / "missions" / "fixed_wing_valley.toml"
     scn = load_scenario(scn_path)
     p = tmp_path / "fw.plan"
-    write_plan(mission(scn, [(1000.0, 1000.0, 200.0), (3500.0, 1000.0, 200.0)], speed=40.0,
+    write_plan(mission(scn, [(600.0, 600.0, 200.0), (3500.0, 1000.0, 200.0)], speed=40.0,
                        accept=10.0, vehicle="fixed-wing", land_at=(7500.0, 1000.0)), p)
     out = tmp_path / "fw.json"
     assert main(["fly", str(p), "--scenario", str(scn_path), "--json", str(out),
