@@ -6,10 +6,13 @@ is the pheromone of the node j entered.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from planner import ants
 from planner.aco import clamp
+from planner.errors import PlanningError
 
 
 class Pheromone:
@@ -21,6 +24,7 @@ class Pheromone:
     """
 
     def __init__(self, tau: np.ndarray, alpha: float, tau_min: float, tau_max: float) -> None:
+        _representable(tau_min, tau_max, alpha)
         self.alpha, self.tau_min, self.tau_max = alpha, tau_min, tau_max
         self.x = clamp(tau, tau_min, tau_max) ** alpha
         self.scale = 1.0
@@ -48,6 +52,7 @@ class Pheromone:
         """New bounds (MMAS after a new best): every node clamped to them."""
         if self.inert:
             return
+        _representable(tau_min, tau_max, self.alpha)
         self.tau_min, self.tau_max = tau_min, tau_max
         self.x = clamp(self.values(), tau_min, tau_max) ** self.alpha
         self.scale = 1.0
@@ -63,3 +68,18 @@ class Pheromone:
             return
         ants.deposit_all(self.x, self.scale, self.floor, self.alpha, self.tau_min,
                          self.tau_max, paths, plen, amounts)
+
+
+def _representable(tau_min: float, tau_max: float, alpha: float) -> None:
+    """Refuse bounds whose alpha-th power a float cannot hold (tau is stored as tau^alpha):
+    options such as ``tau_max = 1e300``, or MMAS's Q / (rho L) with a huge ``Q`` or a tiny
+    ``rho``, would overflow there and in every deposit."""
+    for name, tau in (("tau_min", tau_min), ("tau_max", tau_max)):
+        try:
+            ok = math.isfinite(tau) and math.isfinite(tau ** alpha)
+        except OverflowError:
+            ok = False
+        if not ok:
+            raise PlanningError(f"the pheromone bound {name} = {tau:.3g} to the power alpha = "
+                                f"{alpha:g} is beyond a float; lower tau_max, tau0 or Q, or "
+                                "raise rho")

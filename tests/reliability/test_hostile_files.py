@@ -107,6 +107,16 @@ def test_an_extreme_resolution_is_one_line(tmp_path, resolution, says):
         assert says in one_line(uavtp(cmd, str(scn), *(["-q"] if cmd == "plan" else [])))
 
 
+@pytest.mark.parametrize("algorithm, option", [("aco-apf", "tau_max=1e300"),
+                                               ("mmas", "rho=2.2250738585072014e-308"),
+                                               ("mmas", "Q=1.7976931348623157e308")])
+def test_pheromone_bounds_no_float_holds_are_one_line(algorithm, option):
+    # found by the campaign's numeric extremes: OverflowError in planner/pheromone.py
+    line = one_line(uavtp("plan", str(GRID), "-a", algorithm, "-o", option, "--ants", "2",
+                          "--iterations", "2", "-q"))
+    assert "to the power alpha = 1.5 is beyond a float" in line
+
+
 def test_a_port_beyond_65535_is_one_line():
     # was: OverflowError from the socket
     line = one_line(uavtp("upload", str(PLAN), "--url", "udpout:127.0.0.1:99999"))
