@@ -73,8 +73,11 @@ class Pheromone:
 def _representable(tau_min: float, tau_max: float, alpha: float) -> None:
     """Refuse bounds whose alpha-th power a float cannot hold (tau is stored as tau^alpha):
     options such as ``tau_max = 1e300``, or MMAS's Q / (rho L) with a huge ``Q`` or a tiny
-    ``rho``, would overflow there and in every deposit."""
+    ``rho``, would overflow there and in every deposit. (``tau_max = inf`` is no bound: the
+    ant system's.)"""
     for name, tau in (("tau_min", tau_min), ("tau_max", tau_max)):
+        if name == "tau_max" and tau == math.inf:
+            continue
         try:
             ok = math.isfinite(tau) and math.isfinite(tau ** alpha)
         except OverflowError:
