@@ -40,6 +40,10 @@ from planner.errors import check_option
 from planner.lattice import Lattice
 from planner.result import Search
 
+# tau is stored as tau^alpha with alpha up to EXPONENT_MAX: 1e15^20 = 1e300 still a float
+PHEROMONE_MAX = 1e15
+C_MAX = 1e6  # Eq. 15's base c: c^(F cos phi) for F cos phi in [-1, 1] stays in [1/c, c]
+
 HEURISTICS = ("detour", "paper")
 
 
@@ -138,8 +142,10 @@ class AntSystem:
             check_option(0 <= v <= EXPONENT_MAX, name,
                          f"must be in [0, {EXPONENT_MAX:g}] (got {v})")
         check_option(0 < self.rho <= 1, "rho", f"must be in (0, 1] (got {self.rho})")
-        check_option(self.tau0 > 0, "tau0", f"must be > 0 (got {self.tau0})")
-        check_option(self.Q is None or self.Q > 0, "Q", f"must be > 0 (got {self.Q})")
+        check_option(0 < self.tau0 <= PHEROMONE_MAX, "tau0",
+                     f"must be in (0, {PHEROMONE_MAX:g}] (got {self.tau0})")
+        check_option(self.Q is None or 0 < self.Q <= PHEROMONE_MAX, "Q",
+                     f"must be in (0, {PHEROMONE_MAX:g}] (got {self.Q})")
         check_option(self.step_cap >= 0, "step_cap", f"must be >= 0 (got {self.step_cap})")
         check_option(self.shortcut_window >= 2, "shortcut_window",
                      f"must be >= 2 (got {self.shortcut_window})")
@@ -256,8 +262,9 @@ class ImprovedACO(AntSystem):
         check_option(self.a >= 0 and self.b >= 0 and abs(self.a + self.b - 1) < 1e-9, "a", "",
                      f"a and b must be >= 0 with a + b = 1 (got {self.a} + {self.b})")
         check_option(self.M is None or self.M >= 0, "M", f"must be >= 0 (got {self.M})")
-        check_option(self.tau_max > 0 and (self.tau_min is None
-                                           or 0 < self.tau_min < self.tau_max), "tau_min", "",
+        check_option(0 < self.tau_max <= PHEROMONE_MAX, "tau_max",
+                     f"must be in (0, {PHEROMONE_MAX:g}] (got {self.tau_max})")
+        check_option(self.tau_min is None or 0 < self.tau_min < self.tau_max, "tau_min", "",
                      f"need 0 < tau_min < tau_max (got {self.tau_min}, {self.tau_max})")
         check_option(0 < self.p_best < 1, "p_best", f"must be in (0, 1) (got {self.p_best})")
         check_option(self.heuristic in HEURISTICS, "heuristic",
@@ -326,7 +333,8 @@ class ACOAPF(ImprovedACO):
     def __post_init__(self) -> None:
         super().__post_init__()
         self.field()
-        check_option(self.c > 0, "c", f"must be > 0 (got {self.c})")
+        check_option(1 / C_MAX <= self.c <= C_MAX, "c",
+                     f"must be in [{1 / C_MAX:g}, {C_MAX:g}] (got {self.c})")
         check_option(0 <= self.delta_min <= 1, "delta_min",
                      f"must be in [0, 1] (got {self.delta_min})")
 
@@ -351,7 +359,8 @@ class APFACO(AntSystem):
     def __post_init__(self) -> None:
         super().__post_init__()
         self.field()
-        check_option(self.c > 0, "c", f"must be > 0 (got {self.c})")
+        check_option(1 / C_MAX <= self.c <= C_MAX, "c",
+                     f"must be in [{1 / C_MAX:g}, {C_MAX:g}] (got {self.c})")
 
     def field(self) -> apf_mod.FieldParams:
         return apf_mod.FieldParams(k_att=self.k_att, k_rep=self.k_rep, d0=self.d0)

@@ -35,6 +35,8 @@ from planner.errors import check_option
 from planner.lattice import Lattice
 from planner.result import Search
 
+GAIN_MAX = 1e6  # a gain beyond it overflows the squared distances it multiplies
+
 
 @dataclass(frozen=True)
 class FieldParams:
@@ -55,9 +57,12 @@ class FieldParams:
     d_a: float = 1.5
 
     def __post_init__(self) -> None:
-        for name in ("k_att", "k_rep", "k_add"):
+        # k_att also scales the field the colony normalises by (k_att d(s, e)): > 0
+        check_option(0 < self.k_att <= GAIN_MAX, "k_att",
+                     f"must be in (0, {GAIN_MAX:g}] (got {self.k_att})")
+        for name in ("k_rep", "k_add"):
             v = getattr(self, name)
-            check_option(not v < 0, name, f"must be >= 0 (got {v})")
+            check_option(0 <= v <= GAIN_MAX, name, f"must be in [0, {GAIN_MAX:g}] (got {v})")
         for name in ("d0", "d_a", "lam"):
             v = getattr(self, name)
             check_option(not v <= 0, name, f"must be > 0 (got {v})")

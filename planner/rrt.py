@@ -32,6 +32,7 @@ from planner.errors import check_option
 from planner.lattice import Lattice
 from planner.result import Search
 
+MIN_STEP_M = 1e-3  # the finest a world's nodes may be apart (planner.scenario.MIN_RESOLUTION)
 CHUNK = 1000  # samples between progress reports
 
 
@@ -47,8 +48,9 @@ class RRTParams:
     def __post_init__(self) -> None:
         check_option(isinstance(self.samples, int) and self.samples >= 1, "samples",
                      f"must be a positive integer, got {self.samples!r}")
-        check_option(self.step_m is None or (self.step_m > 0 and math.isfinite(self.step_m)),
-                     "step_m", f"must be > 0, got {self.step_m!r}")
+        check_option(self.step_m is None or (MIN_STEP_M <= self.step_m
+                                             and math.isfinite(self.step_m)),
+                     "step_m", f"must be at least {MIN_STEP_M:g} m, got {self.step_m!r}")
         check_option(0.0 <= self.goal_bias <= 1.0, "goal_bias",
                      f"must be in [0, 1], got {self.goal_bias!r}")
 

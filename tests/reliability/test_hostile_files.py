@@ -117,6 +117,17 @@ def test_pheromone_bounds_no_float_holds_are_one_line(algorithm, option):
     assert "to the power alpha = 1.5 is beyond a float" in line
 
 
+@pytest.mark.parametrize("algorithm, option", [
+    ("aco", "tau0=1e300"), ("aco-apf", "k_att=0"), ("apf", "k_att=1.7976931348623157e308"),
+    ("apf-aco", "c=5e-324"), ("rrt", "step_m=5e-324")])
+def test_options_whose_derived_numbers_overflow_are_one_line_without_warnings(algorithm,
+                                                                              option):
+    # found by the campaign's numeric extremes: accepted, with RuntimeWarnings on stderr
+    line = one_line(uavtp("plan", str(GRID), "-a", algorithm, "-o", option, "-q"))
+    key = option.split("=")[0]
+    assert f"--option {key}=" in line and f": {algorithm}: {key} must be " in line
+
+
 def test_a_port_beyond_65535_is_one_line():
     # was: OverflowError from the socket
     line = one_line(uavtp("upload", str(PLAN), "--url", "udpout:127.0.0.1:99999"))
