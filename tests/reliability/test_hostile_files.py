@@ -107,19 +107,18 @@ def test_an_extreme_resolution_is_one_line(tmp_path, resolution, says):
         assert says in one_line(uavtp(cmd, str(scn), *(["-q"] if cmd == "plan" else [])))
 
 
-@pytest.mark.parametrize("algorithm, option", [("aco-apf", "tau_max=1e300"),
-                                               ("mmas", "rho=2.2250738585072014e-308"),
-                                               ("mmas", "Q=1.7976931348623157e308")])
-def test_pheromone_bounds_no_float_holds_are_one_line(algorithm, option):
-    # found by the campaign's numeric extremes: OverflowError in planner/pheromone.py
-    line = one_line(uavtp("plan", str(GRID), "-a", algorithm, "-o", option, "--ants", "2",
-                          "--iterations", "2", "-q"))
+def test_pheromone_bounds_no_float_holds_are_one_line():
+    # found by the campaign's numeric extremes: OverflowError in planner/pheromone.py (MMAS's
+    # tau_max = Q / (rho L) with the smallest normal rho)
+    line = one_line(uavtp("plan", str(GRID), "-a", "mmas", "-o", "rho=2.2250738585072014e-308",
+                          "--ants", "2", "--iterations", "2", "-q"))
     assert "to the power alpha = 1.5 is beyond a float" in line
 
 
 @pytest.mark.parametrize("algorithm, option", [
     ("aco", "tau0=1e300"), ("aco-apf", "k_att=0"), ("apf", "k_att=1.7976931348623157e308"),
-    ("apf-aco", "c=5e-324"), ("rrt", "step_m=5e-324")])
+    ("apf-aco", "c=5e-324"), ("rrt", "step_m=5e-324"), ("aco-apf", "tau_max=1e300"),
+    ("mmas", "Q=1.7976931348623157e308")])
 def test_options_whose_derived_numbers_overflow_are_one_line_without_warnings(algorithm,
                                                                               option):
     # found by the campaign's numeric extremes: accepted, with RuntimeWarnings on stderr
