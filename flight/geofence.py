@@ -111,6 +111,69 @@ def _crosses_edges(v: tuple[tuple[float, float], ...], a: np.ndarray, b: np.ndar
     return False
 
 
+def self_intersecting(v: tuple[tuple[float, float], ...]) -> bool:
+    """Whether two edges of polygon ``v`` that do not share a vertex cross or touch."""
+    edges = list(zip(v, v[1:] + v[:1], strict=True))
+    n = len(edges)
+    for i in range(n):
+        for j in range(i + 2, n):
+            if i == 0 and j == n - 1:
+                continue  # neighbours through the closing vertex
+            a, b = np.asarray(edges[i][0]), np.asarray(edges[i][1])
+            if _crosses_edges(edges[j], a, b) or \
+                    _point_segment_distance(a, *map(np.asarray, edges[j])) < 1e-9:
+                return True
+    return False
+
+
+def _boundary_params(zone: Zone, a: np.ndarray, b: np.ndarray) -> list[float]:
+    """Parameters t in (0, 1) where a + t (b - a) meets the zone's boundary."""
+    d = b - a
+    out: list[float] = []
+    if zone.center is not None:
+        f = a - np.asarray(zone.center)
+        qa, qb, qc = float(d @ d), 2 * float(f @ d), float(f @ f) - zone.radius ** 2
+        disc = qb * qb - 4 * qa * qc
+        if qa > 0 and disc >= 0:
+            r = math.sqrt(disc)
+            out += [(-qb - r) / (2 * qa), (-qb + r) / (2 * qa)]
+    else:
+        for e0, e1 in zip(zone.vertices, zone.vertices[1:] + zone.vertices[:1], strict=True):
+            e = np.subtract(e1, e0)
+            den = d[0] * e[1] - d[1] * e[0]
+            if abs(den) < 1e-12:
+                continue
+            w = np.subtract(e0, a)
+            t = (w[0] * e[1] - w[1] * e[0]) / den
+            u = (w[0] * d[1] - w[1] * d[0]) / den
+            if -1e-9 <= u <= 1 + 1e-9:
+                out.append(t)
+    return [t for t in out if 0.0 < t < 1.0]
+
+
+def fence_breach(zones: list[Zone], a: np.ndarray, b: np.ndarray | None = None) -> Zone | None:
+    """The zone that flying from ``a`` to ``b`` (x, y; a point when ``b`` is None) breaks under
+    PX4's rule, or None: every point must lie inside at least one inclusion zone (when there
+    are any) and outside every exclusion zone. For the inclusion rule the segment is cut
+    where it crosses any inclusion boundary and each piece is tested at its middle, so
+    overlapping inclusion zones count as their union."""
+    a = np.asarray(a, dtype=float)[:2]
+    b = a if b is None else np.asarray(b, dtype=float)[:2]
+    inc = [z for z in zones if z.inclusion]
+    for z in zones:
+        if not z.inclusion and z.breached_by(a, b):
+            return z
+    if not inc:
+        return None
+    ts = sorted({0.0, 1.0, *[t for z in inc for t in _boundary_params(z, a, b)]})
+    probes = [a + t * (b - a) for t in ts]
+    probes += [a + 0.5 * (t0 + t1) * (b - a) for t0, t1 in zip(ts[:-1], ts[1:], strict=True)]
+    for p in probes:
+        if not any(z.inside(p) for z in inc):
+            return inc[0]
+    return None
+
+
 def track_breaches(zone: Zone, track: np.ndarray) -> bool:
     """Whether any segment of the polyline ``track`` (N, >=2) breaks ``zone``."""
     t = np.asarray(track, dtype=float)
