@@ -57,6 +57,7 @@ from sim.vehicle import GeoFrame
 SAFETY_FACTOR = 1.25
 DIRECTIONS = 8  # wind directions per wind speed, evenly spaced from a headwind on leg 1
 FIRST_HEADING = 90.0  # deg true: the first leg flies east
+V_MAX = 100.0  # m/s: the scenarios' speed limit
 DEFAULT_OUT = Path(__file__).resolve().parent.parent / "planner" / "tracking_envelope.json"
 
 
@@ -151,7 +152,9 @@ def build(case: Case) -> tuple[Scenario, fm.Mission]:
     scn = parse_scenario({
         "world": {"size": [nx, ny, nz], "resolution": res},
         "mission": {"start": node[0], "goal": node[1], "h_min": 0.0,
-                    "h_max": 2.0 * lay.altitude, "v_max": max(case.speed, 12.0),
+                    # v_max far above any speed flown: the legs' speed is the DO_CHANGE_SPEED
+                    # and the monitor's speed check stays out of the measurement
+                    "h_max": 2.0 * lay.altitude, "v_max": V_MAX,
                     "d_min": 0.0, "vehicle": case.vehicle,
                     # the fixed-wing's guidance turns on the radius at the cruise speed
                     "cruise_speed": case.speed}},
@@ -303,7 +306,10 @@ def cases(vehicle: str, grid: Grid, directions: int, legs: int | None = None) ->
 
 
 def _run(args: tuple[Case, Grid]) -> Outcome:
-    return fly_case(*args)
+    try:
+        return fly_case(*args)
+    except Exception as e:  # the sweep reports a simulator error as that case's failure
+        return Outcome(args[0], (), f"{type(e).__name__}: {e}")
 
 
 def measure(grids: dict[str, Grid], directions: int, jobs: int,
