@@ -46,6 +46,7 @@ import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
 from flight import mission as fm
+from planner.scenario import VehicleKind
 
 Vec3 = tuple[float, float, float]
 FOREVER = math.inf
@@ -142,7 +143,7 @@ def manoeuvre(item: fm.MissionItem, position: Callable[[fm.MissionItem], Vec3], 
         r = abs(_number(r))
         r = r if r > 0 else params["NAV_LOITER_RAD"]
         return Manoeuvre(n, "loiter", position(item), hold_s=hold,
-                         radius=r if vehicle == "fixed-wing" else 0.0, to_alt=to_alt)
+                         radius=r if vehicle == VehicleKind.FIXED_WING else 0.0, to_alt=to_alt)
     raise Unflyable(n, "unsupported-command", f"item {n}: command {cmd} is not supported in a "
                     "PX4 mission")
 
@@ -159,6 +160,7 @@ class Piece:
     turn_deg: float = 0.0  # the sharpest heading change at its ends
     band: bool = True  # the altitude band and d_min apply (not the takeoff climb or touchdown)
     duration_s: float = 0.0
+    radius: float = 0.0  # orbit: the circle's radius
 
 
 @dataclass
@@ -269,17 +271,16 @@ class _Predictor:
         self.home, self.ground = home, ground
         self.speed = min(af.cruise, af.v_max)
         self.out = Prediction()
-        self.airborne = af.kind == "fixed-wing" or start[2] - ground(start[0], start[1]) > 1.0
 
     def add(self, seq: int, kind: str, pts: list[Vec3] | np.ndarray, band: bool = True,
-            turn: float = 0.0, duration: float | None = None, speed: float | None = None
-            ) -> None:
+            turn: float = 0.0, duration: float | None = None, speed: float | None = None,
+            radius: float = 0.0) -> None:
         arr = np.asarray(pts, dtype=float).reshape(-1, 3)
         v = self.speed if speed is None else speed
         if duration is None:
             duration = sum(_leg_time(tuple(a), tuple(b), v, self.af)
                            for a, b in zip(arr[:-1], arr[1:], strict=True))
-        self.out.pieces.append(Piece(seq, kind, arr, v, turn, band, float(duration)))
+        self.out.pieces.append(Piece(seq, kind, arr, v, turn, band, float(duration), radius))
         self.pos = tuple(float(c) for c in arr[-1])
 
     def next_goto(self, i: int) -> Manoeuvre | None:
@@ -298,7 +299,7 @@ class _Predictor:
                 self.out.never_flown = [x.seq for x in self.m[i + 1:]
                                         if x.kind not in ("speed", "marker")]
                 break
-        if self.af.kind == "fixed-wing":
+        if self.af.kind == VehicleKind.FIXED_WING:
             self._fillets()
         return self.out
 
@@ -328,10 +329,10 @@ class _Predictor:
     def _takeoff(self, i: int, m: Manoeuvre) -> None:
         x, y, z = self.pos
         tz = m.target[2]
-        if self.af.kind == "multirotor" and z < tz - self.af.alt_accept:
+        if self.af.kind == VehicleKind.MULTIROTOR and z < tz - self.af.alt_accept:
             self.add(m.seq, "climb", [self.pos, (x, y, tz)], band=False, speed=0.0)
-        self.last = self.pos = (x, y, max(z, tz)) if self.af.kind == "fixed-wing" else (x, y, tz)
-        self.airborne = True
+        fixed_wing = self.af.kind == VehicleKind.FIXED_WING
+        self.last = self.pos = (x, y, max(z, tz)) if fixed_wing else (x, y, tz)
 
     def _goto(self, i: int, m: Manoeuvre) -> None:
         w = m.target
@@ -342,7 +343,7 @@ class _Predictor:
         self.add(m.seq, "leg", [self.last, w], turn=max(turn_in, turn_out))
         if m.hold_s > 0:
             self.add(m.seq, "hold", [w], duration=m.hold_s, speed=0.0)
-        elif nxt is not None and self.af.kind == "multirotor" and \
+        elif nxt is not None and self.af.kind == VehicleKind.MULTIROTOR and \
                 m.accept > self.p["NAV_ACC_RAD"] + 1e-9:
             self._corner(m, nxt)  # the default radius's cut is in the tracking envelope
         self.last = w
@@ -380,7 +381,7 @@ class _Predictor:
         else:
             self.add(m.seq, "leg", [self.last, c])
         z0 = self.pos[2]
-        if self.af.kind == "multirotor":
+        if self.af.kind == VehicleKind.MULTIROTOR:
             t = m.hold_s if m.hold_s != FOREVER else 0.0
             if m.to_alt and abs(c[2] - z0) > 1e-6:
                 self.add(m.seq, "climb" if c[2] > z0 else "descent", [self.pos, c])
@@ -400,7 +401,7 @@ class _Predictor:
         else:
             t = m.hold_s if m.hold_s != FOREVER else lap
             pts = circle(c, r, c[2], c[2], turns=max(1.0, t / lap))
-        self.add(m.seq, "orbit", pts, duration=t)
+        self.add(m.seq, "orbit", pts, duration=t, radius=r)
 
     def _delay(self, i: int, m: Manoeuvre) -> None:
         self.add(m.seq, "hold", [self.pos], duration=m.hold_s, speed=0.0)
@@ -418,7 +419,7 @@ class _Predictor:
         hx, hy, hz = self.home
         x, y, z = self.pos
         zr = max(z, hz + self.p["RTL_RETURN_ALT"])
-        if self.af.kind == "multirotor":
+        if self.af.kind == VehicleKind.MULTIROTOR:
             if zr > z + 1e-6:
                 self.add(m.seq, "climb", [self.pos, (x, y, zr)], speed=0.0)
             self.add(m.seq, "return", [(x, y, zr), (hx, hy, zr)])
@@ -429,7 +430,7 @@ class _Predictor:
             self.add(m.seq, "return", [self.pos, (hx, hy, zr)])
             r = max(self.p["NAV_LOITER_RAD"], self.af.turn_radius(self.speed))
             zd = min(zr, hz + self.p["RTL_DESCEND_ALT"])
-            self.add(m.seq, "orbit", circle((hx, hy, zr), r, zr, zd, turns=1.0))
+            self.add(m.seq, "orbit", circle((hx, hy, zr), r, zr, zd, turns=1.0), radius=r)
         self.last = self.pos
 
 

@@ -1,0 +1,176 @@
+"""The predicted flight (:mod:`flight.flown`) against the scenario and the geofence.
+
+Every stretch the vehicle flies is tested, not only the waypoints and the lines between them:
+the corner a multicopter cuts inside a large acceptance radius, a fixed-wing's turn arcs and
+loiter circles, the return-to-launch climb and leg at RTL_RETURN_ALT. Where the mission
+proper is flown (not the takeoff climb or the final descent, which must come down to the
+ground) every point must keep d_min plus the vehicle's tracking envelope at that speed, turn
+and wind (:func:`planner.tracking.envelope`) from every occupied node, so that the flown
+track, not only the line, keeps d_min; and it must stay inside [h_min, h_max]. The whole
+flight and home must obey the geofence (inside some inclusion zone, outside every exclusion
+zone).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+
+from flight.flown import Piece, Prediction, Region
+from flight.geofence import Zone, fence_breach
+from flight.mission_rules import Finding
+from planner import tracking
+from planner.world import World
+
+POSITION_TOL = 0.02  # m: degE7 coordinates round positions by up to ~7 mm
+WHAT = {"leg": "the leg to", "hold": "the hold at", "orbit": "the loiter circle of",
+        "climb": "the climb of", "descent": "the descent of", "return": "the return of"}
+
+
+class FlightChecks:
+    """Checks one prediction; findings go to ``emit``."""
+
+    def __init__(self, pred: Prediction, emit: Callable[[Finding], None], vehicle: str,
+                 wind: float) -> None:
+        self.pred, self.emit, self.vehicle, self.wind = pred, emit, vehicle, wind
+
+    def err(self, n: int, code: str, msg: str, constraint: str, by: float | None = None
+            ) -> None:
+        self.emit(Finding(n, "error", code, msg, constraint, by))
+
+    # -- envelope -------------------------------------------------------------------------
+    def envelope(self, piece: Piece) -> float:
+        if piece.speed <= 0:  # holds, climbs and descents: as slow flight
+            return tracking.envelope(self.vehicle, 0.0, 0.0, self.wind)
+        return tracking.envelope(self.vehicle, piece.speed, piece.turn_deg, self.wind)
+
+    # -- the world --------------------------------------------------------------------------
+    def world(self, world: World, d_min: float, h_min: float, h_max: float) -> None:
+        seen: set[tuple[int, str]] = set()
+        for pc in self.pred.pieces:
+            self._bounds(world, pc, seen)
+            if pc.band:
+                self._band(pc, h_min, h_max, seen)
+                self._clearance(world, pc, d_min + self.envelope(pc), d_min, seen)
+        for rg in self.pred.regions:
+            self._region(world, rg, d_min)
+
+    def _bounds(self, world: World, pc: Piece, seen: set) -> None:
+        nd = world.ndim
+        p = pc.points[:, :nd]
+        out = np.any((p < -POSITION_TOL) | (p > world.extent + POSITION_TOL), axis=1)
+        if out.any() and (pc.seq, "world") not in seen:
+            seen.add((pc.seq, "world"))
+            q = pc.points[int(np.argmax(out))]
+            self.err(pc.seq, "outside-world", f"item {pc.seq}: {WHAT.get(pc.kind, 'the flight of')}"
+                     f" item {pc.seq} leaves the scenario's world at ({_xy(q)})", "world")
+
+    def _band(self, pc: Piece, h_min: float, h_max: float, seen: set) -> None:
+        z = pc.points[:, 2]
+        hi, lo = float(z.max()), float(z.min())
+        what = f"{WHAT.get(pc.kind, 'the flight of')} item {pc.seq}"
+        if hi > h_max + 1e-6 and (pc.seq, "high") not in seen:
+            seen.add((pc.seq, "high"))
+            self.err(pc.seq, "altitude-high", f"item {pc.seq}: {what} reaches {hi:g} m, above "
+                     f"h_max {h_max:g} m", "altitude", hi - h_max)
+        if lo < h_min - 1e-6 and (pc.seq, "low") not in seen:
+            seen.add((pc.seq, "low"))
+            self.err(pc.seq, "altitude-low", f"item {pc.seq}: {what} goes down to {lo:g} m, "
+                     f"below h_min {h_min:g} m", "altitude", h_min - lo)
+
+    def _clearance(self, world: World, pc: Piece, need: float, d_min: float,
+                   seen: set) -> None:
+        if (pc.seq, "clearance") in seen:
+            return
+        nd = world.ndim
+        pts = pc.points[:, :nd]
+        if len(pts) == 1:
+            d, node = world.nearest_occupied(pts[0])
+            bad = d < need - 1e-9
+        else:
+            bad = not all(world.segment_is_clear(a, b, need) for a, b in zip(pts[:-1], pts[1:],
+                                                                             strict=True))
+            if bad:
+                d, node = min((world.segment_clearance(a, b) for a, b in
+                               zip(pts[:-1], pts[1:], strict=True)), key=lambda r: r[0])
+        if not bad or node is None:
+            return
+        seen.add((pc.seq, "clearance"))
+        code = {"leg": "segment-clearance", "orbit": "loiter-clearance",
+                "return": "rtl-clearance"}.get(pc.kind, "clearance")
+        if pc.kind == "leg" and len(pts) > 2:
+            code = "turn-clearance"  # the leg holds a fixed-wing's turn arc
+        how = "passes through" if d <= POSITION_TOL else f"passes {d:.1f} m from"
+        env = need - d_min
+        self.err(pc.seq, code, f"item {pc.seq}: {WHAT.get(pc.kind, 'the flight of')} item "
+                 f"{pc.seq} {how} {world.obstacle_at(node)}; it needs d_min {d_min:g} m + "
+                 f"{env:.1f} m tracking envelope at {pc.speed:g} m/s", "clearance", need - d)
+
+    def _region(self, world: World, rg: Region, d_min: float) -> None:
+        """The triangle a multicopter may cut: its open side (the chord) and its inside."""
+        nd = world.ndim
+        need = d_min + tracking.envelope(self.vehicle, 0.0, 0.0, self.wind)
+        e, w, x = rg.points[:, :nd]
+        d, node = world.segment_clearance(e, x)
+        if d >= need:
+            d, node = _interior_clearance(world, rg.points)
+        if d < need - 1e-9 and node is not None:
+            cut = float(np.linalg.norm(rg.points[0] - rg.points[1]))
+            self.err(rg.seq, "corner-clearance", f"item {rg.seq}: with its {cut:.0f} m "
+                     f"acceptance radius the vehicle may cut the corner and pass {d:.1f} m "
+                     f"from {world.obstacle_at(node)}, d_min is {d_min:g} m", "clearance",
+                     need - d)
+
+    # -- the geofence -------------------------------------------------------------------------
+    def fence(self, zones: list[Zone], home: np.ndarray) -> None:
+        if not zones:
+            return
+        z = fence_breach(zones, home)
+        if z is not None:
+            where = "outside every inclusion zone" if z.inclusion else f"inside the {z.label}"
+            self.err(-1, "geofence-home", f"home is {where}{_ref(z)}: the return to launch "
+                     "would break the geofence", "geofence")
+        seen: set[int] = set()
+        for pc in self.pred.pieces:
+            if pc.seq in seen:
+                continue
+            pts = pc.points
+            pairs = [(pts[0], pts[0])] if len(pts) == 1 else zip(pts[:-1], pts[1:],
+                                                                  strict=True)
+            for a, b in pairs:
+                z = fence_breach(zones, a, b)
+                if z is not None:
+                    seen.add(pc.seq)
+                    where = "outside every inclusion zone" if z.inclusion else \
+                        f"into the {z.label}"
+                    self.err(pc.seq, "geofence", f"item {pc.seq}: "
+                             f"{WHAT.get(pc.kind, 'the flight of')} item {pc.seq} goes {where}"
+                             f"{_ref(z)} at ({_xy(b)})", "geofence")
+                    break
+
+
+def _interior_clearance(world: World, tri: np.ndarray) -> tuple[float, tuple | None]:
+    """Smallest clearance over points filling the triangle at half the node spacing (an
+    occupied node inside it is then within that of a sample)."""
+    nd = world.ndim
+    e, w, x = tri
+    h = world.resolution / 2
+    n = max(2, int(math.ceil(max(np.linalg.norm(w - e), np.linalg.norm(x - w)) / h)) + 1)
+    s, t = np.meshgrid(np.linspace(0, 1, n), np.linspace(0, 1, n))
+    keep = s + t <= 1.0
+    p = w + s[keep, None] * (e - w) + t[keep, None] * (x - w)
+    d = world.clearance_at(p[:, :nd])
+    i = int(np.argmin(d))
+    if not math.isfinite(d[i]):
+        return math.inf, None
+    return world.nearest_occupied(p[i, :nd])
+
+
+def _ref(z: Zone) -> str:
+    return f" (fence item {z.first_item})" if z.first_item >= 0 else ""
+
+
+def _xy(p: np.ndarray) -> str:
+    return ", ".join(f"{v:.1f}" for v in p)
