@@ -44,7 +44,7 @@ def optimum(name: str) -> float:
     """The lattice optimum (Dijkstra) in metres."""
     from planner import plan_scenario
 
-    return float(plan_scenario(load(name), "dijkstra").length_m)
+    return float(plan_scenario(load(name), "dijkstra", margin=False).length_m)
 
 
 def _options(algorithm: str, variant_options: dict, budget: dict | None) -> dict:
@@ -61,7 +61,7 @@ def warm(name: str, key: str) -> None:
     v = get(key)
     opts = {**_options(v.algorithm, v.options, None),
             **_options(v.algorithm, {}, {"ants": 2, "iterations": 1, "samples": 200})}
-    plan_scenario(load(name), v.algorithm, seed=0, **opts)
+    plan_scenario(load(name), v.algorithm, seed=0, **opts, margin=False)
 
 
 def run_once(name: str, key: str, seed: int, budget: dict | None = None,
@@ -74,7 +74,7 @@ def run_once(name: str, key: str, seed: int, budget: dict | None = None,
     scn = load(name)
     opts = _options(v.algorithm, v.options, budget)
     t0 = time.perf_counter()
-    r = plan_scenario(scn, v.algorithm, seed=seed, **opts)
+    r = plan_scenario(scn, v.algorithm, seed=seed, **opts, margin=False)
     wall = time.perf_counter() - t0
     hist = [h for h in r.history if h is not None and math.isfinite(h)]
     out: dict[str, Any] = {

@@ -54,11 +54,11 @@ def _child(name: str, options: dict, seeds: list[int], optimum: float) -> dict:
 
     scn = load_scenario(ROOT / "missions" / f"{name}.toml")
     # load the compiled kernels (numba's cache) before the clock starts
-    plan_scenario(scn, "aco-apf", seed=0, **{**options, "ants": 2, "iterations": 1})
+    plan_scenario(scn, "aco-apf", seed=0, **{**options, "ants": 2, "iterations": 1}, margin=False)
     runs, first_rss = [], None
     for seed in seeds:
         t0 = time.perf_counter()
-        r = plan_scenario(scn, "aco-apf", seed=seed, **options)
+        r = plan_scenario(scn, "aco-apf", seed=seed, **options, margin=False)
         wall = time.perf_counter() - t0
         st = r.stats
         runs.append({"seed": seed, "wall_s": wall, "found": r.found,
@@ -81,7 +81,7 @@ def _baseline(name: str) -> tuple[float, float]:
     times, length = [], 0.0
     for _ in range(3):
         t0 = time.perf_counter()
-        r = plan_scenario(scn, "dijkstra")
+        r = plan_scenario(scn, "dijkstra", margin=False)
         times.append(time.perf_counter() - t0)
         length = r.length_m
     return length, min(times)
@@ -98,9 +98,9 @@ _WARMUP = ("import time; t = time.perf_counter();"
            "from planner import load_scenario, plan_scenario;"
            "s = load_scenario('missions/maze_30.toml');"
            "s3 = load_scenario('missions/paper_3d.toml');"
-           "[plan_scenario(x, 'aco-apf', ants=4, iterations=2, threads=n) "
+           "[plan_scenario(x, 'aco-apf', ants=4, iterations=2, threads=n, margin=False) "
            "for x in (s, s3) for n in (1, 2)];"
-           "plan_scenario(s, 'apf'); print(time.perf_counter() - t)")
+           "plan_scenario(s, 'apf', margin=False); print(time.perf_counter() - t)")
 
 
 def compile_times() -> dict[str, float]:

@@ -53,10 +53,7 @@ from planner.world import Origin, World
 
 FW_BANK_DEG = 30.0  # bank the turn-radius check assumes
 MAX_DURATION_S = 3600.0  # a mission's flight, when the scenario sets no max_duration
-# the simulated airframes (their PX4 parameters differ from the generic defaults)
-AIRFRAME = {VehicleKind.MULTIROTOR: {"climb": 3.0, "sink": 1.5},
-            VehicleKind.FIXED_WING: {"climb": 4.0, "sink": 4.0, "airspeed": (28.0, 55.0)}}
-FW_T_CLMB_MAX = AIRFRAME[VehicleKind.FIXED_WING]["climb"]
+FW_T_CLMB_MAX = px4_params.climb_rates(VehicleKind.FIXED_WING)[0]
 
 __all__ = ["Finding", "Report", "check", "validator", "FW_BANK_DEG", "FW_T_CLMB_MAX"]
 
@@ -128,9 +125,8 @@ class _Checker:
     # -- the checks -------------------------------------------------------------------------
     def run(self) -> list[Finding]:
         v_max = self.scn.mission.v_max if self.scn is not None else math.inf
-        af = AIRFRAME[self.vehicle]
         manoeuvres = item_rules(self.m.items, self.vehicle, self.params, self.position, v_max,
-                                self.emit, self.home, af.get("airspeed", (0.0, math.inf)))
+                                self.emit, self.home, px4_params.airspeeds(self.vehicle))
         if manoeuvres is None:
             return self.out
         try:
@@ -156,7 +152,7 @@ class _Checker:
         if self.scn is not None:
             m = self.scn.mission
             checks.world(self.scn.world, m.d_min, m.h_min, m.h_max)
-            self.duration(pred, getattr(m, "max_duration", MAX_DURATION_S))
+            self.duration(pred, m.max_duration)
         else:
             self.duration(pred, MAX_DURATION_S)
         if self.vehicle == VehicleKind.FIXED_WING:
@@ -164,12 +160,9 @@ class _Checker:
         return self.out
 
     def airframe(self, v_max: float) -> flown.Airframe:
-        af = AIRFRAME[self.vehicle]
         cruise, _ = px4_params.default_speed(self.vehicle)
-        if self.vehicle == VehicleKind.FIXED_WING:
-            lo, _hi = af["airspeed"]
-            cruise = max(cruise, lo)
-        return flown.Airframe(self.vehicle, cruise, v_max, af["climb"], af["sink"],
+        climb, sink = px4_params.climb_rates(self.vehicle)
+        return flown.Airframe(self.vehicle, cruise, v_max, climb, sink,
                               lambda v: turn_radius(max(v, 1e-3), self.bank),
                               px4_params.altitude_acceptance(self.vehicle))
 
@@ -235,8 +228,8 @@ class _Checker:
         dz = float(b[2] - a[2])
         if abs(dz) < 1e-6:
             return
-        af = AIRFRAME[VehicleKind.FIXED_WING]
-        rate, name = (af["climb"], "FW_T_CLMB_MAX") if dz > 0 else (af["sink"], "FW_T_SINK_MAX")
+        climb, sink = px4_params.climb_rates(VehicleKind.FIXED_WING)
+        rate, name = (climb, "FW_T_CLMB_MAX") if dz > 0 else (sink, "FW_T_SINK_MAX")
         v = max(pc.speed, 1e-3)
         gmax = math.degrees(math.asin(min(1.0, rate / v)))
         g = math.degrees(math.atan2(abs(dz), dxy))
@@ -306,17 +299,20 @@ def _ground(world: World) -> Callable[[float, float], float]:
 
 def check(mission: Mission, scenario=None, vehicle: str | None = None, *,
           bank_deg: float = FW_BANK_DEG, params: Mapping[str, float] | None = None,
-          wind: float = 0.0, start: StartState | None = None) -> Report:
+          wind: float | None = None, start: StartState | None = None) -> Report:
     """The feasibility report of ``mission`` (against ``scenario`` when given).
 
     ``vehicle`` overrides the scenario's, which overrides the mission's; ``params`` are PX4
     parameters (default: :func:`flight.px4_params.defaults`); ``wind`` the steady wind (m/s)
-    the tracking envelope is taken at; ``start`` a vehicle already in the air.
+    the tracking envelope is taken at (default: the scenario's); ``start`` a vehicle already
+    in the air.
     """
     v = vehicle or (scenario.mission.vehicle if scenario is not None else mission.vehicle)
     if v not in tuple(VehicleKind):
         raise UserError(f"unknown vehicle {v!r} (expected one of: {', '.join(VehicleKind)})")
     p = params if params is not None else px4_params.defaults(v)
+    if wind is None:
+        wind = scenario.mission.wind.speed if scenario is not None else 0.0
     c = _Checker(mission, scenario, v, bank_deg, p, wind, start)
     findings = c.run()
     return Report(findings, v, c.prediction)
@@ -341,7 +337,7 @@ RESULT_OF_CODE = {code: getattr(mavlink, f"MAV_MISSION_{name}")
 
 
 def validator(home: tuple[float, float, float], scenario=None, vehicle: str | None = None,
-              stored: Callable[[], Mission] | None = None, *, wind: float = 0.0
+              stored: Callable[[], Mission] | None = None, *, wind: float | None = None
               ) -> Callable[[int, tuple[MissionItem, ...]], tuple[int, str]]:
     """A :class:`flight.mission_protocol.MissionServer` validator: an upload is refused with
     the first error's MAV_MISSION_RESULT (MAV_MISSION_INVALID by default) and message.
@@ -383,7 +379,7 @@ def validator(home: tuple[float, float, float], scenario=None, vehicle: str | No
     return validate
 
 
-def _mission_verdict(mission: Mission, scenario, vehicle: str | None, wind: float
+def _mission_verdict(mission: Mission, scenario, vehicle: str | None, wind: float | None
                      ) -> tuple[int, str]:
     report = check(mission, scenario, vehicle, wind=wind)
     if report.errors:

@@ -50,9 +50,10 @@ class FlightChecks:
     def world(self, world: World, d_min: float, h_min: float, h_max: float) -> None:
         seen: set[tuple[int, str]] = set()
         for pc in self.pred.pieces:
-            self._bounds(world, pc, seen)
             if pc.band:
                 self._band(pc, h_min, h_max, seen)
+            self._bounds(world, pc, seen)
+            if pc.band:
                 self._clearance(world, pc, d_min + self.envelope(pc), d_min, seen)
         for rg in self.pred.regions:
             self._region(world, rg, d_min)
@@ -60,7 +61,8 @@ class FlightChecks:
     def _bounds(self, world: World, pc: Piece, seen: set) -> None:
         nd = world.ndim
         p = pc.points[:, :nd]
-        out = np.any((p < -POSITION_TOL) | (p > world.extent + POSITION_TOL), axis=1)
+        tol = world.resolution  # the flight monitor's rule: beyond the box by a node spacing
+        out = np.any((p < -tol) | (p > world.extent + tol), axis=1)
         if out.any() and (pc.seq, "world") not in seen:
             seen.add((pc.seq, "world"))
             q = pc.points[int(np.argmax(out))]

@@ -17,8 +17,9 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from flight import px4_params
 from flight.errors import MissionBuildError
-from flight.geofence import Zone, world_zones
+from flight.geofence import Zone, self_intersecting, world_zones
 from planner.scenario import VehicleKind
+from planner.shaping import turn_radius
 
 # MAVLink numbers by their pymavlink names (MAV_MISSION_TYPE, MAV_FRAME, MAV_CMD)
 MISSION = mavlink.MAV_MISSION_TYPE_MISSION
@@ -325,7 +326,7 @@ def from_plan(result, scenario, *, end: str | None = None) -> Mission:
         items.append(MissionItem(0, rel, NAV_LAND, param4=nan, x=int(x[-1]), y=int(y[-1]),
                                  z=0.0))
     elif end == "loiter":
-        items.append(MissionItem(0, rel, NAV_LOITER_UNLIM, param3=acc, param4=nan,
+        items.append(MissionItem(0, rel, NAV_LOITER_UNLIM, param3=loiter_radius(m), param4=nan,
                                  x=int(x[-1]), y=int(y[-1]), z=float(wp[-1, 2])))
     else:
         items.append(MissionItem(0, FRAME_MISSION, NAV_RETURN_TO_LAUNCH))
@@ -335,6 +336,16 @@ def from_plan(result, scenario, *, end: str | None = None) -> Mission:
                    fence=fence, cruise_speed=float(m.cruise_speed), vehicle=m.vehicle,
                    meta={"source": src, "algorithm": result.algorithm, "end": end,
                          "waypoints_enu": wp.tolist(), "fence_notes": notes})
+
+
+def loiter_radius(m) -> float:
+    """The radius a planned mission's final loiter gets: NAV_LOITER_RAD, or a fixed-wing's
+    turn radius at cruise speed (30 deg bank) when that is larger; 0 for a multicopter, which
+    holds position."""
+    if m.vehicle != VehicleKind.FIXED_WING:
+        return 0.0
+    return max(px4_params.defaults(m.vehicle)["NAV_LOITER_RAD"],
+               math.ceil(turn_radius(m.cruise_speed, 30.0)))
 
 
 def world_fence(world, track: np.ndarray, margin: float
@@ -406,8 +417,12 @@ def fence_zones(items: tuple[MissionItem, ...], to_enu) -> list:
                                  f"followed by {n - 1} more vertices of the same kind")
             ll = np.array([[g.lat, g.lon, 0.0] for g in group])
             xy = to_enu(ll)[:, :2]
-            zones.append(Zone(it.command == NAV_FENCE_POLYGON_VERTEX_INCLUSION,
-                              tuple((float(a), float(b)) for a, b in xy), first_item=i))
+            vertices = tuple((float(a), float(b)) for a, b in xy)
+            if self_intersecting(vertices):
+                raise ValueError(f"fence item {i}: the polygon's edges cross each other (a "
+                                 "self-intersecting polygon has no inside PX4 can use)")
+            zones.append(Zone(it.command == NAV_FENCE_POLYGON_VERTEX_INCLUSION, vertices,
+                              first_item=i))
             i += n
         else:
             raise ValueError(f"fence item {i}: command {it.command} is not a fence "

@@ -1,9 +1,11 @@
-"""The PX4 parameters that decide how a vehicle flies a mission, with PX4's default values.
+"""The PX4 parameters that decide how a vehicle flies a mission, with their default values.
 
 One table for the mission writer, the feasibility check and the simulator, so that what is
-checked is what is flown. Values are PX4's defaults (``src/modules/*/..._params.c``), with
-the multicopter airframe defaults (``rc.mc_defaults``) where they differ: NAV_ACC_RAD is 10 m
-in the parameter file and 2 m in every multicopter airframe.
+checked is what is flown. Values are PX4's defaults (``src/modules/*/..._params.c``), with the
+airframe's own values where an airframe file would set them, as PX4's airframe files do:
+every multicopter sets NAV_ACC_RAD to 2 m (``rc.mc_defaults``); the simulated c172x flies
+between 28 m/s (its stall is ~24 m/s) and 55 m/s, trims at 40 m/s and climbs and sinks at
+4 m/s, so its FW_AIRSPD_* and FW_T_CLMB_MAX / FW_T_SINK_MAX say so.
 """
 
 from __future__ import annotations
@@ -23,15 +25,19 @@ _COMMON = {
     "RTL_RETURN_ALT": 60.0,  # m above home: the return altitude
     "RTL_DESCEND_ALT": 30.0,  # m above home: where the return descends to before landing
     "MPC_XY_CRUISE": 5.0,  # m/s: multicopter mission speed when none is set
+    "MPC_Z_VEL_MAX_UP": 3.0,  # m/s: multicopter climb
+    "MPC_Z_VEL_MAX_DN": 1.5,  # m/s: multicopter descent
     "FW_AIRSPD_TRIM": 15.0,  # m/s: fixed-wing cruise airspeed
     "FW_AIRSPD_MIN": 10.0,  # m/s
+    "FW_AIRSPD_MAX": 20.0,  # m/s
     "FW_T_CLMB_MAX": 5.0,  # m/s
     "FW_T_SINK_MAX": 5.0,  # m/s
     "FW_LND_ANG": 5.0,  # deg: landing glide slope
 }
 _VEHICLE = {
     VehicleKind.MULTIROTOR: {"NAV_ACC_RAD": 2.0},
-    VehicleKind.FIXED_WING: {},
+    VehicleKind.FIXED_WING: {"FW_AIRSPD_MIN": 28.0, "FW_AIRSPD_TRIM": 40.0, "FW_AIRSPD_MAX": 55.0,
+                             "FW_T_CLMB_MAX": 4.0, "FW_T_SINK_MAX": 4.0},
 }
 
 
@@ -49,6 +55,22 @@ def altitude_acceptance(vehicle: str) -> float:
     """NAV_MC_ALT_RAD or NAV_FW_ALT_RAD: how close in altitude an item counts as reached."""
     p = defaults(vehicle)
     return p["NAV_FW_ALT_RAD"] if vehicle == VehicleKind.FIXED_WING else p["NAV_MC_ALT_RAD"]
+
+
+def climb_rates(vehicle: str) -> tuple[float, float]:
+    """(climb, sink) rates in m/s: MPC_Z_VEL_MAX_UP / _DN, or FW_T_CLMB_MAX / FW_T_SINK_MAX."""
+    p = defaults(vehicle)
+    if vehicle == VehicleKind.FIXED_WING:
+        return p["FW_T_CLMB_MAX"], p["FW_T_SINK_MAX"]
+    return p["MPC_Z_VEL_MAX_UP"], p["MPC_Z_VEL_MAX_DN"]
+
+
+def airspeeds(vehicle: str) -> tuple[float, float]:
+    """(FW_AIRSPD_MIN, FW_AIRSPD_MAX) of a fixed-wing; (0, inf) for a multicopter."""
+    if vehicle != VehicleKind.FIXED_WING:
+        return 0.0, float("inf")
+    p = defaults(vehicle)
+    return p["FW_AIRSPD_MIN"], p["FW_AIRSPD_MAX"]
 
 
 def default_speed(vehicle: str) -> tuple[float, str]:

@@ -15,8 +15,13 @@ __all__ = [
 
 
 def plan_scenario(scenario: Scenario, algorithm: str | None = None, seed: int | None = None,
-                  progress: ProgressCallback | None = None, **options) -> PlanResult:
+                  progress: ProgressCallback | None = None, *, margin: bool = True,
+                  **options) -> PlanResult:
     """Plan a loaded scenario with its ``[planner]`` defaults, overridden by the arguments.
+
+    With ``margin`` (the default) the path keeps d_min plus the scenario's margin
+    (:attr:`Mission.flight_constraints`), so that the mission made of it flies clean; without
+    it, d_min alone (the paper's problem, as ``uavtp bench`` poses it).
 
     The file's options apply where the chosen algorithm has such an option (``ants`` means
     nothing to Dijkstra, so ``algorithm="dijkstra"`` drops it); options given here must all
@@ -26,6 +31,23 @@ def plan_scenario(scenario: Scenario, algorithm: str | None = None, seed: int | 
     algorithm = algorithm or d.algorithm
     accepted = option_names(algorithm)
     opts = {**{k: v for k, v in d.as_options().items() if k in accepted}, **options}
+    if margin:
+        _ends_keep_the_margin(scenario)
     return plan(scenario.world, scenario.start_node, scenario.goal_node,
-                algorithm, constraints=scenario.constraints,
+                algorithm, constraints=(scenario.mission.flight_constraints if margin
+                                        else scenario.constraints),
                 seed=d.seed if seed is None else seed, progress=progress, **opts)
+
+
+def _ends_keep_the_margin(scenario: Scenario) -> None:
+    """A start or goal that keeps d_min but not d_min + margin: no mission from or to it can
+    fly clean; say which and by how much."""
+    m, w = scenario.mission, scenario.world
+    need = m.flight_constraints.d_min
+    for what, node in (("start", scenario.start_node), ("goal", scenario.goal_node)):
+        d = float(w.clearance[node])
+        if d < need:
+            raise PlanningError(f"{scenario.source}: mission.{what}: {d:g} m from the nearest "
+                                f"obstacle, but the flight needs d_min {m.d_min:g} m + margin "
+                                f"{m.margin_m:g} m (the vehicle's tracking envelope); move it "
+                                "or set [mission] margin")

@@ -16,11 +16,12 @@ from typing import Any
 
 import numpy as np
 
-from planner import movingai
+from planner import movingai, tracking
 from planner.api import get_algorithm, make_params, option_kinds
 from planner.errors import BadOption, PlanningError, ScenarioError, read_user_text
 from planner.lattice import Constraints
 from planner.obstacles import KINDS, Box, Cylinder, Hill, Obstacle, Polygon, Sphere
+from planner.wind import CALM, Wind
 from planner.world import BYTES_PER_NODE, Origin, World, rasterise
 
 MAX_NODES = 20_000_000  # ~0.8 GB of working arrays; larger worlds are refused up front
@@ -48,10 +49,29 @@ class Mission:
     vehicle: str = VehicleKind.MULTIROTOR
     cruise_speed: float = 10.0
     altitude: float | None = None  # 2-D scenarios: flight altitude above home
+    margin: float | None = None  # m added to d_min for planning; None: the vehicle's default
+    wind: Wind = CALM  # the wind the mission is checked for and flown in
+    max_duration: float = 3600.0  # s: the longest flight the check accepts
 
     @property
     def constraints(self) -> Constraints:
+        """Eqs. (19)-(21) as the paper states them (d_min itself)."""
         return Constraints(self.h_min, self.h_max, self.d_min, self.v_max)
+
+    @property
+    def margin_m(self) -> float:
+        """What the planner keeps beyond d_min so that the flown track keeps d_min: the
+        scenario's ``margin``, else the vehicle's tracking envelope at its cruise speed in the
+        scenario's wind, at the sharpest turn measured (:func:`planner.tracking.default_margin`).
+        """
+        if self.margin is not None:
+            return self.margin
+        return tracking.default_margin(self.vehicle, self.cruise_speed, self.wind.speed)
+
+    @property
+    def flight_constraints(self) -> Constraints:
+        """The constraints a mission planned for this scenario must keep: d_min + margin."""
+        return Constraints(self.h_min, self.h_max, self.d_min + self.margin_m, self.v_max)
 
 
 @dataclass(frozen=True)
@@ -269,7 +289,7 @@ def parse_scenario(data: dict, source: str = "<scenario>", base_dir: Path | None
     # mission (altitude is needed to rasterise a 2-D world)
     m = rd.table(data, "mission", required=True)
     rd.no_unknown(m, "mission", {"start", "goal", "h_min", "h_max", "v_max", "d_min", "vehicle",
-                                 "cruise_speed", "altitude"})
+                                 "cruise_speed", "altitude", "margin", "wind", "max_duration"})
     mission = _mission(rd, m, ndim)
 
     # obstacles
@@ -323,7 +343,26 @@ def _mission(rd: _Reader, m: dict, ndim: int) -> Mission:
                           f"[{_g(h_min)}, {_g(h_max)}]")
     elif "altitude" in m:
         raise rd.fail("mission.altitude", "only for 2-D worlds (a 3-D start/goal has its own z)")
-    return Mission(start, goal, h_min, h_max, v_max, d_min, vehicle, cruise, altitude)
+    margin = rd.number(m, "margin", "mission", None, lo=0)
+    wind = CALM
+    if "wind" in m:
+        if not isinstance(m["wind"], str):
+            raise rd.fail("mission.wind", f"must be a string like \"6@270\", got "
+                          f"{_tname(m['wind'])}")
+        try:
+            wind = Wind.parse(m["wind"])
+        except ValueError as e:
+            raise rd.fail("mission.wind", str(e)) from None
+    max_duration = rd.number(m, "max_duration", "mission", 3600.0, lo=0, lo_open=True)
+    out = Mission(start, goal, h_min, h_max, v_max, d_min, vehicle, cruise, altitude, margin,
+                  wind, max_duration)
+    if margin is None:  # the default comes from the measured envelope: it must cover this
+        try:
+            _ = out.margin_m
+        except ValueError as e:
+            raise rd.fail("mission.wind" if wind.speed else "mission.cruise_speed",
+                          f"{e}; give [mission] margin to plan anyway") from None
+    return out
 
 
 _OBSTACLE_KEYS = {

@@ -1,17 +1,22 @@
-"""The feasibility report: each defect flagged at the right item with the right code."""
+"""The feasibility report checks the flight the vehicle will fly, not the waypoint polyline:
+each defect flagged at the right item with the right code, constraint and amount."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 
 import pytest
 
 from flight import mission as fm
-from flight.feasibility import check, validator
+from flight.feasibility import StartState, check, validator
+from flight.flown import Unflyable
 from flight.geofence import Zone
-from flight.mission import MissionItem, from_plan, resequence
+from flight.mission import FRAME_MISSION, MissionItem, from_plan, resequence
 from flight.plan_file import read_plan
-from planner import plan_scenario
+from flight.sequence import DO_JUMP
+from planner import plan_scenario, tracking
+from planner.scenario import parse_scenario
 from tests.flight.helpers import QGC, box_scenario, known_result, paper_3d
 
 CLEAN = [[0, 0, 20], [0, 80, 20], [100, 100, 20]]
@@ -21,144 +26,267 @@ def errors(report):
     return [(f.item, f.code) for f in report.errors]
 
 
+def with_items(m, items):
+    return replace(m, items=resequence(items, fm.MISSION))
+
+
+def fw_scenario(d_min: float = 100.0, h_max: float = 600.0):
+    """A 6 km x 6 km valley at 100 m for the c172x (cruise 40 m/s): one box in the middle."""
+    return parse_scenario({
+        "world": {"origin": {"lat": 47.0, "lon": 8.0, "alt": 400.0}, "size": [61, 61, 7],
+                  "resolution": 100.0},
+        "obstacle": [{"kind": "box", "min": [2800, 2800, 0], "max": [3200, 3200, 600]}],
+        "mission": {"start": [500.0, 500.0, 300.0], "goal": [5500.0, 5500.0, 300.0],
+                    "h_min": 100.0, "h_max": h_max, "v_max": 55.0, "d_min": d_min,
+                    "vehicle": "fixed-wing", "cruise_speed": 40.0},
+    }, "valley.toml")
+
+
 def test_clean_missions_have_no_errors():
     scn = box_scenario()
     r = check(from_plan(known_result(CLEAN), scn), scn)
     assert r.feasible and r.findings == []
-    # a real planner's answer on the paper's 3-D scenario
+    # the report carries the predicted flight time: climb 20 m at 3 m/s, 80 m + 102 m at
+    # 10 m/s, descend 20 m at 1.5 m/s
+    assert r.to_json()["flight_time_s"] == pytest.approx(20 / 3 + 80 / 10 + 101.98 / 10
+                                                         + 20 / 1.5, abs=0.2)
     p3 = paper_3d()
     r = check(from_plan(plan_scenario(p3, "dijkstra"), p3), p3)
     assert r.feasible and r.errors == []
-    assert r.to_json() == {"feasible": True, "findings": []}
 
 
-def test_segment_near_an_obstacle():
+def test_our_own_planner_keeps_the_margin_a_flight_needs():
+    """Planned at d_min a leg fails the flight-true check (the vehicle strays by its
+    envelope); planned with the scenario's margin it passes."""
+    p3 = paper_3d()
+    assert p3.mission.margin_m == tracking.default_margin("multirotor", 10.0) > 1.0
+    bare = check(from_plan(plan_scenario(p3, "astar", margin=False), p3), p3)
+    assert not bare.feasible and {f.code for f in bare.errors} == {"segment-clearance"}
+    assert all(0 < f.by < p3.mission.margin_m for f in bare.errors)
+    assert check(from_plan(plan_scenario(p3, "astar"), p3), p3).feasible
+
+
+def test_a_leg_needs_d_min_plus_the_tracking_envelope():
     scn = box_scenario()  # box nodes span x, y in [40, 60]; d_min 5 m
-    m = from_plan(known_result([[0, 62.1, 20], [100, 62.1, 20]]), scn)
-    r = check(m, scn)
-    assert errors(r) == [(3, "segment-clearance")]
-    assert r.errors[0].message == \
-        "item 3: segment 2->3 passes 2.1 m from obstacle #1 (box), d_min is 5 m"
+    env = tracking.envelope("multirotor", 10.0, 0.0)
+    assert 0.1 < env < 1.0
+    near = check(from_plan(known_result([[0, 65.1, 20], [100, 65.1, 20]]), scn), scn)
+    assert errors(near) == [(3, "segment-clearance")]
+    f = near.errors[0]
+    # the exact clearance of the leg is 5.0992 m: degE7 positions round by millimetres
+    assert f.constraint == "clearance" and f.by == pytest.approx(5.0 + env - 5.1, abs=0.01)
+    assert f.message == (f"item 3: the leg to item 3 passes 5.1 m from obstacle #1 (box); it "
+                         f"needs d_min 5 m + {env:.1f} m tracking envelope at 10 m/s")
+    assert check(from_plan(known_result([[0, 65.5, 20], [100, 65.5, 20]]), scn), scn).feasible
     through = check(from_plan(known_result([[0, 50, 20], [100, 50, 20]]), scn), scn)
     assert errors(through) == [(3, "segment-clearance")]
-    assert "item 3: segment 2->3 passes through obstacle #1 (box)" in \
-        through.errors[0].message
-    # the ends alone are far from the box: only the check along the segment finds it
+    assert "passes through obstacle #1 (box)" in through.errors[0].message
+    # the ends alone are far from the box: only the check along the leg finds it
     assert scn.world.clearance_at([[0, 50, 20], [100, 50, 20]]).min() == 40.0
 
 
-def test_waypoint_too_close():
+def test_a_corner_within_a_large_acceptance_radius_is_checked_as_flown():
     scn = box_scenario()
-    m = from_plan(known_result([[0, 0, 20], [30, 30, 20], [0, 100, 20]]), scn)
-    far = check(m, scn)
-    assert far.feasible
-    m = from_plan(known_result([[0, 0, 20], [37, 37, 20], [0, 100, 20]]), scn)
-    r = check(m, scn)
-    assert (3, "clearance") in errors(r)
-    msg = next(f.message for f in r.errors if f.code == "clearance")
-    assert msg == "item 3: waypoint is 4.2 m from obstacle #1 (box), d_min is 5 m"
+    m = from_plan(known_result([[0, 0, 20], [0, 100, 20], [100, 100, 20]]), scn)
+    assert check(m, scn).feasible  # the default 2 m radius: the envelope covers the cut
+    items = list(m.items)
+    items[3] = replace(items[3], param2=80.0)  # the corner at (0, 100) is cut 80 m short
+    r = check(with_items(m, items), scn)
+    assert errors(r) == [(3, "corner-clearance")]
+    assert r.errors[0].constraint == "clearance"
+    assert "with its 80 m acceptance radius the vehicle may cut the corner" in \
+        r.errors[0].message
 
 
-def test_above_h_max():
+def test_altitude_band():
     scn = box_scenario()
     m = from_plan(known_result([[0, 0, 20], [0, 80, 40], [100, 100, 20]]), scn)
     items = list(m.items)
     items[3] = replace(items[3], z=60.0)
-    r = check(replace(m, items=tuple(items)), scn)
+    r = check(with_items(m, items), scn)
     assert (3, "altitude-high") in errors(r)
-    assert "item 3: altitude 60 m is above h_max 50 m" in [f.message for f in r.errors]
+    f = next(f for f in r.errors if f.code == "altitude-high")
+    assert f.message == "item 3: the leg to item 3 reaches 60 m, above h_max 50 m"
+    assert f.constraint == "altitude" and f.by == pytest.approx(10.0)
     items[3] = replace(items[3], z=3.0)
-    assert (3, "altitude-low") in errors(check(replace(m, items=tuple(items)), scn))
+    assert (3, "altitude-low") in errors(check(with_items(m, items), scn))
 
 
-def test_faster_than_v_max():
+def test_return_to_launch_at_the_return_altitude():
+    """RTL climbs to RTL_RETURN_ALT (60 m) before going home: in a 50 m band that is a
+    breach at the RTL item, and a lower return altitude (a PX4 parameter) makes it fine."""
+    from flight import px4_params
+
+    scn = box_scenario()
+    m = from_plan(known_result([[0, 0, 20], [0, 80, 20], [30, 100, 20]]), scn, end="rtl")
+    rtl = m.items[-1].seq
+    r = check(m, scn)
+    assert errors(r) == [(rtl, "altitude-high")]
+    assert r.errors[0].message == f"item {rtl}: the climb of item {rtl} reaches 60 m, above " \
+        "h_max 50 m"
+    low = {**px4_params.defaults("multirotor"), "RTL_RETURN_ALT": 30.0}
+    assert check(m, scn, params=low).feasible
+    # the return leg itself is flown and checked: straight home from (100, 100) over the box
+    m2 = from_plan(known_result(CLEAN), scn, end="rtl")
+    r2 = check(m2, scn, params=low)
+    assert (m2.items[-1].seq, "rtl-clearance") in errors(r2)
+
+
+def jump(target: float, repeats: float) -> MissionItem:
+    return MissionItem(0, FRAME_MISSION, DO_JUMP, param1=target, param2=repeats)
+
+
+def test_do_jump_is_followed_as_px4_follows_it():
+    scn = box_scenario()
+    m = from_plan(known_result([[0, 0, 20], [0, 100, 20], [100, 100, 20]]), scn)
+    items = list(m.items[:-1])  # without the landing
+    land = m.items[-1]
+    # back to item 3 (0, 100) once: the flight goes (100,100) -> (0,100) again: clean
+    ok = check(with_items(m, items + [jump(3, 1), land]), scn)
+    assert ok.feasible
+    # back to item 2 (0, 0): the jump's leg (100,100) -> (0,0) crosses the box (and its
+    # fence polygon)
+    r = check(with_items(m, items + [jump(2, 1), land]), scn)
+    assert errors(r) == [(2, "geofence"), (2, "segment-clearance")]
+    # the flight time counts the loop: one more pass of two legs
+    once = check(with_items(m, items + [jump(3, 0), land]), scn).prediction.duration_s
+    twice = ok.prediction.duration_s
+    assert twice - once == pytest.approx(2 * 100 / 10, abs=0.5)
+    for target, reps, why in [(999, 1, "not an item of the mission"),
+                              (5, 20, "DO_JUMPs in a row"), (3, -1, "for ever")]:
+        bad = check(with_items(m, items + [jump(target, reps), land]), scn)
+        assert errors(bad) == [(5, "do-jump")], (target, reps)
+        assert why in bad.errors[0].message
+    # to itself with a few repeats: passed over, flown as if absent
+    assert check(with_items(m, items + [jump(5, 3), land]), scn).feasible
+
+
+def test_holds_and_loiters_count_toward_the_mission_duration():
+    scn = box_scenario()
+    m = from_plan(known_result(CLEAN), scn)
+    items = list(m.items)
+    base = check(m, scn).prediction.duration_s
+    items[3] = replace(items[3], param1=60.0)  # hold 60 s at the waypoint
+    r = check(with_items(m, items), scn)
+    assert r.feasible and r.prediction.duration_s == pytest.approx(base + 60.0, abs=1.0)
+    items[3] = replace(items[3], param1=3e38)
+    r = check(with_items(m, items), scn)
+    assert errors(r) == [(-1, "duration")] and r.errors[0].constraint == "duration"
+    loiter = MissionItem(0, fm.FRAME_GLOBAL_RELATIVE_ALT_INT, fm.NAV_LOITER_TIME,
+                         param1=3600.0, x=items[3].x, y=items[3].y, z=items[3].z)
+    r = check(with_items(m, list(m.items[:4]) + [loiter] + list(m.items[4:])), scn)
+    assert errors(r) == [(-1, "duration")]
+    unlim = replace(loiter, command=fm.NAV_LOITER_UNLIM, param1=0.0)
+    r = check(with_items(m, list(m.items[:4]) + [unlim] + list(m.items[4:])), scn)
+    assert r.feasible
+    assert [(f.item, f.code) for f in r.warnings] == [(5, "never-flown"), (6, "never-flown")]
+
+
+def test_commands_the_simulator_cannot_fly_are_refused_not_skipped():
+    scn = box_scenario()
+    m = from_plan(known_result(CLEAN), scn)
+    items = list(m.items)
+    turns = MissionItem(0, fm.FRAME_GLOBAL_RELATIVE_ALT_INT, fm.NAV_LOITER_TURNS, param1=2,
+                        x=items[3].x, y=items[3].y, z=20.0)
+    r = check(with_items(m, items[:4] + [turns] + items[4:]), scn)
+    assert errors(r) == [(4, "unsupported-command")]
+    assert "PX4 does not fly NAV_LOITER_TURNS" in r.errors[0].message
+    vtol = MissionItem(0, FRAME_MISSION, 3000, param1=4)
+    assert errors(check(with_items(m, items[:2] + [vtol] + items[2:]), scn)) == \
+        [(2, "unsupported-command")]
+    camera = MissionItem(0, FRAME_MISSION, 2000)  # IMAGE_START_CAPTURE: changes no flight
+    assert check(with_items(m, items[:2] + [camera] + items[2:]), scn).feasible
+    with pytest.raises(Unflyable):
+        from flight.flown import manoeuvre
+        manoeuvre(turns, lambda it: (0.0, 0.0, 0.0), "multirotor", {"NAV_ACC_RAD": 2.0})
+
+
+def test_speeds():
     scn = box_scenario()
     m = from_plan(known_result(CLEAN), scn)
     items = list(m.items)
     items[1] = replace(items[1], param2=15.0)
-    r = check(replace(m, items=tuple(items)), scn)
+    r = check(with_items(m, items), scn)
     assert errors(r) == [(1, "speed")]
     assert r.errors[0].message == "item 1: speed 15 m/s exceeds v_max 12 m/s"
-    # no speed item: a fixed-wing flies at its default 15 m/s (FW_AIRSPD_TRIM)
-    fw = box_scenario(vehicle="fixed-wing")
-    m = from_plan(known_result(CLEAN), fw, end="rtl")
-    r = check(replace(m, items=resequence([it for it in m.items if it.command != 178])), fw)
-    assert (1, "speed") in errors(r)
+    fw = fw_scenario()
+    mf = from_plan(known_result([[500, 500, 300], [2000, 500, 300], [5500, 500, 300]]), fw)
+    assert check(mf, fw).feasible
+    items = list(mf.items)
+    items[1] = replace(items[1], param2=20.0)  # below the c172x's 28 m/s
+    r = check(with_items(mf, items), fw)
+    assert errors(r) == [(1, "speed-stall")] and r.errors[0].by == pytest.approx(8.0)
 
 
-def test_fixed_wing_turn_too_tight():
-    path = [[0, 0, 20], [50, 0, 20], [50, 20, 20], [100, 20, 20]]
-    fw = box_scenario(vehicle="fixed-wing")
-    r = check(from_plan(known_result(path), fw, end="rtl"), fw)
-    assert errors(r) == [(3, "turn-radius"), (4, "turn-radius")]
-    # R = v^2 / (g tan 30 deg) = 100 / (9.80665 * 0.57735) = 17.66 m; a 90 deg turn needs
-    # R tan 45 deg = 17.66 m of leg on each side, and the 20 m leg 3->4 holds two such turns
-    assert r.errors[0].message == (
-        "item 3: a 90 deg turn at 10 m/s needs 17.7 m of straight leg before and after it "
-        "(turn radius 17.7 m at 30 deg bank), but segment 3->4 is only 20.0 m long")
-    mc = box_scenario()
-    assert check(from_plan(known_result(path), mc, end="rtl"), mc).feasible
-    # a steep bank (60 deg: R = 5.9 m) makes it flyable
-    assert check(from_plan(known_result(path), fw, end="rtl"), fw, bank_deg=60).feasible
-
-
-def test_fixed_wing_turn_cuts_a_corner_near_an_obstacle():
-    fw = box_scenario(vehicle="fixed-wing", d_min=8.0)
-    path = [[0, 70, 20], [70, 70, 20], [70, 0, 20]]
-    r = check(from_plan(known_result(path), fw, end="rtl"), fw)
-    assert errors(r) == [(3, "turn-clearance")]
-    # the corner (70, 70) is 14.14 m from the box's corner node (60, 60); the fillet of
-    # radius 17.66 m passes R (sqrt 2 - 1) = 7.32 m inside it: 6.83 m from the node
-    assert r.errors[0].message == ("item 3: the fixed-wing turn (radius 17.7 m) cuts the "
-                                   "corner by 7.3 m and passes 6.8 m from obstacle #1 (box), "
-                                   "d_min is 8 m")
-
-
-def test_fixed_wing_climb_and_landing():
-    fw = box_scenario(vehicle="fixed-wing")
-    path = known_result([[0, 0, 20], [0, 40, 45], [0, 90, 45]])
-    # by default a fixed-wing mission ends in a loiter at the goal: no landing to check
-    assert from_plan(path, fw).items[-1].command == fm.NAV_LOITER_UNLIM
-    assert errors(check(from_plan(path, fw), fw)) == [(3, "climb-angle")]
-    r = check(from_plan(path, fw, end="land"), fw)
-    assert (3, "climb-angle") in errors(r)
-    assert ("item 3: segment 2->3 climbs at 32.0 deg; at 10 m/s the aircraft climbs at most "
-            "30.0 deg (FW_T_CLMB_MAX 5 m/s)") in [f.message for f in r.errors]
-    assert (5, "landing-slope") in errors(r)  # NAV_LAND straight below the last waypoint
+def test_fixed_wing_turns_climbs_loiters_and_landing():
+    fw = fw_scenario()
+    r = turn_radius_40 = 40.0 ** 2 / (9.80665 * math.tan(math.radians(30)))
+    assert r == pytest.approx(282.6, abs=0.1)
+    # two 90 deg turns 300 m apart: each needs R tan 45 = 282.6 m of leg on both sides, so
+    # the second one has no room left
+    path = [[500, 500, 300], [1500, 500, 300], [1500, 800, 300], [2500, 800, 300]]
+    t = check(from_plan(known_result(path), fw), fw)
+    assert errors(t) == [(4, "turn-radius")] and t.errors[0].constraint == "turn"
+    assert "a 90 deg turn at 40 m/s needs 282.6 m of straight leg" in t.errors[0].message
+    # a climb of 500 m over 1000 m: 26.6 deg against asin(4 / 40) = 5.7 deg
+    c = check(from_plan(known_result([[500, 500, 150], [1500, 500, 550],
+                                      [5500, 500, 550]]), fw), fw)
+    assert (3, "climb-angle") in errors(c)
+    # our own loiter at the goal gets the turn radius, a 10 m one is refused
+    m = from_plan(known_result([[500, 500, 300], [5500, 500, 300]]), fw)
+    assert m.items[-1].command == fm.NAV_LOITER_UNLIM
+    assert m.items[-1].param3 == math.ceil(turn_radius_40)
+    assert check(m, fw).feasible
+    items = list(m.items)
+    items[-1] = replace(items[-1], param3=10.0)
+    assert errors(check(with_items(m, items), fw)) == [(len(items) - 1, "loiter-radius")]
+    # a landing straight below the last waypoint is far steeper than FW_LND_ANG
+    land = from_plan(known_result([[500, 500, 300], [5500, 500, 300]]), fw, end="land")
+    assert (land.items[-1].seq, "landing-slope") in errors(check(land, fw))
 
 
 def test_px4_structure_checks():
     scn = box_scenario()
     m = from_plan(known_result(CLEAN), scn)
-    no_takeoff = replace(m, items=resequence(m.items[1:]))
+    no_takeoff = with_items(m, m.items[1:])
     assert errors(check(no_takeoff, scn)) == [(1, "takeoff-first")]
-    after_land = resequence(list(m.items) + [m.items[2]])
-    assert (5, "land-not-last") in errors(check(replace(m, items=after_land), scn))
+    after_land = with_items(m, list(m.items) + [m.items[2]])
+    assert (5, "land-not-last") in errors(check(after_land, scn))
     odd = list(m.items)
     odd.insert(2, MissionItem(0, 2, 31000))
     odd[6] = replace(odd[6], frame=fm.FRAME_GLOBAL_TERRAIN_ALT)
-    assert errors(check(replace(m, items=resequence(odd)), scn)) == \
+    assert errors(check(with_items(m, odd), scn)) == \
         [(2, "unsupported-command"), (6, "unsupported-frame")]
     low = list(m.items)
-    low[0] = replace(low[0], z=0.5)
-    assert (0, "takeoff-altitude") in errors(check(replace(m, items=tuple(low))))
+    low[0] = replace(low[0], z=2.5)  # PX4: at least NAV_ACC_RAD (2 m) + 1 m
+    r = check(with_items(m, low))
+    assert (0, "takeoff-altitude") in errors(r) and r.errors[0].by == pytest.approx(0.5)
     assert errors(check(replace(m, items=()))) == [(-1, "empty")]
 
 
-def test_geofence_waypoints_and_segments():
+def test_geofence_with_px4s_rule():
     scn = box_scenario()
     m = from_plan(known_result(CLEAN), scn)
-    around_wp = fm.zone_items([Zone(False, center=(0.0, 80.0), radius=3.0)],
-                              scn.world.to_geodetic)
+    geo = scn.world.to_geodetic
+    around_wp = fm.zone_items([Zone(False, center=(0.0, 80.0), radius=3.0)], geo)
     r = check(replace(m, fence=resequence(m.fence + around_wp, fm.FENCE)))
-    assert errors(r) == [(3, "geofence")]
-    assert r.errors[0].message.startswith("item 3: waypoint is inside the exclusion circle")
-    mid_leg = fm.zone_items([Zone(False, center=(0.0, 40.0), radius=3.0)],
-                            scn.world.to_geodetic)
-    r = check(replace(m, fence=resequence(m.fence + mid_leg, fm.FENCE)))
-    assert errors(r) == [(3, "geofence")]
-    assert "item 3: segment 2->3 crosses the exclusion circle (fence item 8)" in \
-        r.errors[0].message
+    assert (3, "geofence") in errors(r)
+    assert "into the exclusion circle (fence item 8)" in r.errors[0].message
+    # home under an exclusion circle: the return to launch would break it
+    at_home = fm.zone_items([Zone(False, center=(0.0, 0.0), radius=3.0)], geo)
+    r = check(replace(m, fence=resequence(m.fence + at_home, fm.FENCE)))
+    assert (-1, "geofence-home") in errors(r)
+    # two overlapping inclusion polygons: inside either counts (PX4), so the union holds it
+    left = Zone(True, ((-10, -10), (60, -10), (60, 110), (-10, 110)))
+    right = Zone(True, ((40, -10), (110, -10), (110, 110), (40, 110)))
+    r = check(replace(m, fence=fm.zone_items([left, right], geo)))
+    assert r.feasible, r.errors
+    r = check(replace(m, fence=fm.zone_items([left], geo)))
+    assert {c for _, c in errors(r)} == {"geofence"}
+    # a self-intersecting inclusion polygon has no inside: malformed
+    bow = Zone(True, ((-10, -10), (110, 110), (110, -10), (-10, 110)))
+    assert errors(check(replace(m, fence=fm.zone_items([bow], geo)))) == \
+        [(-1, "fence-malformed")]
 
 
 def test_qgc_fixture_without_scenario():
@@ -170,18 +298,38 @@ def test_qgc_fixture_without_scenario():
         [(4, "no-landing")]
 
 
-def test_validator_for_the_vehicle():
+def test_validator_checks_mission_and_fence_together():
     scn = box_scenario()
     m = from_plan(known_result([[0, 0, 20], [0, 80, 40], [100, 100, 20]]), scn)
     items = list(m.items)
     items[3] = replace(items[3], z=60.0)
-    v = validator(m.home, scn)
+    stored = {"m": fm.Mission(m.home)}
+    v = validator(m.home, scn, stored=lambda: stored["m"])
     assert v(fm.MISSION, m.items) == (0, "")
-    result, reason = v(fm.MISSION, tuple(items))
-    assert (result, reason) == (12, "item 3: altitude 60 m is above h_max 50 m")
+    assert v(fm.MISSION, tuple(items)) == (12, "item 3: the leg to item 3 reaches 60 m, "
+                                               "above h_max 50 m")
     assert v(fm.FENCE, m.fence) == (0, "")
     assert v(fm.FENCE, m.fence[:2])[0] == 5
     assert v(fm.MISSION, ()) == (0, "")
+    # a fence the stored mission would break is refused; a mission breaking the stored
+    # fence is refused
+    zone = fm.zone_items([Zone(False, center=(0.0, 80.0), radius=3.0)], scn.world.to_geodetic)
+    stored["m"] = replace(stored["m"], items=m.items)
+    code, why = v(fm.FENCE, zone)
+    assert code == 14 and why.startswith("the stored mission would break this fence")
+    stored["m"] = fm.Mission(m.home, fence=zone)
+    assert v(fm.MISSION, m.items)[0] == 14
+
+
+def test_a_check_from_the_air_starts_where_the_vehicle_is():
+    scn = box_scenario()
+    m = from_plan(known_result(CLEAN), scn)
+    # flying at (100, 0, 20) with item 3 (0, 80) next: the leg crosses the box
+    start = StartState(position=(100.0, 0.0, 20.0), home=(0.0, 0.0, 0.0), current=3)
+    r = check(m, scn, start=start)
+    assert (3, "segment-clearance") in errors(r)
+    ok = StartState(position=(0.0, 10.0, 20.0), home=(0.0, 0.0, 0.0), current=3)
+    assert check(m, scn, start=ok).feasible
 
 
 def test_unknown_vehicle():

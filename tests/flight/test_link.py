@@ -142,7 +142,7 @@ def test_rejected_upload_keeps_the_previous_mission(client):
             with pytest.raises(MissionRejected) as e:
                 link.upload(fm.MISSION, bad.items)
             msg = str(e.value)
-            assert msg.endswith(": item 3: altitude 60 m is above h_max 50 m")
+            assert msg.endswith(": item 3: the leg to item 3 reaches 60 m, above h_max 50 m")
             assert e.value.exit_status == 1 and "\n" not in msg
             if client == "pymavlink":
                 assert e.value.result == 12 and "MAV_MISSION_INVALID_PARAM7" in msg

@@ -41,7 +41,8 @@ def test_infeasible_mission_exits_1_with_spec_json(plans, tmp_path, capsys):
     assert rc == 1
     report = json.loads(js.read_text())
     assert set(report) == {"feasible", "findings"} and report["feasible"] is False
-    assert all(set(f) == {"item", "severity", "code", "message"} for f in report["findings"])
+    keys = {"item", "severity", "code", "constraint", "message"}
+    assert all(keys <= set(f) <= keys | {"by"} for f in report["findings"])
     got = [(f["item"], f["severity"], f["code"]) for f in report["findings"]]
     assert (1, "error", "speed") in got and (4, "error", "altitude-high") in got
     assert "item 4: altitude 230 m is above h_max 200 m" in \
@@ -52,14 +53,17 @@ def test_infeasible_mission_exits_1_with_spec_json(plans, tmp_path, capsys):
 
 def test_json_to_stdout_is_the_only_output(plans, capsys):
     assert main(["check", str(plans / "good.plan"), "--json", "-"]) == 0
-    assert json.loads(capsys.readouterr().out) == {"feasible": True, "findings": []}
+    report = json.loads(capsys.readouterr().out)
+    assert report["feasible"] is True and report["findings"] == []
+    assert report["flight_time_s"] > 100  # the predicted flight, climb to landing
 
 
 def test_vehicle_option_and_wpl_input(plans, capsys):
     rc = main(["check", str(plans / "good.plan"), "--scenario", str(PAPER_3D),
                "--vehicle", "fixed-wing", "--json", "-"])
     codes = {f["code"] for f in json.loads(capsys.readouterr().out)["findings"]}
-    assert rc == 1 and {"climb-angle", "landing-slope"} <= codes
+    # flown by the c172x at the multicopter's 10 m/s: below its 28 m/s minimum airspeed
+    assert rc == 1 and codes == {"speed-stall"}
     # Mission Planner's file starts with a waypoint, not a takeoff
     assert main(["check", str(QGC / "MissionPlanner.waypoints"), "--json", "-"]) == 1
     report = json.loads(capsys.readouterr().out)

@@ -187,6 +187,26 @@ def plot(target: str, result: PlanResult, scenario: Scenario, shaped: Shaped | N
                  title=f"{scenario.source}: {result.algorithm}")
 
 
+def no_path_message(result: PlanResult, scenario: Scenario) -> str:
+    """Why there is no mission: with a margin that closes every route, say so, and whether
+    d_min alone would leave one (a mission on it would fly inside d_min)."""
+    from planner.api import reachable
+    from planner.lattice import Lattice
+
+    why = result.message or "no path found"
+    margin = scenario.mission.margin_m
+    if margin <= 0 or reachable(Lattice(scenario.world, scenario.mission.flight_constraints),
+                                scenario.start_node, scenario.goal_node):
+        return why
+    if not reachable(Lattice(scenario.world, scenario.constraints), scenario.start_node,
+                     scenario.goal_node):
+        return why
+    return (f"{scenario.source}: no path with margin {margin:g} m (the vehicle's tracking "
+            f"envelope beyond d_min {scenario.mission.d_min:g} m); without it the goal is "
+            "reachable, but the vehicle would fly inside d_min there (set [mission] margin to "
+            "plan anyway)")
+
+
 def run(args: argparse.Namespace) -> int:
     from planner import plan_scenario
     from planner.scenario import load_scenario
@@ -210,14 +230,14 @@ def run(args: argparse.Namespace) -> int:
 
     shaped = shape(result, scenario)
     if args.json:
-        out = result.to_json()
+        out = {**result.to_json(), "margin_m": scenario.mission.margin_m}
         if shaped is not None:
             out["shaping"] = shaping_json(shaped)
         write_json(out, args.json)
     if args.plot:
         plot(args.plot, result, scenario, shaped)
     if not result.found:
-        raise NoPath(result.message or "no path found")
+        raise NoPath(no_path_message(result, scenario))
     if shaped is not None and not shaped.feasible:
         raise NotFlyable(f"{args.scenario}: fixed-wing: {shaped.reason}; no mission written")
     if args.plan or args.wpl:
