@@ -73,8 +73,9 @@ def item_rules(items: tuple[MissionItem, ...], vehicle: str, params: Mapping[str
                home_enu: np.ndarray, airspeed: tuple[float, float]
                ) -> dict[int, flown.Manoeuvre] | None:
     """Apply the per-item rules; the manoeuvre of every item (by seq), or None when some item
-    is in error (the flight is then not predicted). ``airspeed`` is the fixed-wing's
-    (FW_AIRSPD_MIN, FW_AIRSPD_MAX)."""
+    cannot be turned into one (the flight is then undefined and not predicted; errors such as
+    a speed above v_max still let it be). ``airspeed`` is the fixed-wing's (FW_AIRSPD_MIN,
+    FW_AIRSPD_MAX)."""
     if not items:
         emit(Finding(-1, "error", "empty", "the mission has no items"))
         return None
@@ -95,17 +96,21 @@ def item_rules(items: tuple[MissionItem, ...], vehicle: str, params: Mapping[str
     if resolved:
         _takeoff_and_landing(items, resolved, params, home_enu, errors_before)
         _spacing(resolved, params, home_enu, errors_before)
-    return None if errors_before.errors else out
+    return None if errors_before.blocking or not resolved else out
 
 
 class _Counter:
-    """Passes findings on and counts the errors."""
+    """Passes findings on and counts the errors, and those that leave the flight undefined
+    (a PX4 rule or an item the vehicle cannot fly, as against a speed or an altitude out of
+    bounds, which the flight can still be predicted with)."""
 
     def __init__(self, emit: Emit) -> None:
-        self.emit, self.errors = emit, 0
+        self.emit, self.errors, self.blocking = emit, 0, 0
 
     def __call__(self, f: Finding) -> None:
         self.errors += f.severity == "error"
+        self.blocking += f.severity == "error" and f.constraint in ("mission", "world") \
+            or f.code == "altitude-unknown"
         self.emit(f)
 
 

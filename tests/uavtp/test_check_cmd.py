@@ -40,7 +40,8 @@ def test_infeasible_mission_exits_1_with_spec_json(plans, tmp_path, capsys):
     rc = main(["check", str(plans / "bad.plan"), "--scenario", str(PAPER_3D), "--json", str(js)])
     assert rc == 1
     report = json.loads(js.read_text())
-    assert set(report) == {"feasible", "findings"} and report["feasible"] is False
+    assert set(report) == {"feasible", "findings", "flight_time_s"}
+    assert report["feasible"] is False
     keys = {"item", "severity", "code", "constraint", "message"}
     assert all(keys <= set(f) <= keys | {"by"} for f in report["findings"])
     got = [(f["item"], f["severity"], f["code"]) for f in report["findings"]]
@@ -62,8 +63,9 @@ def test_vehicle_option_and_wpl_input(plans, capsys):
     rc = main(["check", str(plans / "good.plan"), "--scenario", str(PAPER_3D),
                "--vehicle", "fixed-wing", "--json", "-"])
     codes = {f["code"] for f in json.loads(capsys.readouterr().out)["findings"]}
-    # flown by the c172x at the multicopter's 10 m/s: below its 28 m/s minimum airspeed
-    assert rc == 1 and codes == {"speed-stall"}
+    # flown by the c172x: below its 28 m/s minimum airspeed, and its climbs, turns and
+    # landing are the aircraft's
+    assert rc == 1 and {"speed-stall", "climb-angle", "landing-slope"} <= codes
     # Mission Planner's file starts with a waypoint, not a takeoff
     assert main(["check", str(QGC / "MissionPlanner.waypoints"), "--json", "-"]) == 1
     report = json.loads(capsys.readouterr().out)
