@@ -46,7 +46,7 @@ def test_infeasible_mission_exits_1_with_spec_json(plans, tmp_path, capsys):
     assert all(keys <= set(f) <= keys | {"by"} for f in report["findings"])
     got = [(f["item"], f["severity"], f["code"]) for f in report["findings"]]
     assert (1, "error", "speed") in got and (4, "error", "altitude-high") in got
-    assert "item 4: altitude 230 m is above h_max 200 m" in \
+    assert "item 4: the leg to item 4 reaches 230 m, above h_max 200 m" in \
         [f["message"] for f in report["findings"]]
     out = capsys.readouterr().out
     assert "NOT feasible: " in out and "item 1: speed 14 m/s exceeds v_max 12 m/s" in out
