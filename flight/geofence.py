@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -30,6 +31,23 @@ class Zone:
     @property
     def kind(self) -> str:
         return "circle" if self.center is not None else "polygon"
+
+    @cached_property
+    def bbox(self) -> tuple[float, float, float, float]:
+        """(x_min, y_min, x_max, y_max) of the zone."""
+        if self.center is not None:
+            (x, y), r = self.center, self.radius
+            return (x - r, y - r, x + r, y + r)
+        v = np.asarray(self.vertices, dtype=float)
+        return (float(v[:, 0].min()), float(v[:, 1].min()), float(v[:, 0].max()),
+                float(v[:, 1].max()))
+
+    def may_touch(self, a: np.ndarray, b: np.ndarray) -> bool:
+        """Whether segment a-b (x, y) comes near the zone's bounding box (a cheap test that
+        lets most zones be skipped)."""
+        x0, y0, x1, y1 = self.bbox
+        return not (max(a[0], b[0]) < x0 - 1e-6 or min(a[0], b[0]) > x1 + 1e-6 or
+                    max(a[1], b[1]) < y0 - 1e-6 or min(a[1], b[1]) > y1 + 1e-6)
 
     @property
     def label(self) -> str:
@@ -161,7 +179,7 @@ def fence_breach(zones: list[Zone], a: np.ndarray, b: np.ndarray | None = None) 
     b = a if b is None else np.asarray(b, dtype=float)[:2]
     inc = [z for z in zones if z.inclusion]
     for z in zones:
-        if not z.inclusion and z.breached_by(a, b):
+        if not z.inclusion and z.may_touch(a, b) and z.breached_by(a, b):
             return z
     if not inc:
         return None

@@ -393,13 +393,17 @@ def fence_zones(items: tuple[MissionItem, ...], to_enu) -> list:
     position in ``items``)."""
     zones, i = [], 0
     polygon_cmds = (NAV_FENCE_POLYGON_VERTEX_INCLUSION, NAV_FENCE_POLYGON_VERTEX_EXCLUSION)
+    if not items:
+        return zones
+    with np.errstate(all="ignore"):  # one conversion for every vertex (fences can be long)
+        enu = to_enu(np.array([[it.lat, it.lon, 0.0] for it in items]))
     while i < len(items):
         it = items[i]
         if it.command in (NAV_FENCE_CIRCLE_INCLUSION, NAV_FENCE_CIRCLE_EXCLUSION):
             if not (math.isfinite(it.param1) and it.param1 > 0):
                 raise ValueError(f"fence item {i}: circle radius must be > 0, "
                                  f"got {it.param1:g}")
-            c = to_enu(np.array([[it.lat, it.lon, 0.0]]))[0]
+            c = enu[i]
             zones.append(Zone(it.command == NAV_FENCE_CIRCLE_INCLUSION,
                               center=(float(c[0]), float(c[1])), radius=float(it.param1),
                               first_item=i))
@@ -415,8 +419,7 @@ def fence_zones(items: tuple[MissionItem, ...], to_enu) -> list:
                                      for g in group):
                 raise ValueError(f"fence item {i}: polygon of {n} vertices is not "
                                  f"followed by {n - 1} more vertices of the same kind")
-            ll = np.array([[g.lat, g.lon, 0.0] for g in group])
-            xy = to_enu(ll)[:, :2]
+            xy = enu[i:i + n, :2]
             vertices = tuple((float(a), float(b)) for a, b in xy)
             if self_intersecting(vertices):
                 raise ValueError(f"fence item {i}: the polygon's edges cross each other (a "
