@@ -4,14 +4,15 @@ report of ``uavtp fly --json`` (docs/formats.md §3).
 :class:`Flight` is one control cycle at a time (step the vehicle, read its state, check its
 health, sequence the mission, command the vehicle, record a monitor sample), so that the
 MAVLink endpoint can drive the same loop from its own clock; :func:`fly` runs it to the end.
-Deterministic: the same mission, scenario and wind give bit-identical reports (apart from
-the wall time and speed-up).
+The flight starts where the feasibility check says it does and is measured against the
+nominal path the check tests (:mod:`sim.nominal`), in the scenario's wind unless told
+otherwise. Deterministic: the same mission, scenario and wind give bit-identical reports
+(apart from the wall time and speed-up).
 """
 
 from __future__ import annotations
 
 import math
-import re
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -19,19 +20,16 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from flight import mission as fm
+from flight.feasibility import MAX_DURATION_S, StartState
+from flight.sequence import Sequencer
+from planner import wind as planner_wind
 from planner.errors import UserError
 from planner.scenario import Scenario, VehicleKind
 from planner.world import World
-from sim.fdm import TURBULENCE
-from sim.fixed_wing import FixedWing, fixed_wing_limits
-from sim.guidance import (
-    ALT_ACCEPT,
-    MissionGuidance,
-    item_position,
-    mission_proper,
-    planned_track,
-)
-from sim.monitor import Monitor, fences_from_items
+from sim import nominal
+from sim.fixed_wing import FixedWing, fixed_wing_limits, loiter_radius
+from sim.guidance import ALT_ACCEPT, MissionGuidance, item_position
+from sim.monitor import NCOL, Monitor, fences_from_items
 from sim.multirotor import CG_ON_GROUND, Multirotor
 from sim.vehicle import GeoFrame, Limits, Setpoint, State, Vec3, Vehicle, heading_deg, terrain_of
 
@@ -40,43 +38,18 @@ FLUSH_EVERY = 64  # monitor samples between vectorised checks
 RATE_HZ = {VehicleKind.MULTIROTOR: 20.0, VehicleKind.FIXED_WING: 10.0}  # guidance and monitor rates
 
 
-@dataclass(frozen=True)
-class Wind:
-    """Steady wind (``speed`` m/s blowing from ``from_deg`` true) plus seeded Dryden
-    turbulence of a MIL-F-8785C severity."""
-
-    speed: float = 0.0
-    from_deg: float = 0.0
-    turbulence: str = "none"
-    seed: int = 1
-
-    @property
-    def east(self) -> float:
-        return -self.speed * math.sin(math.radians(self.from_deg))
-
-    @property
-    def north(self) -> float:
-        return -self.speed * math.cos(math.radians(self.from_deg))
+class Wind(planner_wind.Wind):
+    """The scenario's wind (:class:`planner.wind.Wind`), parsed for the command line."""
 
     @classmethod
     def parse(cls, text: str, seed: int = 1) -> Wind:
-        """``SPEED[@FROM_DEG][:TURBULENCE]``, e.g. ``6@270:moderate`` (6 m/s from the west)."""
-        m = re.fullmatch(r"\s*([0-9.]+)(?:@([0-9.]+))?(?::([a-z]+))?\s*", text)
-        if not m:
-            raise UserError(f"--wind {text!r}: expected SPEED[@FROM_DEG][:TURBULENCE], e.g. "
-                            "6@270:moderate")
+        """``SPEED[@FROM_DEG][:TURBULENCE]``, e.g. ``6@270:moderate`` (6 m/s from the west);
+        a one-line UserError naming ``--wind`` when it is not one."""
         try:
-            speed = float(m.group(1))
-            frm = float(m.group(2) or 0.0)
-        except ValueError:
-            raise UserError(f"--wind {text!r}: speed and direction must be numbers") from None
-        turb = m.group(3) or "none"
-        if turb not in TURBULENCE:
-            raise UserError(f"--wind {text!r}: turbulence must be one of "
-                            f"{', '.join(TURBULENCE)}")
-        if speed > 30.0:
-            raise UserError(f"--wind {text!r}: {speed:g} m/s is more than the 30 m/s simulated")
-        return cls(speed, frm % 360.0, turb, seed)
+            w = planner_wind.Wind.parse(text, seed)
+        except ValueError as e:
+            raise UserError(f"--wind {text!r}: {e}") from None
+        return cls(w.speed, w.from_deg, w.turbulence, w.seed)
 
 
 @dataclass
@@ -102,7 +75,7 @@ class FlightReport:
     violations: list[dict] = field(default_factory=list)
     crash_reason: str | None = None
     reached: list[tuple[int, float]] = field(default_factory=list)  # (seq, t)
-    samples: np.ndarray = field(default_factory=lambda: np.zeros((0, 11)))  # monitor columns
+    samples: np.ndarray = field(default_factory=lambda: np.zeros((0, NCOL)))  # monitor columns
     planned: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # ENU polyline
     final: tuple[float, float, float] = (0.0, 0.0, 0.0)  # ENU position at the end
 
@@ -149,8 +122,9 @@ def standing_height(world: World, kind: str) -> Callable[[float, float], float]:
 
 
 def start_pose(mission: fm.Mission, geo: GeoFrame, kind: str) -> tuple[Vec3, float]:
-    """Where the vehicle starts (ENU) and its heading: at the takeoff item (or home), facing
-    the first waypoint; a fixed-wing starts in the air at the first position item's height."""
+    """Where the vehicle is reset (ENU) and its heading: at the takeoff item (or home), facing
+    the first waypoint; a fixed-wing in the air at the first position item's height (a
+    multirotor stands on the ground, its z is 0)."""
     items = sorted(mission.items, key=lambda i: i.seq)
     pos = [it for it in items if it.is_position and it.command != fm.NAV_RETURN_TO_LAUNCH]
     take = next((it for it in items if it.command == fm.NAV_TAKEOFF and (it.x or it.y)), None)
@@ -167,46 +141,64 @@ def start_pose(mission: fm.Mission, geo: GeoFrame, kind: str) -> tuple[Vec3, flo
     return (sx, sy, z), hdg
 
 
+def _facing(plan: list, at: Vec3) -> float:
+    """The heading from ``at`` to the first position the plan flies to (0 when none)."""
+    ahead = next((m.target for m in plan if m.positional and
+                  math.hypot(m.target[0] - at[0], m.target[1] - at[1]) > 1.0), None)
+    return heading_deg(ahead[0] - at[0], ahead[1] - at[1]) if ahead is not None else 0.0
+
+
 class Flight:
     """One vehicle flying one mission against one scenario, a control cycle per :meth:`tick`.
 
-    The vehicle is reset at the mission's start unless ``reset`` is False (a mission started
-    from where an existing ``vehicle`` already is, e.g. hovering after a commanded takeoff);
-    ``home`` (ENU) is where RTL returns to, by default where the flight starts.
+    The vehicle is reset where the feasibility check starts the mission (home is that point)
+    unless ``reset`` is False: then the mission is flown from where an existing ``vehicle``
+    already is (e.g. hovering after a commanded takeoff), from item ``start_index`` with the
+    jump counters of ``sequencer``, and ``home`` (ENU, default: where it is) is where RTL
+    returns to. ``wind`` (default: the scenario's) is set at the reset and is what the
+    tracking envelope is taken at.
 
     ``rate_hz`` is the guidance and monitor rate (the vehicle's own loops run faster); by
     default 20 Hz for the multirotor and 10 Hz for the fixed-wing (4 m per sample at 40 m/s).
     """
 
     def __init__(self, mission: fm.Mission, scenario: Scenario, kind: str | None = None,
-                 wind: Wind | None = None, *, rate_hz: float | None = None,
+                 wind: planner_wind.Wind | None = None, *, rate_hz: float | None = None,
                  vehicle: Vehicle | None = None, reset: bool = True,
-                 home: Vec3 | None = None) -> None:
+                 home: Vec3 | None = None, start_index: int = 0,
+                 sequencer: Sequencer | None = None) -> None:
         kind = kind or scenario.mission.vehicle
-        self.kind = kind
-        self.scenario = scenario
+        self.kind, self.scenario, self.mission = kind, scenario, mission
         world = scenario.world
         self.geo = GeoFrame(world.origin)
+        self.wind = wind if wind is not None else getattr(scenario.mission, "wind",
+                                                          planner_wind.CALM)
         self.vehicle = vehicle or make_vehicle(kind, scenario)
         v = self.vehicle
-        if reset:  # at the mission's takeoff point (a fixed-wing: in the air, facing it)
-            start, hdg = start_pose(mission, self.geo, kind)
-            v.reset(start, hdg)
-        if wind is not None and (wind.speed > 0 or wind.turbulence != "none"):
-            v.set_wind(wind.east, wind.north, wind.turbulence, wind.seed)
+        if reset:
+            self.nominal = nominal.nominal(mission, scenario, kind)
+            w = self.wind
+            v.set_wind(w.east, w.north, w.turbulence, w.seed)
+            x, y, z = self.nominal.start
+            at = (x, y, z if kind == VehicleKind.FIXED_WING else 0.0)
+            v.reset(at, _facing(self.nominal.plan, at),
+                    nominal.first_speed(self.nominal.plan, kind, v.limits.v_max))
+            self.home = self.nominal.home if home is None else home
+        else:
+            s = v.read()
+            self.home = home if home is not None else (s.x, s.y, s.z)
+            self.nominal = nominal.nominal(mission, scenario, kind, start=StartState(
+                (s.x, s.y, s.z), self.home, start_index, sequencer))
         s = v.read()
-        self.home = home if home is not None else (s.x, s.y, s.z)  # where RTL returns to
-        radius = getattr(v, "turn_radius", 0.0)
-        self.guidance = MissionGuidance(mission.items, self.geo, kind, v.limits,
-                                        home=self.home, home_alt=mission.home[2],
-                                        turn_radius=radius)
-        self._proper = mission_proper(self.guidance.steps, kind)
-        track = planned_track(self.guidance.steps, self.home, (s.x, s.y, s.z), kind,
-                              standing_height(world, kind))
-        self.planned = np.array(track, dtype=float).reshape(-1, 3)
+        self.guidance = MissionGuidance(
+            mission.items, self.geo, kind, v.limits, home=self.home, home_alt=mission.home[2],
+            start_index=start_index, sequencer=sequencer.copy() if sequencer else None,
+            start=self.nominal.start, position=nominal.item_position(world, mission.home[2]))
+        self.planned = self.nominal.polyline
         self.monitor = Monitor(world, scenario.constraints, self.planned,
                                fences_from_items(mission.fence, self.geo),
-                               alt_tol=ALT_ACCEPT[kind])
+                               alt_tol=ALT_ACCEPT[kind], pieces=self.nominal.prediction.pieces,
+                               vehicle=kind, wind=self.wind.speed)
         rate_hz = rate_hz or RATE_HZ[kind]
         self.every = max(1, int(round(1.0 / (rate_hz * v.dt))))
         self._sp: Setpoint | None = None
@@ -225,19 +217,30 @@ class Flight:
         self._cycle(s)
         return s
 
+    def start_state(self, seq: int) -> StartState:
+        """The state a check of flying item ``seq`` next starts from: here, home, and the
+        navigator's jump counters as they are."""
+        s = self.vehicle.read()
+        return StartState((s.x, s.y, s.z), self.home, seq, self.guidance.sequencer.copy())
+
     def resume(self, seq: int | None = None) -> None:
         """Fly on from item ``seq`` (default: the current one) from where the vehicle is now,
         e.g. after something else flew it for a while (MISSION_SET_CURRENT, pause and
-        resume in the MAVLink endpoint)."""
+        resume in the MAVLink endpoint); the jump counters are kept. From here on the flight
+        is measured against the nominal path from here too."""
         g = self.guidance
         if seq is None:
-            seq = g.current if g.current is not None else g.steps[-1].seq
-        s = self.vehicle.read()
-        g.set_current(seq, s)
+            seq = g.current if g.current is not None else g.items[-1].seq
+        start = self.start_state(seq)
+        nom = nominal.nominal(self.mission, self.scenario, self.kind, start=start)
+        g.set_current(seq, self.vehicle.read())
+        self.nominal = nom
+        self.planned = nom.polyline
+        self.monitor.add_pieces(nom.prediction.pieces)
         self._sp = None  # command the vehicle again, whatever flew it meanwhile
         self._end_t = None
         self.done = False
-        self.state = s
+        self.state = self.vehicle.read()
 
     def _cycle(self, s: State) -> None:
         v, g, mon = self.vehicle, self.guidance, self.monitor
@@ -253,8 +256,9 @@ class Flight:
         if sp is not self._sp:
             v.command(sp)
             self._sp = sp
+        air = not s.on_ground
         mon.sample(s.t, s.x, s.y, s.z, s.ve, s.vn, s.vu, s.roll, s.pitch, s.yaw,
-                   self._in_band(s))
+                   air and g.band, air and g.tracked)
         self._count += 1
         if self._count % FLUSH_EVERY == 0:
             mon.flush()
@@ -269,34 +273,21 @@ class Flight:
             elif s.t >= self._end_t:
                 self.done = True
 
-    def _in_band(self, s: State) -> bool:
-        """Flying the mission proper (:func:`sim.guidance.mission_proper`), in the air."""
-        if s.on_ground:
-            return False
-        g = self.guidance
-        return self._proper[len(g.steps) if g.finished else g.index] and g.rtl_phase < 2
-
     def _crashed(self, reason: str) -> None:
         self.crash_reason = reason
         self.done = True
 
     def estimate_duration(self) -> float:
-        """A generous upper bound of the flight time, seconds (for the timeout)."""
-        p = self.planned
-        lim = self.vehicle.limits
-        if len(p) < 2:
-            return 120.0
-        d = np.diff(p, axis=0)
-        horiz = float(np.hypot(d[:, 0], d[:, 1]).sum())
-        vert = float(np.abs(d[:, 2]).sum())
-        speed = max(min(lim.cruise, self.guidance.speed, lim.v_max), 1.0)
-        holds = sum(st.hold for st in self.guidance.steps)
-        loiter = 0.0
-        if self.kind == VehicleKind.FIXED_WING:  # turns, altitude loiters and the landing approach
-            loiter = 2 * math.pi * 1.2 * getattr(self.vehicle, "turn_radius", 0.0) / speed * (
-                len(self.guidance.steps) + 2)
-        return 2.0 * (horiz / speed + vert / min(lim.sink, lim.climb, 1.0) + holds) + loiter \
-            + 120.0
+        """A generous upper bound of the flight time, seconds (for the timeout): twice the
+        predicted flight, a few loiter laps for a fixed-wing's turns, two minutes more; at
+        most what the check accepts (the scenario's max_duration) and a half more."""
+        pred = self.nominal.prediction
+        laps = 0.0
+        if self.kind == VehicleKind.FIXED_WING:  # circles joined and left, landing patterns
+            v = max(self.guidance.speed, 1.0)
+            laps = 2 * math.pi * loiter_radius(v) / v * (2 * len(self.nominal.plan) + 2)
+        limit = getattr(self.scenario.mission, "max_duration", MAX_DURATION_S)
+        return min(2.0 * pred.duration_s + laps + 120.0, 1.5 * limit + 120.0)
 
     def report(self, link: str = "none", wall_time: float = 0.0,
                timed_out: bool = False) -> FlightReport:
@@ -307,7 +298,7 @@ class Flight:
         if timed_out and self.crash_reason is None:
             violations.append({"t": round(t, 6), "kind": "timeout",
                                "detail": f"mission not finished after {t:.0f} s (at item "
-                                         f"{g.current}, {len(g.reached)} of {g.items_total} "
+                                         f"{g.current}, {g.items_reached} of {g.items_total} "
                                          "reached)"})
         crashed = self.crash_reason is not None
         last = mon.samples[-1] if mon.n else None
@@ -321,8 +312,9 @@ class Flight:
             final = (self.state.x, self.state.y, self.state.z)
         return FlightReport(
             vehicle=self.kind, link=link, completed=bool(g.finished and not crashed),
-            crashed=crashed, items_reached=len(reached), items_total=g.items_total,
-            sim_time_s=round(t, 6), wall_time_s=round(wall_time, 6),
+            crashed=crashed, items_reached=len({s for s, _ in reached}),
+            items_total=g.items_total, sim_time_s=round(t, 6),
+            wall_time_s=round(wall_time, 6),
             speedup=round(t / wall_time, 3) if wall_time > 0 else 0.0,
             violations=violations, crash_reason=self.crash_reason,
             reached=reached, samples=mon.samples.copy(), planned=self.planned.copy(),

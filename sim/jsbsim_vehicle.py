@@ -14,6 +14,8 @@ from sim import fdm as jsb
 from sim.fdm import FT
 from sim.vehicle import IDLE, GeoFrame, Limits, Setpoint, State, Terrain, Vec3, Vehicle
 
+CALM = (0.0, 0.0, "none", 0)  # east, north (m/s), turbulence, seed
+
 
 class JsbsimVehicle(Vehicle):
     """A :class:`sim.vehicle.Vehicle` flown in JSBSim's aircraft ``model``."""
@@ -35,6 +37,7 @@ class JsbsimVehicle(Vehicle):
         self._bind()
         self._fresh = True
         self._setpoint = Setpoint(IDLE)
+        self._wind: tuple[float, float, str, int] = CALM
 
     # -- JSBSim plumbing -----------------------------------------------------------------
     def _bind(self) -> jsb.Nodes:
@@ -117,4 +120,13 @@ class JsbsimVehicle(Vehicle):
 
     def set_wind(self, east: float, north: float, turbulence: str = "none",
                  seed: int = 0) -> None:
+        """The wind from now on, also after the next :meth:`reset` (which starts the airframe
+        in it)."""
         jsb.set_wind(self._fdm, east, north, turbulence, seed)
+        self._wind = (float(east), float(north), turbulence, int(seed))
+
+    def _apply_wind(self) -> None:
+        """The wind last set, on an executive just initialised (JSBSim's initial conditions
+        reset the atmosphere's wind)."""
+        if self._wind != CALM:
+            jsb.set_wind(self._fdm, *self._wind)

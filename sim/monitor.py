@@ -1,21 +1,28 @@
 """In-flight checks against the scenario, shared by ``uavtp fly``, the endpoint and replay.
 
-Samples (time, ENU position, velocity, attitude, and whether the vehicle is flying the mission
-proper) are buffered by :meth:`Monitor.sample` (a few scalar stores: cheap in the flight loop)
-and checked in vectorised batches by :meth:`Monitor.flush`, which returns the new violations:
+Samples (time, ENU position, velocity, attitude, whether the vehicle is flying the mission
+proper, whether its track is measured) are buffered by :meth:`Monitor.sample` (a few scalar
+stores: cheap in the flight loop) and checked in vectorised batches by :meth:`Monitor.flush`,
+which returns the new violations, named as the feasibility check names its constraints:
 
 * ``clearance``: closer than d_min to an occupied node (Eq. 19; ``World.clearance_at``);
 * ``altitude``: outside [h_min, h_max] (Eq. 20) by more than the altitude acceptance;
 * ``speed``: ground speed above v_max (Eq. 21) by more than ``speed_tol``;
 * ``geofence``: outside every inclusion fence or inside an exclusion fence (PX4's rule);
+* ``track``: farther from the nominal flown path (``flight.flown.predict``'s pieces) than
+  the tracking envelope of the piece it is nearest to (:func:`planner.tracking.envelope` at
+  that piece's speed and turn, in the flight's steady wind);
 * ``collision``: inside an obstacle (its exact shape; for a map's blocked node, closer than
   half the node spacing) -> crash;
 * ``world``: outside the world's box by more than one node spacing -> crash.
 
 The clearance and altitude checks apply while the mission proper is flown (``band``), not in
-the takeoff climb or the landing descent, which must come close to the ground; the others
-always apply. Each breach is reported once, when it starts, with its worst value filled in
-when it ends. Track error is the distance from each sample to the planned polyline.
+the takeoff climb or the landing descent, which must come close to the ground; the track is
+measured on the mission proper only (``track``: not the hold after its end either); the
+others always apply. Each breach is reported once, when it starts, with its worst value
+filled in when it ends. The summary's smallest clearance is the exact one of the flown path
+(the vehicle taken to fly straight between samples; 0 after a collision), and its altitude
+extremes include the sample of a crash.
 """
 
 from __future__ import annotations
@@ -26,15 +33,17 @@ from dataclasses import dataclass
 import numpy as np
 
 from flight import mission as fm
+from flight.flown import Piece
 from flight.geofence import Zone
 from planner.errors import UserError
 from planner.lattice import Constraints
 from planner.world import World
+from sim.track import NominalPath, track_errors
 from sim.vehicle import GeoFrame, Vec3
 
 # sample columns
-T, X, Y, Z, VE, VN, VU, ROLL, PITCH, YAW, BAND = range(11)
-NCOL = 11
+T, X, Y, Z, VE, VN, VU, ROLL, PITCH, YAW, BAND, TRACK = range(12)
+NCOL = 12
 
 CRASH_KINDS = ("crash", "collision", "world")  # the violations that end a flight
 
@@ -82,37 +91,16 @@ def fences_from_items(items: tuple[fm.MissionItem, ...] | list[fm.MissionItem],
     return [Fence(z) for z in zones]
 
 
-def track_errors(points: np.ndarray, polyline: np.ndarray,
-                 chunk: int = 4096) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Distance from each point (N, 3) to a polyline (M, 3): (distance, index of the nearest
-    segment, position along that segment as a fraction 0..1)."""
-    p = np.asarray(points, dtype=float).reshape(-1, 3)
-    w = np.asarray(polyline, dtype=float).reshape(-1, 3)
-    if len(w) == 1:
-        return np.linalg.norm(p - w[0], axis=1), np.zeros(len(p), int), np.zeros(len(p))
-    a, b = w[:-1], w[1:]
-    ab = b - a
-    ll = np.einsum("ij,ij->i", ab, ab)
-    ll = np.where(ll > 0, ll, 1.0)
-    dist = np.empty(len(p))
-    seg = np.empty(len(p), dtype=int)
-    frac = np.empty(len(p))
-    for s in range(0, len(p), chunk):
-        q = p[s:s + chunk]
-        t = np.clip(np.einsum("nij,ij->ni", q[:, None, :] - a[None], ab) / ll, 0.0, 1.0)
-        d = np.linalg.norm(a[None] + t[..., None] * ab[None] - q[:, None, :], axis=2)
-        k = np.argmin(d, axis=1)
-        r = np.arange(len(q))
-        dist[s:s + chunk], seg[s:s + chunk], frac[s:s + chunk] = d[r, k], k, t[r, k]
-    return dist, seg, frac
-
-
 class Monitor:
-    """Checks a flight, sample by sample, against the world and the mission's constraints."""
+    """Checks a flight, sample by sample, against the world and the mission's constraints;
+    with the nominal path's ``pieces`` and the ``vehicle`` (and the steady ``wind``, m/s), the
+    track against the vehicle's tracking envelope too."""
 
     def __init__(self, world: World, constraints: Constraints, planned: list[Vec3] | np.ndarray,
                  fences: list[Fence] | None = None, *, alt_tol: float = 0.8,
-                 speed_tol: float = 0.5, capacity: int = 4096) -> None:
+                 speed_tol: float = 0.5, capacity: int = 4096,
+                 pieces: list[Piece] | None = None, vehicle: str | None = None,
+                 wind: float = 0.0) -> None:
         self.world = world
         self.c = constraints
         self.planned = np.asarray(planned, dtype=float).reshape(-1, 3)
@@ -125,16 +113,26 @@ class Monitor:
         self.violations: list[dict] = []
         self._open: dict[str, tuple[int, float]] = {}  # breach -> (violation index, worst)
         self.crash: tuple[float, str] | None = None
+        self.crash_kind: str | None = None
         self._occ_map = world.map_occupied
         self._shapes = world.obstacles
         self._ext = world.extent
         self._margin = world.resolution
+        self.nominal: NominalPath | None = None
+        if pieces is not None and vehicle is not None:
+            self.nominal = NominalPath(vehicle, wind)
+            self.nominal.add(pieces)
+
+    def add_pieces(self, pieces: list[Piece]) -> None:
+        """More of the nominal path (the flight from where a new plan took over)."""
+        if self.nominal is not None:
+            self.nominal.add(pieces)
 
     # -- collecting ---------------------------------------------------------------------
     def sample(self, t: float, x: float, y: float, z: float, ve: float, vn: float, vu: float,
                roll: float = 0.0, pitch: float = 0.0, yaw: float = 0.0,
-               band: bool = True) -> None:
-        """Store one sample (scalars; no checks yet)."""
+               band: bool = True, track: bool | None = None) -> None:
+        """Store one sample (scalars; no checks yet); ``track`` defaults to ``band``."""
         if self.crash is not None:
             return
         if self.n == len(self._buf):
@@ -142,10 +140,11 @@ class Monitor:
         r = self._buf[self.n]
         r[0], r[1], r[2], r[3], r[4], r[5], r[6] = t, x, y, z, ve, vn, vu
         r[7], r[8], r[9], r[10] = roll, pitch, yaw, band
+        r[11] = band if track is None else track
         self.n += 1
 
     def extend(self, rows: np.ndarray) -> None:
-        """Store many samples at once: rows (N, 11) in the column order of this module."""
+        """Store many samples at once: rows (N, NCOL) in the column order of this module."""
         rows = np.asarray(rows, dtype=float).reshape(-1, NCOL)
         while self.n + len(rows) > len(self._buf):
             self._buf = np.concatenate([self._buf, np.zeros_like(self._buf)])
@@ -154,7 +153,7 @@ class Monitor:
 
     @property
     def samples(self) -> np.ndarray:
-        """All samples so far, (N, 11) (a view: copy it to keep it)."""
+        """All samples so far, (N, NCOL) (a view: copy it to keep it)."""
         return self._buf[:self.n]
 
     # -- checking -----------------------------------------------------------------------
@@ -195,6 +194,8 @@ class Monitor:
             bad, why = self._fence(p[:, 0], p[:, 1])
             self._episodes("geofence", t, bad, np.zeros(len(t)), low=False,
                            text=lambda i, v: f"{why[i]} at ({p[i, 0]:.1f}, {p[i, 1]:.1f})")
+        if self.nominal is not None and len(self.nominal):
+            self._track(t, p, s[:, TRACK] > 0.5)
         if crash is not None:
             self._close_all()
             self.crash_now(float(t[crash_at]), crash[1], crash[2])
@@ -244,10 +245,26 @@ class Monitor:
             kind = "collision"
         return i, reason, kind
 
+    def _track(self, t: np.ndarray, p: np.ndarray, tracked: np.ndarray) -> None:
+        """Samples farther from the nominal path than the envelope of its nearest piece."""
+        nom = self.nominal
+        d = np.zeros(len(t))
+        env = np.full(len(t), math.inf)
+        item = np.zeros(len(t), dtype=int)
+        idx = np.flatnonzero(tracked)
+        if len(idx):
+            dd, seg = nom.distance(p[idx])
+            d[idx], env[idx], item[idx] = dd, nom.env[seg], nom.item[seg]
+        self._episodes("track", t, tracked & (d > env), d, low=False,
+                       text=lambda i, v: f"{v:.1f} m from the nominal path (nearest: item "
+                                         f"{item[i]}), beyond its {env[i]:.1f} m tracking "
+                                         "envelope")
+
     def crash_now(self, t: float, reason: str, kind: str = "crash") -> None:
         """Record that the flight ended in a crash at ``t`` (a violation of ``kind``)."""
         if self.crash is None:
             self.crash = (t, reason)
+            self.crash_kind = kind
             self.violations.append({"t": _r(t), "kind": kind, "detail": reason})
 
     def _clearance_text(self, point: np.ndarray, v: float) -> str:
@@ -290,7 +307,10 @@ class Monitor:
         starts = list(np.flatnonzero(d == 1))
         ends = list(np.flatnonzero(d == -1))
         runs = []
-        if prev:
+        if prev and ends and ends[0] == 0:  # the open breach ended with the last batch
+            ends.pop(0)
+            del self._open[key]
+        elif prev:
             runs.append((0, ends.pop(0) if ends else len(b), True))
         for s0 in starts:
             e = next((e for e in ends if e > s0), len(b))
@@ -317,7 +337,7 @@ class Monitor:
     # -- summary ------------------------------------------------------------------------
     def summary(self) -> dict:
         """Metrics over the samples up to the end (or the crash): the numbers of
-        docs/formats.md §3."""
+        docs/formats.md §3 (see the module docstring)."""
         self.flush()
         s = self.samples
         if self.crash is not None:
@@ -326,19 +346,51 @@ class Monitor:
             return {"min_clearance_m": None, "max_altitude_m": 0.0, "min_altitude_m": 0.0,
                     "max_ground_speed_mps": 0.0, "track_rms_m": 0.0, "track_max_m": 0.0}
         band = s[:, BAND] > 0.5
+        if self.crash is not None:  # the impact itself belongs to the flight's numbers
+            band = band.copy()
+            band[-1] = True
         air = s[band] if band.any() else s
-        w = self.world
-        q = air[:, X:Y + 1] if w.ndim == 2 else air[:, X:Z + 1]
-        clear = float(np.min(w.clearance_at(q)))
-        err, _, _ = track_errors(s[:, X:Z + 1], self.planned)
+        clear = self._min_clearance(s, band)
+        err = self._track_errors(s)
         return {
             "min_clearance_m": _r(clear) if math.isfinite(clear) else None,
             "max_altitude_m": _r(float(air[:, Z].max())),
             "min_altitude_m": _r(float(air[:, Z].min())),
             "max_ground_speed_mps": _r(float(np.hypot(s[:, VE], s[:, VN]).max())),
-            "track_rms_m": _r(float(np.sqrt(np.mean(err * err)))),
-            "track_max_m": _r(float(err.max())),
+            "track_rms_m": _r(float(np.sqrt(np.mean(err * err)))) if len(err) else 0.0,
+            "track_max_m": _r(float(err.max())) if len(err) else 0.0,
         }
+
+    def _min_clearance(self, s: np.ndarray, band: np.ndarray) -> float:
+        """The exact smallest clearance of the path flown in the band (0 after a collision)."""
+        if self.crash_kind == "collision":
+            return 0.0
+        w = self.world
+        q = s[:, X:X + w.ndim]
+        c = w.clearance_at(q)
+        if not band.any():
+            return float(np.min(c))
+        best = float(np.min(c[band]))
+        both = np.flatnonzero(band[:-1] & band[1:])
+        if not len(both) or not math.isfinite(best):
+            return best
+        seg = np.linalg.norm(q[both + 1] - q[both], axis=1)
+        # clearance is 1-Lipschitz: only a segment whose ends allow a lower value is searched
+        for i in both[(c[both] + c[both + 1] - seg) / 2.0 < best]:
+            best = min(best, w.segment_clearance(q[i], q[i + 1])[0])
+        return best
+
+    def _track_errors(self, s: np.ndarray) -> np.ndarray:
+        """The distance of every tracked sample to the nominal path (to the planned polyline
+        when the monitor has no pieces)."""
+        p = s[s[:, TRACK] > 0.5, X:Z + 1]
+        if not len(p):
+            return np.zeros(0)
+        if self.nominal is not None and len(self.nominal):
+            return self.nominal.distance(p)[0]
+        if not len(self.planned):
+            return np.zeros(0)
+        return track_errors(p, self.planned)[0]
 
 
 def _r(v: float) -> float:

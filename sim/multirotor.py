@@ -58,6 +58,7 @@ class Multirotor(JsbsimVehicle):
     KP_YAW = 1.5
     K_TRACK = 1.2  # cross-track error -> velocity toward the line
     ACC_BRAKE = 2.5  # m/s^2 used to plan braking at the end of a leg
+    ACC_GAIN = 3.0  # m/s^2 along a leg at most (PX4's MPC_ACC_HOR)
     LAT_JUMP = 1.5  # m/s of sideways velocity allowed at a corner
     YAW_RATE = 1.0  # rad/s
     ACCEPT_XY = 0.3  # metres: close enough above the landing point to descend
@@ -72,8 +73,10 @@ class Multirotor(JsbsimVehicle):
         self._a_max = G * math.tan(self._tilt_max)
         self._armed = False
 
-    def reset(self, position: Vec3 = (0.0, 0.0, 0.0), heading_deg: float = 0.0) -> State:
-        """Stand on the ground below ``position``, disarmed, heading ``heading_deg``."""
+    def reset(self, position: Vec3 = (0.0, 0.0, 0.0), heading_deg: float = 0.0,
+              speed: float | None = None) -> State:
+        """Stand on the ground below ``position``, disarmed, heading ``heading_deg``, in the
+        wind last set (``speed`` is the fixed-wing's: a multirotor starts at rest)."""
         self._start_over(position[0], position[1])
         fdm = self._fdm
         fdm["ic/h-agl-ft"] = 0.55  # on the gear (the shipped initGrnd.xml is ~285 m up)
@@ -82,6 +85,7 @@ class Multirotor(JsbsimVehicle):
                   "ic/r-rad_sec", "ic/phi-deg", "ic/theta-deg"):
             fdm[k] = 0.0
         fdm.run_ic()
+        self._apply_wind()
         fdm["fcs/ScasEngage"] = 1.0
         for f in (self._ail, self._ele, self._rud, self._thr):
             f(0.0)
@@ -96,6 +100,8 @@ class Multirotor(JsbsimVehicle):
         self._yaw_sp = math.radians(heading_deg)
         self._collective = 0.0
         self._takeoff_xy: tuple[float, float] | None = None  # where the climb started
+        self._v_ramp: float | None = None  # the along-leg speed asked for so far
+        self._a_ff = (0.0, 0.0, 0.0)  # m/s^2 fed forward to the velocity loop
         self._land_z: float | None = None  # the altitude the landing started at
         self._land_phase = 0
         self._t0 = self._simt()
@@ -108,8 +114,10 @@ class Multirotor(JsbsimVehicle):
         if setpoint.mode != old.mode or setpoint.target != old.target:
             self._takeoff_xy = self._land_z = None
             self._land_phase = 0
+        self._a_ff = (0.0, 0.0, 0.0)
         if setpoint.mode == GOTO:
             self._legc = self._leg_geometry(setpoint)
+            self._v_ramp = None
         if setpoint.mode in (TAKEOFF, GOTO, LOITER, LAND) and not self._armed:
             self._armed = True
             self._ivz = 0.0
@@ -173,7 +181,7 @@ class Multirotor(JsbsimVehicle):
         elif mode == LAND:
             vsx, vsy, vsz = self._land(x, y, z, tx, ty)
         elif mode == GOTO:
-            vsx, vsy, vsz = self._leg(sp, x, y, z)
+            vsx, vsy, vsz = self._leg(sp, x, y, z, vx, vy, vz)
         else:  # LOITER: hold the target
             vsx, vsy = self.KP_XY * (tx - x), self.KP_XY * (ty - y)
             vsz = self.KP_Z * (tz - z)
@@ -220,8 +228,11 @@ class Multirotor(JsbsimVehicle):
                 stop = max(0.0, length - sp.accept)
         return (px, py, pz, ux, uy, uz, length, v_leg, v_end, stop)
 
-    def _leg(self, sp: Setpoint, x: float, y: float, z: float) -> tuple[float, float, float]:
-        """Velocity setpoint along the line previous -> target, braking for its end."""
+    def _leg(self, sp: Setpoint, x: float, y: float, z: float, vx: float, vy: float,
+             vz: float) -> tuple[float, float, float]:
+        """Velocity setpoint along the line previous -> target: gaining speed at MPC_ACC_HOR
+        (so that a climbing leg is climbed as fast as it is flown along, not first climbed:
+        the collective answers faster than the tilt), braking for its end."""
         px, py, pz, ux, uy, uz, length, v_leg, v_end, stop = self._legc
         tx, ty, tz = sp.target
         if length == 0.0:
@@ -231,9 +242,20 @@ class Multirotor(JsbsimVehicle):
         ex, ey, ez = px + s * ux - x, py + s * uy - y, pz + s * uz - z
         rem = stop - s
         v_al = min(v_leg, math.sqrt(v_end * v_end + 2.0 * self.ACC_BRAKE * max(rem, 0.0)))
+        if self._v_ramp is None:  # the leg starts at the speed the vehicle has along it
+            self._v_ramp = max(vx * ux + vy * uy + vz * uz, 0.0)
+        gain = self.ACC_GAIN * self.dt * self.outer_every
+        ramping = self._v_ramp + gain < v_al
+        self._v_ramp = min(v_al, self._v_ramp + gain)
+        v_al = self._v_ramp
+        # while gaining speed, the acceleration asked for is fed forward (PX4's trajectory
+        # generator does): the velocity loop does not lag behind the ramp, nor overshoot it
+        a = self.ACC_GAIN if ramping else 0.0
+        self._a_ff = (ux * a, uy * a, uz * a)
         if v_end == 0.0 and length - s < 1.0:  # settle on the end point with the position loop
             v_al = 0.0
             ex, ey, ez = tx - x, ty - y, tz - z
+            self._a_ff = (0.0, 0.0, 0.0)
         k = self.K_TRACK
         return (ux * v_al + k * ex, uy * v_al + k * ey, uz * v_al + k * ez)
 
@@ -271,9 +293,10 @@ class Multirotor(JsbsimVehicle):
         evx, evy, evz = vsx - vx, vsy - vy, vsz - vz
         dvx, dvy = (vx - self._pvx) / h, (vy - self._pvy) / h
         self._pvx, self._pvy = vx, vy
-        ax = self.KV_XY * evx + self._ivx - self.KD_XY * dvx
-        ay = self.KV_XY * evy + self._ivy - self.KD_XY * dvy
-        az = self.KV_Z * evz + self._ivz
+        fx, fy, fz = self._a_ff
+        ax = self.KV_XY * evx + self._ivx - self.KD_XY * dvx + fx
+        ay = self.KV_XY * evy + self._ivy - self.KD_XY * dvy + fy
+        az = self.KV_Z * evz + self._ivz + fz
         a_max = self._a_max
         ah = math.hypot(ax, ay)
         sat = ah > a_max

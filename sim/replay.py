@@ -3,10 +3,11 @@
 :func:`replay` takes what :func:`sim.tlog_reader.read_tlog` found in the log (ours or any
 PX4 / ArduPilot tlog with GLOBAL_POSITION_INT), rebuilds the flight from the first arming to
 the next disarm in the scenario's ENU frame and runs :class:`sim.monitor.Monitor`'s checks
-again (clearance, altitude band, ground speed, geofence, collision, world bounds, track error
-against the planned legs), checks that the items were reached in order, and adds a row per
-leg. The result is the ``uavtp fly --json`` report (docs/formats.md §3, ``link`` =
-``"replay"``) plus ``legs``.
+again (clearance, altitude band, ground speed, geofence, collision, world bounds, and the
+track against the nominal path the feasibility check tests, :mod:`sim.nominal`), checks that
+the items were reached in the order PX4 flies them (a DO_JUMP loop's items once per pass,
+:mod:`sim.replay_items`), and adds a row per leg. The result is the ``uavtp fly --json``
+report (docs/formats.md §3, ``link`` = ``"replay"``) plus ``legs``.
 
 Clearance between fixes: the vehicle is taken to fly straight from one fix to the next.
 Clearance is 1-Lipschitz, so a segment of length L whose ends have clearances c_a and c_b
@@ -17,16 +18,15 @@ closest point becomes an extra (interpolated) sample. The monitor therefore sees
 minimum of the piecewise-linear path: a breach between two fixes cannot be missed, whatever
 their spacing (exact, unlike sampling at a finer spacing, which only bounds the miss).
 
-Band (where clearance and altitude limits apply): as in the flight, the mission proper
-(:func:`sim.guidance.mission_proper` of the current item, which the reached items give), and
-not the descent of a multirotor's return to launch (from its first fix over home on).
+Band (where clearance and altitude limits apply) and track: as in the flight, from the visit
+being flown, which the reached items give (:func:`sim.replay_items.band_and_track`).
 """
 
 from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -34,14 +34,16 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from flight import mission as fm
 from planner.errors import UserError
-from planner.scenario import Scenario, VehicleKind
-from sim.flight import FlightReport, standing_height
-from sim.guidance import ACCEPT, ALT_ACCEPT, Step, mission_proper, planned_track, resolve
+from planner.scenario import Scenario
+from sim import replay_items as ri
+from sim.flight import FlightReport
+from sim.guidance import ALT_ACCEPT
 from sim.monitor import (
     BAND,
     NCOL,
     PITCH,
     ROLL,
+    TRACK,
     VE,
     VN,
     VU,
@@ -49,17 +51,13 @@ from sim.monitor import (
     Monitor,
     T,
     X,
-    Y,
     Z,
     fences_from_items,
-    track_errors,
 )
+from sim.nominal import Nominal, flown_part, nominal
 from sim.tlog_reader import Tlog, read_tlog
 from sim.vehicle import GeoFrame
 
-COMMAND_NAMES = {fm.NAV_TAKEOFF: "takeoff", fm.NAV_WAYPOINT: "waypoint",
-                 fm.NAV_LOITER_UNLIM: "loiter", fm.NAV_LAND: "land",
-                 fm.NAV_RETURN_TO_LAUNCH: "rtl", fm.DO_CHANGE_SPEED: "change-speed"}
 # the simulator's own words for a crash in its STATUSTEXTs (sim.telemetry, sim.px4.autopilot)
 CRASH_TEXTS = ("crash", "collision", "world:")
 
@@ -97,70 +95,75 @@ def replay(log: Tlog | str | Path, scenario: Scenario, mission: fm.Mission | Non
     if log.vehicle and kind != log.vehicle:
         notes.append(f"the log's vehicle is a {log.vehicle}; replayed as a {kind}")
     mission, source = _mission(log, mission, (o.lat, o.lon, o.alt), notes)
-    geo = GeoFrame(o)
-    steps = _steps(log, mission, geo, kind, notes)
-    fences = fences_from_items(mission.fence, geo)
+    mission, offset = _flown_items(log, mission, notes)
+    nom = nominal(mission, scenario, kind, by_visit=True)
+    visits = flown_part(nom.plan)
+    items = {it.seq: it for it in mission.items}
 
     t_arm, t_stop = _window(log, notes)
-    events = _events(log, t_arm, t_stop, notes)
+    events = [(t - t_arm, s - offset) for t, s in _events(log, t_arm, t_stop, notes)]
     rows, t_crash, why = _flight(log, scenario, t_arm, t_stop)
-    reached_at, seq_violations = _reached(steps, events, t_arm)
-    cur = _current(steps, events, rows[:, T], t_arm)
-    launch = (float(rows[0, X]), float(rows[0, Y]), float(rows[0, Z]))
-    rows[:, BAND] = _band(steps, cur, rows, launch, kind)
-    n = len(steps)
-    ground = standing_height(world, kind)
-    planned = np.array(planned_track(steps, launch, launch, kind, ground), dtype=float)
+    at, seq_violations = ri.match(visits, items, events)
+    cur = ri.flown_for(visits, at, rows[:, T])
+    rows[:, BAND], rows[:, TRACK] = ri.band_and_track(visits, cur, rows, nom.home, kind)
+    n = len(visits)
     rows, leg = continuous(world, rows, np.where(cur < n, cur, -1), scenario.constraints.d_min)
 
-    mon = Monitor(world, scenario.constraints, planned, fences, alt_tol=ALT_ACCEPT[kind])
+    pieces = [replace(p, seq=visits[p.seq].seq if p.seq < n else nom.seqs[p.seq])
+              for p in nom.prediction.pieces]
+    mon = Monitor(world, scenario.constraints, nom.polyline,
+                  fences_from_items(mission.fence, GeoFrame(o)), alt_tol=ALT_ACCEPT[kind],
+                  pieces=pieces, vehicle=kind, wind=scenario.mission.wind.speed)
     mon.extend(rows)
     mon.flush()
     if mon.crash is None and t_crash is not None:
         mon.crash_now(t_crash, why)
-    report, reached_at, t_end = _report(mon, kind, n, reached_at, seq_violations, planned,
-                                        wall0)
-    legs = leg_rows(world, steps, report.samples, leg[:len(report.samples)], planned, launch,
-                    kind, ground, reached_at, t_end)
-    return Replay(report, legs, notes, source)
+    report, at, t_end = _report(mon, kind, visits, at, seq_violations, nom, offset, wall0)
+    table = ri.legs(world, nom, items, report.samples, leg[:len(report.samples)], at, t_end)
+    for row in table:
+        row["item"] += offset
+    return Replay(report, table, notes, source)
 
 
-def _steps(log: Tlog, mission: fm.Mission, geo: GeoFrame, kind: str, notes: list[str]
-           ) -> list[Step]:
-    """The mission's items to fly, resolved (ArduPilot's item 0, home, is not one)."""
+def _flown_items(log: Tlog, mission: fm.Mission, notes: list[str]) -> tuple[fm.Mission, int]:
+    """The mission's items to fly, numbered from 0, and what to add to get the log's seqs
+    (ArduPilot's item 0 is home: never flown, never reported reached)."""
     items = tuple(sorted(mission.items, key=lambda i: i.seq))
     if log.autopilot == mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA and items and items[0].seq == 0:
-        items = items[1:]  # ArduPilot's item 0 is home: never flown, never reported reached
         notes.append("ArduPilot: mission item 0 is home, not an item to fly")
-    return resolve(items, geo, kind, mission.home[2])
+        return replace(mission, items=fm.resequence(items[1:], fm.MISSION)), 1
+    return mission, 0
 
 
-def _report(mon: Monitor, kind: str, n: int, reached_at: dict[int, float],
-            seq_violations: list[dict], planned: np.ndarray, wall0: float
+def _report(mon: Monitor, kind: str, visits: list, at: dict[int, float],
+            seq_violations: list[dict], nom: Nominal, offset: int, wall0: float
             ) -> tuple[FlightReport, dict[int, float], float]:
-    """The flight report of the monitored samples, the items reached (none after a crash)
+    """The flight report of the monitored samples, the visits reached (none after a crash)
     and when the flight ended."""
     summ = mon.summary()
     samples = mon.samples.copy()
     crashed = mon.crash is not None
     if crashed:  # nothing after the impact counts
         t_end = float(mon.crash[0])
-        reached_at = {s: t for s, t in reached_at.items() if t <= t_end + 1e-9}
+        at = {k: t for k, t in at.items() if t <= t_end + 1e-9}
         seq_violations = [v for v in seq_violations if v["t"] <= t_end + 1e-6]
     else:  # the last fix, or the last item reached (a landing) when that came later
-        t_end = max([float(samples[-1, T]), *reached_at.values()])
+        t_end = max([float(samples[-1, T]), *at.values()])
     violations = sorted(mon.violations + seq_violations, key=lambda v: v["t"])
     wall = time.perf_counter() - wall0
+    reached = sorted(((visits[k].seq + offset, round(t, 6)) for k, t in at.items()),
+                     key=lambda r: r[1])
+    total = len({v.seq for v in visits})
     report = FlightReport(
-        vehicle=kind, link="replay", completed=n > 0 and len(reached_at) == n and not crashed,
-        crashed=crashed, items_reached=len(reached_at), items_total=n,
+        vehicle=kind, link="replay",
+        completed=bool(visits) and len(at) == len(visits) and not crashed,
+        crashed=crashed, items_reached=len({s for s, _ in reached}), items_total=total,
         sim_time_s=round(t_end, 6), wall_time_s=round(wall, 6),
         speedup=round(t_end / wall, 3) if wall > 0 else 0.0, violations=violations,
-        crash_reason=mon.crash[1] if crashed else None,
-        reached=sorted(((s, round(t, 6)) for s, t in reached_at.items()), key=lambda r: r[1]),
-        samples=samples, planned=planned,
+        crash_reason=mon.crash[1] if crashed else None, reached=reached,
+        samples=samples, planned=nom.polyline,
         final=tuple(float(v) for v in samples[-1, X:Z + 1]), **summ)
-    return report, reached_at, t_end
+    return report, at, t_end
 
 
 def _mission(log: Tlog, given: fm.Mission | None, origin: tuple[float, float, float],
@@ -267,14 +270,11 @@ def _rows(pos: np.ndarray, enu: np.ndarray, att: np.ndarray, t0: float) -> np.nd
     return rows
 
 
-def _nav(st: Step) -> bool:
-    """An item the vehicle flies to (a DO item is passed, not reached, by PX4)."""
-    return st.position is not None or st.command == fm.NAV_RETURN_TO_LAUNCH
-
-
 def _events(log: Tlog, t0: float, t1: float, notes: list[str]) -> list[tuple[float, int]]:
     """(t, seq) of the items reached: MISSION_ITEM_REACHED, or when the log has none, the
-    advances of MISSION_CURRENT (and its mission_state COMPLETE for the last item)."""
+    changes of MISSION_CURRENT (the item left counts reached, with the items skipped on the
+    way forward; a jump back, DO_JUMP, reaches only the one left; mission_state COMPLETE
+    reaches the last)."""
     ev = [(t, s) for t, s in log.reached if t0 <= t <= t1]
     if ev or not log.current:
         return ev
@@ -286,84 +286,13 @@ def _events(log: Tlog, t0: float, t1: float, notes: list[str]) -> list[tuple[flo
     for t, s, state in cur:
         if s > prev:
             ev.extend((t, k) for k in range(prev, s))
-            prev = s
+        elif s < prev:
+            ev.append((t, prev))
+        prev = s
         if state == mavlink.MISSION_STATE_COMPLETE and not done:
             ev.append((t, s))
             done = True
     return ev
-
-
-def _reached(steps: list[Step], events: list[tuple[float, int]], t0: float
-             ) -> tuple[dict[int, float], list[dict]]:
-    """Items reached ({seq: time from ``t0``}) and the ``sequence`` violations: an item
-    reached while an earlier item the vehicle had to fly to was not, or one the mission
-    lacks."""
-    index = {st.seq: i for i, st in enumerate(steps)}
-    at: dict[int, float] = {}
-    out: list[dict] = []
-    unknown: set[int] = set()
-    told: set[int] = set()  # items already reported missing
-    for t, s in sorted(((t - t0, s) for t, s in events), key=lambda e: e[0]):
-        if s not in index:
-            if s not in unknown:
-                unknown.add(s)
-                out.append({"t": round(t, 6), "kind": "sequence",
-                            "detail": f"the vehicle reports item {s} reached; the mission has "
-                                      f"{len(steps)} items"})
-            continue
-        if s in at:
-            continue
-        missed = [st.seq for st in steps[:index[s]]
-                  if _nav(st) and st.seq not in at and st.seq not in told]
-        if missed:
-            told.update(missed)
-            out.append({"t": round(t, 6), "kind": "sequence",
-                        "detail": f"item {s} ({_name(steps[index[s]])}) reached before item"
-                                  f"{'s' * (len(missed) > 1)} {_ranges(missed)}"})
-        at[s] = t
-    for i, st in enumerate(steps):  # DO items count as passed once a later item is reached
-        if st.seq not in at and not _nav(st):
-            later = [at[x.seq] for x in steps[i + 1:] if x.seq in at]
-            if later:
-                at[st.seq] = min(later)
-    return at, out
-
-
-def _current(steps: list[Step], events: list[tuple[float, int]], t: np.ndarray, t0: float
-             ) -> np.ndarray:
-    """Per sample (times ``t`` from ``t0``), the index of the item being flown to
-    (len(steps): the mission is over): the item after the last one reached by then, past the
-    DO items."""
-    n = len(steps)
-    index = {st.seq: i for i, st in enumerate(steps)}
-    ev = sorted(((et - t0, index[s] + 1) for et, s in events if s in index),
-                key=lambda e: e[0])
-    nxt = np.full(n + 1, n)
-    for i in range(n - 1, -1, -1):
-        nxt[i] = i if _nav(steps[i]) else nxt[i + 1]
-    if not ev:
-        return np.full(len(t), nxt[0])
-    et = np.array([e[0] for e in ev])
-    ec = np.array([e[1] for e in ev])
-    k = np.searchsorted(et, t, side="right")  # an item reached at a fix counts at that fix
-    return nxt[np.where(k > 0, ec[np.maximum(k - 1, 0)], 0)]
-
-
-def _band(steps: list[Step], cur: np.ndarray, rows: np.ndarray, launch: tuple, kind: str
-          ) -> np.ndarray:
-    """Samples of the mission proper (:func:`sim.guidance.mission_proper`) given the step
-    each heads for (``cur``)."""
-    band = np.array(mission_proper(steps, kind))[cur]
-    if kind == VehicleKind.MULTIROTOR:  # a return to launch descends once above home
-        rtl = np.array([st.command == fm.NAV_RETURN_TO_LAUNCH for st in steps] + [False])[cur]
-        home = np.hypot(rows[:, X] - launch[0], rows[:, Y] - launch[1]) <= \
-            ACCEPT[VehicleKind.MULTIROTOR]
-        edges = np.diff(np.concatenate([[0], rtl.astype(np.int8), [0]]))
-        for a, b in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True):
-            hit = np.flatnonzero(home[a:b])
-            if len(hit):
-                band[a + hit[0]:b] = False
-    return band.astype(bool)
 
 
 def continuous(world, rows: np.ndarray, leg: np.ndarray, d_min: float
@@ -401,59 +330,3 @@ def continuous(world, rows: np.ndarray, leg: np.ndarray, d_min: float
         return rows, leg
     idx = np.array(at)
     return np.insert(rows, idx, np.array(extra), axis=0), np.insert(leg, idx, leg[idx - 1])
-
-
-def leg_rows(world, steps: list[Step], samples: np.ndarray, leg: np.ndarray,
-             planned: np.ndarray, launch: tuple, kind: str, ground,
-             reached: dict[int, float], t_end: float) -> list[dict]:
-    """One row per item the vehicle flies to: its planned leg (the part of the planned track
-    the item adds) and how the samples flown towards it kept to it."""
-    out = []
-    sizes = [len(planned_track(steps[:k], launch, launch, kind, ground))
-             for k in range(len(steps) + 1)]
-    t_from = 0.0
-    for i, st in enumerate(steps):
-        a, b = sizes[i], sizes[i + 1]
-        if b == a:
-            continue
-        poly = planned[max(a - 1, 0):b]
-        s = samples[leg == i]
-        t_at = reached.get(st.seq)
-        row = {"item": st.seq, "command": _name(st),
-               "target": [round(float(v), 3) for v in poly[-1]],
-               "planned_m": round(float(np.linalg.norm(np.diff(poly, axis=0), axis=1).sum()), 3),
-               "reached": t_at is not None,
-               "t_reached": None if t_at is None else round(t_at, 3),
-               "duration_s": round((t_at if t_at is not None else t_end) - t_from, 3),
-               "samples": int(len(s)), "flown_m": 0.0, "track_rms_m": None,
-               "track_max_m": None, "min_clearance_m": None, "max_ground_speed_mps": None}
-        if len(s):
-            p = s[:, X:Z + 1]
-            err = track_errors(p, poly)[0]
-            clear = float(world.clearance_at(p[:, :world.ndim]).min())
-            row.update(flown_m=round(float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum()), 3),
-                       track_rms_m=round(float(np.sqrt(np.mean(err * err))), 3),
-                       track_max_m=round(float(err.max()), 3),
-                       min_clearance_m=round(clear, 3) if math.isfinite(clear) else None,
-                       max_ground_speed_mps=round(float(np.hypot(s[:, VE], s[:, VN]).max()), 3))
-        if t_at is not None:
-            t_from = t_at
-        out.append(row)
-    return out
-
-
-def _name(st: Step) -> str:
-    return COMMAND_NAMES.get(st.command, f"command {st.command}")
-
-
-def _ranges(seqs: list[int]) -> str:
-    """[3, 4, 5, 9] -> '3-5, 9'."""
-    out, start, prev = [], seqs[0], seqs[0]
-    for s in seqs[1:] + [None]:
-        if s is not None and s == prev + 1:
-            prev = s
-            continue
-        out.append(f"{start}-{prev}" if prev > start else f"{start}")
-        if s is not None:
-            start = prev = s
-    return ", ".join(out)

@@ -5,7 +5,8 @@ count of microseconds; here that is simulated time (t = 0 at the start of the fl
 same flight always gives the same file. Written after the flight from the monitor's samples,
 so recording costs the flight loop nothing. Messages: HEARTBEAT (1 Hz), GLOBAL_POSITION_INT,
 ATTITUDE and VFR_HUD (``rate_hz``), MISSION_CURRENT and MISSION_ITEM_REACHED as items are
-reached, STATUSTEXT for each violation.
+reached (one MISSION_ITEM_REACHED per visit: an item in a DO_JUMP loop once per pass),
+STATUSTEXT for each violation (its kind as the check names the constraint).
 """
 
 from __future__ import annotations
@@ -38,9 +39,12 @@ def tlog_frames(report, world: World, mission: fm.Mission,
     home_alt = mission.home[2]
     t_end = float(s[-1, T])
     finished_at = report.reached[-1][1] if report.completed and report.reached else math.inf
-    # the vehicle disarms only when the mission put it on the ground
-    lands = bool(mission.items) and mission.items[-1].command in (fm.NAV_LAND,
-                                                                  fm.NAV_RETURN_TO_LAUNCH)
+    # the vehicle disarms only when the mission put it on the ground (a fixed-wing's return
+    # to launch circles home)
+    command = {it.seq: it.command for it in mission.items}
+    last = command.get(report.reached[-1][0]) if report.reached else None
+    lands = last == fm.NAV_LAND or (last == fm.NAV_RETURN_TO_LAUNCH and
+                                    report.vehicle != "fixed-wing")
     step = max(1, int(round(1.0 / (rate_hz * max(np.median(np.diff(s[:, T])), 1e-3))))) \
         if len(s) > 1 else 1
 
@@ -68,9 +72,10 @@ def tlog_frames(report, world: World, mission: fm.Mission,
         gs = float(math.hypot(row[VE], row[VN]))
         put(tt, mav.vfr_hud_encode(gs, gs, heading_cdeg(row[YAW]) // 100, 0, float(alt),
                                    float(row[VU])))
-    for seq, tt in report.reached:
+    for k, (seq, tt) in enumerate(report.reached):  # every visit (DO_JUMP loops), in order
         put(tt, mav.mission_item_reached_encode(seq))
-        put(tt, mav.mission_current_encode(seq + 1))
+        nxt = report.reached[k + 1][0] if k + 1 < len(report.reached) else seq
+        put(tt, mav.mission_current_encode(nxt))
     for v in report.violations:
         sev = mavlink.MAV_SEVERITY_CRITICAL if v["kind"] in CRASH_KINDS \
             else mavlink.MAV_SEVERITY_WARNING

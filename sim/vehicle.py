@@ -27,8 +27,9 @@ from planner.world import Origin, World
 # Setpoint modes, after PX4's position-setpoint types
 IDLE = "idle"  # on the ground, motors off
 TAKEOFF = "takeoff"  # climb to target's altitude (multirotor: straight up where it stands)
-GOTO = "goto"  # fly the leg previous -> target, then hold (multirotor) or loiter (fixed-wing)
-LOITER = "loiter"  # hold at target (multirotor) or circle it at ``radius`` (fixed-wing)
+GOTO = "goto"  # fly the leg previous -> target (a fixed-wing: and on, or onto the next leg)
+LOITER = "loiter"  # hold at target (multirotor) or circle it clockwise at ``radius``
+# (fixed-wing: joining the circle on its tangent from ``previous`` when given)
 LAND = "land"  # multirotor: go above target, descend, touch down; fixed-wing: approach and land
 MODES = (IDLE, TAKEOFF, GOTO, LOITER, LAND)
 
@@ -46,7 +47,8 @@ class Setpoint:
     previous: Vec3 | None = None  # start of the leg; None: from where the vehicle is
     next: Vec3 | None = None  # end of the following leg (corner speed, turn anticipation)
     speed: float = 0.0  # m/s along the leg; 0 = the vehicle's cruise speed
-    radius: float = 0.0  # loiter radius, metres (fixed-wing); 0 = the vehicle's default
+    # fixed-wing: LOITER's circle; GOTO's turn onto the leg to ``next`` (0: none, fly on)
+    radius: float = 0.0
     accept: float = 0.0  # the guidance moves on within this distance of target (corner speed)
 
 
@@ -107,9 +109,11 @@ class Vehicle(ABC):
     limits: Limits
 
     @abstractmethod
-    def reset(self, position: Vec3, heading_deg: float = 0.0) -> State:
+    def reset(self, position: Vec3, heading_deg: float = 0.0,
+              speed: float | None = None) -> State:
         """Start again at ENU ``position`` (multirotor: on the ground below it; fixed-wing:
-        flying at its altitude) heading ``heading_deg`` (true)."""
+        flying at its altitude and airspeed ``speed``) heading ``heading_deg`` (true), in the
+        wind last set."""
 
     @abstractmethod
     def command(self, setpoint: Setpoint) -> None:
@@ -136,7 +140,7 @@ class Vehicle(ABC):
     def set_wind(self, east: float, north: float, turbulence: str = "none",
                  seed: int = 0) -> None:
         """Steady wind (m/s toward east and north) and Dryden turbulence of a MIL-F-8785C
-        severity ("none", "light", "moderate", "severe"), seeded."""
+        severity ("none", "light", "moderate", "severe"), seeded; kept across resets."""
 
 
 # ---------------------------------------------------------------------------------------------

@@ -8,13 +8,25 @@ list). The vehicle is flown by :class:`sim.flight.Flight`:
 
 * AUTO.MISSION while armed flies the stored mission. From the ground this is a fresh
   simulation at the mission's takeoff point, so a mission flies bit for bit as
-  ``uavtp fly --link none`` flies it; in the air it resumes at the current item.
+  ``uavtp fly --link none`` flies it; in the air it resumes at the current item, with the
+  navigator's DO_JUMP counters as they were.
+* In the air, PX4's behaviour: a mission uploaded while one is flown goes on at the upload's
+  current item, or the present index clamped to the new count, from where the vehicle is
+  (:mod:`sim.px4.inflight`). Before such an upload is accepted, and before a
+  MISSION_SET_CURRENT, a DO_REPOSITION, a commanded RTL or a switch to AUTO.MISSION, the
+  flight that would follow is predicted from the vehicle's present position and state and
+  checked (:func:`flight.feasibility.check`); one that would break a constraint is refused
+  (MISSION_ACK MAV_MISSION_DENIED keeping the old mission, COMMAND_ACK MAV_RESULT_DENIED)
+  with a STATUSTEXT naming the item and the reason. Uploads are checked with the stored fence
+  and rally points (and a fence with the stored mission).
 * AUTO.TAKEOFF / NAV_TAKEOFF climbs where the vehicle stands, then holds (AUTO.LOITER).
 * AUTO.LOITER holds (a multirotor hovers, a fixed-wing circles); AUTO.LAND lands where the
   vehicle is; AUTO.RTL returns to where it took off (and lands, multirotor); DO_REPOSITION
   flies to a point and holds there.
 
-Home is the scenario's origin (the frame relative altitudes count from). A fixed-wing cannot
+Home is the scenario's origin (the frame relative altitudes count from); a return to launch
+goes to where the flight started (the check's start). The wind is the scenario's unless one
+is given. A fixed-wing cannot
 take off from the ground in the simulator: it starts in the air at the takeoff altitude, as
 in ``uavtp fly``. The vehicle disarms by itself after landing (PX4's COM_DISARM_LAND).
 Each in-flight monitor breach is a STATUSTEXT warning; the report of the last mission flown
@@ -32,15 +44,18 @@ from collections import deque
 from collections.abc import Callable
 from dataclasses import replace
 
-import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
 from flight import mission as fm
-from flight.feasibility import validator
+from flight.feasibility import StartState, validator
 from flight.mission_protocol import MissionServer, mavutil, statustext_msgs
+from flight.sequence import Sequencer
 from planner.scenario import Scenario
-from sim.flight import Flight, FlightReport, Wind, make_vehicle, standing_height, start_pose
+from planner.wind import Wind
+from sim.fixed_wing import AIRSPEED_MAX, AIRSPEED_MIN
+from sim.flight import Flight, FlightReport, make_vehicle, standing_height, start_pose
 from sim.monitor import CRASH_KINDS
+from sim.px4 import inflight
 from sim.vehicle import GeoFrame, State, Vec3, terrain_of
 
 # PX4 custom modes (PX4 src/modules/commander/px4_custom_mode.h, named by pymavlink's mavutil):
@@ -85,14 +100,16 @@ class Autopilot:
                  *, clock: Callable[[], float] = time.perf_counter) -> None:
         self.scenario = scenario
         self.kind = kind or scenario.mission.vehicle
-        self.wind = wind
+        self.wind = wind if wind is not None else scenario.mission.wind
         self.clock = clock
         w = scenario.world
         o = w.origin
         self.home = (o.lat, o.lon, o.alt)
         self.geo = GeoFrame(o)
-        self.server = MissionServer(validator(self.home, scenario, self.kind),
-                                    on_change=self._lists_changed)
+        self._validator = validator(self.home, scenario, self.kind, stored=self._mission,
+                                    wind=self.wind.speed)
+        self._upload_at = 0  # where a mission uploaded in flight goes on
+        self.server = MissionServer(self._validate, on_change=self._lists_changed)
         self.vehicle = make_vehicle(self.kind, scenario)
         self._terrain = terrain_of(w)
         self._standing = standing_height(w, self.kind)
@@ -149,10 +166,10 @@ class Autopilot:
         g = f.guidance
         if g.finished:
             return mavlink.MAV_LANDED_STATE_IN_AIR
-        cmd = g.steps[g.index].command
-        if cmd == fm.NAV_TAKEOFF:
+        kind = g.plan[g.cur].kind
+        if kind == "takeoff":
             return mavlink.MAV_LANDED_STATE_TAKEOFF
-        if cmd == fm.NAV_LAND or (cmd == fm.NAV_RETURN_TO_LAUNCH and g.rtl_phase == 2):
+        if kind == "land" or g.rtl_phase == 2:
             return mavlink.MAV_LANDED_STATE_LANDING
         return mavlink.MAV_LANDED_STATE_IN_AIR
 
@@ -214,8 +231,14 @@ class Autopilot:
         if name == "AUTO.MISSION" and not self.items:
             return mavlink.MAV_RESULT_DENIED, "Mission mode denied: no valid mission"
         if name == "AUTO.MISSION":
-            self.mode = name
-            return self._fly_mission() if self.armed else (mavlink.MAV_RESULT_ACCEPTED, "")
+            if not self.armed:
+                self.mode = name
+                return mavlink.MAV_RESULT_ACCEPTED, ""
+            before, self.mode = self.mode, name
+            result = self._fly_mission()
+            if result[0] != mavlink.MAV_RESULT_ACCEPTED:
+                self.mode = before
+            return result
         if name == "AUTO.TAKEOFF" and self.armed and self.flight is None:
             return self.takeoff()
         if name == "AUTO.LAND" and not self.on_ground:
@@ -239,7 +262,7 @@ class Autopilot:
         z = alt_amsl - self.home[2] if math.isfinite(alt_amsl) else TAKEOFF_ALT
         z = min(max(z, m.h_min), m.h_max)
         s = self.state
-        item = self._item(fm.NAV_TAKEOFF, s.x, s.y, z)
+        item = inflight.item(self.geo, fm.NAV_TAKEOFF, s.x, s.y, z)
         self.mode = "AUTO.TAKEOFF"
         self._start([item], "takeoff")
         return mavlink.MAV_RESULT_ACCEPTED, ""
@@ -252,37 +275,48 @@ class Autopilot:
         if math.isfinite(lat) and math.isfinite(lon) and (lat or lon):
             x, y, _ = self.geo.enu(lat, lon, self.home[2])
         self.mode = "AUTO.LAND"
-        self._start([self._item(fm.NAV_LAND, x, y, 0.0)], "land")
+        self._start([inflight.item(self.geo, fm.NAV_LAND, x, y, 0.0)], "land")
         return mavlink.MAV_RESULT_ACCEPTED, ""
 
     def rtl(self) -> tuple[int, str]:
+        """Return to launch; refused when the return from here would break a constraint."""
         if self.on_ground:
             return mavlink.MAV_RESULT_DENIED, "RTL denied: on the ground"
+        back = fm.MissionItem(0, fm.FRAME_MISSION, fm.NAV_RETURN_TO_LAUNCH)
+        why = self._described_problem(back)
+        if why:
+            return mavlink.MAV_RESULT_DENIED, f"RTL denied: {why}"
         self.mode = "AUTO.RTL"
-        self._start([fm.MissionItem(0, fm.FRAME_MISSION, fm.NAV_RETURN_TO_LAUNCH)], "rtl")
+        self._start([back], "rtl")
         return mavlink.MAV_RESULT_ACCEPTED, ""
 
     def reposition(self, x: float, y: float, z: float, speed: float = math.nan
                    ) -> tuple[int, str]:
-        """Fly to ENU (x, y, z) and hold there; refused when that leg leaves the world or the
-        altitude band or comes closer than d_min to an obstacle."""
+        """Fly to ENU (x, y, z) and hold there; refused when that flight from here would
+        break a constraint (leave the world or the altitude band, come closer than d_min
+        and the tracking envelope to an obstacle, cross the geofence)."""
         if self.on_ground:
             return mavlink.MAV_RESULT_DENIED, "Reposition denied: on the ground"
-        why = self._leg_problem(np.array(self.state.enu), np.array([x, y, z]))
+        there = inflight.item(self.geo, fm.NAV_WAYPOINT, x, y, z)
+        why = self._described_problem(there)
         if why:
             return mavlink.MAV_RESULT_DENIED, f"Reposition denied: {why}"
         self.mode = "AUTO.LOITER"
-        self._start([self._item(fm.NAV_WAYPOINT, x, y, z)], "reposition")
+        self._start([there], "reposition")
         if math.isfinite(speed) and speed > 0:
             self.change_speed(speed)
         return mavlink.MAV_RESULT_ACCEPTED, ""
 
     def change_speed(self, speed: float) -> tuple[int, str]:
-        """DO_CHANGE_SPEED: the speed of the legs flown now, capped at v_max."""
+        """DO_CHANGE_SPEED: the speed of the legs flown now, capped at v_max; a fixed-wing
+        airspeed outside what the aircraft flies is refused, not changed."""
         if not (math.isfinite(speed) and speed > 0):
             return mavlink.MAV_RESULT_ACCEPTED, ""  # -1 / -2: no change
         v_max = self.scenario.mission.v_max
         capped = min(speed, v_max)
+        if self.kind == "fixed-wing" and not AIRSPEED_MIN <= capped <= AIRSPEED_MAX:
+            return (mavlink.MAV_RESULT_DENIED, f"speed {speed:g} m/s denied: the fixed-wing "
+                    f"flies {AIRSPEED_MIN:g}..{AIRSPEED_MAX:g} m/s")
         if self.flight is not None:
             self.flight.guidance.speed = min(capped, self.vehicle.limits.v_max)
         if capped < speed:
@@ -305,12 +339,23 @@ class Autopilot:
         if not 0 <= seq < n:
             return (mavlink.MAV_RESULT_DENIED,
                     f"set current: no mission item {seq} (mission has {n})")
+        why = self._current_problem(seq)
+        if why:
+            return mavlink.MAV_RESULT_DENIED, f"set current {seq} denied: {why}"
         self._set_current(seq)
         return mavlink.MAV_RESULT_ACCEPTED, ""
 
     # -- mission protocol ---------------------------------------------------------------
     def handle_mission(self, msg, wall: float) -> list:
         """A mission-protocol message (upload, download, clear, set current)."""
+        if msg.get_type() == "MISSION_SET_CURRENT" and 0 <= msg.seq < len(self.items):
+            why = self._current_problem(int(msg.seq))
+            if why:  # refused: the current item stays
+                self._text(f"set current {msg.seq} denied: {why}",
+                           mavlink.MAV_SEVERITY_CRITICAL)
+                return [mavlink.MAVLink_mission_current_message(
+                    self.server.current, len(self.items), self.mission_state,
+                    IN_MISSION_MODE if self.mode == "AUTO.MISSION" else MISSION_MODE_UNKNOWN)]
         out = self.server.handle(msg, wall)
         if msg.get_type() == "MISSION_SET_CURRENT" and out and \
                 out[0].get_type() == "MISSION_CURRENT":  # accepted
@@ -328,23 +373,73 @@ class Autopilot:
             f.resume(seq)
             self._seen = (len(f.guidance.reached), self._seen[1])
 
+    def _validate(self, mission_type: int, items: tuple[fm.MissionItem, ...]
+                  ) -> tuple[int, str]:
+        """The upload validator: the feasibility check with the stored lists; a mission
+        uploaded while one is flown, also from where the vehicle is, at the item it would go
+        on at."""
+        code, why = self._validator(mission_type, items)
+        if code != mavlink.MAV_MISSION_ACCEPTED or mission_type != fm.MISSION or not items:
+            return code, why
+        f = self.mission_flight
+        present = f.guidance.current if f is not None and f.guidance.current is not None \
+            else self.server.current
+        self._upload_at = inflight.continue_at(items, present)
+        if self.activity == "mission" and self.flight is not None and not self.on_ground:
+            s = self.server
+            new = fm.Mission(self.home, items, s.items(fm.FENCE), s.items(fm.RALLY),
+                             vehicle=self.kind)
+            why = inflight.problem(new, self.scenario, self.kind, self.wind.speed,
+                                   self._here(self._upload_at))
+            if why:
+                return mavlink.MAV_MISSION_DENIED, f"in flight, from here: {why}"
+        return mavlink.MAV_MISSION_ACCEPTED, ""
+
     def _lists_changed(self, mission_type: int, items: tuple) -> None:
         if mission_type != fm.MISSION:
             return
         self.mission_state = (mavlink.MISSION_STATE_NOT_STARTED if items
                               else mavlink.MISSION_STATE_NO_MISSION)
-        if self.mission_flight is not None:
-            self.mission_flight = None
-            if self.activity == "mission":
-                self._text("mission changed: holding", mavlink.MAV_SEVERITY_WARNING)
-                self.mode = "AUTO.LOITER"
-                if self.on_ground:
-                    self._stop_on_ground()
-                else:
-                    self._hold()
+        flying = self.activity == "mission"
+        self.mission_flight = None
+        if self.flight is not None and not self.on_ground and items:
+            self.server.current = self._upload_at
+            if flying:  # PX4: the new mission goes on at its current item, from here
+                self._text(f"mission changed: going on at item {self._upload_at}",
+                           mavlink.MAV_SEVERITY_INFO)
+                self._fly_mission()
+        elif flying:
+            self._text("mission changed: holding", mavlink.MAV_SEVERITY_WARNING)
+            self.mode = "AUTO.LOITER"
+            if self.on_ground:
+                self._stop_on_ground()
+            else:
+                self._hold()
         if self.flight is None and items:  # stand where the new mission starts
             (x, y, _), hdg = start_pose(self._mission(), self.geo, self.kind)
             self.parked = self._parked_state(x, y, hdg)
+
+    # -- checks in flight -----------------------------------------------------------------
+    def _here(self, seq: int, sequencer: Sequencer | None = None) -> StartState:
+        s = self.state
+        return StartState((s.x, s.y, s.z), self.launch, seq, sequencer)
+
+    def _current_problem(self, seq: int) -> str:
+        """Why flying the mission on from item ``seq`` now would break a constraint ("" when
+        it would not, or when the mission is not being flown in the air)."""
+        f = self.mission_flight
+        if f is None or self.activity != "mission" or self.on_ground:
+            return ""
+        return inflight.problem(self._mission(), self.scenario, self.kind, self.wind.speed,
+                                f.start_state(seq))
+
+    def _described_problem(self, then: fm.MissionItem) -> str:
+        """Why a return or reposition from here would break a constraint ("" when not)."""
+        s = self.state
+        m = inflight.described(self.home, self.geo, self.kind, (s.x, s.y, s.z), then,
+                               self.server.items(fm.FENCE))
+        return inflight.reason(inflight.problem(m, self.scenario, self.kind, self.wind.speed,
+                                                self._here(1)))
 
     # -- flights ------------------------------------------------------------------------
     def _mission(self) -> fm.Mission:
@@ -353,30 +448,38 @@ class Autopilot:
                           vehicle=self.kind)
 
     def _fly_mission(self) -> tuple[int, str]:
-        """Start the mission (from the ground) or resume it at the current item (in the air)."""
+        """Start the mission (from the ground) or resume it at the current item (in the air,
+        once the flight from here is checked)."""
         if self.mission_state == mavlink.MISSION_STATE_COMPLETE:
             self.server.current = 0
         seq = self.server.current
         f = self.mission_flight
-        if f is not None and self.flight is not None and not self.on_ground:
+        airborne = self.flight is not None and not self.on_ground
+        if airborne:
+            start = f.start_state(seq) if f is not None else self._here(seq)
+            why = inflight.problem(self._mission(), self.scenario, self.kind,
+                                   self.wind.speed, start)
+            if why:
+                return mavlink.MAV_RESULT_DENIED, f"Mission denied: {why}"
+        if f is not None and airborne:
             self._switch(f, "mission")
             f.resume(seq)
             self._seen = (len(f.guidance.reached), 0)
             self.mission_state = mavlink.MISSION_STATE_ACTIVE
             self._current_changed()
             return mavlink.MAV_RESULT_ACCEPTED, ""
-        if self.flight is not None and not self.on_ground:
-            f = Flight(self._mission(), self.scenario, self.kind, vehicle=self.vehicle,
-                       reset=False, home=self.launch)
+        if airborne:
+            f = Flight(self._mission(), self.scenario, self.kind, self.wind,
+                       vehicle=self.vehicle, reset=False, home=self.launch, start_index=seq)
         else:
             f = self._new_flight(self._mission())
+            if seq:
+                f.resume(seq)
         self._switch(f, "mission")
         self.mission_flight = f
         self._report = None
         self._wall0 = self.clock()
         self._t_max = f.state.t + f.estimate_duration()
-        if seq:
-            f.resume(seq)
         self._seen = (len(f.guidance.reached), 0)
         self.mission_state = mavlink.MISSION_STATE_ACTIVE
         self._text(f"Mission started ({len(self.items)} items)", mavlink.MAV_SEVERITY_INFO)
@@ -384,10 +487,9 @@ class Autopilot:
         return mavlink.MAV_RESULT_ACCEPTED, ""
 
     def _new_flight(self, mission: fm.Mission) -> Flight:
-        """A flight from the ground: a fresh simulation at the mission's start."""
+        """A flight from the ground: a fresh simulation at the mission's start (home)."""
         f = Flight(mission, self.scenario, self.kind, self.wind, vehicle=self.vehicle)
-        s = f.state
-        self.launch = (s.x, s.y, s.z)
+        self.launch = f.home
         self.crashed = None
         return f
 
@@ -397,14 +499,14 @@ class Autopilot:
         if self.flight is None:
             f = self._new_flight(m)
         else:
-            f = Flight(m, self.scenario, self.kind, vehicle=self.vehicle, reset=False,
-                       home=self.launch)
+            f = Flight(m, self.scenario, self.kind, self.wind, vehicle=self.vehicle,
+                       reset=False, home=self.launch)
         self._pause_mission()
         self._switch(f, activity)
 
     def _hold(self) -> None:
         s = self.state
-        self._start([self._item(fm.NAV_LOITER_UNLIM, s.x, s.y, s.z)], "hold")
+        self._start([inflight.item(self.geo, fm.NAV_LOITER_UNLIM, s.x, s.y, s.z)], "hold")
 
     def _switch(self, f: Flight, activity: str) -> None:
         self.flight = f
@@ -500,31 +602,12 @@ class Autopilot:
             self.server.current, n, self.mission_state, mode))
 
     # -- helpers ------------------------------------------------------------------------
-    def _item(self, command: int, x: float, y: float, z: float) -> fm.MissionItem:
-        lat, lon, _ = self.geo.geodetic(x, y, 0.0)
-        return fm.MissionItem(0, fm.FRAME_GLOBAL_RELATIVE_ALT_INT, command, param4=math.nan,
-                              x=round(lat * 1e7), y=round(lon * 1e7), z=float(z))
-
     def _parked_state(self, x: float, y: float, hdg: float) -> State:
         ground = self._terrain(x, y) if self._terrain is not None else 0.0
         z = self._standing(x, y)
         lat, lon, alt = self.geo.geodetic(x, y, z)
         return State(t=self.t, x=x, y=y, z=z, lat=lat, lon=lon, alt=alt,
                      yaw=math.radians(hdg), h_agl=z - ground, on_ground=True)
-
-    def _leg_problem(self, a: np.ndarray, b: np.ndarray) -> str:
-        w, m = self.scenario.world, self.scenario.mission
-        q = b[:2] if w.ndim == 2 else b
-        if not w.in_bounds(q)[0]:
-            return f"({', '.join(f'{v:.1f}' for v in b)}) is outside the world"
-        if not m.h_min <= b[2] <= m.h_max:
-            return f"altitude {b[2]:.1f} m is outside [{m.h_min:g}, {m.h_max:g}] m"
-        pa = a[:2] if w.ndim == 2 else a
-        d, node = w.segment_clearance(pa, q)
-        if d < m.d_min:
-            what = w.obstacle_at(node) if node is not None else "an obstacle"
-            return f"the leg passes {d:.1f} m from {what}, d_min is {m.d_min:g} m"
-        return ""
 
     def _text(self, text: str, severity: int) -> None:
         self._text_id = self._text_id % 65535 + 1

@@ -163,8 +163,9 @@ def test_uploads_survive_ten_percent_loss_each_way(client):
 
 
 def test_a_geofence_breach_in_flight_is_a_warning_and_a_violation():
-    """The mission is feasible, the exclusion fence uploaded after it is not respected: the
-    monitor sees the breach, the ground station gets a STATUSTEXT warning."""
+    """A fence the mission breaks, stored past the upload check (which would refuse the pair:
+    here the check is bypassed, what is tested is the monitor in flight): the monitor sees
+    the breach, the ground station gets a STATUSTEXT warning."""
     scn = scenario()
     m = mission(scn, [(20.0, 20.0, 20.0), (200.0, 20.0, 20.0), (200.0, 200.0, 25.0)])
     geo = GeoFrame(scn.world.origin)
@@ -176,7 +177,12 @@ def test_a_geofence_breach_in_flight_is_a_warning_and_a_violation():
                                     autocontinue=0, param1=4.0, x=round(lat * 1e7),
                                     y=round(lon * 1e7), mission_type=fm.FENCE))
     m = replace(m, fence=fm.resequence(fence, fm.FENCE))
-    report, run = fly_through_endpoint(m, scn, "pymavlink")
+    assert validator(m.home, scn, stored=lambda: fm.Mission(m.home, m.items))(
+        fm.FENCE, m.fence)[0] == mavutil.mavlink.MAV_MISSION_DENIED
+    with Endpoint(scn) as ep:
+        ep.autopilot._validator = lambda mission_type, items: (0, "")
+        run = fly_mission(ep.url, m, "pymavlink", flight_timeout_s=60)
+        report = ep.autopilot.report("pymavlink")
     kinds = [v["kind"] for v in report.violations]
     assert kinds == ["geofence"] and "inside the exclusion polygon" in \
         report.violations[0]["detail"]

@@ -7,12 +7,13 @@ import math
 import numpy as np
 import pytest
 
+from flight.feasibility import check
 from planner.shaping import turn_radius
 from sim.fixed_wing import BANK_DEG, FixedWing
-from sim.flight import fly
-from sim.guidance import MissionGuidance
+from sim.flight import Flight, Wind, fly
 from sim.landing import FLARE_FLOAT, GLIDE_DEG, landing_plan
 from sim.monitor import BAND, ROLL, VE, VN, VU, T, X, Z, track_errors
+from sim.path import Arc
 from sim.vehicle import GOTO, LOITER, Setpoint
 from tests.sim.helpers import mission, scenario
 
@@ -49,28 +50,32 @@ def test_four_legs_reach_every_item_and_land(four_legs):
 def test_mid_leg_track_and_altitude(four_legs):
     _, r = four_legs
     s = r.samples
-    p = r.planned
+    p = r.planned  # the nominal path: legs joined by the fillet arcs of the turn radius
     d, seg, frac = track_errors(s[:, X:Z + 1], p)
     length = np.linalg.norm(np.diff(p[:, :2], axis=0), axis=1)[seg]
-    # mid-leg: more than two turn radii from either end of one of the four cruise legs
+    # mid-leg: more than two turn radii from either end of a straight leg (arcs are short)
     r_turn = turn_radius(40.0, BANK_DEG)
-    mid = (frac * length > 2 * r_turn) & ((1 - frac) * length > 2 * r_turn) & (seg >= 1) & \
-        (seg <= 4)
-    assert set(np.unique(seg[mid])) == {1, 2, 3, 4}
-    assert float(np.sqrt(np.mean(d[mid] ** 2))) <= 15.0
+    mid = (frac * length > 2 * r_turn) & ((1 - frac) * length > 2 * r_turn) & \
+        (s[:, BAND] > 0.5)
+    assert len(np.unique(seg[mid])) == 4  # the four cruise legs
+    assert float(np.sqrt(np.mean(d[mid] ** 2))) <= 3.0
     z_planned = p[seg, 2] + frac * (p[seg + 1, 2] - p[seg, 2])
     assert np.max(np.abs(s[mid, Z] - z_planned[mid])) <= 10.0
     # the altitude band holds while cruising; the flight ends on the ground
     band = s[:, BAND] > 0.5
     assert s[band, Z].min() >= LIMITS["h_min"] - 10.0
     assert s[-1, Z] < 2.0
+    # the turns too: the whole mission proper keeps to the nominal path within metres
+    assert r.track_max_m < 10.0
 
 
 def test_turns_respect_the_turn_radius(four_legs):
     _, r = four_legs
     s = r.samples
     roll = np.abs(s[:, ROLL])
-    assert np.degrees(roll.max()) <= BANK_DEG + 4.0  # the bank limit, a little overshoot
+    # in calm air the turns drawn at BANK_DEG need no more than it, a little overshoot (the
+    # controller's limit, FW_R_LIM, is for turns downwind)
+    assert np.degrees(roll.max()) <= BANK_DEG + 4.0
     course = np.unwrap(np.arctan2(s[:, VE], s[:, VN]))
     turning = np.diff(np.concatenate([[0], (roll > math.radians(20)).astype(int), [0]]))
     turns = 0
@@ -85,15 +90,38 @@ def test_turns_respect_the_turn_radius(four_legs):
     assert turns == 3  # the three 90-degree corners
 
 
-def test_switch_distance_is_r_tan_half_turn():
+def test_the_turn_is_the_checks_fillet_at_the_speed_flown():
+    """DO_CHANGE_SPEED 48 m/s: the aircraft starts trimmed at 48 m/s and turns on the arc of
+    the radius at 48 m/s that the feasibility check predicts, not at the scenario's cruise."""
     scn = scenario(WORLD, **LIMITS)
-    m = mission(scn, WAYPOINTS, vehicle="fixed-wing")
-    v = FixedWing(scn.world.origin)
-    g = MissionGuidance(m.items, v.geo, "fixed-wing", v.limits, turn_radius=v.turn_radius)
-    # 90 deg corner at (4500, 500): R tan 45 = R
-    assert g._switch_distance((500, 500, 0), (4500, 500, 0), (4500, 4500, 0)) == \
-        pytest.approx(v.turn_radius, rel=1e-12)
-    assert v.turn_radius == pytest.approx(40.0 ** 2 / (9.80665 * math.tan(math.radians(30))))
+    m = mission(scn, WAYPOINTS, speed=48.0, accept=10.0, vehicle="fixed-wing",
+                land_at=(1000.0, 500.0))
+    pred = check(m, scn).prediction
+    f = Flight(m, scn, "fixed-wing")
+    assert f.state.airspeed == pytest.approx(48.0, abs=0.3)
+    while f.guidance.current != 2:
+        f.tick()
+    f.tick()
+    v = f.vehicle
+    arc = next(e for e in v._path.elements if isinstance(e, Arc))
+    r48 = turn_radius(48.0, BANK_DEG)
+    assert arc.radius == pytest.approx(r48, rel=1e-9) and r48 > 1.4 * turn_radius(40.0, 30)
+    leg = next(p for p in pred.pieces if p.seq == 2 and p.kind == "leg")
+    # the predicted piece: the straight leg, then the arc into the corner at (4500, 500)
+    assert arc.start == pytest.approx(tuple(leg.points[1, :2]), abs=1e-6)
+    assert arc.end == pytest.approx(tuple(leg.points[-1, :2]), abs=1e-6)
+
+
+def test_a_tailwind_at_the_start_is_no_stall():
+    """The aircraft is trimmed at its airspeed in the wind it starts in."""
+    scn = scenario(WORLD, **LIMITS)
+    m = mission(scn, WAYPOINTS[:3], speed=28.0, accept=10.0, vehicle="fixed-wing", end=None)
+    f = Flight(m, scn, "fixed-wing", Wind(10.0, 270.0))  # from the west: the first leg's tail
+    assert f.state.airspeed == pytest.approx(28.0, abs=0.3)
+    assert f.state.ground_speed == pytest.approx(38.0, abs=0.5)
+    for _ in range(300):
+        f.tick()
+    assert f.crash_reason is None and f.vehicle.health() is None
 
 
 def test_landing_plan_straight_in_or_loiter_down():

@@ -121,15 +121,15 @@ def test_leaving_the_world_is_a_crash():
 
 def test_speed_above_v_max_is_a_violation_but_not_a_crash():
     scn = scenario(v_max=6.0, cruise_speed=5.0)
-    m = mission(scn, SHORT, speed=5.0)
-    # hand the vehicle a higher limit than the scenario allows: the monitor must notice
+    m = mission(scn, SHORT, speed=9.0)
+    # hand the vehicle a higher limit than the scenario allows (its guidance caps the
+    # DO_CHANGE_SPEED at the vehicle's 9 m/s): the monitor must notice
     from sim.flight import Flight
     from sim.multirotor import Multirotor
     from sim.vehicle import Limits
 
     v = Multirotor(scn.world.origin, Limits(v_max=9.0, cruise=9.0))
-    f = Flight(fm.Mission(m.home, tuple(i for i in m.items if i.command != fm.DO_CHANGE_SPEED)),
-               scn, vehicle=v)
+    f = Flight(m, scn, vehicle=v)
     while not f.done and f.state.t < 200:
         f.tick()
     r = f.report()

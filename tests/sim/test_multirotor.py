@@ -82,8 +82,10 @@ def test_mid_leg_tracking_is_tight(four_waypoints):
     # altitude band respected throughout the mission part
     assert s[s[:, BAND] > 0.5, Z].min() >= 19.0
     assert np.hypot(s[:, VE], s[:, VN]).max() <= 12.0
-    # the report's min clearance is the closest the flown path came to the box
-    assert r.min_clearance_m == pytest.approx(_box_distance(s[s[:, BAND] > 0.5]), abs=1e-6)
+    # the report's min clearance is the closest the flown path came to the box: between
+    # samples too (the vehicle moves 0.4 m from one to the next), so a little below theirs
+    sampled = _box_distance(s[s[:, BAND] > 0.5])
+    assert sampled - 0.01 <= r.min_clearance_m <= sampled + 1e-9
 
 
 def _box_distance(s: np.ndarray) -> float:

@@ -19,6 +19,7 @@ from planner.scenario import load_scenario
 from sim.flight import fly
 from sim.replay import replay
 from sim.telemetry import write_tlog
+from sim.tlog_reader import read_tlog
 
 ROOT = Path(__file__).resolve().parents[2]
 DATA = ROOT / "tests" / "data" / "tlog"
@@ -90,9 +91,15 @@ def test_a_speed_above_v_max(tmp_path, paper_3d):
     rep = replay(doctor(MC_LOG, tmp_path / "fast.tlog", faster), paper_3d)
     r = rep.report
     assert _kinds(rep) == ["speed"] and r.completed and not rep.ok
-    assert r.max_ground_speed_mps == pytest.approx(1.5 * 10.0, abs=0.05)
-    v = r.violations[0]
-    assert v["t"] == pytest.approx(40.0, abs=0.15)
+    # the fastest fix of those 5 s, made half as fast again
+    log = read_tlog(MC_LOG)
+    window = log.pos[(log.pos[:, 0] >= 40.0) & (log.pos[:, 0] < 45.0)]
+    fastest = float(np.hypot(window[:, 4], window[:, 5]).max())
+    assert 9.5 < fastest < 11.0  # the mission's 10 m/s leg
+    assert r.max_ground_speed_mps == pytest.approx(1.5 * fastest, abs=0.05)
+    v = r.violations[0]  # dated from the arming
+    t_arm = float(log.heartbeats[log.heartbeats[:, 1] > 0.5, 0][0])
+    assert v["t"] == pytest.approx(40.0 - t_arm, abs=0.15)
     assert "above v_max 12 m/s" in v["detail"]
 
 

@@ -70,15 +70,19 @@ def test_fly_writes_report_plot_and_tlog(tmp_path, capsys, link):
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     # the tlog reads back in pymavlink with the flight in it
     log = mavutil.mavlink_connection(str(tlog))
-    reached, positions, last = [], 0, None
+    reached, stamps, last = [], [], None
     while (m := log.recv_match()) is not None:
         if m.get_type() == "MISSION_ITEM_REACHED":
-            reached.append(m.seq)
+            reached.append((m.seq, m._timestamp))
         elif m.get_type() == "GLOBAL_POSITION_INT":
-            positions += 1
+            stamps.append(m._timestamp)
             last = m
-    assert reached == [0, 1, 2, 3, 4]
-    assert positions == pytest.approx(r["sim_time_s"] * 10, abs=2)
+    assert [s for s, _ in reached] == [0, 1, 2, 3, 4]
+    # 10 Hz of simulated time while the mission is flown (the link's set-up before it runs
+    # at the pace of the machine)
+    t0, t1 = reached[0][1], reached[-1][1]
+    flown = sum(1 for t in stamps if t0 <= t <= t1)
+    assert flown == pytest.approx((t1 - t0) * 10, abs=2)
     assert last.relative_alt < 500  # mm: landed
 
 
@@ -111,7 +115,7 @@ def test_the_endpoint_refuses_an_infeasible_plan_at_upload(tmp_path, capsys, lin
     err = cap.err.strip().splitlines()
     assert cap.out == "" and len(err) == 1 and err[0].startswith("uavtp fly: mission upload")
     assert "item 3: " in err[0] and "obstacle #1 (box, hangar)" in err[0] and \
-        "d_min is 8 m" in err[0]
+        "d_min 8 m" in err[0]
 
 
 def test_seeded_wind_on_the_command_line_is_deterministic(tmp_path):
