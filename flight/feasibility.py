@@ -97,6 +97,18 @@ class StartState:
     home: tuple[float, float, float]  # where a return to launch goes (ENU)
     current: int
     sequencer: Sequencer | None = None
+    speed: float = 0.0  # ground speed now (m/s): a new course swings out before it holds
+
+
+def redirect_swing(vehicle: str, speed: float, bank_deg: float = FW_BANK_DEG) -> float:
+    """How far (m) a vehicle flying at ``speed`` may swing off a new course set in flight
+    before it holds it, beyond the tracking envelope of corners: a multicopter's stopping
+    distance at MPC_ACC_HOR, a fixed-wing's turn diameter (it may have to turn about)."""
+    if speed <= 0:
+        return 0.0
+    if vehicle == VehicleKind.FIXED_WING:
+        return 2.0 * turn_radius(speed, bank_deg)
+    return speed * speed / (2.0 * px4_params.defaults(vehicle)["MPC_ACC_HOR"])
 
 
 class _Checker:
@@ -173,7 +185,12 @@ class _Checker:
             start = self._standing_start(plan)
         ground = _ground(self.scn.world) if self.scn is not None else None
         home = start if self.start is None else self.start.home
-        return flown.predict(plan, self.airframe(v_max), self.params, start, home, ground)
+        turn, swing = 0.0, 0.0
+        if self.start is not None:
+            turn = flown.IN_FLIGHT_TURN
+            swing = redirect_swing(self.vehicle, self.start.speed, self.bank)
+        return flown.predict(plan, self.airframe(v_max), self.params, start, home, ground, turn,
+                             swing)
 
     def _standing_start(self, plan: list[flown.Manoeuvre]) -> tuple[float, float, float]:
         """Where the simulated vehicle starts: at the takeoff item (or home), on the ground;
@@ -201,10 +218,17 @@ class _Checker:
 
     def duration(self, pred: flown.Prediction, limit: float) -> None:
         t = pred.duration_s
-        if t > limit:
-            self.emit(Finding(-1, "error", "duration", f"the flight would take {t:.0f} s, more "
-                              f"than the {limit:g} s allowed (max_duration)", "duration",
-                              t - limit))
+        if t <= limit:
+            return
+        # the item that takes most of it, when one does (a hold, a timed loiter)
+        longest = max(pred.pieces, key=lambda pc: pc.duration_s, default=None)
+        seq, lead = -1, "the flight would take"
+        if longest is not None and longest.duration_s > t / 2 and longest.seq >= 0:
+            seq = longest.seq
+            lead = f"item {seq}: its {longest.duration_s:.6g} s {longest.kind} makes the " \
+                "flight take"
+        self.emit(Finding(seq, "error", "duration", f"{lead} {t:.6g} s, more than the "
+                          f"{limit:g} s allowed (max_duration)", "duration", t - limit))
 
     # -- fixed-wing ---------------------------------------------------------------------------
     def fixed_wing(self, plan: list[flown.Manoeuvre], pred: flown.Prediction) -> None:

@@ -19,7 +19,7 @@ from collections.abc import Callable
 import numpy as np
 
 from flight.flown import Piece, Prediction, Region
-from flight.geofence import Zone, fence_breach
+from flight.geofence import Zone, breach_point, fence_breach
 from flight.mission_rules import Finding
 from planner import tracking
 from planner.world import World
@@ -44,7 +44,8 @@ class FlightChecks:
     def envelope(self, piece: Piece) -> float:
         if piece.speed <= 0:  # holds, climbs and descents: as slow flight
             return tracking.envelope(self.vehicle, 0.0, 0.0, self.wind)
-        return tracking.envelope(self.vehicle, piece.speed, piece.turn_deg, self.wind)
+        return tracking.envelope(self.vehicle, piece.speed, piece.turn_deg, self.wind) + \
+            piece.slack
 
     # -- the world --------------------------------------------------------------------------
     def world(self, world: World, d_min: float, h_min: float, h_max: float) -> None:
@@ -149,7 +150,7 @@ class FlightChecks:
                         f"into the {z.label}"
                     self.err(pc.seq, "geofence", f"item {pc.seq}: "
                              f"{WHAT.get(pc.kind, 'the flight of')} item {pc.seq} goes {where}"
-                             f"{_ref(z)} at ({_xy(b)})", "geofence")
+                             f"{_ref(z)} at ({_xy(breach_point(z, a, b))})", "geofence")
                     break
 
 

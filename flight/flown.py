@@ -40,7 +40,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
@@ -51,6 +51,8 @@ from planner.scenario import VehicleKind
 Vec3 = tuple[float, float, float]
 FOREVER = math.inf
 ARC_STEP_DEG = 10.0  # sampling of turns and circles
+AIRBORNE_M = 0.5  # above the ground by more: a multicopter is flying, not standing
+IN_FLIGHT_TURN = math.nan  # the turn onto a first leg flown from a state in flight: not known
 
 # items that change nothing the vehicle flies
 MARKERS = frozenset(getattr(mavlink, f"MAV_CMD_{n}") for n in (
@@ -161,6 +163,7 @@ class Piece:
     band: bool = True  # the altitude band and d_min apply (not the takeoff climb or touchdown)
     duration_s: float = 0.0
     radius: float = 0.0  # orbit: the circle's radius
+    slack: float = 0.0  # m beyond the tracking envelope: the swing of a course set in flight
 
 
 @dataclass
@@ -264,8 +267,10 @@ def fillet(p: np.ndarray, v: np.ndarray, q: np.ndarray, r: float) -> np.ndarray 
 
 class _Predictor:
     def __init__(self, manoeuvres: list[Manoeuvre], af: Airframe, params: Mapping[str, float],
-                 start: Vec3, home: Vec3, ground: Callable[[float, float], float]) -> None:
+                 start: Vec3, home: Vec3, ground: Callable[[float, float], float],
+                 first_turn: float = 0.0, first_swing: float = 0.0) -> None:
         self.m, self.af, self.p = manoeuvres, af, params
+        self.first_turn, self.first_swing = first_turn, first_swing
         self.pos: Vec3 = start
         self.last: Vec3 = start  # where the current line starts (the last item reached)
         self.home, self.ground = home, ground
@@ -276,11 +281,13 @@ class _Predictor:
             turn: float = 0.0, duration: float | None = None, speed: float | None = None,
             radius: float = 0.0) -> None:
         arr = np.asarray(pts, dtype=float).reshape(-1, 3)
+        slack = self.first_swing if not self.out.pieces and kind == "leg" else 0.0
         v = self.speed if speed is None else speed
         if duration is None:
             duration = sum(_leg_time(tuple(a), tuple(b), v, self.af)
                            for a, b in zip(arr[:-1], arr[1:], strict=True))
-        self.out.pieces.append(Piece(seq, kind, arr, v, turn, band, float(duration), radius))
+        self.out.pieces.append(Piece(seq, kind, arr, v, turn, band, float(duration), radius,
+                                     slack))
         self.pos = tuple(float(c) for c in arr[-1])
 
     def next_goto(self, i: int) -> Manoeuvre | None:
@@ -329,6 +336,11 @@ class _Predictor:
     def _takeoff(self, i: int, m: Manoeuvre) -> None:
         x, y, z = self.pos
         tz = m.target[2]
+        if self.af.kind == VehicleKind.MULTIROTOR and z > self.ground(x, y) + AIRBORNE_M:
+            # PX4 flies a takeoff item reached in the air (a jump back, an upload in flight
+            # from item 0) as a waypoint to its position
+            self._goto(i, replace(m, kind="goto", accept=self.p["NAV_ACC_RAD"]))
+            return
         if self.af.kind == VehicleKind.MULTIROTOR and z < tz - self.af.alt_accept:
             self.add(m.seq, "climb", [self.pos, (x, y, tz)], band=False, speed=0.0)
         fixed_wing = self.af.kind == VehicleKind.FIXED_WING
@@ -351,7 +363,9 @@ class _Predictor:
     def _turn_in(self) -> float:
         """The heading change where the previous leg ends and the next one starts."""
         prev = self.out.pieces[-1] if self.out.pieces else None
-        if prev is None or prev.kind != "leg" or len(prev.points) < 2:
+        if prev is None:
+            return self.first_turn
+        if prev.kind != "leg" or len(prev.points) < 2:
             return 0.0
         return _heading_change(tuple(prev.points[-2]), self.last, self._goal)
 
@@ -435,10 +449,13 @@ class _Predictor:
 
 
 def predict(manoeuvres: list[Manoeuvre], airframe: Airframe, params: Mapping[str, float],
-            start: Vec3, home: Vec3, ground: Callable[[float, float], float] | None = None
-            ) -> Prediction:
+            start: Vec3, home: Vec3, ground: Callable[[float, float], float] | None = None,
+            first_turn: float = 0.0, first_swing: float = 0.0) -> Prediction:
     """The nominal flight of ``manoeuvres`` (in flight order) from ``start`` (ENU; standing
     on the ground, or in the air for a fixed-wing); RTL returns to ``home``; ``ground(x, y)``
-    is the height a vehicle stands at (0 by default)."""
+    is the height a vehicle stands at (0 by default). ``first_turn`` (deg): the heading
+    change onto the first leg (NaN, IN_FLIGHT_TURN: from a state in flight whose course is
+    not known; the tracking envelope then takes the worst turn); ``first_swing`` (m): what
+    a first leg flown from there may swing out beyond the envelope (its ``slack``)."""
     return _Predictor(manoeuvres, airframe, params, start, home,
-                      ground or (lambda x, y: 0.0)).run()
+                      ground or (lambda x, y: 0.0), first_turn, first_swing).run()

@@ -192,6 +192,17 @@ def fence_breach(zones: list[Zone], a: np.ndarray, b: np.ndarray | None = None) 
     return None
 
 
+def breach_point(zone: Zone, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Where flying from ``a`` to ``b`` (2-D or 3-D; the fence is 2-D) first breaks
+    ``zone``: ``a`` itself when it already does, else the first crossing of the zone's
+    boundary."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if zone.inside(a[:2]) != zone.inclusion:
+        return a
+    ts = _boundary_params(zone, a[:2], b[:2])
+    return a + min(ts) * (b - a) if ts else b
+
+
 def track_breaches(zone: Zone, track: np.ndarray) -> bool:
     """Whether any segment of the polyline ``track`` (N, >=2) breaks ``zone``."""
     t = np.asarray(track, dtype=float)

@@ -27,6 +27,7 @@ _COMMON = {
     "MPC_XY_CRUISE": 5.0,  # m/s: multicopter mission speed when none is set
     "MPC_Z_VEL_MAX_UP": 3.0,  # m/s: multicopter climb
     "MPC_Z_VEL_MAX_DN": 1.5,  # m/s: multicopter descent
+    "MPC_ACC_HOR": 3.0,  # m/s^2: multicopter horizontal acceleration in auto modes
     "FW_AIRSPD_TRIM": 15.0,  # m/s: fixed-wing cruise airspeed
     "FW_AIRSPD_MIN": 10.0,  # m/s
     "FW_AIRSPD_MAX": 20.0,  # m/s

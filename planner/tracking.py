@@ -68,14 +68,17 @@ def _bracket(grid: list[float], x: float, what: str, unit: str, vehicle: str) ->
 def envelope(vehicle: str, speed: float, turn_deg: float, wind: float = 0.0) -> float:
     """The tracking envelope (m) of ``vehicle`` ("multirotor" or "fixed-wing") on a piece
     flown at ``speed`` m/s (the fixed-wing's airspeed) with corners of ``turn_deg`` degrees
-    at its ends, in a steady wind of ``wind`` m/s from any direction: the largest distance
+    at its ends (NaN: not known, any turn), in a steady wind of ``wind`` m/s from any
+    direction: the largest distance
     from the nominal path measured at the grid values around these (turn clipped to
     [0, 180]; see the module docstring), times the safety factor. ValueError beyond the
     table or where its measurement is missing."""
     t = _vehicle(vehicle)
     turn = min(max(float(turn_deg), 0.0), 180.0) if math.isfinite(turn_deg) else turn_deg
     si = _bracket(t["speeds"], float(speed), "speed", "m/s", vehicle)
-    tj = _bracket(t["turns"], turn, "turn", "deg", vehicle)
+    # a turn not known (a leg flown from a state in flight): the worst measured
+    tj = range(len(t["turns"])) if math.isnan(turn) else _bracket(t["turns"], turn, "turn",
+                                                                   "deg", vehicle)
     wk = _bracket(t["winds"], float(wind), "wind", "m/s", vehicle)
     cells = [(i, j, k, t["error_m"][i][j][k]) for i in si for j in tj for k in wk]
     for i, j, k, e in cells:

@@ -188,7 +188,7 @@ class Flight:
             s = v.read()
             self.home = home if home is not None else (s.x, s.y, s.z)
             self.nominal = nominal.nominal(mission, scenario, kind, start=StartState(
-                (s.x, s.y, s.z), self.home, start_index, sequencer))
+                (s.x, s.y, s.z), self.home, start_index, sequencer, s.ground_speed))
         s = v.read()
         self.guidance = MissionGuidance(
             mission.items, self.geo, kind, v.limits, home=self.home, home_alt=mission.home[2],
@@ -221,7 +221,8 @@ class Flight:
         """The state a check of flying item ``seq`` next starts from: here, home, and the
         navigator's jump counters as they are."""
         s = self.vehicle.read()
-        return StartState((s.x, s.y, s.z), self.home, seq, self.guidance.sequencer.copy())
+        return StartState((s.x, s.y, s.z), self.home, seq, self.guidance.sequencer.copy(),
+                          s.ground_speed)
 
     def resume(self, seq: int | None = None) -> None:
         """Fly on from item ``seq`` (default: the current one) from where the vehicle is now,

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping
+from dataclasses import replace
 
 from flight import flown, px4_params
 from flight import mission as fm
@@ -262,6 +263,10 @@ class MissionGuidance:
 
     def _takeoff(self, m: flown.Manoeuvre, s: State) -> Setpoint | None:
         ph, tz = self._ph, m.target[2]
+        if "as waypoint" not in ph and "at" not in ph:
+            ph["as waypoint"] = self.kind == VehicleKind.MULTIROTOR and not s.on_ground
+        if ph.get("as waypoint"):  # in the air already: PX4 flies it as a waypoint
+            return self._goto(replace(m, kind="goto", accept=self.accept), s)
         if "at" not in ph:  # climb where the vehicle stands (PX4)
             ph["at"] = (s.x, s.y, tz)
             ph["z0"] = s.z

@@ -26,7 +26,7 @@ import numpy as np
 
 from flight import flown, px4_params
 from flight import mission as fm
-from flight.feasibility import FW_BANK_DEG, StartState
+from flight.feasibility import FW_BANK_DEG, StartState, redirect_swing
 from flight.sequence import DO_JUMP, SequenceError, Sequencer, flight_order, jump_problem
 from planner.errors import UserError
 from planner.scenario import Scenario, VehicleKind
@@ -201,5 +201,7 @@ def nominal(mission: fm.Mission, scenario: Scenario, kind: str, *,
     else:
         here, home = tuple(start.position), tuple(start.home)
     fly = [replace(x, seq=k) for k, x in enumerate(plan)] if by_visit else plan
-    pred = flown.predict(fly, airframe(kind, m.v_max), p, here, home, ground)
+    turn = 0.0 if start is None else flown.IN_FLIGHT_TURN
+    swing = 0.0 if start is None else redirect_swing(kind, start.speed)
+    pred = flown.predict(fly, airframe(kind, m.v_max), p, here, home, ground, turn, swing)
     return Nominal(plan, [it.seq for it in visits], here, home, pred, ground)

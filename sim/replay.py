@@ -117,7 +117,7 @@ def replay(log: Tlog | str | Path, scenario: Scenario, mission: fm.Mission | Non
     mon.extend(rows)
     mon.flush()
     if mon.crash is None and t_crash is not None:
-        mon.crash_now(t_crash, why)
+        mon.crash_now(t_crash, why, _crash_kind(why))
     report, at, t_end = _report(mon, kind, visits, at, seq_violations, nom, offset, wall0)
     table = ri.legs(world, nom, items, report.samples, leg[:len(report.samples)], at, t_end)
     for row in table:
@@ -231,6 +231,16 @@ def _flight(log: Tlog, scenario: Scenario, t_arm: float, t_stop: float
         return rows, None, why
     t_crash -= t_arm
     return rows[:max(1, int(np.sum(rows[:, T] <= t_crash + 1e-9)))], t_crash, why
+
+
+def _crash_kind(reason: str) -> str:
+    """The violation kind of a crash the vehicle reported, from the simulator's words."""
+    low = reason.lower()
+    if low.startswith(("collision", "collided")):
+        return "collision"
+    if low.startswith(("world", "left the world")):
+        return "world"
+    return "crash"
 
 
 def _logged_crash(log: Tlog, t0: float, t1: float) -> tuple[float | None, str]:

@@ -62,7 +62,10 @@ def tlog_frames(report, world: World, mission: fm.Mission,
         state = mavlink.MAV_STATE_ACTIVE if armed else mavlink.MAV_STATE_STANDBY
         put(t, mav.heartbeat_encode(mtype, mavlink.MAV_AUTOPILOT_PX4, base, mode, state))
         t += 1.0
-    for row in s[::step]:
+    rows = s[::step]
+    if len(s) and (len(s) - 1) % step:  # the last fix too: where a crash or the flight ended
+        rows = np.concatenate([rows, s[-1:]])
+    for row in rows:
         tt = float(row[T])
         lat, lon, alt = geo.geodetic(row[X], row[X + 1], row[Z])
         ms = int(round(tt * 1000))

@@ -80,7 +80,7 @@ class NominalPath:
             a.append(lo)
             b.append(hi)
             env.append(np.full(len(lo), envelope_of(self.vehicle, pc.speed, pc.turn_deg,
-                                                    self.wind)))
+                                                    self.wind) + pc.slack))
             item.append(np.full(len(lo), pc.seq))
         rows = np.column_stack([np.concatenate(a), np.concatenate(b), np.concatenate(env),
                                 np.concatenate(item)])

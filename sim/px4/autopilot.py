@@ -422,7 +422,7 @@ class Autopilot:
     # -- checks in flight -----------------------------------------------------------------
     def _here(self, seq: int, sequencer: Sequencer | None = None) -> StartState:
         s = self.state
-        return StartState((s.x, s.y, s.z), self.launch, seq, sequencer)
+        return StartState((s.x, s.y, s.z), self.launch, seq, sequencer, s.ground_speed)
 
     def _current_problem(self, seq: int) -> str:
         """Why flying the mission on from item ``seq`` now would break a constraint ("" when

@@ -171,11 +171,12 @@ def test_holds_and_loiters_count_toward_the_mission_duration():
     assert r.feasible and r.prediction.duration_s == pytest.approx(base + 60.0, abs=1.0)
     items[3] = replace(items[3], param1=3e38)
     r = check(with_items(m, items), scn)
-    assert errors(r) == [(-1, "duration")] and r.errors[0].constraint == "duration"
+    assert errors(r) == [(3, "duration")] and r.errors[0].constraint == "duration"
+    assert r.errors[0].message.startswith("item 3: its 3e+38 s hold makes the flight take ")
     loiter = MissionItem(0, fm.FRAME_GLOBAL_RELATIVE_ALT_INT, fm.NAV_LOITER_TIME,
                          param1=3600.0, x=items[3].x, y=items[3].y, z=items[3].z)
     r = check(with_items(m, list(m.items[:4]) + [loiter] + list(m.items[4:])), scn)
-    assert errors(r) == [(-1, "duration")]
+    assert errors(r) == [(4, "duration")]
     unlim = replace(loiter, command=fm.NAV_LOITER_UNLIM, param1=0.0)
     r = check(with_items(m, list(m.items[:4]) + [unlim] + list(m.items[4:])), scn)
     assert r.feasible

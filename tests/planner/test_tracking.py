@@ -125,7 +125,11 @@ def test_beyond_the_table_is_refused_with_the_limit_named():
         with pytest.raises(ValueError, match="finite number"):
             tracking.envelope("multirotor", 5, 0, bad)
     with pytest.raises(ValueError, match="finite number"):
-        tracking.envelope("multirotor", 5, math.nan)
+        tracking.envelope("multirotor", 5, math.inf)
+    # a turn not known (NaN): the worst turn measured at that speed
+    mc = _grid("multirotor")
+    assert tracking.envelope("multirotor", 5, math.nan) == max(
+        tracking.envelope("multirotor", 5, th) for th in mc["turns"])
 
 
 @pytest.mark.parametrize("vehicle", VEHICLES)

@@ -75,7 +75,7 @@ def test_rejected_upload_exits_1_with_the_reason(tmp_path, capsys, client):
     err = capsys.readouterr().err
     assert rc == 1 and err.count("\n") == 1
     assert err.startswith("uavtp upload: mission upload ")
-    assert err.rstrip().endswith("item 3: altitude 60 m is above h_max 50 m")
+    assert err.rstrip().endswith("item 3: the leg to item 3 reaches 60 m, above h_max 50 m")
 
 
 @pytest.mark.parametrize("client", CLIENTS)
