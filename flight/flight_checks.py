@@ -54,8 +54,20 @@ class FlightChecks:
             if pc.band:
                 self._band(pc, h_min, h_max, seen)
             self._bounds(world, pc, seen)
-            if pc.band:
-                self._clearance(world, pc, d_min + self.envelope(pc), d_min, seen)
+            if not pc.band:
+                continue
+            try:
+                need = d_min + self.envelope(pc)
+            except ValueError as e:  # flown where the envelope was never measured
+                if (pc.seq, "track") not in seen:
+                    seen.add((pc.seq, "track"))
+                    self.err(pc.seq, "untracked", f"item {pc.seq}: "
+                             f"{WHAT.get(pc.kind, 'the flight of')} item {pc.seq}: {e}, so its "
+                             "track cannot be vouched for", "track")
+                continue
+            self._clearance(world, pc, need, d_min, seen)
+            if (pc.seq, "clearance") not in seen:  # the nodes are clear: now the shapes
+                self._shapes(world, pc, need - d_min, seen)
         for rg in self.pred.regions:
             self._region(world, rg, d_min)
 
@@ -111,6 +123,34 @@ class FlightChecks:
                  f"{pc.seq} {how} {world.obstacle_at(node)}; it needs d_min {d_min:g} m + "
                  f"{env:.1f} m tracking envelope at {pc.speed:g} m/s", "clearance", need - d)
 
+    def _shapes(self, world: World, pc: Piece, env: float, seen: set) -> None:
+        """The obstacles' own shapes, not only their nodes: a shape may reach up to a node
+        spacing beyond its outermost occupied node (and one smaller than the spacing may
+        hold none), and the simulator collides with the shape. No point of the piece, nor
+        any point ``env`` (its tracking envelope) from it along the axes and diagonals, may
+        lie inside one."""
+        if not world.obstacles or (pc.seq, "shape") in seen:
+            return
+        p = _densify(pc.points, min(1.0, world.resolution / 4))
+        if world.ndim == 2:
+            p[:, 2] = world.altitude or 0.0
+        q = (p[:, None, :] + env * _directions(world.ndim)[None]).reshape(-1, 3)
+        lo, hi = q.min(axis=0), q.max(axis=0)
+        for k, ob in enumerate(world.obstacles, start=1):
+            b = ob.bounds()
+            if any(hi[i] < b[i][0] or lo[i] > b[i][1] for i in range(len(b))):
+                continue
+            inside = np.asarray(ob.contains(q[:, 0], q[:, 1], q[:, 2]), dtype=bool)
+            if inside.any():
+                seen.add((pc.seq, "shape"))
+                at = p[int(np.flatnonzero(inside)[0]) // len(_directions(world.ndim))]
+                name = f"obstacle #{k} ({ob.kind}" + (f", {ob.name})" if ob.name else ")")
+                self.err(pc.seq, "shape-clearance", f"item {pc.seq}: "
+                         f"{WHAT.get(pc.kind, 'the flight of')} item {pc.seq} comes within its "
+                         f"{env:.1f} m tracking envelope of {name} near ({_xy(at)}), between "
+                         "the grid's nodes: the vehicle may hit it", "clearance")
+                return
+
     def _region(self, world: World, rg: Region, d_min: float) -> None:
         """The triangle a multicopter may cut: its open side (the chord) and its inside."""
         nd = world.ndim
@@ -152,6 +192,25 @@ class FlightChecks:
                              f"{WHAT.get(pc.kind, 'the flight of')} item {pc.seq} goes {where}"
                              f"{_ref(z)} at ({_xy(breach_point(z, a, b))})", "geofence")
                     break
+
+
+def _densify(points: np.ndarray, step: float) -> np.ndarray:
+    """The polyline's points with more in between, no two farther apart than ``step``."""
+    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    out = [pts[:1]]
+    for a, b in zip(pts[:-1], pts[1:], strict=True):
+        n = max(1, int(math.ceil(np.linalg.norm(b - a) / step)))
+        out.append(a + np.linspace(0.0, 1.0, n + 1)[1:, None] * (b - a))
+    return np.vstack(out)
+
+
+def _directions(ndim: int) -> np.ndarray:
+    """The point itself and unit offsets along the axes and the diagonals (of the plane in
+    2-D)."""
+    g = [-1.0, 0.0, 1.0]
+    d = np.array([(x, y, z) for x in g for y in g for z in (g if ndim == 3 else [0.0])])
+    n = np.linalg.norm(d, axis=1)
+    return np.where(n[:, None] > 0, d / np.where(n > 0, n, 1.0)[:, None], 0.0)
 
 
 def _interior_clearance(world: World, tri: np.ndarray) -> tuple[float, tuple | None]:

@@ -51,6 +51,7 @@ from planner.scenario import VehicleKind
 Vec3 = tuple[float, float, float]
 FOREVER = math.inf
 ARC_STEP_DEG = 10.0  # sampling of turns and circles
+XY = tuple[float, float]
 AIRBORNE_M = 0.5  # above the ground by more: a multicopter is flying, not standing
 IN_FLIGHT_TURN = math.nan  # the turn onto a first leg flown from a state in flight: not known
 
@@ -164,6 +165,9 @@ class Piece:
     duration_s: float = 0.0
     radius: float = 0.0  # orbit: the circle's radius
     slack: float = 0.0  # m beyond the tracking envelope: the swing of a course set in flight
+    # m the flown track may leave the leg where it cuts a corner inside a large acceptance
+    # radius (that corner's Region is what is checked for clearance)
+    cut: float = 0.0
 
 
 @dataclass
@@ -240,6 +244,29 @@ def circle(center: Vec3, radius: float, z0: float, z1: float, start_deg: float =
                             np.linspace(z0, z1, n)])
 
 
+def circle_entry(p: XY, centre: XY, r: float) -> XY | None:
+    """The point where a line from ``p`` joins the clockwise circle of radius ``r`` around
+    ``centre`` on its tangent (None when p is on or inside the circle)."""
+    dx, dy = p[0] - centre[0], p[1] - centre[1]
+    d = math.hypot(dx, dy)
+    if d <= r + 1e-6:
+        return None
+    # clockwise: the radius to the tangent point is the radius toward p turned clockwise
+    a = math.atan2(dy, dx) - math.acos(r / d)
+    return (centre[0] + r * math.cos(a), centre[1] + r * math.sin(a))
+
+
+def circle_exit(centre: XY, r: float, q: XY) -> XY | None:
+    """The point where a clockwise circle is left on its tangent toward ``q`` (None when q is
+    on or inside the circle)."""
+    dx, dy = q[0] - centre[0], q[1] - centre[1]
+    d = math.hypot(dx, dy)
+    if d <= r + 1e-6:
+        return None
+    a = math.atan2(dy, dx) + math.acos(r / d)
+    return (centre[0] + r * math.cos(a), centre[1] + r * math.sin(a))
+
+
 def fillet(p: np.ndarray, v: np.ndarray, q: np.ndarray, r: float) -> np.ndarray | None:
     """The arc of radius ``r`` tangent to legs p-v and v-q (horizontal plane; the altitude
     of v), from where it leaves p-v to where it joins v-q; None when the turn is under one
@@ -271,6 +298,7 @@ class _Predictor:
                  first_turn: float = 0.0, first_swing: float = 0.0) -> None:
         self.m, self.af, self.p = manoeuvres, af, params
         self.first_turn, self.first_swing = first_turn, first_swing
+        self._pending_cut = 0.0  # for the next leg: the depth of the corner cut before it
         self.pos: Vec3 = start
         self.last: Vec3 = start  # where the current line starts (the last item reached)
         self.home, self.ground = home, ground
@@ -282,12 +310,15 @@ class _Predictor:
             radius: float = 0.0) -> None:
         arr = np.asarray(pts, dtype=float).reshape(-1, 3)
         slack = self.first_swing if not self.out.pieces and kind == "leg" else 0.0
+        cut = 0.0
+        if kind == "leg":
+            cut, self._pending_cut = self._pending_cut, 0.0
         v = self.speed if speed is None else speed
         if duration is None:
             duration = sum(_leg_time(tuple(a), tuple(b), v, self.af)
                            for a, b in zip(arr[:-1], arr[1:], strict=True))
         self.out.pieces.append(Piece(seq, kind, arr, v, turn, band, float(duration), radius,
-                                     slack))
+                                     slack, cut))
         self.pos = tuple(float(c) for c in arr[-1])
 
     def next_goto(self, i: int) -> Manoeuvre | None:
@@ -351,8 +382,9 @@ class _Predictor:
         nxt = None if m.hold_s > 0 else self.next_goto(i)
         self._goal = w
         turn_in = self._turn_in()
-        turn_out = _heading_change(self.last, w, nxt.target) if nxt is not None else 0.0
-        self.add(m.seq, "leg", [self.last, w], turn=max(turn_in, turn_out))
+        # into a stop (a hold, a landing, a loiter): the table's corners do not say (the worst)
+        turn_out = _heading_change(self.last, w, nxt.target) if nxt is not None else math.nan
+        self.add(m.seq, "leg", [self.last, w], turn=_sharper(turn_in, turn_out))
         if m.hold_s > 0:
             self.add(m.seq, "hold", [w], duration=m.hold_s, speed=0.0)
         elif nxt is not None and self.af.kind == VehicleKind.MULTIROTOR and \
@@ -366,7 +398,8 @@ class _Predictor:
         if prev is None:
             return self.first_turn
         if prev.kind != "leg" or len(prev.points) < 2:
-            return 0.0
+            # from a hold, a climb or a circle: the table's corners do not say (the worst)
+            return math.nan
         return _heading_change(tuple(prev.points[-2]), self.last, self._goal)
 
     def _corner(self, m: Manoeuvre, nxt: Manoeuvre) -> None:
@@ -386,8 +419,16 @@ class _Predictor:
             return
         x = w + d_out * min(1.0, float(np.linalg.norm(w - e)) / lo)
         self.out.regions.append(Region(m.seq, "corner", np.stack([e, w, x])))
+        # the flown track leaves the legs by up to the cut's depth near this corner
+        depth = _point_line_distance(w, e, x)
+        leg = self.out.pieces[-1]
+        leg.cut = max(leg.cut, depth)
+        self._pending_cut = depth
 
     def _loiter(self, i: int, m: Manoeuvre) -> None:
+        if self.af.kind == VehicleKind.FIXED_WING:
+            self._fw_loiter(i, m)
+            return
         c = m.target
         x, y, z = self.pos
         if m.to_alt:  # there at the present altitude first
@@ -395,27 +436,81 @@ class _Predictor:
         else:
             self.add(m.seq, "leg", [self.last, c])
         z0 = self.pos[2]
-        if self.af.kind == VehicleKind.MULTIROTOR:
-            t = m.hold_s if m.hold_s != FOREVER else 0.0
-            if m.to_alt and abs(c[2] - z0) > 1e-6:
-                self.add(m.seq, "climb" if c[2] > z0 else "descent", [self.pos, c])
-            self.add(m.seq, "hold", [c], duration=t, speed=0.0)
-        else:
-            self._orbit(m, z0)
+        t = m.hold_s if m.hold_s != FOREVER else 0.0
+        if m.to_alt and abs(c[2] - z0) > 1e-6:
+            self.add(m.seq, "climb" if c[2] > z0 else "descent", [self.pos, c])
+        self.add(m.seq, "hold", [c], duration=t, speed=0.0)
         self.last = c
 
-    def _orbit(self, m: Manoeuvre, z0: float) -> None:
+    def _fw_loiter(self, i: int, m: Manoeuvre) -> None:
+        """Onto the circle on its tangent (from on or inside it: straight on along the
+        course, then round, swinging out by up to the turn radius), round it, and off it on
+        the tangent toward what follows."""
+        c, r, p = m.target, m.radius, self.last
+        z0 = self.pos[2]
+        zl = z0 if m.to_alt else c[2]
+        entry = circle_entry(p[:2], c[:2], r)
+        swing = 0.0
+        if entry is None:
+            u = self._course()
+            f = np.subtract(p[:2], c[:2])
+            b = float(f @ u)
+            t = -b + math.sqrt(max(b * b - float(f @ f) + r * r, 0.0))
+            entry = (p[0] + t * u[0], p[1] + t * u[1])
+            swing = r
+        self.add(m.seq, "leg", [p, (entry[0], entry[1], zl)])
+        self.out.pieces[-1].slack = swing  # checked for clearance too
+        start = math.degrees(math.atan2(entry[0] - c[0], entry[1] - c[1]))
+        end = self._orbit(m, z0, start)
+        self.last = self.pos
+        q = self._next_target(i)
+        if q is None or m.hold_s == FOREVER:
+            return
+        e = circle_exit(c[:2], r, q[:2])
+        if e is None:
+            return
+        to = math.degrees(math.atan2(e[0] - c[0], e[1] - c[1]))
+        sweep = (to - end) % 360.0
+        if sweep > 1e-6:
+            self.add(m.seq, "orbit", circle(c, r, c[2], c[2], start_deg=end, turns=sweep / 360),
+                     radius=r)
+        self.last = self.pos
+
+    def _course(self) -> np.ndarray:
+        """The horizontal unit direction of the last leg flown (north when there is none)."""
+        for pc in reversed(self.out.pieces):
+            if len(pc.points) >= 2:
+                d = np.subtract(pc.points[-1][:2], pc.points[-2][:2])
+                n = float(np.hypot(*d))
+                if n > 1e-6:
+                    return d / n
+        return np.array([0.0, 1.0])
+
+    def _next_target(self, i: int) -> Vec3 | None:
+        for m in self.m[i + 1:]:
+            if m.kind in ("speed", "marker", "delay"):
+                continue
+            if m.kind == "rtl":
+                return self.home
+            return m.target if m.positional else None
+        return None
+
+    def _orbit(self, m: Manoeuvre, z0: float, start_deg: float = 0.0) -> float:
+        """The circles flown round a loiter from bearing ``start_deg``; the bearing it ends
+        at."""
         c, r, v = m.target, m.radius, self.speed
         lap = 2 * math.pi * r / max(v, 0.1)
         if m.to_alt:
             rate = self.af.climb if m.target[2] > z0 else self.af.sink
             t = abs(m.target[2] - z0) / rate
             turns = max(1.0, t / lap)
-            pts = circle(c, r, z0, c[2], turns=turns)
+            pts = circle(c, r, z0, c[2], start_deg=start_deg, turns=turns)
         else:
             t = m.hold_s if m.hold_s != FOREVER else lap
-            pts = circle(c, r, c[2], c[2], turns=max(1.0, t / lap))
+            turns = max(1.0, t / lap)
+            pts = circle(c, r, c[2], c[2], start_deg=start_deg, turns=turns)
         self.add(m.seq, "orbit", pts, duration=t, radius=r)
+        return (start_deg + 360.0 * turns) % 360.0
 
     def _delay(self, i: int, m: Manoeuvre) -> None:
         self.add(m.seq, "hold", [self.pos], duration=m.hold_s, speed=0.0)
@@ -436,16 +531,28 @@ class _Predictor:
         if self.af.kind == VehicleKind.MULTIROTOR:
             if zr > z + 1e-6:
                 self.add(m.seq, "climb", [self.pos, (x, y, zr)], speed=0.0)
-            self.add(m.seq, "return", [(x, y, zr), (hx, hy, zr)])
+            self.add(m.seq, "return", [(x, y, zr), (hx, hy, zr)], turn=math.nan)  # from a stop
             self.add(m.seq, "descent", [(hx, hy, zr), (hx, hy, self.ground(hx, hy))],
                      band=False, speed=0.0)
             self.out.ends = "landed"
         else:
-            self.add(m.seq, "return", [self.pos, (hx, hy, zr)])
+            self.add(m.seq, "return", [self.pos, (hx, hy, zr)], turn=math.nan)
             r = max(self.p["NAV_LOITER_RAD"], self.af.turn_radius(self.speed))
             zd = min(zr, hz + self.p["RTL_DESCEND_ALT"])
             self.add(m.seq, "orbit", circle((hx, hy, zr), r, zr, zd, turns=1.0), radius=r)
         self.last = self.pos
+
+
+def _sharper(a: float, b: float) -> float:
+    """The sharper of two heading changes; NaN (not known) wins."""
+    return math.nan if math.isnan(a) or math.isnan(b) else max(a, b)
+
+
+def _point_line_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    ab = b - a
+    n = float(ab @ ab)
+    t = 0.0 if n <= 0 else min(1.0, max(0.0, float((p - a) @ ab) / n))
+    return float(np.linalg.norm(a + t * ab - p))
 
 
 def predict(manoeuvres: list[Manoeuvre], airframe: Airframe, params: Mapping[str, float],

@@ -19,6 +19,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from flight.flown import circle_entry, circle_exit  # noqa: F401  (the check's geometry)
+
 TWO_PI = 2.0 * math.pi
 XY = tuple[float, float]
 
@@ -173,29 +175,6 @@ def fillet(p: XY, v: XY, q: XY, r: float) -> Arc | None:
     centre = (p0[0] - side * r * uy, p0[1] + side * r * ux)
     a0 = math.atan2(p0[1] - centre[1], p0[0] - centre[0])
     return Arc(centre, r, a0, side * theta)
-
-
-def circle_entry(p: XY, centre: XY, r: float) -> XY | None:
-    """The point where a line from ``p`` joins the clockwise circle of radius ``r`` around
-    ``centre`` on its tangent (None when p is on or inside the circle)."""
-    dx, dy = p[0] - centre[0], p[1] - centre[1]
-    d = math.hypot(dx, dy)
-    if d <= r + 1e-6:
-        return None
-    # clockwise: the radius to the tangent point is the radius toward p turned clockwise
-    a = math.atan2(dy, dx) - math.acos(r / d)
-    return (centre[0] + r * math.cos(a), centre[1] + r * math.sin(a))
-
-
-def circle_exit(centre: XY, r: float, q: XY) -> XY | None:
-    """The point where a clockwise circle is left on its tangent toward ``q`` (None when q is
-    on or inside the circle)."""
-    dx, dy = q[0] - centre[0], q[1] - centre[1]
-    d = math.hypot(dx, dy)
-    if d <= r + 1e-6:
-        return None
-    a = math.atan2(dy, dx) + math.acos(r / d)
-    return (centre[0] + r * math.cos(a), centre[1] + r * math.sin(a))
 
 
 def orbit(centre: XY, r: float, at: XY | None = None) -> Arc:

@@ -60,6 +60,7 @@ from sim.vehicle import GeoFrame
 
 # the simulator's own words for a crash in its STATUSTEXTs (sim.telemetry, sim.px4.autopilot)
 CRASH_TEXTS = ("crash", "collision", "world:")
+HEARTBEAT_PERIOD_S = 1.0
 
 
 @dataclass
@@ -101,7 +102,10 @@ def replay(log: Tlog | str | Path, scenario: Scenario, mission: fm.Mission | Non
     items = {it.seq: it for it in mission.items}
 
     t_arm, t_stop = _window(log, notes)
-    events = [(t - t_arm, s - offset) for t, s in _events(log, t_arm, t_stop, notes)]
+    # the armed HEARTBEAT comes at 1 Hz: an item reached as the vehicle armed (a fixed-wing
+    # starting in the air at its first item) may be logged up to a period before it
+    events = [(max(t - t_arm, 0.0), s - offset)
+              for t, s in _events(log, t_arm - HEARTBEAT_PERIOD_S, t_stop, notes)]
     rows, t_crash, why = _flight(log, scenario, t_arm, t_stop)
     at, seq_violations = ri.match(visits, items, events)
     cur = ri.flown_for(visits, at, rows[:, T])

@@ -12,10 +12,13 @@ from flight.flown import Piece
 from planner import tracking
 
 
-def nearest_segment(points: np.ndarray, a: np.ndarray, b: np.ndarray,
-                    chunk: int = 2048) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def nearest_segment(points: np.ndarray, a: np.ndarray, b: np.ndarray, chunk: int = 2048,
+                    allowance: np.ndarray | None = None
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Distance from each point (N, 3) to the nearest of the segments a-b (S, 3; a point
-    where a == b): (distance, index of that segment, position along it as a fraction 0..1)."""
+    where a == b): (distance, index of that segment, position along it as a fraction 0..1).
+    With ``allowance`` (S,), the segment chosen is the one whose distance least exceeds its
+    allowance (a point inside any segment's tube is inside the tube of the one chosen)."""
     p = np.asarray(points, dtype=float).reshape(-1, 3)
     ab = b - a
     ll = np.einsum("ij,ij->i", ab, ab)
@@ -27,7 +30,7 @@ def nearest_segment(points: np.ndarray, a: np.ndarray, b: np.ndarray,
         q = p[s:s + chunk]
         t = np.clip(np.einsum("nij,ij->ni", q[:, None, :] - a[None], ab) / ll, 0.0, 1.0)
         d = np.linalg.norm(a[None] + t[..., None] * ab[None] - q[:, None, :], axis=2)
-        k = np.argmin(d, axis=1)
+        k = np.argmin(d if allowance is None else d - allowance[None], axis=1)
         r = np.arange(len(q))
         dist[s:s + chunk], seg[s:s + chunk], frac[s:s + chunk] = d[r, k], k, t[r, k]
     return dist, seg, frac
@@ -80,7 +83,7 @@ class NominalPath:
             a.append(lo)
             b.append(hi)
             env.append(np.full(len(lo), envelope_of(self.vehicle, pc.speed, pc.turn_deg,
-                                                    self.wind) + pc.slack))
+                                                    self.wind) + pc.slack + pc.cut))
             item.append(np.full(len(lo), pc.seq))
         rows = np.column_stack([np.concatenate(a), np.concatenate(b), np.concatenate(env),
                                 np.concatenate(item)])
@@ -94,6 +97,7 @@ class NominalPath:
         return len(self.a)
 
     def distance(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Distance of each point to the nearest segment, and that segment's index."""
-        d, seg, _ = nearest_segment(points, self.a, self.b)
+        """Distance of each point to the segment it is least beyond the envelope of (the
+        nearest, where they are alike), and that segment's index."""
+        d, seg, _ = nearest_segment(points, self.a, self.b, allowance=self.env)
         return d, seg

@@ -480,7 +480,8 @@ class Autopilot:
         self._report = None
         self._wall0 = self.clock()
         self._t_max = f.state.t + f.estimate_duration()
-        self._seen = (len(f.guidance.reached), 0)
+        self._seen = (0, 0)  # a new flight: what it reached at its start (a fixed-wing starting
+        # in the air at its first items) is reported too
         self.mission_state = mavlink.MISSION_STATE_ACTIVE
         self._text(f"Mission started ({len(self.items)} items)", mavlink.MAV_SEVERITY_INFO)
         self._current_changed()

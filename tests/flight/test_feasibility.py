@@ -68,8 +68,11 @@ def test_our_own_planner_keeps_the_margin_a_flight_needs():
 
 def test_a_leg_needs_d_min_plus_the_tracking_envelope():
     scn = box_scenario()  # box nodes span x, y in [40, 60]; d_min 5 m
-    env = tracking.envelope("multirotor", 10.0, 0.0)
-    assert 0.1 < env < 1.0
+    # the one leg starts after the takeoff climb and ends in the landing: stops, whose
+    # corners the measured table does not cover, so the worst turn's envelope
+    env = tracking.envelope("multirotor", 10.0, math.nan)
+    assert env == max(tracking.envelope("multirotor", 10.0, th) for th in range(0, 181, 30))
+    assert 0.5 < env < 3.0
     near = check(from_plan(known_result([[0, 65.1, 20], [100, 65.1, 20]]), scn), scn)
     assert errors(near) == [(3, "segment-clearance")]
     f = near.errors[0]
@@ -77,7 +80,8 @@ def test_a_leg_needs_d_min_plus_the_tracking_envelope():
     assert f.constraint == "clearance" and f.by == pytest.approx(5.0 + env - 5.1, abs=0.01)
     assert f.message == (f"item 3: the leg to item 3 passes 5.1 m from obstacle #1 (box); it "
                          f"needs d_min 5 m + {env:.1f} m tracking envelope at 10 m/s")
-    assert check(from_plan(known_result([[0, 65.5, 20], [100, 65.5, 20]]), scn), scn).feasible
+    y = 65.0 + env + 0.05
+    assert check(from_plan(known_result([[0, y, 20], [100, y, 20]]), scn), scn).feasible
     through = check(from_plan(known_result([[0, 50, 20], [100, 50, 20]]), scn), scn)
     assert errors(through) == [(3, "segment-clearance")]
     assert "passes through obstacle #1 (box)" in through.errors[0].message

@@ -207,6 +207,18 @@ def no_path_message(result: PlanResult, scenario: Scenario) -> str:
             "plan anyway)")
 
 
+def _flies_clean(mission, scenario: Scenario, source: str) -> None:
+    """What `uavtp plan` writes passes `uavtp check`: a mission the flight-true check
+    refuses (e.g. a grid coarser than d_min lets the path pass an obstacle's shape between
+    its nodes) is not written."""
+    from flight.feasibility import check
+
+    report = check(mission, scenario)
+    if not report.feasible:
+        raise NotFlyable(f"{source}: the planned mission would not fly clean: "
+                         f"{report.errors[0].message}; no mission written")
+
+
 def run(args: argparse.Namespace) -> int:
     from planner import plan_scenario
     from planner.scenario import load_scenario
@@ -244,6 +256,7 @@ def run(args: argparse.Namespace) -> int:
         from flight.mission import from_plan
 
         mission = from_plan(result, scenario)
+        _flies_clean(mission, scenario, args.scenario)
         if args.plan:
             from flight.plan_file import write_plan
 
