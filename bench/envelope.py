@@ -284,6 +284,8 @@ def fly_case(case: Case, grid: Grid) -> Outcome:
     cells = []
     for k, err in piece_errors(r.samples, pred, t0, t1).items():
         p = pred.pieces[k]
+        if math.isnan(p.turn_deg):  # out of or into a stop: budgeted at the worst turn
+            continue
         i = round_up(grid.speeds, p.speed, 1e-6)
         j = round_up(grid.turns, p.turn_deg, 0.5)  # coordinates rounded to 1e-7 deg
         if i is None or j is None:
@@ -350,7 +352,8 @@ def document(grids: dict[str, Grid], tables: dict[str, list], command: str) -> d
     return {"command": command, "date": datetime.date.today().isoformat(),
             "safety_factor": SAFETY_FACTOR,
             "vehicles": {v: {"speeds": list(g.speeds), "turns": list(g.turns),
-                             "winds": list(g.winds), "error_m": tables[v]}
+                             "winds": list(g.winds), "error_m": tables[v],
+                             "floor_m": px4_params.altitude_acceptance(v)}
                          for v, g in grids.items()}}
 
 

@@ -13,9 +13,10 @@ from planner.lattice import Lattice
 from planner.scenario import Scenario, VehicleKind, parse_scenario
 
 ORIGIN = {"lat": 47.397742, "lon": 8.545594, "alt": 488.0}
-# per vehicle: node spacing, nodes per axis (x, y, z), d_min choices, cruise speeds, band
+# per vehicle: node spacing, nodes per axis (x, y, z), d_min choices (one multirotor choice
+# below the node spacing, where a shape can reach between nodes), cruise speeds, band
 SCALE = {
-    VehicleKind.MULTIROTOR: dict(res=10.0, size=(30, 30, 8), d_min=(4.0, 6.0, 8.0, 10.0),
+    VehicleKind.MULTIROTOR: dict(res=10.0, size=(30, 30, 8), d_min=(6.0, 10.0, 12.0, 15.0),
                                  cruise=(4.0, 6.0, 8.0, 10.0, 12.0), v_max=12.0,
                                  band=(10.0, 70.0), z=20.0),
     VehicleKind.FIXED_WING: dict(res=100.0, size=(60, 60, 8), d_min=(100.0, 150.0),

@@ -387,7 +387,7 @@ class Monitor:
         if not len(p):
             return np.zeros(0)
         if self.nominal is not None and len(self.nominal):
-            return self.nominal.distance(p)[0]
+            return self.nominal.nearest(p)
         if not len(self.planned):
             return np.zeros(0)
         return track_errors(p, self.planned)[0]

@@ -96,6 +96,10 @@ class NominalPath:
     def __len__(self) -> int:
         return len(self.a)
 
+    def nearest(self, points: np.ndarray) -> np.ndarray:
+        """Distance of each point to the nominal path (its nearest segment)."""
+        return nearest_segment(points, self.a, self.b)[0]
+
     def distance(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Distance of each point to the segment it is least beyond the envelope of (the
         nearest, where they are alike), and that segment's index."""

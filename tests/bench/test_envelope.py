@@ -79,12 +79,12 @@ def test_quick_run_writes_a_well_formed_table(quick):
     assert set(quick["vehicles"]) == {"multirotor", "fixed-wing"}
     for v, t in quick["vehicles"].items():
         g = env.QUICK[v]
-        assert list(t) == ["speeds", "turns", "winds", "error_m"]
+        assert list(t) == ["speeds", "turns", "winds", "error_m", "floor_m"]
         assert (t["speeds"], t["turns"], t["winds"]) == (list(g.speeds), list(g.turns),
                                                          list(g.winds))
         e = np.array(t["error_m"], dtype=float)  # no None: every cell was flown
         assert e.shape == (len(g.speeds), len(g.turns), len(g.winds))
-        assert np.all(np.isfinite(e)) and np.all(e > 0)
+        assert np.all(np.isfinite(e)) and np.all(e >= 0) and e.max() > 0
 
 
 def test_a_straight_leg_strays_less_than_a_right_angle_corner(quick):
@@ -93,7 +93,9 @@ def test_a_straight_leg_strays_less_than_a_right_angle_corner(quick):
     straight, corner = mr["error_m"][0][0][0], mr["error_m"][0][i90][0]
     # the F450 holds a straight line to centimetres and cuts a 6 m/s right angle by ~1 m
     assert straight < 0.5 < corner < 2.0
-    # the c172x overshoots a 90 deg fillet by tens of metres, a straight leg by a few
-    assert fw["error_m"][0][0][0] < 5.0 < 20.0 < fw["error_m"][0][fw["turns"].index(90)][0]
-    # wind makes no corner tighter
-    assert mr["error_m"][0][i90][1] >= 0.9 * corner
+    # the c172x follows the 90 deg fillet it is given to a few metres (it overshot by tens
+    # of metres when its guidance aimed at the vertex), a straight leg closer
+    fw90 = fw["error_m"][0][fw["turns"].index(90)][0]
+    assert fw["error_m"][0][0][0] < fw90 < 10.0
+    # a 6 m/s wind changes a corner by centimetres, not by its size
+    assert abs(mr["error_m"][0][i90][1] - corner) < 0.3 * corner

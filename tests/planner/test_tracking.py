@@ -51,17 +51,19 @@ def test_the_shipped_table_is_complete():
 @pytest.mark.parametrize("vehicle", VEHICLES)
 def test_grid_values_are_the_measurement_times_the_safety_factor(vehicle):
     t = _grid(vehicle)
+    floor = t["floor_m"]
+    assert floor == {"multirotor": 0.8, "fixed-wing": 10.0}[vehicle]  # NAV_*_ALT_RAD
     for i, s in enumerate(t["speeds"]):
         for j, th in enumerate(t["turns"]):
             for k, w in enumerate(t["winds"]):
                 assert tracking.envelope(vehicle, s, th, w) == pytest.approx(
-                    t["error_m"][i][j][k] * SF, rel=1e-12)
+                    t["error_m"][i][j][k] * SF + floor, rel=1e-12)
 
 
 @pytest.mark.parametrize("vehicle", VEHICLES)
 def test_between_grid_values_the_larger_neighbour_is_taken(vehicle):
     t = _grid(vehicle)
-    e = np.array(t["error_m"]) * SF
+    e = np.array(t["error_m"]) * SF + t["floor_m"]
     for i, s in enumerate(t["speeds"]):
         for j, th in enumerate(t["turns"]):
             for k, w in enumerate(t["winds"]):
@@ -83,7 +85,7 @@ def test_never_less_than_the_grid_value_at_or_above_nor_the_one_below(vehicle):
     # a dense sweep: the envelope is the largest of the cells around the query, so at least
     # the next measured value up (never interpolated down) and the measured value below
     t = _grid(vehicle)
-    e = np.array(t["error_m"]) * SF
+    e = np.array(t["error_m"]) * SF + t["floor_m"]
     for s in np.linspace(0, t["speeds"][-1], 19):
         for th in np.linspace(0, t["turns"][-1], 16):
             for w in np.linspace(0, t["winds"][-1], 5):

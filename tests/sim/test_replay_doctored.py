@@ -123,14 +123,14 @@ def _with(tmp_path: Path, block: str) -> object:
 
 
 def test_a_new_obstacle_on_the_route(tmp_path):
-    # the flight passes (310, 150) at 100 m on the leg to item 5, ~61 s in
+    # the flight passes (310, 150) at 100 m on the leg to item 5, ~57 s in
     crane = _with(tmp_path, '\n[[obstacle]]\nkind = "cylinder"\nname = "crane"\n'
                             'center = [310, 150]\nradius = 15\nz = [0, 150]\n')
     rep = replay(MC_LOG, crane)
     r = rep.report
     assert r.crashed and _kinds(rep)[-1] == "collision"
     assert "obstacle #7 (cylinder, crane)" in r.crash_reason
-    assert r.sim_time_s == pytest.approx(60.5, abs=1.0)
+    assert r.sim_time_s == pytest.approx(57.0, abs=1.0)
 
 
 def test_a_new_obstacle_beside_the_route(tmp_path):

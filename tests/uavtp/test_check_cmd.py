@@ -11,7 +11,8 @@ import pytest
 
 from flight.mission import from_plan
 from flight.plan_file import write_plan
-from tests.flight.helpers import PAPER_3D, PAPER_3D_PATH, QGC, ROOT, known_result, paper_3d
+from planner import plan_scenario
+from tests.flight.helpers import PAPER_3D, QGC, ROOT, paper_3d
 from uavtp.cli import main
 
 
@@ -19,7 +20,7 @@ from uavtp.cli import main
 def plans(tmp_path_factory):
     d = tmp_path_factory.mktemp("plans")
     scn = paper_3d()
-    good = from_plan(known_result(PAPER_3D_PATH), scn)
+    good = from_plan(plan_scenario(scn, "astar"), scn)  # planned with the margin
     write_plan(good, d / "good.plan")
     items = list(good.items)
     items[4] = replace(items[4], z=230.0)  # above h_max = 200
