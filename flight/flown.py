@@ -299,6 +299,7 @@ class _Predictor:
         self.m, self.af, self.p = manoeuvres, af, params
         self.first_turn, self.first_swing = first_turn, first_swing
         self._pending_cut = 0.0  # for the next leg: the depth of the corner cut before it
+        self._pending_swing = 0.0  # for the next leg: how far from its start it may begin
         self.pos: Vec3 = start
         self.last: Vec3 = start  # where the current line starts (the last item reached)
         self.home, self.ground = home, ground
@@ -313,6 +314,7 @@ class _Predictor:
         cut = 0.0
         if kind == "leg":
             cut, self._pending_cut = self._pending_cut, 0.0
+            slack, self._pending_swing = max(slack, self._pending_swing), 0.0
         v = self.speed if speed is None else speed
         if duration is None:
             duration = sum(_leg_time(tuple(a), tuple(b), v, self.af)
@@ -385,6 +387,15 @@ class _Predictor:
         # into a stop (a hold, a landing, a loiter): the table's corners do not say (the worst)
         turn_out = _heading_change(self.last, w, nxt.target) if nxt is not None else math.nan
         self.add(m.seq, "leg", [self.last, w], turn=_sharper(turn_in, turn_out))
+        if m.hold_s > 0 and self.af.kind == VehicleKind.FIXED_WING:
+            # PX4 circles the waypoint for its hold time, at NAV_LOITER_RAD (at least the
+            # turn radius), and leaves the circle wherever the time runs out
+            r = max(self.p["NAV_LOITER_RAD"], self.af.turn_radius(self.speed))
+            self.last = w
+            self._fw_loiter(i, Manoeuvre(m.seq, "loiter", w, hold_s=m.hold_s, radius=r),
+                            exit_on_tangent=False)
+            self._pending_swing = 2.0 * r
+            return
         if m.hold_s > 0:
             self.add(m.seq, "hold", [w], duration=m.hold_s, speed=0.0)
         elif nxt is not None and self.af.kind == VehicleKind.MULTIROTOR and \
@@ -442,7 +453,7 @@ class _Predictor:
         self.add(m.seq, "hold", [c], duration=t, speed=0.0)
         self.last = c
 
-    def _fw_loiter(self, i: int, m: Manoeuvre) -> None:
+    def _fw_loiter(self, i: int, m: Manoeuvre, exit_on_tangent: bool = True) -> None:
         """Onto the circle on its tangent (from on or inside it: straight on along the
         course, then round, swinging out by up to the turn radius), round it, and off it on
         the tangent toward what follows."""
@@ -464,7 +475,7 @@ class _Predictor:
         end = self._orbit(m, z0, start)
         self.last = self.pos
         q = self._next_target(i)
-        if q is None or m.hold_s == FOREVER:
+        if q is None or m.hold_s == FOREVER or not exit_on_tangent:
             return
         e = circle_exit(c[:2], r, q[:2])
         if e is None:

@@ -34,7 +34,7 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from flight import mission as fm
 from planner.errors import UserError
-from planner.scenario import Scenario
+from planner.scenario import Scenario, VehicleKind
 from sim import replay_items as ri
 from sim.flight import FlightReport
 from sim.guidance import ALT_ACCEPT
@@ -102,6 +102,8 @@ def replay(log: Tlog | str | Path, scenario: Scenario, mission: fm.Mission | Non
     items = {it.seq: it for it in mission.items}
 
     t_arm, t_stop = _window(log, notes)
+    if kind == VehicleKind.FIXED_WING:  # it starts in the air when the mission does
+        t_arm = _mission_active(log, t_arm, t_stop)
     # the armed HEARTBEAT comes at 1 Hz: an item reached as the vehicle armed (a fixed-wing
     # starting in the air at its first item) may be logged up to a period before it
     events = [(max(t - t_arm, 0.0), s - offset)
@@ -207,6 +209,15 @@ def _window(log: Tlog, notes: list[str]) -> tuple[float, float]:
         notes.append(f"the vehicle armed again {hb[j + int(again[0]), 0] - hb[i, 0]:.1f} s "
                      "after the first arming: only the first flight is replayed")
     return float(hb[i, 0]), float(hb[j, 0])
+
+
+def _mission_active(log: Tlog, t0: float, t1: float) -> float:
+    """When the mission became active (MISSION_CURRENT mission_state ACTIVE) in [t0, t1];
+    ``t0`` when the log does not say."""
+    for t, _, state in log.current:
+        if t0 <= t <= t1 and state == mavlink.MISSION_STATE_ACTIVE:
+            return float(t)
+    return t0
 
 
 def _in_world(path: str, scenario: Scenario, enu: np.ndarray) -> None:

@@ -55,7 +55,7 @@ def test_demo_report_numbers_are_the_files_numbers(demo):
     assert plan["found"] and plan["algorithm"] == "aco-apf" and len(plan["history"]) == 20
     assert f"{plan['waypoint_length_m']:.1f} m to fly" in text
     assert f"{plan['length_m']:.1f} m grid path" in text
-    assert f"items 8/8, {flight['sim_time_s']:.1f} s flown" in text
+    assert f"items 9/9, {flight['sim_time_s']:.1f} s flown" in text
     assert re.search(rf"\({flight['speedup']:.0f}x real time\)", text)
     assert f"min clearance {rep['min_clearance_m']:.2f} m (d_min 10 m)" in text
     assert json.loads((d / "feasibility.json").read_text())["feasible"] is True
@@ -64,17 +64,17 @@ def test_demo_report_numbers_are_the_files_numbers(demo):
     assert flight["ground_station"]["landed"] is True
     for k in ("completed", "crashed", "items_reached", "items_total", "violations"):
         assert rep[k] == flight[k], k
-    assert rep["items_reached"] == 8 and rep["completed"] and rep["violations"] == []
+    assert rep["items_reached"] == 9 and rep["completed"] and rep["violations"] == []
     assert rep["min_clearance_m"] == pytest.approx(flight["min_clearance_m"], abs=0.05)
     assert rep["min_clearance_m"] > 10.0  # d_min
-    assert len(rep["legs"]) == 7
+    assert len(rep["legs"]) == 8
 
 
 def test_demo_mission_files_hold_the_planned_mission(demo):
     _, _, d = demo
     plan = read_plan(d / "mission.plan")
     wpl = read_wpl(d / "mission.waypoints")
-    assert len(plan.items) == 8 and len(plan.fence) == 14 and plan.vehicle == "multirotor"
+    assert len(plan.items) == 9 and len(plan.fence) == 14 and plan.vehicle == "multirotor"
     assert [it.command for it in wpl.items] == [it.command for it in plan.items]
     assert [(it.x, it.y) for it in wpl.items] == [(it.x, it.y) for it in plan.items]
     log = mavutil.mavlogfile(str(d / "flight.tlog"))
@@ -85,7 +85,7 @@ def test_demo_mission_files_hold_the_planned_mission(demo):
         elif m.get_type() == "MISSION_ITEM_INT" and m.get_srcSystem() != 1:
             uploaded += 1
     log.close()
-    assert reached == list(range(8)) and uploaded == 8 + 14  # mission and fence, by MAVSDK
+    assert reached == list(range(9)) and uploaded == 9 + 14  # mission and fence, by MAVSDK
 
 
 def test_demo_out_must_be_a_folder(tmp_path, capsys):
