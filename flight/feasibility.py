@@ -122,6 +122,7 @@ class _Checker:
         self.origin_alt = self.geo.origin.alt
         self.home = self._enu(mission.home[0], mission.home[1], mission.home[2] - self.origin_alt)
         self.prediction: flown.Prediction | None = None
+        self._xy: dict | None = None
 
     def emit(self, f: Finding) -> None:
         self.out.append(f)
@@ -131,8 +132,18 @@ class _Checker:
         return np.array([xy[0], xy[1], z])
 
     def position(self, it: MissionItem) -> np.ndarray:
-        return self._enu(it.lat, it.lon, height_above_origin(it, self.m.home[2],
-                                                              self.origin_alt))
+        if self._xy is None:  # every item's plane position in one conversion
+            items = self.m.items
+            ll = np.array([[i.lat, i.lon, self.origin_alt] for i in items]).reshape(-1, 3)
+            with np.errstate(all="ignore"):
+                xy = self.geo.from_geodetic(ll)[:, :2] if len(ll) else np.zeros((0, 2))
+            self._xy = {(i.seq, i.x, i.y): xy[k] for k, i in enumerate(items)}
+        xy = self._xy.get((it.seq, it.x, it.y))
+        if xy is None:
+            return self._enu(it.lat, it.lon, height_above_origin(it, self.m.home[2],
+                                                                  self.origin_alt))
+        return np.array([xy[0], xy[1], height_above_origin(it, self.m.home[2],
+                                                           self.origin_alt)])
 
     # -- the checks -------------------------------------------------------------------------
     def run(self) -> list[Finding]:
