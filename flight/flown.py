@@ -401,6 +401,11 @@ class _Predictor:
         elif nxt is not None and self.af.kind == VehicleKind.MULTIROTOR and \
                 m.accept > self.p["NAV_ACC_RAD"] + 1e-9:
             self._corner(m, nxt)  # the default radius's cut is in the tracking envelope
+        elif nxt is not None and m.accept > self.p["NAV_ACC_RAD"] + 1e-9:
+            # a fixed-wing may start its turn as soon as it is within the radius: the flown
+            # track may leave the fillet by up to the radius beyond the default
+            self.out.pieces[-1].slack += m.accept - self.p["NAV_ACC_RAD"]
+            self._pending_swing = max(self._pending_swing, m.accept - self.p["NAV_ACC_RAD"])
         self.last = w
 
     def _turn_in(self) -> float:
@@ -455,8 +460,9 @@ class _Predictor:
 
     def _fw_loiter(self, i: int, m: Manoeuvre, exit_on_tangent: bool = True) -> None:
         """Onto the circle on its tangent (from on or inside it: straight on along the
-        course, then round, swinging out by up to the turn radius), round it, and off it on
-        the tangent toward what follows."""
+        course, then round; turning onto a circle of the turn radius from a course across it
+        swings out by up to sqrt(2) radii, 2 with wind), round it, and off it on the tangent
+        toward what follows."""
         c, r, p = m.target, m.radius, self.last
         z0 = self.pos[2]
         zl = z0 if m.to_alt else c[2]
@@ -468,7 +474,7 @@ class _Predictor:
             b = float(f @ u)
             t = -b + math.sqrt(max(b * b - float(f @ f) + r * r, 0.0))
             entry = (p[0] + t * u[0], p[1] + t * u[1])
-            swing = r
+            swing = 2.0 * r
         self.add(m.seq, "leg", [p, (entry[0], entry[1], zl)])
         self.out.pieces[-1].slack = swing  # checked for clearance too
         start = math.degrees(math.atan2(entry[0] - c[0], entry[1] - c[1]))

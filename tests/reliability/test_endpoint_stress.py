@@ -106,11 +106,13 @@ def test_two_clients_uploading_together_never_leave_a_mixed_mission(scn):
             link = fl.open_link(ep.url, name, timeout_s=10)
             try:
                 for m in missions[name]:
-                    try:
-                        link.upload(fm.MISSION, m.items)
-                        done[name].append(m.items)
-                    except LinkError:  # DENIED while the other one uploads
-                        pass
+                    for _ in range(20):  # as a user does: again after a refusal
+                        try:
+                            link.upload(fm.MISSION, m.items)
+                            done[name].append(m.items)
+                            break
+                        except LinkError:  # DENIED while the other one uploads or checks
+                            time.sleep(0.05)
             finally:
                 link.close()
 
