@@ -11,7 +11,8 @@ import pytest
 
 from flight.mission import from_plan
 from flight.plan_file import write_plan
-from tests.flight.helpers import PAPER_3D, PAPER_3D_PATH, QGC, ROOT, known_result, paper_3d
+from planner import plan_scenario
+from tests.flight.helpers import PAPER_3D, QGC, ROOT, paper_3d
 from uavtp.cli import main
 
 
@@ -19,7 +20,7 @@ from uavtp.cli import main
 def plans(tmp_path_factory):
     d = tmp_path_factory.mktemp("plans")
     scn = paper_3d()
-    good = from_plan(known_result(PAPER_3D_PATH), scn)
+    good = from_plan(plan_scenario(scn, "astar"), scn)  # planned with the margin
     write_plan(good, d / "good.plan")
     items = list(good.items)
     items[4] = replace(items[4], z=230.0)  # above h_max = 200
@@ -40,11 +41,13 @@ def test_infeasible_mission_exits_1_with_spec_json(plans, tmp_path, capsys):
     rc = main(["check", str(plans / "bad.plan"), "--scenario", str(PAPER_3D), "--json", str(js)])
     assert rc == 1
     report = json.loads(js.read_text())
-    assert set(report) == {"feasible", "findings"} and report["feasible"] is False
-    assert all(set(f) == {"item", "severity", "code", "message"} for f in report["findings"])
+    assert set(report) == {"feasible", "findings", "flight_time_s"}
+    assert report["feasible"] is False
+    keys = {"item", "severity", "code", "constraint", "message"}
+    assert all(keys <= set(f) <= keys | {"by"} for f in report["findings"])
     got = [(f["item"], f["severity"], f["code"]) for f in report["findings"]]
     assert (1, "error", "speed") in got and (4, "error", "altitude-high") in got
-    assert "item 4: altitude 230 m is above h_max 200 m" in \
+    assert "item 4: the leg to item 4 reaches 230 m, above h_max 200 m" in \
         [f["message"] for f in report["findings"]]
     out = capsys.readouterr().out
     assert "NOT feasible: " in out and "item 1: speed 14 m/s exceeds v_max 12 m/s" in out
@@ -52,14 +55,18 @@ def test_infeasible_mission_exits_1_with_spec_json(plans, tmp_path, capsys):
 
 def test_json_to_stdout_is_the_only_output(plans, capsys):
     assert main(["check", str(plans / "good.plan"), "--json", "-"]) == 0
-    assert json.loads(capsys.readouterr().out) == {"feasible": True, "findings": []}
+    report = json.loads(capsys.readouterr().out)
+    assert report["feasible"] is True and report["findings"] == []
+    assert report["flight_time_s"] > 100  # the predicted flight, climb to landing
 
 
 def test_vehicle_option_and_wpl_input(plans, capsys):
     rc = main(["check", str(plans / "good.plan"), "--scenario", str(PAPER_3D),
                "--vehicle", "fixed-wing", "--json", "-"])
     codes = {f["code"] for f in json.loads(capsys.readouterr().out)["findings"]}
-    assert rc == 1 and {"climb-angle", "landing-slope"} <= codes
+    # flown by the c172x: below its 28 m/s minimum airspeed, and its climbs, turns and
+    # landing are the aircraft's
+    assert rc == 1 and {"speed-stall", "climb-angle", "landing-slope"} <= codes
     # Mission Planner's file starts with a waypoint, not a takeoff
     assert main(["check", str(QGC / "MissionPlanner.waypoints"), "--json", "-"]) == 1
     report = json.loads(capsys.readouterr().out)
