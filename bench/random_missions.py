@@ -14,14 +14,16 @@ from planner.scenario import Scenario, VehicleKind, parse_scenario
 
 ORIGIN = {"lat": 47.397742, "lon": 8.545594, "alt": 488.0}
 # per vehicle: node spacing, nodes per axis (x, y, z), d_min choices (one multirotor choice
-# below the node spacing, where a shape can reach between nodes), cruise speeds, band
+# below the node spacing, where a shape can reach between nodes), cruise speeds, band, and
+# where the start lies as a fraction of the extent (a fixed-wing's within PX4's MIS_DIST_1WP
+# of home, the world's origin)
 SCALE = {
     VehicleKind.MULTIROTOR: dict(res=10.0, size=(30, 30, 8), d_min=(6.0, 10.0, 12.0, 15.0),
                                  cruise=(4.0, 6.0, 8.0, 10.0, 12.0), v_max=12.0,
-                                 band=(10.0, 70.0), z=20.0),
+                                 band=(10.0, 70.0), z=20.0, corner=(0.05, 0.15)),
     VehicleKind.FIXED_WING: dict(res=100.0, size=(60, 60, 8), d_min=(100.0, 150.0),
                                  cruise=(34.0, 40.0), v_max=55.0, band=(150.0, 700.0),
-                                 z=300.0),
+                                 z=300.0, corner=(0.03, 0.10)),
 }
 
 
@@ -62,7 +64,7 @@ def random_scenario(seed: int, vehicle: str = VehicleKind.MULTIROTOR, ndim: int 
     for _ in range(max_tries):
         d_min = float(rng.choice(sc["d_min"]))
         cruise = float(rng.choice(sc["cruise"]))
-        corner = rng.uniform(0.05, 0.15, 2) * extent[:2]
+        corner = rng.uniform(*sc["corner"], 2) * extent[:2]
         start = np.array([corner[0], corner[1], z])
         goal = np.array([extent[0] - corner[1], extent[1] - corner[0], z])
         start[:2] = np.round(start[:2] / res) * res

@@ -39,13 +39,15 @@ SETTLE_S = 8.0  # after a failed upload: time for the vehicle to finish or give 
 
 
 def survey_scenario():
-    """An open 500 m x 500 m x 60 m world at 10 m nodes: room for a 500-item survey."""
+    """An open 500 m x 500 m x 60 m world at 10 m nodes: room for a 500-item survey (and a
+    day's flight for the longest)."""
     from planner.scenario import parse_scenario
 
     return parse_scenario({
         "world": {"size": [51, 51, 7], "resolution": 10.0},
         "mission": {"start": [10, 10, 20], "goal": [480, 480, 20], "h_min": 5.0,
-                    "h_max": 60.0, "v_max": 12.0, "d_min": 0.0, "cruise_speed": 8.0}},
+                    "h_max": 60.0, "v_max": 12.0, "d_min": 0.0, "cruise_speed": 8.0,
+                    "max_duration": 86400.0}},  # a long survey is allowed to take long
         "<reliability.links>")
 
 
