@@ -130,14 +130,14 @@ def test_fixed_wing_without_the_endpoint(fw):
     assert r.max_ground_speed_mps == pytest.approx(fly["max_ground_speed_mps"], abs=0.01)
     assert r.track_rms_m == pytest.approx(fly["track_rms_m"], abs=0.05)
     assert r.track_max_m == pytest.approx(fly["track_max_m"], abs=0.1)
-    # the nearest occupied nodes are the hangar's ground row (y = 1300, z = 0, x = 1400,
-    # 1500, 1600): flying east along y ~ 1000 about 120 m up, the clearance is smallest
-    # abeam a node, hypot(1300 - y, z) with y and z of the flown path at that x
+    # the nearest occupied nodes are the hangar's ground row (y = 900, z = 0, x = 1000,
+    # 1100, 1200): flying east along y ~ 600 about 120 m up, the clearance is smallest
+    # abeam a node, hypot(900 - y, z) with y and z of the flown path at that x
     s = r.samples
-    leg1 = s[(s[:, X] > 1300) & (s[:, X] < 1700)]
-    xn = np.array([1400.0, 1500.0, 1600.0])
+    leg1 = s[(s[:, X] > 900) & (s[:, X] < 1300)]
+    xn = np.array([1000.0, 1100.0, 1200.0])
     y, z = np.interp(xn, leg1[:, X], leg1[:, Y]), np.interp(xn, leg1[:, X], leg1[:, Z])
-    hand = float(np.min(np.hypot(1300.0 - y, z)))
+    hand = float(np.min(np.hypot(900.0 - y, z)))
     assert r.min_clearance_m == pytest.approx(hand, abs=0.05)
     assert 322.0 < r.min_clearance_m < 324.0
     assert [leg["command"] for leg in rep.legs] == ["takeoff", "waypoint", "waypoint",
