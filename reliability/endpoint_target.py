@@ -25,14 +25,17 @@ SPEEDUP = 20.0  # the endpoint's simulated seconds per second while it flies
 KEY = bytes(range(1, 33))  # the signing key of the mavlink-signed target
 
 
+# A 300 m x 300 m x 70 m world at 10 m with one building (the endpoint's)
+ENDPOINT_SCENARIO = {
+    "world": {"size": [31, 31, 8], "resolution": 10.0},
+    "obstacle": [{"kind": "box", "min": [100, 60, 0], "max": [140, 90, 30]}],
+    "mission": {"start": [20, 20, 20], "goal": [200, 200, 20], "h_min": 5.0,
+                "h_max": 60.0, "v_max": 12.0, "d_min": 5.0, "cruise_speed": 8.0}}
+
+
 def endpoint_scenario():
-    """A 300 m x 300 m x 70 m world at 10 m with one building (the endpoint's)."""
-    return parse_scenario({
-        "world": {"size": [31, 31, 8], "resolution": 10.0},
-        "obstacle": [{"kind": "box", "min": [100, 60, 0], "max": [140, 90, 30]}],
-        "mission": {"start": [20, 20, 20], "goal": [200, 200, 20], "h_min": 5.0,
-                    "h_max": 60.0, "v_max": 12.0, "d_min": 5.0, "cruise_speed": 8.0}},
-        "<fuzz endpoint>")
+    """:data:`ENDPOINT_SCENARIO`, parsed."""
+    return parse_scenario(ENDPOINT_SCENARIO, "<fuzz endpoint>")
 
 
 def base_mission(scn) -> fm.Mission:

@@ -45,6 +45,8 @@ and five of hostile ground stations, each against a fresh endpoint:
 * ``replies``: one station's answers never reach another (:mod:`reliability.addressed_replies`).
 * ``large-uploads``: up to 10 000 items, and a slow check, timed against the heartbeats;
   ``floods``: the client table flooded from up to 500 addresses (:mod:`reliability.peer_load`).
+* ``long-flights``: a served vehicle's memory over loiters of 1-6 simulated hours
+  (:mod:`reliability.long_flight`).
 
 Each input ends as a *clean error* (a one-line :class:`planner.errors.UserError`, or for the
 endpoint a datagram dropped and counted), *accepted*, a *crash* (any other exception, a
@@ -81,6 +83,7 @@ from planner.files import write_bytes, write_json
 from reliability import (
     addressed_replies,
     concurrent_uploads,
+    long_flight,
     numeric_extremes,
     peer_load,
     permissions,
@@ -109,6 +112,7 @@ SYSTEMATIC = {
     "replies": (addressed_replies.cases, addressed_replies.AddressedReplyRunner),
     "large-uploads": (peer_load.upload_cases, peer_load.LargeUploadRunner),
     "floods": (peer_load.flood_cases, peer_load.FloodRunner),
+    "long-flights": (long_flight.cases, long_flight.LongFlightRunner),
 }
 
 LABELS = {"scenario": "scenario TOML", "map": "Moving AI map", "plan": ".plan file",
@@ -117,7 +121,7 @@ LABELS = {"scenario": "scenario TOML", "map": "Moving AI map", "plan": ".plan fi
           "extremes": "numeric extremes", "permissions": "as another user",
           "signing": "signed-frame abuse", "uploaders": "concurrent uploaders",
           "replies": "addressed replies", "large-uploads": "large uploads",
-          "floods": "client-table floods"}
+          "floods": "client-table floods", "long-flights": "long flights, memory watched"}
 
 
 def split_cases(total: int, targets: list[str]) -> dict[str, int]:

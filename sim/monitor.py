@@ -100,14 +100,19 @@ class Monitor:
                  fences: list[Fence] | None = None, *, alt_tol: float = 0.8,
                  speed_tol: float = 0.5, capacity: int = 4096,
                  pieces: list[Piece] | None = None, vehicle: str | None = None,
-                 wind: float = 0.0) -> None:
+                 wind: float = 0.0, max_rows: int | None = None) -> None:
         self.world = world
         self.c = constraints
         self.planned = np.asarray(planned, dtype=float).reshape(-1, 3)
         self.fences = fences or []
         self.alt_tol = alt_tol
         self.speed_tol = speed_tol
-        self._buf = np.zeros((capacity, NCOL))
+        # max_rows bounds the memory of a flight of any length (a served vehicle's): once the
+        # buffer holds that many, the oldest checked samples are folded into _past and dropped
+        self.max_rows = max_rows
+        self._buf = np.zeros((min(capacity, max_rows or capacity), NCOL))
+        self._past = _Figures()
+        self.dropped = 0  # samples folded out of the buffer
         self.n = 0  # samples stored
         self._done = 0  # samples checked
         self.violations: list[dict] = []
@@ -136,7 +141,9 @@ class Monitor:
         if self.crash is not None:
             return
         if self.n == len(self._buf):
-            self._buf = np.concatenate([self._buf, np.zeros_like(self._buf)])
+            self._make_room(1)
+            if self.crash is not None:  # the check that made room found the impact
+                return
         r = self._buf[self.n]
         r[0], r[1], r[2], r[3], r[4], r[5], r[6] = t, x, y, z, ve, vn, vu
         r[7], r[8], r[9], r[10] = roll, pitch, yaw, band
@@ -146,15 +153,46 @@ class Monitor:
     def extend(self, rows: np.ndarray) -> None:
         """Store many samples at once: rows (N, NCOL) in the column order of this module."""
         rows = np.asarray(rows, dtype=float).reshape(-1, NCOL)
-        while self.n + len(rows) > len(self._buf):
-            self._buf = np.concatenate([self._buf, np.zeros_like(self._buf)])
+        if self.n + len(rows) > len(self._buf):
+            self._make_room(len(rows))
+            if self.crash is not None:
+                return
         self._buf[self.n:self.n + len(rows)] = rows
         self.n += len(rows)
 
+    def bound(self, max_rows: int) -> None:
+        """Keep at most ``max_rows`` samples from now on (the figures still cover all)."""
+        self.max_rows = max(2, max_rows)
+        if self.n > self.max_rows:
+            self._make_room(0)
+
     @property
     def samples(self) -> np.ndarray:
-        """All samples so far, (N, NCOL) (a view: copy it to keep it)."""
+        """The samples kept, (N, NCOL): all of them unless ``max_rows`` bounds the buffer,
+        then the latest (a view: copy it to keep it)."""
         return self._buf[:self.n]
+
+    def _make_room(self, need: int) -> None:
+        """Room for ``need`` more samples: within ``max_rows``, the checked samples but the
+        last (the next segment's start) are folded into the figures and dropped; the buffer
+        doubles up to that bound."""
+        if self.max_rows is not None and self.n + need > self.max_rows:
+            self.flush()  # only checked samples can be folded
+            k = self._done - 1
+            if k > 0:
+                rows = self._buf[:k + 1]
+                self._past.add(self._figures(rows, rows[:, BAND] > 0.5, points=k))
+                self._buf[:self.n - k] = self._buf[k:self.n]
+                self.n -= k
+                self._done -= k
+                self.dropped += k
+        if self.n + need > len(self._buf):
+            size = 2 * len(self._buf)
+            if self.max_rows is not None:
+                size = min(size, self.max_rows)
+            grown = np.zeros((max(size, self.n + need), NCOL))
+            grown[:self.n] = self._buf[:self.n]
+            self._buf = grown
 
     # -- checking -----------------------------------------------------------------------
     def flush(self) -> list[dict]:
@@ -337,48 +375,59 @@ class Monitor:
     # -- summary ------------------------------------------------------------------------
     def summary(self) -> dict:
         """Metrics over the samples up to the end (or the crash): the numbers of
-        docs/formats.md §3 (see the module docstring)."""
+        docs/formats.md §3 (see the module docstring); the samples folded out of a bounded
+        buffer count as if they were still there."""
         self.flush()
         s = self.samples
         if self.crash is not None:
             s = s[s[:, T] <= self.crash[0]]
-        if not len(s):
+        if not len(s) and not self._past.points:
             return {"min_clearance_m": None, "max_altitude_m": 0.0, "min_altitude_m": 0.0,
                     "max_ground_speed_mps": 0.0, "track_rms_m": 0.0, "track_max_m": 0.0}
         band = s[:, BAND] > 0.5
-        if self.crash is not None:  # the impact itself belongs to the flight's numbers
+        if self.crash is not None and len(s):  # the impact itself belongs to the flight's numbers
             band = band.copy()
             band[-1] = True
-        air = s[band] if band.any() else s
-        clear = self._min_clearance(s, band)
-        err = self._track_errors(s)
+        f = _Figures()
+        f.add(self._past)
+        f.add(self._figures(s, band, points=len(s)))
+        if self.crash_kind == "collision":
+            clear = 0.0
+        else:
+            clear = f.clear_band if f.band_any else f.clear_all
+        z_lo, z_hi = f.z_band if f.band_any else f.z_all
         return {
             "min_clearance_m": _r(clear) if math.isfinite(clear) else None,
-            "max_altitude_m": _r(float(air[:, Z].max())),
-            "min_altitude_m": _r(float(air[:, Z].min())),
-            "max_ground_speed_mps": _r(float(np.hypot(s[:, VE], s[:, VN]).max())),
-            "track_rms_m": _r(float(np.sqrt(np.mean(err * err)))) if len(err) else 0.0,
-            "track_max_m": _r(float(err.max())) if len(err) else 0.0,
+            "max_altitude_m": _r(z_hi),
+            "min_altitude_m": _r(z_lo),
+            "max_ground_speed_mps": _r(f.gs_max),
+            "track_rms_m": _r(math.sqrt(f.err_sq / f.err_n)) if f.err_n else 0.0,
+            "track_max_m": _r(f.err_max) if f.err_n else 0.0,
         }
 
-    def _min_clearance(self, s: np.ndarray, band: np.ndarray) -> float:
-        """The exact smallest clearance of the path flown in the band (0 after a collision)."""
-        if self.crash_kind == "collision":
-            return 0.0
+    def _figures(self, s: np.ndarray, band: np.ndarray, points: int) -> _Figures:
+        """The summary's figures of samples ``s``: the clearance over all of them (the exact
+        one between consecutive band samples), the rest over the first ``points``."""
+        f = _Figures(points=points)
+        if not len(s):
+            return f
         w = self.world
         q = s[:, X:X + w.ndim]
         c = w.clearance_at(q)
-        if not band.any():
-            return float(np.min(c))
-        best = float(np.min(c[band]))
-        both = np.flatnonzero(band[:-1] & band[1:])
-        if not len(both) or not math.isfinite(best):
-            return best
-        seg = np.linalg.norm(q[both + 1] - q[both], axis=1)
-        # clearance is 1-Lipschitz: only a segment whose ends allow a lower value is searched
-        for i in both[(c[both] + c[both + 1] - seg) / 2.0 < best]:
-            best = min(best, w.segment_clearance(q[i], q[i + 1])[0])
-        return best
+        f.clear_all = float(np.min(c))
+        f.band_any = bool(band[:points].any())
+        if band.any():
+            f.clear_band = _exact_min(w, q, c, band)
+        p, b = s[:points], band[:points]
+        if points:
+            f.z_all = (float(p[:, Z].min()), float(p[:, Z].max()))
+            if b.any():
+                f.z_band = (float(p[b, Z].min()), float(p[b, Z].max()))
+            f.gs_max = float(np.hypot(p[:, VE], p[:, VN]).max())
+            err = self._track_errors(p)
+            if len(err):
+                f.err_sq, f.err_n, f.err_max = float(err @ err), len(err), float(err.max())
+        return f
 
     def _track_errors(self, s: np.ndarray) -> np.ndarray:
         """The distance of every tracked sample to the nominal path (to the planned polyline
@@ -391,6 +440,48 @@ class Monitor:
         if not len(self.planned):
             return np.zeros(0)
         return track_errors(p, self.planned)[0]
+
+
+def _exact_min(w: World, q: np.ndarray, c: np.ndarray, band: np.ndarray) -> float:
+    """The exact smallest clearance of the path through the band samples ``q`` (clearances
+    ``c``), flown straight between consecutive ones."""
+    best = float(np.min(c[band]))
+    both = np.flatnonzero(band[:-1] & band[1:])
+    if not len(both) or not math.isfinite(best):
+        return best
+    seg = np.linalg.norm(q[both + 1] - q[both], axis=1)
+    # clearance is 1-Lipschitz: only a segment whose ends allow a lower value is searched
+    for i in both[(c[both] + c[both + 1] - seg) / 2.0 < best]:
+        best = min(best, w.segment_clearance(q[i], q[i + 1])[0])
+    return best
+
+
+@dataclass
+class _Figures:
+    """The summary's figures of a run of samples, combined with :meth:`add`."""
+
+    points: int = 0
+    band_any: bool = False
+    clear_band: float = math.inf
+    clear_all: float = math.inf
+    z_band: tuple[float, float] = (math.inf, -math.inf)
+    z_all: tuple[float, float] = (math.inf, -math.inf)
+    gs_max: float = 0.0
+    err_sq: float = 0.0
+    err_n: int = 0
+    err_max: float = 0.0
+
+    def add(self, o: _Figures) -> None:
+        self.points += o.points
+        self.band_any |= o.band_any
+        self.clear_band = min(self.clear_band, o.clear_band)
+        self.clear_all = min(self.clear_all, o.clear_all)
+        self.z_band = (min(self.z_band[0], o.z_band[0]), max(self.z_band[1], o.z_band[1]))
+        self.z_all = (min(self.z_all[0], o.z_all[0]), max(self.z_all[1], o.z_all[1]))
+        self.gs_max = max(self.gs_max, o.gs_max)
+        self.err_sq += o.err_sq
+        self.err_n += o.err_n
+        self.err_max = max(self.err_max, o.err_max)
 
 
 def _r(v: float) -> float:

@@ -71,6 +71,9 @@ MISSION_MODE_UNKNOWN, IN_MISSION_MODE, MISSION_SUSPENDED = 0, 1, 2
 
 TAKEOFF_ALT = 10.0  # m above home when a takeoff gives none (kept inside [h_min, h_max])
 OUTBOX = 4096  # messages waiting to go out; the oldest are dropped beyond this
+# samples a served flight keeps (10 min at 20 Hz, 1.2 MB): a flight of any length is bounded,
+# its report's figures still cover the whole flight (sim.monitor folds the older ones)
+KEEP_ROWS = 12_000
 
 
 def custom_mode(name: str) -> int:
@@ -510,6 +513,7 @@ class Autopilot:
         self._start([inflight.item(self.geo, fm.NAV_LOITER_UNLIM, s.x, s.y, s.z)], "hold")
 
     def _switch(self, f: Flight, activity: str) -> None:
+        f.monitor.bound(KEEP_ROWS)
         self.flight = f
         self.activity = activity
         self._seen = (len(f.guidance.reached), len(f.monitor.violations))

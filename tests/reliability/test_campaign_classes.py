@@ -14,6 +14,7 @@ from reliability import (
     addressed_replies,
     concurrent_uploads,
     fuzz,
+    long_flight,
     numeric_extremes,
     peer_load,
     permissions,
@@ -100,3 +101,9 @@ def test_a_slow_check_under_a_large_upload_stops_no_heartbeat(tmp_path):
     chosen = [peer_load.UploadCase(105, "pymavlink", True), peer_load.UploadCase(2506, "mavsdk")]
     t = run("large-uploads", chosen, tmp_path)
     assert t.notes["checks over the budget (told: upload it again)"] >= 1
+
+
+def test_a_served_vehicle_s_memory_stays_flat_over_a_two_hour_loiter(tmp_path):
+    t = run("long-flights", [long_flight.LongFlightCase(2.0)], tmp_path)
+    assert t.notes["simulated hours flown"] >= 2
+    assert t.notes["largest growth MB"] <= long_flight.GROWTH_LIMIT_MB

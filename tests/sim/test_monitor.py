@@ -150,3 +150,52 @@ def test_map_cells_are_hit_within_half_a_node():
     mon.sample(0.3, 45.2, 50.0, 20.0, 0, 0, 0)
     mon.flush()
     assert mon.crash == (pytest.approx(0.3), "collided with the map (t.map) at (45.2, 50.0, 20.0)")
+
+
+# -- a bounded buffer (a served vehicle's flight of any length) -----------------------------
+def _zigzag(n: int) -> list[tuple[float, float, float]]:
+    """A path that breaches, leaves and breaches again every check: clearance past the block's
+    corner, altitude below h_min, and back out, n samples long."""
+    pts = []
+    for k in range(n):
+        phase = k % 50
+        if phase < 20:
+            pts.append((60.0 + 1.7 * phase, 94.0, 20.0))  # to 5.7 m of the block's corner
+        elif phase < 30:
+            pts.append((20.0, 0.0, 8.0 + 0.1 * (phase - 20)))  # below h_min - 0.8
+        else:
+            pts.append((20.0 + (phase - 30), 3.0 * math.sin(k), 20.0))
+    return pts
+
+
+@pytest.mark.parametrize("bound", [7, 64, 100])
+def test_a_bounded_buffer_keeps_the_figures_and_violations_of_the_whole_flight(bound):
+    pts = _zigzag(1234)
+    _, full = _monitor()
+    _, kept = _monitor(capacity=4)
+    kept.bound(bound)
+    for mon in (full, kept):
+        for k, p in enumerate(pts):
+            mon.sample(k * 0.1, *p, 1.0 + (k % 13), 0.5, 0.0, band=k % 97 != 0)
+            if k % 64 == 63:
+                mon.flush()
+    assert len(kept._buf) <= bound and kept.n <= bound and full.n == len(pts)
+    assert kept.dropped + kept.n == len(pts) and kept.dropped >= len(pts) - bound
+    a, b = full.summary(), kept.summary()
+    assert b == pytest.approx(a, rel=1e-12, abs=1e-9)
+    assert a["min_clearance_m"] < 10.0 and a["min_altitude_m"] == pytest.approx(8.0)
+    # the same breaches with the same worst values (checked in other batches, so listed in
+    # another order within a batch)
+    def order(v):
+        return sorted(v, key=lambda e: (e["t"], e["kind"]))
+    assert order(kept.violations) == order(full.violations) and len(full.violations) >= 40
+    # the samples kept are the latest ones
+    assert np.array_equal(kept.samples, full.samples[-kept.n:])
+
+
+def test_bounding_a_long_buffer_folds_it_at_once():
+    _, mon = _monitor()
+    _fly(mon, [(20.0 + 0.01 * k, 0.0, 20.0) for k in range(5000)])
+    before = mon.summary()
+    mon.bound(300)
+    assert mon.n <= 300 and mon.summary() == before
