@@ -250,7 +250,10 @@ class Flight:
         if reason is not None:
             mon.sample(s.t, s.x, s.y, s.z, s.ve, s.vn, s.vu, s.roll, s.pitch, s.yaw, False)
             mon.flush()  # what happened before the impact comes first
-            mon.crash_now(s.t, reason)
+            if s.on_ground or "ground" in reason:
+                mon.ground_contact(s.t, (s.x, s.y, s.z), reason)
+            else:
+                mon.crash_now(s.t, reason)
             self._crashed(mon.crash[1])
             return
         sp = g.update(s)

@@ -37,6 +37,7 @@ from flight.flown import Piece
 from flight.geofence import Zone
 from planner.errors import UserError
 from planner.lattice import Constraints
+from planner.obstacles import Hill
 from planner.world import World
 from sim.track import NominalPath, track_errors
 from sim.vehicle import GeoFrame, Vec3
@@ -297,6 +298,22 @@ class Monitor:
                        text=lambda i, v: f"{v:.1f} m from the nominal path (nearest: item "
                                          f"{item[i]}), beyond its {env[i]:.1f} m tracking "
                                          "envelope")
+
+    def ground_contact(self, t: float, point: Vec3, reason: str) -> None:
+        """The vehicle touched the ground at ``point`` (``reason`` as its model says it): on a
+        hill's slope that is a collision with the hill, named as one (the report's clearance is
+        then 0, not the grid's distance beside it); on the flat ground a crash."""
+        x, y, z = (float(c) for c in point)
+        for k, ob in enumerate(self._shapes, start=1):
+            if not isinstance(ob, Hill):
+                continue
+            ground = float(ob.surface(np.array([x]), np.array([y]))[0])
+            if ground > 1.0 and z - ground < 1.0:  # this hill's slope, not the plain
+                what = f"obstacle #{k} (hill" + (f", {ob.name})" if ob.name else ")")
+                self.crash_now(t, f"collided with {what} at ({x:.1f}, {y:.1f}, {z:.1f}): "
+                                  f"{reason}", "collision")
+                return
+        self.crash_now(t, reason)
 
     def crash_now(self, t: float, reason: str, kind: str = "crash") -> None:
         """Record that the flight ended in a crash at ``t`` (a violation of ``kind``)."""

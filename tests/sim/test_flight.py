@@ -109,6 +109,24 @@ def test_flying_into_an_obstacle_is_a_collision():
     assert 50.0 - 1.0 <= x_crash <= 50.0 + 1.0
 
 
+def test_flying_into_a_hill_is_a_collision_with_it_not_a_ground_contact_beside_a_clearance():
+    """JSBSim's terrain is the hills' surface, so the vehicle's model feels the slope first
+    ("hit the ground"); the report names the hill, and its clearance is 0, not the grid's
+    distance (metres) to the hill's nearest node, nor an altitude above home that contradicts
+    a contact with the ground (issue 15, point 12)."""
+    scn = scenario(obstacles=[{"kind": "hill", "name": "knoll", "center": [70, 20],
+                               "height": 50, "sigma": 15}], d_min=0.0)
+    # down onto the hill's gentle flank (3.3 m high at x = 35), to a waypoint 1 m above home
+    r = fly(mission(scn, [(20.0, 20.0, 15.0), (35.0, 20.0, 1.0), (90.0, 80.0, 20.0)]), scn)
+    assert r.crashed and not r.completed
+    assert r.crash_reason.startswith("collided with obstacle #1 (hill, knoll) at ")
+    assert "ground" in r.crash_reason  # what the vehicle's model felt, kept
+    assert r.violations[-1]["kind"] == "collision" and r.min_clearance_m == 0.0
+    x, y, z = r.samples[-1, 1:4]
+    ground = 50.0 * np.exp(-((x - 70.0) ** 2 + (y - 20.0) ** 2) / (2 * 15.0 ** 2))
+    assert 1.0 < ground and abs(z - ground) < 1.0  # on the slope, above the plain
+
+
 def test_leaving_the_world_is_a_crash():
     scn = scenario()
     r = fly(mission(scn, [(20.0, 20.0, 15.0), (20.0, 200.0, 15.0), (20.0, 420.0, 15.0)],
