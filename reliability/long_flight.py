@@ -1,7 +1,9 @@
 """The campaign's ``long-flights`` class: a served vehicle (``uavtp serve --speedup max``, its
 own process) flying a mission with a loiter of hours (NAV_LOITER_TIME) in simulated time,
 its resident memory (``/proc/PID/status`` VmRSS) and its simulated seconds per wall second
-watched as a ground station watches GLOBAL_POSITION_INT.
+watched as a ground station watches GLOBAL_POSITION_INT, and its simulated seconds per CPU
+second of the served process (not per wall second: the figure must not move with the load
+of the machine).
 
 Before issue 15 the monitor kept every sample of a flight in a buffer that doubled, so a long
 loiter grew 91 -> 184 MB in 80 s and slowed by a quarter; a served flight now keeps the latest
@@ -29,7 +31,7 @@ from reliability.toml_writer import to_toml
 from sim.vehicle import GeoFrame
 
 GROWTH_LIMIT_MB = 4.0  # unbounded, 3 simulated hours grew 15 MB (7 MB an hour); bounded 0.02
-WALL_LIMIT_S = 600.0  # a watch that has not reached its simulated time by then is a hang
+STALL_S = 60.0  # wall seconds without a simulated minute: a hang
 
 
 @dataclass(frozen=True)
@@ -70,9 +72,15 @@ def rss_mb(pid: int) -> float:
     raise RuntimeError(f"no VmRSS for process {pid}")
 
 
+def cpu_s(pid: int) -> float:
+    """User + system CPU seconds of process ``pid`` so far."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
 def watch(folder: Path, sim_hours: float) -> dict:
     """Serve, upload, fly, and watch until ``sim_hours`` of simulated flight; the figures:
-    memory (MB) and speed (simulated s per wall s) in the first and last quarter."""
+    memory (MB) and speed (simulated s per CPU s) in the first and last quarter."""
     end_s = sim_hours * 3600.0
     table = long_scenario(end_s)
     scn = parse_scenario(table, "<long flight>")
@@ -95,12 +103,12 @@ def watch(folder: Path, sim_hours: float) -> dict:
             ack = conn.recv_match(type="COMMAND_ACK", blocking=True, timeout=10)
             if ack is None or ack.result != mav.MAV_RESULT_ACCEPTED:
                 raise RuntimeError(f"command {cmd} refused: {ack}")
-        marks: list[tuple[float, float, float]] = []  # (sim s, wall s, MB)
-        t0 = time.monotonic()
+        marks: list[tuple[float, float, float]] = []  # (sim s, CPU s, MB)
+        t0 = progress = time.monotonic()
         last_beat = 0.0
         while not marks or marks[-1][0] < end_s:
             now = time.monotonic()
-            if now - t0 > WALL_LIMIT_S or proc.poll() is not None:
+            if now - progress > STALL_S or proc.poll() is not None:
                 return {"problem": ("hang" if proc.poll() is None else "crash",
                                     f"{sim_hours:g} h: at {marks[-1][0] if marks else 0:.0f} s "
                                     f"simulated after {now - t0:.0f} s")}
@@ -110,7 +118,8 @@ def watch(folder: Path, sim_hours: float) -> dict:
                 last_beat = now
             m = conn.recv_match(type="GLOBAL_POSITION_INT", blocking=True, timeout=0.5)
             if m is not None and (not marks or m.time_boot_ms / 1000.0 > marks[-1][0] + 60.0):
-                marks.append((m.time_boot_ms / 1000.0, now, rss_mb(proc.pid)))
+                marks.append((m.time_boot_ms / 1000.0, cpu_s(proc.pid), rss_mb(proc.pid)))
+                progress = now
         return _figures(marks)
     finally:
         if conn is not None:
@@ -154,7 +163,8 @@ class LongFlightRunner:
                 round(100.0 * (1.0 - out["speed_last"] / out["speed_first"])))
             outcome = "invalid" if grew > GROWTH_LIMIT_MB else "clean"
             detail = (f"{case.label}: {out['mb_first']:.0f} -> {out['mb_last']:.0f} MB, "
-                      f"{out['speed_first']:.0f} -> {out['speed_last']:.0f} simulated s/s")
+                      f"{out['speed_first']:.0f} -> {out['speed_last']:.0f} simulated s per "
+                      "CPU s")
         self.tally.add(outcome, detail, case.label.encode(), time.perf_counter() - t0)
 
 
