@@ -24,6 +24,7 @@ from pathlib import Path
 
 from flight import mission as fm
 from flight.mission_protocol import MissionClient, connect, mav
+from planner.files import write_bytes
 from planner.scenario import parse_scenario
 from reliability.endpoint_target import ENDPOINT_SCENARIO, base_mission
 from reliability.outcomes import Tally
@@ -85,7 +86,7 @@ def watch(folder: Path, sim_hours: float) -> dict:
     table = long_scenario(end_s)
     scn = parse_scenario(table, "<long flight>")
     toml = folder / "long_flight.toml"
-    toml.write_bytes(to_toml(table))
+    write_bytes(toml, to_toml(table))
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:  # a free port to serve on
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
