@@ -274,12 +274,12 @@ def from_plan(result, scenario, *, end: str | None = None) -> Mission:
     NAV_ACC_RAD for the vehicle, in param2; waypoint ``i`` is item ``i + 2``), then NAV_LAND
     at the goal (``end="land"``), NAV_RETURN_TO_LAUNCH (``end="rtl"``) or NAV_LOITER_UNLIM at
     the goal (``end="loiter"``); by default :data:`DEFAULT_END` for the vehicle. Positions are
-    GLOBAL_RELATIVE_ALT_INT, converted through the world's origin, which is also home; a 2-D
-    scenario flies at ``scenario.mission.altitude``. An altitude outside [h_min, h_max] is an
-    error, never clamped. The geofence comes from the world (:func:`world_fence`), its
-    inclusion polygon being the world's bounds grown by the acceptance radius (waypoints may
-    lie on the edge); ``meta["fence_notes"]`` names obstacles left unfenced because the path
-    flies over them.
+    GLOBAL_RELATIVE_ALT (frame 3, as QGroundControl writes them), converted through the
+    world's origin, which is also home; a 2-D scenario flies at ``scenario.mission.altitude``.
+    An altitude outside [h_min, h_max] is an error, never clamped. The geofence comes from the
+    world (:func:`world_fence`), its inclusion polygon being the world's bounds grown by the
+    acceptance radius (waypoints may lie on the edge); ``meta["fence_notes"]`` names obstacles
+    left unfenced because the path flies over them.
     """
     m, world = scenario.mission, scenario.world
     src = getattr(scenario, "source", "<scenario>")
@@ -314,7 +314,7 @@ def from_plan(result, scenario, *, end: str | None = None) -> Mission:
     y = np.rint(lla[:, 1] * 1e7).astype(np.int64)
     acc = ACCEPTANCE_RADIUS[m.vehicle]
     nan = math.nan
-    rel = FRAME_GLOBAL_RELATIVE_ALT_INT
+    rel = FRAME_GLOBAL_RELATIVE_ALT  # as QGroundControl writes them (WPL reads only it as relative)
     items = [MissionItem(0, rel, NAV_TAKEOFF, param1=TAKEOFF_PITCH_DEG[m.vehicle], param4=nan,
                          x=int(x[0]), y=int(y[0]), z=float(wp[0, 2])),
              MissionItem(0, FRAME_MISSION, DO_CHANGE_SPEED, param1=float(SPEED_TYPE_GROUND),

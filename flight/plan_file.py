@@ -76,7 +76,6 @@ def plan_dict(mission: Mission, source: str = "<plan>") -> dict[str, Any]:
             raise PlanFileError(source, f"mission item {it.seq}",
                                 f"has mission_type {it.mission_type}, not mission (0)")
         items.append(_simple_item(it, source))
-    fixed_wing = mission.vehicle == VehicleKind.FIXED_WING
     cruise = mission.cruise_speed
     return {
         "fileType": "Plan",
@@ -87,8 +86,10 @@ def plan_dict(mission: Mission, source: str = "<plan>") -> dict[str, Any]:
             "firmwareType": FIRMWARE_PX4,
             "vehicleType": MAV_TYPE.get(mission.vehicle, MAV_TYPE[VehicleKind.MULTIROTOR]),
             "globalPlanAltitudeMode": ALT_RELATIVE,
-            "cruiseSpeed": cruise if fixed_wing and cruise is not None else QGC_DEFAULT_CRUISE,
-            "hoverSpeed": cruise if not fixed_wing and cruise is not None else QGC_DEFAULT_HOVER,
+            # both speeds are the mission's when it has one (QGC keeps both; the other
+            # vehicle's default, e.g. a 15 m/s cruise beside a 12 m/s v_max, misleads)
+            "cruiseSpeed": cruise if cruise is not None else QGC_DEFAULT_CRUISE,
+            "hoverSpeed": cruise if cruise is not None else QGC_DEFAULT_HOVER,
             "plannedHomePosition": [_finite(v, source, "home") for v in mission.home],
             "items": items,
         },

@@ -1,9 +1,11 @@
 """``QGC WPL 110`` waypoint text files (QGroundControl, Mission Planner, pymavlink's mavwp).
 
 One header line, then one tab-separated row per item: seq, current, frame, command,
-param1-4, x (latitude), y (longitude), z, autocontinue. Row 0 is the home position (frame
-GLOBAL, z AMSL); mission item ``n`` is row ``n + 1``. In frame MISSION x/y are raw integers,
-elsewhere degrees. NaN is written ``nan``. Only mission items are stored: no fence, no rally.
+param1-4, x (latitude), y (longitude), z, autocontinue. Row 0 is the home position (current
+1, frame GLOBAL, z AMSL, as QGroundControl writes it); mission item ``n`` is row ``n + 1``,
+positions in frame 3 (GLOBAL_RELATIVE_ALT: the only frame QGC reads as relative here). In
+frame MISSION x/y are raw integers, elsewhere degrees. NaN is written ``nan``. Only mission
+items are stored: no fence, no rally.
 """
 
 from __future__ import annotations
@@ -48,8 +50,9 @@ def write_wpl(mission: Mission, path: str | Path) -> None:
 
 def wpl_text(mission: Mission, source: str = "<wpl>") -> str:
     lat, lon, alt = mission.home
-    home = MissionItem(0, FRAME_GLOBAL, NAV_WAYPOINT, x=round(lat * 1e7), y=round(lon * 1e7),
-                       z=alt)
+    # QGroundControl's and Mission Planner's home row: current 1, frame GLOBAL, AMSL
+    home = MissionItem(0, FRAME_GLOBAL, NAV_WAYPOINT, current=1, x=round(lat * 1e7),
+                       y=round(lon * 1e7), z=alt)
     rows = [HEADER, _row(home, 0, lat, lon)]
     for it in mission.items:
         if it.mission_type != MISSION:

@@ -27,7 +27,7 @@ def test_items_from_a_known_3d_path(scn3):
     assert [it.command for it in m.items] == [22, 178, 16, 16, 16, 16, 16, 16, 21]
     assert [it.seq for it in m.items] == list(range(9))
     assert [it.current for it in m.items] == [1, 0, 0, 0, 0, 0, 0, 0, 0]
-    assert [it.frame for it in m.items] == [6, 2, 6, 6, 6, 6, 6, 6, 6]
+    assert [it.frame for it in m.items] == [3, 2, 3, 3, 3, 3, 3, 3, 3]  # QGC's frame
     assert [it.z for it in m.items] == [20.0, 0.0, 20.0, 80.0, 80.0, 120.0, 120.0, 20.0, 0.0]
     assert (m.items[0].x, m.items[0].y) == (m.items[2].x, m.items[2].y)
     speed = m.items[1]

@@ -70,6 +70,18 @@ def test_written_json_is_qgc_shaped(tmp_path, m3):
     assert "NaN" not in text and json.loads(text)["mission"]["items"][0]["params"][3] is None
 
 
+def test_a_planned_mission_is_written_as_qgc_writes_one(m3):
+    """Position items in frame 3 (QGC's own; 6 is what it sends over MISSION_ITEM_INT), both
+    speed hints the mission's cruise speed, within v_max (QGC keeps both; a multirotor's plan
+    said cruiseSpeed 15 m/s beside a v_max of 12)."""
+    d = plan_dict(m3)["mission"]
+    pos = [it for it in d["items"] if it["command"] in (16, 21, 22)]
+    assert len(pos) == 8 and {it["frame"] for it in pos} == {3}
+    assert {it["AltitudeMode"] for it in pos} == {1}  # relative to home
+    v_max = paper_3d().mission.v_max
+    assert d["cruiseSpeed"] == d["hoverSpeed"] == m3.cruise_speed <= v_max
+
+
 def test_simple_square_fixture():
     m = read_plan(QGC / "simple_square.plan")
     assert [it.command for it in m.items] == [22, 16, 16, 16, 16]

@@ -46,6 +46,18 @@ def test_mavwp_loader_reads_our_file(tmp_path, m3):
             assert a == b or (a != a and b != b), name
 
 
+def test_positions_are_in_the_frame_qgc_reads_as_relative(tmp_path, m3):
+    """QGroundControl's WPL reader takes only frame 3 (GLOBAL_RELATIVE_ALT) as relative to
+    home; frame 6 altitudes would load as AMSL, ~470 m below a home 488 m up."""
+    p = tmp_path / "m.waypoints"
+    write_wpl(m3, p)
+    rows = [line.split("\t") for line in p.read_text().splitlines()[1:]]
+    assert rows[0][1:4] == ["1", "0", "16"]  # QGC's home row: current, frame GLOBAL, waypoint
+    position = [r for r in rows[1:] if r[3] in ("16", "21", "22")]
+    assert len(position) == 8 and all(r[2] == "3" for r in position)
+    assert [float(r[10]) for r in position if r[3] == "16"] == [p[2] for p in PAPER_3D_PATH]
+
+
 def test_file_saved_by_mavwp_reads_back(tmp_path, m3):
     from pymavlink import mavwp
 
