@@ -40,6 +40,7 @@ from flight.mission import (
     RELATIVE_FRAMES,
     Mission,
     MissionItem,
+    at_vehicle_home,
     fence_zones,
     height_above_origin,
     wire_problem,
@@ -348,8 +349,14 @@ def check(mission: Mission, scenario=None, vehicle: str | None = None, *,
     p = params if params is not None else px4_params.defaults(v)
     if wind is None:
         wind = scenario.mission.wind.speed if scenario is not None else 0.0
+    note = None
+    if scenario is not None:
+        o = scenario.world.origin
+        mission, note = at_vehicle_home(mission, (o.lat, o.lon, o.alt))
     c = _Checker(mission, scenario, v, bank_deg, p, wind, start)
     findings = c.run()
+    if note is not None:
+        findings.insert(0, Finding(-1, "warning", "home", note))
     return Report(findings, v, c.prediction)
 
 

@@ -13,6 +13,7 @@ import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+import pymap3d
 from pymavlink.dialects.v20 import common as mavlink
 
 from flight import px4_params
@@ -336,6 +337,26 @@ def from_plan(result, scenario, *, end: str | None = None) -> Mission:
                    fence=fence, cruise_speed=float(m.cruise_speed), vehicle=m.vehicle,
                    meta={"source": src, "algorithm": result.algorithm, "end": end,
                          "waypoints_enu": wp.tolist(), "fence_notes": notes})
+
+
+def at_vehicle_home(mission: Mission, home: tuple[float, float, float]
+                    ) -> tuple[Mission, str | None]:
+    """``mission`` as a vehicle whose home is ``home`` (lat, lon, alt AMSL) flies it, and a note
+    when the plan's own home was elsewhere (None within a metre).
+
+    PX4 takes relative altitudes and the return to launch against the home it set when it
+    armed; a ``.plan``'s plannedHomePosition is only where QGroundControl drew it (PX4's own
+    test missions put it at altitude 0), so against a scenario the vehicle's home decides.
+    """
+    if all(abs(a - b) < 1e-9 for a, b in zip(mission.home, home, strict=True)):
+        return mission, None
+    e, n, u = pymap3d.geodetic2enu(mission.home[0], mission.home[1], mission.home[2], *home)
+    if math.hypot(e, n) < 1.0 and abs(u) < 1.0:
+        return replace(mission, home=home), None
+    return replace(mission, home=home), (
+        f"the plan's home (plannedHomePosition) is {math.hypot(e, n):.0f} m from the vehicle's "
+        f"and {abs(u):.0f} m {'above' if u > 0 else 'below'} it: relative altitudes and the "
+        "return are taken against the vehicle's home, as PX4 does")
 
 
 def loiter_radius(m) -> float:

@@ -168,8 +168,10 @@ class Flight:
                  home: Vec3 | None = None, start_index: int = 0,
                  sequencer: Sequencer | None = None) -> None:
         kind = kind or scenario.mission.vehicle
-        self.kind, self.scenario, self.mission = kind, scenario, mission
         world = scenario.world
+        o = world.origin
+        mission, _ = fm.at_vehicle_home(mission, (o.lat, o.lon, o.alt))  # the vehicle's home
+        self.kind, self.scenario, self.mission = kind, scenario, mission
         self.geo = GeoFrame(world.origin)
         self.wind = wind if wind is not None else getattr(scenario.mission, "wind",
                                                           planner_wind.CALM)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
+from pathlib import Path
 
 import pytest
 
@@ -18,6 +19,8 @@ from flight.sequence import DO_JUMP
 from planner import plan_scenario, tracking
 from planner.scenario import parse_scenario
 from tests.flight.helpers import QGC, box_scenario, known_result, paper_3d
+
+ROOT = Path(__file__).resolve().parents[2]
 
 CLEAN = [[0, 0, 20], [0, 80, 20], [100, 100, 20]]
 
@@ -100,6 +103,27 @@ def test_a_corner_within_a_large_acceptance_radius_is_checked_as_flown():
     assert r.errors[0].constraint == "clearance"
     assert "with its 80 m acceptance radius the vehicle may cut the corner" in \
         r.errors[0].message
+
+
+def test_relative_altitudes_are_taken_against_the_vehicle_s_home_not_the_plan_s():
+    """PX4's own test missions (test/mavsdk_tests/fw_mission.plan) put plannedHomePosition at
+    altitude 0; against a scenario whose home is 488 m up, their 20 m items were read as
+    -468 m. The vehicle's home decides, as in PX4; the plan's home is a warning."""
+    scn = paper_3d()
+    m = read_plan(ROOT / "tests" / "data" / "tlog" / "paper_3d.plan")
+    assert all(f.code != "home" for f in check(m, scn).findings)  # our plan: the same home
+    lat, lon, _ = m.home
+    for home in ((lat, lon, 0.0), (lat + 0.001, lon, 600.0)):
+        r = check(replace(m, home=home), scn)
+        assert r.feasible, [f.message for f in r.errors]
+        first = r.findings[0]
+        assert (first.item, first.severity, first.code) == (-1, "warning", "home")
+        assert "as PX4 does" in first.message
+    assert "488 m below" in check(replace(m, home=(lat, lon, 0.0)), scn).findings[0].message
+    assert "111 m from" in check(replace(m, home=(lat + 0.001, lon, 600.0)), scn
+                                 ).findings[0].message
+    # without a scenario the plan's home is the only one there is
+    assert all(f.code != "home" for f in check(replace(m, home=(lat, lon, 0.0))).findings)
 
 
 def test_altitude_band():

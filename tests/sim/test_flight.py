@@ -7,6 +7,7 @@ import json
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -125,6 +126,23 @@ def test_flying_into_a_hill_is_a_collision_with_it_not_a_ground_contact_beside_a
     x, y, z = r.samples[-1, 1:4]
     ground = 50.0 * np.exp(-((x - 70.0) ** 2 + (y - 20.0) ** 2) / (2 * 15.0 ** 2))
     assert 1.0 < ground and abs(z - ground) < 1.0  # on the slope, above the plain
+
+
+def test_a_plan_whose_home_is_at_sea_level_flies_from_the_vehicle_s_home():
+    """A .plan's plannedHomePosition at altitude 0 (as PX4's test missions have it): the
+    vehicle takes its items' relative altitudes against its own home, as PX4 does (before,
+    the takeoff aimed 468 m below the ground and the vehicle hit the hill it stood on)."""
+    from dataclasses import replace
+
+    from flight.plan_file import read_plan
+    from planner.scenario import load_scenario
+
+    root = Path(__file__).resolve().parents[2]
+    scn = load_scenario(root / "missions" / "paper_3d.toml")
+    m = read_plan(root / "tests" / "data" / "tlog" / "paper_3d.plan")
+    r = fly(replace(m, home=(m.home[0], m.home[1], 0.0)), scn)
+    assert r.completed and not r.crashed and r.violations == []
+    assert r.items_reached == r.items_total == 8 and r.min_altitude_m > 19.0
 
 
 def test_leaving_the_world_is_a_crash():
