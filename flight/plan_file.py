@@ -227,9 +227,15 @@ def parse_plan(text: str, source: str = "<plan>") -> Mission:
     if depth > MAX_DEPTH:  # before the parser recurses that deep
         raise PlanFileError(source, "", f"not a .plan file: arrays and objects nested {depth} "
                             f"deep (a .plan nests at most {MAX_DEPTH})")
+    commented = False
     try:
-        data = json.loads(text, parse_constant=_no_constants, parse_int=_json_int,
-                          parse_float=_json_float)
+        try:
+            data = _loads(text)
+        except json.JSONDecodeError:
+            bare = _without_comments(text) if "/" in text else None
+            if bare is None:
+                raise
+            data, commented = _loads(bare), True
     except json.JSONDecodeError as e:
         raise PlanFileError(source, "", f"not valid JSON: {e.msg} at line {e.lineno} "
                             f"column {e.colno}") from None
@@ -237,7 +243,38 @@ def parse_plan(text: str, source: str = "<plan>") -> Mission:
         raise PlanFileError(source, "", f"not valid JSON: {e}") from None
     except RecursionError:  # cannot happen within MAX_DEPTH; kept one line all the same
         raise PlanFileError(source, "", "not valid JSON: nested too deeply") from None
-    return plan_from_dict(data, source)
+    mission = plan_from_dict(data, source)
+    if commented:
+        mission.meta["notes"].append("comments ignored (JSON has none: MAVSDK's reader skips "
+                                     "them, QGroundControl's refuses the file)")
+    return mission
+
+
+def _loads(text: str) -> Any:
+    return json.loads(text, parse_constant=_no_constants, parse_int=_json_int,
+                      parse_float=_json_float)
+
+
+# a string, or a // or /* */ comment (outside strings)
+_COMMENT = re.compile(r'"(?:[^"\\]|\\.)*"|//[^\n]*|/\*.*?\*/', re.S)
+
+
+def _without_comments(text: str) -> str | None:
+    """``text`` with its ``//`` and ``/* */`` comments blanked (newlines kept, so errors still
+    name the right line), as jsoncpp (MAVSDK's importer) reads PX4's own test missions; None
+    when it has none."""
+    found = False
+
+    def blank(m: re.Match) -> str:
+        nonlocal found
+        t = m.group(0)
+        if t.startswith('"'):
+            return t
+        found = True
+        return re.sub(r"[^\n]", " ", t)
+
+    out = _COMMENT.sub(blank, text)
+    return out if found else None
 
 
 class _Reader:

@@ -82,6 +82,26 @@ def test_a_planned_mission_is_written_as_qgc_writes_one(m3):
     assert d["cruiseSpeed"] == d["hoverSpeed"] == m3.cruise_speed <= v_max
 
 
+def test_comments_are_read_past_as_mavsdk_s_importer_does(tmp_path, m3):
+    """PX4's own test missions carry ``// ...`` comments after items (jsoncpp, which MAVSDK's
+    importer uses, skips them); a comment-like text inside a string stays."""
+    text = json.dumps(plan_dict(m3), indent=4)
+    first = text.index('"params"')
+    line_end = text.index("\n", text.index("]", first))
+    commented = ("/* written by a test */\n" + text[:line_end] +
+                 "  // loiter_radius = 75, \"quoted\"" + text[line_end:])
+    commented = commented.replace('"groundStation": "uavtp"',
+                                  '"groundStation": "uavtp // not a comment"')
+    p = tmp_path / "c.plan"
+    p.write_text(commented)
+    m = read_plan(p)
+    assert same_mission(m, m3) and m.meta["notes"][-1].startswith("comments ignored")
+    # an error after a comment still names its own line
+    p.write_text(commented.replace('"fileType"', '"fileType" "Plan",', 1))
+    with pytest.raises(PlanFileError, match="at line 3 column"):
+        read_plan(p)
+
+
 def test_simple_square_fixture():
     m = read_plan(QGC / "simple_square.plan")
     assert [it.command for it in m.items] == [22, 16, 16, 16, 16]
