@@ -1,12 +1,16 @@
 """A flown flight as a MAVLink telemetry log (``.tlog``), as a PX4 vehicle would have sent it.
 
 pymavlink's tlog format: each MAVLink 2 frame is preceded by its time as an 8-byte big-endian
-count of microseconds; here that is simulated time (t = 0 at the start of the flight), so the
-same flight always gives the same file. Written after the flight from the monitor's samples,
-so recording costs the flight loop nothing. Messages: HEARTBEAT (1 Hz), GLOBAL_POSITION_INT,
-ATTITUDE and VFR_HUD (``rate_hz``), MISSION_CURRENT and MISSION_ITEM_REACHED as items are
-reached (one MISSION_ITEM_REACHED per visit: an item in a DO_JUMP loop once per pass),
-STATUSTEXT for each violation (its kind as the check names the constraint).
+count of microseconds since the Unix epoch: ``start_time`` (``uavtp fly --start-time``,
+default now; the flight's t = 0) plus the simulated time, so the same flight at the same
+start time always gives the same file. The frames carry consecutive sequence numbers in time
+order, as a vehicle that sent them would have. Written after the flight from the monitor's
+samples, so recording costs the flight loop nothing. Messages: HEARTBEAT (1 Hz),
+GLOBAL_POSITION_INT, ATTITUDE and VFR_HUD (``rate_hz``), GPS_RAW_INT (half that), SYS_STATUS
+(1 Hz) and BATTERY_STATUS (0.5 Hz) of the battery drawn along the flight
+(:mod:`sim.px4.battery`), MISSION_CURRENT and MISSION_ITEM_REACHED as items are reached (one
+MISSION_ITEM_REACHED per visit: an item in a DO_JUMP loop once per pass), STATUSTEXT for each
+violation (its kind as the check names the constraint).
 """
 
 from __future__ import annotations
@@ -22,20 +26,25 @@ from flight import mission as fm
 from planner.errors import UserError
 from planner.world import World
 from sim.monitor import CRASH_KINDS, PITCH, ROLL, VE, VN, VU, YAW, T, X, Z
+from sim.px4 import messages as msgs
 from sim.px4.autopilot import custom_mode
+from sim.px4.battery import Battery
+from sim.px4.clock import unix_us
+from sim.px4.health import sensor_words
 from sim.px4.streams import attitude, global_position_int, heading_cdeg
-from sim.vehicle import GeoFrame
+from sim.vehicle import GeoFrame, State
 
 
-def tlog_frames(report, world: World, mission: fm.Mission,
-                rate_hz: float = 10.0) -> list[tuple[int, bytes]]:
-    """(time in microseconds, MAVLink 2 frame) pairs of the flight, in time order."""
+def tlog_frames(report, world: World, mission: fm.Mission, rate_hz: float = 10.0,
+                start_time: float = 0.0) -> list[tuple[int, bytes]]:
+    """(time in microseconds since the epoch, MAVLink 2 frame) pairs of the flight, in time
+    order, numbered as sent."""
     mav = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
     geo = GeoFrame(world.origin)
     s = np.asarray(report.samples)
-    out: list[tuple[int, bytes]] = []
+    out: list[tuple[float, object]] = []
     if not len(s):
-        return out
+        return []
     home_alt = mission.home[2]
     t_end = float(s[-1, T])
     finished_at = report.reached[-1][1] if report.completed and report.reached else math.inf
@@ -49,7 +58,7 @@ def tlog_frames(report, world: World, mission: fm.Mission,
         if len(s) > 1 else 1
 
     def put(t: float, msg) -> None:
-        out.append((int(round(t * 1e6)), msg.pack(mav)))
+        out.append((t, msg))
 
     mtype = fm.MAV_TYPE.get(report.vehicle, mavlink.MAV_TYPE_GENERIC)
     in_mission, holding = custom_mode("AUTO.MISSION"), custom_mode("AUTO.LOITER")
@@ -65,7 +74,9 @@ def tlog_frames(report, world: World, mission: fm.Mission,
     rows = s[::step]
     if len(s) and (len(s) - 1) % step:  # the last fix too: where a crash or the flight ended
         rows = np.concatenate([rows, s[-1:]])
-    for row in rows:
+    battery = Battery(report.vehicle)
+    t_bat, next_status = 0.0, 0.0
+    for k, row in enumerate(rows):
         tt = float(row[T])
         lat, lon, alt = geo.geodetic(row[X], row[X + 1], row[Z])
         ms = int(round(tt * 1000))
@@ -75,6 +86,20 @@ def tlog_frames(report, world: World, mission: fm.Mission,
         gs = float(math.hypot(row[VE], row[VN]))
         put(tt, mav.vfr_hud_encode(gs, gs, heading_cdeg(row[YAW]) // 100, 0, float(alt),
                                    float(row[VU])))
+        st = _state(row, lat, lon, alt, s[0, Z])
+        if k % 2 == 0:
+            put(tt, msgs.gps_raw_int(int(round(tt * 1e6)), st))
+        battery.draw(tt - t_bat, st, armed=tt < finished_at or not (report.completed and lands))
+        t_bat = tt
+        if tt >= next_status - 1e-9:  # SYS_STATUS at 1 Hz, BATTERY_STATUS every other one
+            volt, amps, left = battery.sys_status_fields()
+            present, enabled, health = sensor_words(report.vehicle, battery.critical)
+            put(tt, mavlink.MAVLink_sys_status_message(
+                present, enabled, health | mavlink.MAV_SYS_STATUS_GEOFENCE, 0, volt, amps, left,
+                0, 0, 0, 0, 0, 0))
+            if int(round(next_status)) % 2 == 0:
+                put(tt, battery.battery_status())
+            next_status += 1.0
     for k, (seq, tt) in enumerate(report.reached):  # every visit (DO_JUMP loops), in order
         put(tt, mav.mission_item_reached_encode(seq))
         nxt = report.reached[k + 1][0] if k + 1 < len(report.reached) else seq
@@ -84,14 +109,29 @@ def tlog_frames(report, world: World, mission: fm.Mission,
             else mavlink.MAV_SEVERITY_WARNING
         text = f"{v['kind']}: {v['detail']}"[:50].encode()
         put(float(v["t"]), mav.statustext_encode(sev, text))
-    out.sort(key=lambda p: p[0])
-    return out
+    out.sort(key=lambda p: p[0])  # stable: at one instant, in the order put
+    frames = []
+    for t, msg in out:
+        frames.append((unix_us(start_time, t), msg.pack(mav)))
+        mav.seq = (mav.seq + 1) % 256  # pack() numbers a frame; sending would count it
+    return frames
+
+
+def _state(row: np.ndarray, lat: float, lon: float, alt: float, z0: float) -> State:
+    """A monitor sample as the vehicle state the battery and the GPS read (the airspeed taken
+    as the speed over the ground: the samples hold no wind)."""
+    speed = float(np.linalg.norm(row[VE:VU + 1]))
+    ground = speed < 0.2 and float(row[Z]) <= z0 + 0.2
+    return State(t=float(row[T]), x=float(row[X]), y=float(row[X + 1]), z=float(row[Z]),
+                 lat=lat, lon=lon, alt=alt, ve=float(row[VE]), vn=float(row[VN]),
+                 vu=float(row[VU]), roll=float(row[ROLL]), pitch=float(row[PITCH]),
+                 yaw=float(row[YAW]), airspeed=speed, on_ground=ground)
 
 
 def write_tlog(path: str | Path, report, world: World, mission: fm.Mission,
-               rate_hz: float = 10.0) -> Path:
+               rate_hz: float = 10.0, start_time: float = 0.0) -> Path:
     """Write the flight's telemetry to ``path`` in pymavlink's tlog format."""
-    frames = tlog_frames(report, world, mission, rate_hz)
+    frames = tlog_frames(report, world, mission, rate_hz, start_time)
     data = b"".join(struct.pack(">Q", t) + f for t, f in frames)
     p = Path(path)
     try:

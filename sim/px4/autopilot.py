@@ -548,6 +548,7 @@ class Autopilot:
         self.flights += 1
         self.mission_state = (mavlink.MISSION_STATE_COMPLETE if f.guidance.finished
                               else mavlink.MISSION_STATE_PAUSED)
+        self._current_changed()  # PX4 tells the new mission state at once
 
     def _after_cycle(self, f: Flight) -> None:
         self._tell_progress(f)

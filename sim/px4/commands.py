@@ -14,7 +14,7 @@ from pymavlink.dialects.v20 import common as mavlink
 from flight import mission as fm
 from flight.mission_protocol import statustext_msgs
 from sim.px4.autopilot import Autopilot, mode_name, mode_of
-from sim.px4.streams import Telemetry
+from sim.px4.streams import PROTOCOL_VERSION, Telemetry
 
 
 @dataclass(frozen=True)
@@ -63,6 +63,8 @@ class Commands:
             mavlink.MAV_CMD_GET_HOME_POSITION:
                 lambda c: self._send(mavlink.MAVLINK_MSG_ID_HOME_POSITION),
             mavlink.MAV_CMD_SET_MESSAGE_INTERVAL: self._set_interval,
+            mavlink.MAV_CMD_REQUEST_PROTOCOL_VERSION:  # acked, then PROTOCOL_VERSION
+                lambda c: self._send(PROTOCOL_VERSION),
             mavlink.MAV_CMD_MISSION_START: self._mission_start,
             mavlink.MAV_CMD_DO_SET_MISSION_CURRENT: self._set_current,
         }

@@ -29,10 +29,12 @@ missions it accepts in JSBSim (:mod:`sim.px4.autopilot` decides, this module doe
   and RADIO_STATUS excepted (:mod:`sim.px4.signing`: a refused frame changes no state, and
   timestamps more than a minute ahead are refused); :attr:`Endpoint.refused` counts the
   refusals by message name, :attr:`Endpoint.refused_why` by reason.
-* ``tlog``: every message in and out, plus the telemetry streams at their nominal rates, in
-  pymavlink's tlog format with simulated-time stamps; recorded into ``TLOG.part`` and flushed
-  as it goes (a killed server leaves the log up to the kill), renamed to ``TLOG`` on close
-  (:class:`planner.files.Recording`).
+* ``tlog``: every message in and out as it went, with its sequence number (recording makes
+  every telemetry stream go out at its nominal rate in simulated time, :mod:`sim.px4.streams`),
+  in pymavlink's tlog format stamped with the vehicle's UTC clock (``start_time``, default
+  now, plus the simulated time: :mod:`sim.px4.clock`); recorded into ``TLOG.part`` and
+  flushed as it goes (a killed server leaves the log up to the kill), renamed to ``TLOG`` on
+  close (:class:`planner.files.Recording`).
 
 In process (``uavtp fly``, ``uavtp demo``)::
 
@@ -69,6 +71,7 @@ from planner.scenario import Scenario
 from sim.flight import Wind
 from sim.px4.autopilot import Autopilot
 from sim.px4.clients import CLIENT_TIMEOUT_S, MAX_CLIENTS, ClientTable
+from sim.px4.clock import unix_us
 from sim.px4.commands import Commands
 from sim.px4.intake import Intake
 from sim.px4.signing import OK, UNSIGNED, SignatureCheck, signing_timestamp
@@ -133,13 +136,14 @@ class Endpoint:
     def __init__(self, scenario: Scenario, *, listen: str = "udpin:127.0.0.1:0",
                  vehicle: str | None = None, speedup: float = math.inf,
                  tlog: str | Path | None = None, signing_key: bytes | None = None,
-                 wind: Wind | None = None) -> None:
+                 wind: Wind | None = None, start_time: float | None = None) -> None:
         kind, host, port = parse_listen(listen)
         self.speedup = parse_speedup(speedup) if isinstance(speedup, str) else float(speedup)
         if not self.speedup > 0:
             raise UserError(f"speed-up must be > 0, got {speedup}")
         self.autopilot = Autopilot(scenario, vehicle, wind)
-        self.telemetry = Telemetry(self.autopilot, log=tlog is not None)
+        self.telemetry = Telemetry(self.autopilot, log=tlog is not None,
+                                   start_time=time.time() if start_time is None else start_time)
         self.commands = Commands(self.autopilot, self.telemetry)
         self.autopilot.server.check_budget_s = CHECK_BUDGET_S  # checks in a worker thread
         self.kind = kind
@@ -159,7 +163,6 @@ class Endpoint:
             self.conn.setup_signing(signing_key, sign_outgoing=True,
                                     initial_timestamp=signing_timestamp())
         self._tlog: Recording | None = None
-        self._log_mav = mavlink.MAVLink(None, SYSTEM, COMPONENT)  # packs log-only frames
         if tlog is not None:
             try:  # TLOG.part, flushed as it goes: a killed server leaves a readable log
                 self._tlog = Recording(tlog)
@@ -406,6 +409,8 @@ class Endpoint:
         elif name.startswith("MISSION_"):
             with self.autopilot.server.heard_from(addr):  # a partner is address and ids
                 out = self.autopilot.handle_mission(m, wall)
+        elif name == "TIMESYNC":
+            out = self.telemetry.timesync(m)
         elif name == "SET_MODE":
             if m.target_system == SYSTEM:
                 out = self.commands.set_mode_message(m)
@@ -459,12 +464,9 @@ class Endpoint:
         self._send(msgs)
 
     def _stream(self, wall: float) -> None:
-        for m, wire in self.telemetry.due(wall):
-            if wire:
-                self._send([m])
-            else:
-                self._record(m.pack(self._log_mav))
+        self._send(self.telemetry.due(wall))
 
     def _record(self, buf: bytes | bytearray) -> None:
-        if self._tlog is not None:
-            self._tlog.write(struct.pack(">Q", int(self.autopilot.t * 1e6)) + bytes(buf))
+        if self._tlog is not None:  # stamped with the vehicle's UTC clock
+            stamp = unix_us(self.telemetry.start_time, self.autopilot.t)
+            self._tlog.write(struct.pack(">Q", stamp) + bytes(buf))

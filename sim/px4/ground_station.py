@@ -266,13 +266,15 @@ def sim_time_bound(mission: fm.Mission, scenario: Scenario) -> float:
 def fly_through_endpoint(mission: fm.Mission, scenario: Scenario, client: str = "mavsdk", *,
                          vehicle: str | None = None, wind: Wind | None = None,
                          tlog: str | None = None, speedup: float = math.inf,
-                         progress: Callable[[int, int], None] | None = None
-                         ) -> tuple[FlightReport, GcsRun]:
+                         progress: Callable[[int, int], None] | None = None,
+                         start_time: float | None = None) -> tuple[FlightReport, GcsRun]:
     """Fly ``mission`` in ``scenario`` through an in-process endpoint with ``client``; the
-    endpoint's report (docs/formats.md §3, ``link`` = the client) and the ground station's view."""
+    endpoint's report (docs/formats.md §3, ``link`` = the client) and the ground station's
+    view. ``start_time`` (seconds since the epoch, default now) starts the vehicle's clock."""
     from sim.px4.endpoint import Endpoint
 
-    ep = Endpoint(scenario, vehicle=vehicle, speedup=speedup, tlog=tlog, wind=wind)
+    ep = Endpoint(scenario, vehicle=vehicle, speedup=speedup, tlog=tlog, wind=wind,
+                  start_time=start_time)
     ap = ep.autopilot
     mission = replace(mission, vehicle=ap.kind)
     wall_s = 60.0 + sim_time_bound(mission, scenario) / min(speedup, 20.0)

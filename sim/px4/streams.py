@@ -1,11 +1,19 @@
 """The simulated vehicle's telemetry as PX4 streams it, and the rates in simulated and wall time.
 
-Each stream has a nominal rate (``STREAM_HZ``, changeable by SET_MESSAGE_INTERVAL). A message
-is due at every multiple of its interval in *simulated* time, and goes out on the link only
-when its interval has also passed in *wall* time: at 500x real time a ground station still
-sees positions at 10 Hz (not 5 kHz), in slow motion it sees them at 10 Hz of simulated time.
-With ``log=True`` every due message is also produced for the tlog, so the log holds the
-streams at their nominal rates in simulated time, whatever the speed-up.
+Each stream has a nominal rate (``STREAM_HZ``: PX4's on a normal UDP link for the messages
+PX4 streams by default, src/modules/mavlink/mavlink_main.cpp ``streams_mode_normal``; the
+position and attitude streams faster; 0 for those PX4 sends only when asked, by
+SET_MESSAGE_INTERVAL or REQUEST_MESSAGE). A message is due at every multiple of its interval
+in *simulated* time. Without a tlog it goes out on the link only when its interval has also
+passed in *wall* time: at 500x real time a ground station still sees positions at 10 Hz (not
+5 kHz), in slow motion it sees them at 10 Hz of simulated time. With a tlog (``log=True``)
+every due message goes out, as from PX4 SITL in lockstep, whose streams run on simulated time:
+the log holds what was sent, every stream at its nominal rate in simulated time, and a
+HEARTBEAT each simulated second besides the endpoint's own in wall time.
+
+The battery (:mod:`sim.px4.battery`) is drawn as simulated time passes; SYS_STATUS's sensor
+words come from :mod:`sim.px4.health`; the vehicle's UTC clock starts at ``start_time``
+(:mod:`sim.px4.clock`).
 """
 
 from __future__ import annotations
@@ -15,32 +23,36 @@ import math
 from pymavlink.dialects.v20 import common as mavlink
 
 from flight.mission import MAV_TYPE
+from sim.px4 import messages as msgs
 from sim.px4.autopilot import IN_MISSION_MODE, MISSION_SUSPENDED, Autopilot, custom_mode
+from sim.px4.battery import Battery
+from sim.px4.clock import unix_us
+from sim.px4.health import Health
+from sim.px4.messages import cm, e7
 from sim.vehicle import wrap_pi
 
-STREAM_HZ = {  # nominal rates, Hz
-    mavlink.MAVLINK_MSG_ID_HEARTBEAT: 1.0,  # in the log (the link gets heartbeats in wall time)
-    mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 10.0,
-    mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 10.0,
-    mavlink.MAVLINK_MSG_ID_ATTITUDE: 10.0,
-    mavlink.MAVLINK_MSG_ID_VFR_HUD: 4.0,
-    mavlink.MAVLINK_MSG_ID_SYS_STATUS: 1.0,
-    mavlink.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 2.0,
-    mavlink.MAVLINK_MSG_ID_HOME_POSITION: 0.5,
-    mavlink.MAVLINK_MSG_ID_MISSION_CURRENT: 1.0,
+M = mavlink
+STREAM_HZ = {  # nominal rates, Hz; 0: only when asked for
+    M.MAVLINK_MSG_ID_HEARTBEAT: 1.0,  # logged (the link gets heartbeats in wall time)
+    M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 10.0,
+    M.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 10.0,
+    M.MAVLINK_MSG_ID_ATTITUDE: 10.0,
+    M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION: 10.0,
+    M.MAVLINK_MSG_ID_GPS_RAW_INT: 5.0,
+    M.MAVLINK_MSG_ID_VFR_HUD: 4.0,
+    M.MAVLINK_MSG_ID_SYS_STATUS: 1.0,
+    M.MAVLINK_MSG_ID_BATTERY_STATUS: 0.5,
+    M.MAVLINK_MSG_ID_ALTITUDE: 1.0,
+    M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 2.0,
+    M.MAVLINK_MSG_ID_HOME_POSITION: 0.5,
+    M.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN: 1.0,
+    M.MAVLINK_MSG_ID_MISSION_CURRENT: 1.0,
+    M.MAVLINK_MSG_ID_HIL_STATE_QUATERNION: 0.0,
+    M.MAVLINK_MSG_ID_ODOMETRY: 0.0,
+    M.MAVLINK_MSG_ID_SYSTEM_TIME: 0.0,
 }
-LOG_ONLY = {mavlink.MAVLINK_MSG_ID_HEARTBEAT}
-SENSORS = (mavlink.MAV_SYS_STATUS_SENSOR_3D_GYRO
-           | mavlink.MAV_SYS_STATUS_SENSOR_3D_ACCEL
-           | mavlink.MAV_SYS_STATUS_SENSOR_3D_MAG
-           | mavlink.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
-           | mavlink.MAV_SYS_STATUS_SENSOR_GPS
-           | mavlink.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL
-           | mavlink.MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION
-           | mavlink.MAV_SYS_STATUS_SENSOR_YAW_POSITION
-           | mavlink.MAV_SYS_STATUS_SENSOR_Z_ALTITUDE_CONTROL
-           | mavlink.MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL
-           | mavlink.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS)
+LOG_ONLY = {M.MAVLINK_MSG_ID_HEARTBEAT}  # streamed only with a tlog
+PROTOCOL_VERSION = msgs.ProtocolVersion.id  # not in pymavlink's dialects (messages.py)
 CAPABILITIES = (mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT
                 | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_INT
                 | mavlink.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
@@ -73,16 +85,6 @@ def heading_cdeg(yaw: float) -> int:
     return int(round(math.degrees(yaw) % 360.0 * 100)) % 36000
 
 
-def e7(deg: float) -> int:
-    """Degrees as MAVLink's degE7 integer."""
-    return int(round(deg * 1e7))
-
-
-def cm(v: float) -> int:
-    """Metres per second as MAVLink's int16 cm/s, saturated."""
-    return int(max(-32768, min(32767, round(v * 100))))
-
-
 class Stream:
     __slots__ = ("msg_id", "interval", "next_t", "last_wall", "wire")
 
@@ -98,9 +100,14 @@ class Telemetry:
     """Builds the vehicle's messages from the :class:`sim.px4.autopilot.Autopilot` and schedules the
     streams (see the module docstring)."""
 
-    def __init__(self, autopilot: Autopilot, *, log: bool = False) -> None:
+    def __init__(self, autopilot: Autopilot, *, log: bool = False,
+                 start_time: float = 0.0) -> None:
         self.ap = autopilot
         self.log = log
+        self.start_time = start_time  # UTC seconds at simulated time 0
+        self.battery = Battery(autopilot.kind)
+        self.health = Health(autopilot)
+        self._drawn_to = autopilot.t  # simulated time the battery has been drawn to
         self.streams = [Stream(i, hz) for i, hz in STREAM_HZ.items()]
         self._next = 0.0  # earliest next_t of any stream
         self._build = {
@@ -114,14 +121,27 @@ class Telemetry:
             mavlink.MAVLINK_MSG_ID_HOME_POSITION: self._home_position,
             mavlink.MAVLINK_MSG_ID_MISSION_CURRENT: self._mission_current,
             mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION: self._autopilot_version,
+            M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION:
+                lambda: msgs.attitude_quaternion(self._ms(), self.ap.state),
+            M.MAVLINK_MSG_ID_GPS_RAW_INT: lambda: msgs.gps_raw_int(self._us(), self.ap.state),
+            M.MAVLINK_MSG_ID_BATTERY_STATUS: self.battery.battery_status,
+            M.MAVLINK_MSG_ID_ALTITUDE: self._altitude,
+            M.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN: self._origin,
+            M.MAVLINK_MSG_ID_HIL_STATE_QUATERNION:
+                lambda: msgs.hil_state_quaternion(self._us(), self.ap.state),
+            M.MAVLINK_MSG_ID_ODOMETRY: lambda: msgs.odometry(self._us(), self.ap.state),
+            M.MAVLINK_MSG_ID_SYSTEM_TIME:
+                lambda: msgs.system_time(unix_us(self.start_time, self.ap.t), self._ms()),
+            PROTOCOL_VERSION: msgs.ProtocolVersion,
         }
 
     # -- scheduling ---------------------------------------------------------------------
-    def due(self, wall: float) -> list[tuple[object, bool]]:
-        """The messages due now: (message, goes on the link) pairs."""
+    def due(self, wall: float) -> list:
+        """The messages to send now."""
         t = self.ap.t
         if t < self._next:
             return []
+        self._draw_battery()
         out = []
         nxt = math.inf
         for st in self.streams:
@@ -129,11 +149,10 @@ class Telemetry:
                 continue
             if t >= st.next_t - 1e-9:
                 st.next_t = (math.floor(t / st.interval + 1e-9) + 1) * st.interval
-                wire = st.wire and wall - st.last_wall >= 0.9 * st.interval
-                if wire:
+                # with a tlog every due message goes out (see the module docstring)
+                if self.log or (st.wire and wall - st.last_wall >= 0.9 * st.interval):
                     st.last_wall = wall
-                if wire or self.log:
-                    out.append((self._build[st.msg_id](), wire))
+                    out.append(self._build[st.msg_id]())
             nxt = min(nxt, st.next_t)
         self._next = nxt
         return out
@@ -150,8 +169,9 @@ class Telemetry:
             return mavlink.MAV_RESULT_DENIED
         if interval_us < 0:
             st.interval = 0.0
-        elif interval_us == 0:
-            st.interval = 1.0 / STREAM_HZ[msg_id]
+        elif interval_us == 0:  # the default: off for a message sent only when asked for
+            hz = STREAM_HZ[msg_id]
+            st.interval = 1.0 / hz if hz > 0 else 0.0
         else:
             st.interval = max(interval_us * 1e-6, 0.01)  # at most 100 Hz
         st.next_t = self.ap.t
@@ -161,11 +181,28 @@ class Telemetry:
     def message(self, msg_id: int):
         """One message of ``msg_id`` now (REQUEST_MESSAGE), or None when not produced."""
         fn = self._build.get(msg_id)
-        return fn() if fn is not None else None
+        if fn is None:
+            return None
+        self._draw_battery()
+        return fn()
+
+    def timesync(self, msg) -> list:
+        """The answer to a TIMESYNC (PX4's: its boot clock in nanoseconds)."""
+        m = msgs.timesync_answer(msg, int(self.ap.t * 1e9))
+        return [m] if m is not None else []
+
+    def _draw_battery(self) -> None:
+        t = self.ap.t
+        if t > self._drawn_to:
+            self.battery.draw(t - self._drawn_to, self.ap.state, self.ap.armed)
+        self._drawn_to = t
 
     # -- messages -----------------------------------------------------------------------
     def _ms(self) -> int:
         return int(self.ap.t * 1000.0) & 0xFFFFFFFF
+
+    def _us(self) -> int:
+        return int(self.ap.t * 1e6)
 
     def heartbeat(self):
         ap = self.ap
@@ -201,9 +238,19 @@ class Telemetry:
                                                s.vu)
 
     def _sys_status(self):
-        # no battery model: voltage (UINT16_MAX), current and remaining (-1) are "unknown"
-        return mavlink.MAVLink_sys_status_message(SENSORS, SENSORS, SENSORS, 0, 0xFFFF, -1, -1,
-                                                  0, 0, 0, 0, 0, 0)
+        critical = self.battery.critical
+        present, enabled, health = self.health.words(critical)
+        volt, amps, left = self.battery.sys_status_fields()
+        return mavlink.MAVLink_sys_status_message(present, enabled, health, 0, volt, amps,
+                                                  left, 0, 0, 0, 0, 0, 0)
+
+    def _altitude(self):
+        ap = self.ap
+        return msgs.altitude(self._us(), ap.state, ap.home[2], ap.geo.origin.alt)
+
+    def _origin(self):
+        o = self.ap.geo.origin
+        return msgs.gps_global_origin(o.lat, o.lon, o.alt, self._us())
 
     def _extended_sys_state(self):
         return mavlink.MAVLink_extended_sys_state_message(mavlink.MAV_VTOL_STATE_UNDEFINED,
@@ -211,9 +258,10 @@ class Telemetry:
 
     def _home_position(self):
         lat, lon, alt = self.ap.home
-        return mavlink.MAVLink_home_position_message(e7(lat), e7(lon), int(round(alt * 1000)),
-                                                     0.0, 0.0, 0.0, [1.0, 0.0, 0.0, 0.0], 0.0,
-                                                     0.0, 0.0, int(self.ap.t * 1e6))
+        e, n, u = self.ap.geo.enu(lat, lon, alt)  # home in the local NED frame
+        return mavlink.MAVLink_home_position_message(e7(lat), e7(lon), msgs.mm(alt),
+                                                     n, e, -u, [1.0, 0.0, 0.0, 0.0], 0.0,
+                                                     0.0, 0.0, self._us())
 
     def _mission_current(self):
         ap = self.ap

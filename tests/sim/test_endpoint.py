@@ -64,7 +64,8 @@ def stored(ep) -> fm.Mission:
 def test_a_planned_mission_flies_through_the_endpoint(paper, client, tmp_path):
     scn, m, ref = paper
     tlog = tmp_path / "f.tlog"
-    with Endpoint(scn, tlog=tlog) as ep:
+    start = 1_790_000_000.0  # 2026-09-21T13:33:20Z
+    with Endpoint(scn, tlog=tlog, start_time=start) as ep:
         run = fly_mission(ep.url, m, client, flight_timeout_s=60)
         # what the vehicle stored is what was sent: mission, fence and rally
         assert fl.verify(m, stored(ep)) == []
@@ -78,24 +79,30 @@ def test_a_planned_mission_flies_through_the_endpoint(paper, client, tmp_path):
     # lockstep: the same flight, bit for bit, as --link none
     assert np.array_equal(report.samples, ref.samples)
     assert report.sim_time_s == ref.sim_time_s
-    # the tlog: every message in and out, readable by pymavlink, in simulated time
+    # the tlog: every message in and out as sent, readable by pymavlink, stamped with the
+    # start time plus simulated time
     log = mavutil.mavlink_connection(str(tlog))
-    kinds, reached, t_prev, ok = {}, [], 0.0, True
+    kinds, reached, t_prev, ok, seqs = {}, [], start, True, []
     while (msg := log.recv_match()) is not None:
         key = (msg.get_srcSystem(), msg.get_type())
         kinds[key] = kinds.get(key, 0) + 1
         ok = ok and msg._timestamp >= t_prev - 1e-6
         t_prev = msg._timestamp
+        if msg.get_srcSystem() == 1:
+            seqs.append(msg.get_seq())
         if msg.get_type() == "MISSION_ITEM_REACHED":
             reached.append(msg.seq)
     assert ok and reached == list(range(9))
+    # the vehicle's own sequence numbers, none skipped: what went out is what is logged
+    assert len(seqs) > 1000 and all((b - a) % 256 == 1 for a, b in zip(seqs[:-1], seqs[1:],
+                                                                        strict=True))
     gcs = {s for s, name in kinds if name == "COMMAND_LONG"}
     assert len(gcs) == 1 and gcs != {1}
     g = gcs.pop()  # MAVSDK is system 245, our client 255
     assert kinds[(g, "MISSION_COUNT")] >= 3 and kinds[(g, "MISSION_ITEM_INT")] >= 9 + 2
     assert kinds[(1, "MISSION_REQUEST_INT")] >= 9 and kinds[(1, "COMMAND_ACK")] >= 2
     # telemetry at its nominal 10 Hz of simulated time, whatever the speed-up
-    assert kinds[(1, "GLOBAL_POSITION_INT")] == pytest.approx(10 * t_prev, rel=0.05)
+    assert kinds[(1, "GLOBAL_POSITION_INT")] == pytest.approx(10 * (t_prev - start), rel=0.05)
     for name in ("HEARTBEAT", "LOCAL_POSITION_NED", "ATTITUDE", "VFR_HUD", "SYS_STATUS",
                  "EXTENDED_SYS_STATE", "HOME_POSITION", "MISSION_CURRENT", "STATUSTEXT"):
         assert kinds.get((1, name), 0) > 0, name

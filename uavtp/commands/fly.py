@@ -36,6 +36,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "turbulence none|light|moderate|severe, e.g. 6@270:moderate")
     p.add_argument("--seed", type=int, default=1, help="turbulence seed (default 1)")
     p.add_argument("--tlog", metavar="FILE", help="record the flight's telemetry as a .tlog")
+    p.add_argument("--start-time", metavar="ISO8601",
+                   help="UTC date and time the flight starts at, for the vehicle's clock and "
+                        "the tlog's stamps (default: now), e.g. 2026-12-17T10:00:00Z")
     p.add_argument("--json", metavar="FILE", help="write the report as JSON ('-' for stdout)")
     p.add_argument("--plot", metavar="FILE.png",
                    help="draw planned vs flown path, altitude and speed profiles")
@@ -47,12 +50,14 @@ def run(args: argparse.Namespace) -> int:
     from planner.files import write_to_path
     from planner.scenario import load_scenario
     from sim.flight import Wind, fly
+    from sim.px4.clock import parse_start_time
     from uavtp.output import ProgressBar, output_path, write_json
 
     for target in (args.json, args.plot, args.tlog):
         if target and target != "-":
             output_path(target)
     wind = Wind.parse(args.wind, args.seed) if args.wind else None
+    start = parse_start_time(args.start_time)
     scenario = load_scenario(args.scenario)
     mission = read_mission(args.mission)
     vehicle = args.vehicle or scenario.mission.vehicle
@@ -62,7 +67,8 @@ def run(args: argparse.Namespace) -> int:
         if args.tlog:
             from sim.telemetry import write_tlog
 
-            write_to_path(args.tlog, lambda p: write_tlog(p, report, scenario.world, mission))
+            write_to_path(args.tlog, lambda p: write_tlog(p, report, scenario.world, mission,
+                                                          start_time=start))
     else:
         from sim.px4.ground_station import fly_through_endpoint
 
@@ -72,7 +78,8 @@ def run(args: argparse.Namespace) -> int:
             quiet_mavsdk_logs()
         with ProgressBar("flying", enabled=not args.quiet) as bar:
             report, _ = fly_through_endpoint(mission, scenario, args.link, vehicle=vehicle,
-                                             wind=wind, tlog=args.tlog, progress=bar)
+                                             wind=wind, tlog=args.tlog, progress=bar,
+                                             start_time=start)
     if args.plot:
         from sim.plot import flight_figure
 

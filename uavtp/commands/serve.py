@@ -33,6 +33,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--speedup", default="1", metavar="X|max",
                    help="simulated seconds per wall second, or max (default 1)")
     p.add_argument("--tlog", metavar="FILE", help="record every message in and out (.tlog)")
+    p.add_argument("--start-time", metavar="ISO8601",
+                   help="UTC date and time the vehicle's clock starts at (SYSTEM_TIME, the "
+                        "tlog's stamps; default: now), e.g. 2026-12-17T10:00:00Z")
     p.add_argument("--signing-key", metavar="HEX",
                    help="64 hex digits: require MAVLink 2 signing with this key")
     p.add_argument("--wind", metavar="SPEED[@FROM][:TURB]",
@@ -44,6 +47,7 @@ def run(args: argparse.Namespace) -> int:
     from flight.link import mavsdk_url
     from planner.scenario import load_scenario
     from sim.flight import Wind
+    from sim.px4.clock import parse_start_time
     from sim.px4.endpoint import Endpoint, parse_key, parse_listen, parse_speedup
     from uavtp.output import output_path
 
@@ -51,11 +55,12 @@ def run(args: argparse.Namespace) -> int:
     speedup = parse_speedup(args.speedup)
     key = parse_key(args.signing_key) if args.signing_key is not None else None
     wind = Wind.parse(args.wind, args.seed) if args.wind else None
+    start = parse_start_time(args.start_time)
     if args.tlog:
         output_path(args.tlog)
     scenario = load_scenario(args.scenario)
     ep = Endpoint(scenario, listen=args.listen, vehicle=args.vehicle, speedup=speedup,
-                  tlog=args.tlog, signing_key=key, wind=wind)
+                  tlog=args.tlog, signing_key=key, wind=wind, start_time=start)
     ap = ep.autopilot
     pace = "as fast as possible" if speedup == float("inf") else f"{speedup:g}x real time"
     print(f"uavtp serve: {args.scenario}: PX4 {ap.kind} (sysid 1) on {ep.listen}, {pace}"
