@@ -142,8 +142,7 @@ class Endpoint:
         if not self.speedup > 0:
             raise UserError(f"speed-up must be > 0, got {speedup}")
         self.autopilot = Autopilot(scenario, vehicle, wind)
-        self.telemetry = Telemetry(self.autopilot, log=tlog is not None,
-                                   start_time=time.time() if start_time is None else start_time)
+        self.telemetry = Telemetry(self.autopilot, log=tlog is not None)
         self.commands = Commands(self.autopilot, self.telemetry)
         self.autopilot.server.check_budget_s = CHECK_BUDGET_S  # checks in a worker thread
         self.kind = kind
@@ -169,6 +168,8 @@ class Endpoint:
             except UserError:
                 self.conn.close()
                 raise
+        # the vehicle's UTC clock (SYSTEM_TIME, the tlog's stamps): sim.px4.clock
+        self.telemetry.start_time = time.time() if start_time is None else start_time
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self.error: BaseException | None = None
@@ -409,13 +410,13 @@ class Endpoint:
         elif name.startswith("MISSION_"):
             with self.autopilot.server.heard_from(addr):  # a partner is address and ids
                 out = self.autopilot.handle_mission(m, wall)
-        elif name == "TIMESYNC":
-            out = self.telemetry.timesync(m)
         elif name == "SET_MODE":
             if m.target_system == SYSTEM:
                 out = self.commands.set_mode_message(m)
             else:
                 self.stats["wrong_target"] += 1
+        elif name == "TIMESYNC":
+            out = self.telemetry.timesync(m)
         if out:
             self._heard(addr, wall, signed, served=True)
             self._send(out, addr)

@@ -202,3 +202,42 @@ def test_protocol_version_timesync_and_ground_truth_as_px4_answers_them():
     assert truth.lat / 1e7 == pytest.approx(state.lat, abs=1e-7)
     assert truth.lon / 1e7 == pytest.approx(state.lon, abs=1e-7)
     assert math.isclose(sum(q * q for q in truth.attitude_quaternion), 1.0, abs_tol=1e-6)
+
+
+def test_sys_status_bits_as_px4_sets_them_with_the_geofence_and_a_flat_battery():
+    """PX4's rule: present sensors are enabled and healthy, absent ones (RC, parachute)
+    healthy but neither present nor enabled; the pre-arm bit while the vehicle could arm;
+    the geofence bit present with a fence, unhealthy outside it; a flat battery unhealthy
+    and the vehicle not armable."""
+    from sim.px4.autopilot import Autopilot
+    from sim.px4.streams import Telemetry
+    from sim.vehicle import GeoFrame
+
+    scn = scenario()
+    ap = Autopilot(scn)
+    tm = Telemetry(ap)
+    s = tm.message(mavlink.MAVLINK_MSG_ID_SYS_STATUS)
+    gyro, rc = mavlink.MAV_SYS_STATUS_SENSOR_3D_GYRO, mavlink.MAV_SYS_STATUS_SENSOR_RC_RECEIVER
+    fence, prearm = mavlink.MAV_SYS_STATUS_GEOFENCE, mavlink.MAV_SYS_STATUS_PREARM_CHECK
+    for word in (s.onboard_control_sensors_present, s.onboard_control_sensors_enabled,
+                 s.onboard_control_sensors_health):
+        assert word & gyro and word & mavlink.MAV_SYS_STATUS_SENSOR_GPS
+    assert s.onboard_control_sensors_health & rc and not s.onboard_control_sensors_present & rc
+    assert s.onboard_control_sensors_health & (fence | prearm) == fence | prearm
+    assert not s.onboard_control_sensors_present & fence
+    # an inclusion square the parked vehicle (at 20, 20) stands outside of
+    geo = GeoFrame(scn.world.origin)
+    square = []
+    for x, y in ((100.0, 100.0), (200.0, 100.0), (200.0, 200.0), (100.0, 200.0)):
+        lat, lon, _ = geo.geodetic(x, y, 0.0)
+        square.append(fm.MissionItem(0, fm.FRAME_GLOBAL, fm.NAV_FENCE_POLYGON_VERTEX_INCLUSION,
+                                     autocontinue=0, param1=4.0, x=round(lat * 1e7),
+                                     y=round(lon * 1e7), mission_type=fm.FENCE))
+    ap.server.stored[fm.FENCE] = tuple(fm.resequence(square, fm.FENCE))  # as if uploaded
+    s = tm.message(mavlink.MAVLINK_MSG_ID_SYS_STATUS)
+    assert s.onboard_control_sensors_present & fence and s.onboard_control_sensors_enabled & fence
+    assert not s.onboard_control_sensors_health & fence  # MAVProxy would say "fence breach"
+    tm.battery.soc = 0.05
+    s = tm.message(mavlink.MAVLINK_MSG_ID_SYS_STATUS)
+    assert not s.onboard_control_sensors_health & (prearm | mavlink.MAV_SYS_STATUS_SENSOR_BATTERY)
+    assert s.battery_remaining == 5

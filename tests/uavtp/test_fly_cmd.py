@@ -153,6 +153,9 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys):
     assert main(["fly", plan, "--scenario", scn, "--wind", "gale"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--wind 'gale'" in err[0]
+    assert main(["fly", plan, "--scenario", scn, "--start-time", "noon"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--start-time 'noon': expected an ISO 8601" in err[0]
     assert main(["fly", plan, "--scenario", scn, "--json", str(tmp_path / "no" / "x.json")]) \
         == 2
     assert "does not exist" in capsys.readouterr().err

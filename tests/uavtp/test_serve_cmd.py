@@ -34,7 +34,8 @@ def test_serve_flies_a_mission_and_stops_cleanly_on_ctrl_c(tmp_path):
     tlog = tmp_path / "serve.tlog"
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     proc = subprocess.Popen([sys.executable, "-m", "uavtp", "serve", str(SCENARIO), "--listen",
-                             "udpin:127.0.0.1:0", "--speedup", "max", "--tlog", str(tlog)],
+                             "udpin:127.0.0.1:0", "--speedup", "max", "--tlog", str(tlog),
+                             "--start-time", "2026-12-17T08:00:00+01:00"],
                             stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
                             cwd=tmp_path, env=env)
     try:
@@ -70,10 +71,13 @@ def test_serve_flies_a_mission_and_stops_cleanly_on_ctrl_c(tmp_path):
     assert "uavtp serve: stopped after" in err and "1 mission flown" in err
     assert "Traceback" not in err and out == ""
     log = mavutil.mavlink_connection(str(tlog))
-    seen = []
+    seen, stamps = [], []
     while (msg := log.recv_match(type=["MISSION_ITEM_REACHED", "COMMAND_LONG"])) is not None:
         seen.append(msg.get_type())
+        stamps.append(msg._timestamp)
     assert seen.count("COMMAND_LONG") == 2 and seen.count("MISSION_ITEM_REACHED") == 4
+    # stamped from the start time (07:00 UTC) plus the simulated time of the short flight
+    assert 1_797_490_800 <= stamps[0] <= stamps[-1] < 1_797_490_800 + 600
 
 
 @pytest.mark.parametrize("option, value, message", [
@@ -82,6 +86,7 @@ def test_serve_flies_a_mission_and_stops_cleanly_on_ctrl_c(tmp_path):
     ("--speedup", "0", "--speedup '0': expected a number > 0 or 'max'"),
     ("--speedup", "fast", "expected a number > 0 or 'max'"),
     ("--signing-key", "abcd", "expected 64 hex digits"),
+    ("--start-time", "yesterday", "--start-time 'yesterday': expected an ISO 8601 date"),
 ])
 def test_bad_options_are_one_line_and_exit_2(capsys, option, value, message):
     assert main(["serve", str(SCENARIO), option, value]) == 2
