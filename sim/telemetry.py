@@ -8,7 +8,8 @@ order, as a vehicle that sent them would have. Written after the flight from the
 samples, so recording costs the flight loop nothing. Messages: HEARTBEAT (1 Hz),
 GLOBAL_POSITION_INT, ATTITUDE and VFR_HUD (``rate_hz``), GPS_RAW_INT (half that), SYS_STATUS
 (1 Hz) and BATTERY_STATUS (0.5 Hz) of the battery drawn along the flight
-(:mod:`sim.px4.battery`), MISSION_CURRENT and MISSION_ITEM_REACHED as items are reached (one
+(:mod:`sim.px4.battery`), MISSION_CURRENT (with its total and mission state, COMPLETE at the
+end of a completed mission) and MISSION_ITEM_REACHED as items are reached (one
 MISSION_ITEM_REACHED per visit: an item in a DO_JUMP loop once per pass), STATUSTEXT for each
 violation (its kind as the check names the constraint).
 """
@@ -27,7 +28,7 @@ from planner.errors import UserError
 from planner.world import World
 from sim.monitor import CRASH_KINDS, PITCH, ROLL, VE, VN, VU, YAW, T, X, Z
 from sim.px4 import messages as msgs
-from sim.px4.autopilot import custom_mode
+from sim.px4.autopilot import IN_MISSION_MODE, custom_mode
 from sim.px4.battery import Battery
 from sim.px4.clock import unix_us
 from sim.px4.health import sensor_words
@@ -100,10 +101,16 @@ def tlog_frames(report, world: World, mission: fm.Mission, rate_hz: float = 10.0
             if int(round(next_status)) % 2 == 0:
                 put(tt, battery.battery_status())
             next_status += 1.0
+    total = len(mission.items)
+    active, complete = mavlink.MISSION_STATE_ACTIVE, mavlink.MISSION_STATE_COMPLETE
+    first = min((it.seq for it in mission.items), default=0)
+    put(0.0, mav.mission_current_encode(first, total, active, IN_MISSION_MODE))
     for k, (seq, tt) in enumerate(report.reached):  # every visit (DO_JUMP loops), in order
         put(tt, mav.mission_item_reached_encode(seq))
-        nxt = report.reached[k + 1][0] if k + 1 < len(report.reached) else seq
-        put(tt, mav.mission_current_encode(nxt))
+        last = k + 1 == len(report.reached)
+        nxt = seq if last else report.reached[k + 1][0]
+        state = complete if last and report.completed else active
+        put(tt, mav.mission_current_encode(nxt, total, state, IN_MISSION_MODE))
     for v in report.violations:
         sev = mavlink.MAV_SEVERITY_CRITICAL if v["kind"] in CRASH_KINDS \
             else mavlink.MAV_SEVERITY_WARNING

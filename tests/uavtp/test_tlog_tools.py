@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from pymavlink import mavutil
 
 from flight.plan_file import read_mission
 from planner.scenario import load_scenario
@@ -73,3 +74,11 @@ def test_pymavlink_tools_read_the_tlog_as_a_px4_log(tmp_path, flown, link):
     assert "MISSION" in modes
     if link == "mavsdk":
         assert modes[0] == "LOITER"
+    # the vehicle's last MISSION_CURRENT says the mission is complete
+    conn = mavutil.mavlink_connection(str(log))
+    states = []
+    while (msg := conn.recv_match(type="MISSION_CURRENT")) is not None:
+        states.append((msg.mission_state, msg.total))
+    conn.close()
+    assert mavutil.mavlink.MISSION_STATE_ACTIVE in [s for s, _ in states]
+    assert states[-1] == (mavutil.mavlink.MISSION_STATE_COMPLETE, 8)
