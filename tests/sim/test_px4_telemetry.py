@@ -61,9 +61,13 @@ def test_mavsdk_reads_a_healthy_armable_px4_on_the_ground():
                 t_sim = ep.autopilot.t
                 origin = await asyncio.wait_for(tel.get_gps_global_origin(), WAIT_S)
                 version = await asyncio.wait_for(info.get_version(), WAIT_S)
-                return gps, health, home, battery, unix_us, t_sim, origin, version
+                alt = await first(tel.subscribe_altitude())
+                await tel.set_rate_odometry(10.0)  # PX4 streams it only when asked
+                odo = await first(tel.subscribe_odometry())
+                return gps, health, home, battery, unix_us, t_sim, origin, version, alt, odo
 
-            gps, health, home, battery, unix_us, t_sim, origin, version = link._run(read())
+            gps, health, home, battery, unix_us, t_sim, origin, version, alt, odo = \
+                link._run(read())
         finally:
             link.close()
         ap = ep.autopilot
@@ -86,6 +90,13 @@ def test_mavsdk_reads_a_healthy_armable_px4_on_the_ground():
     assert origin.longitude_deg == pytest.approx(o.lon, abs=1e-7)
     assert origin.altitude_m == pytest.approx(o.alt, abs=1e-3)
     assert (version.flight_sw_major, version.flight_sw_minor) == (1, 15)
+    # the parked vehicle: ALTITUDE and ODOMETRY (local NED) agree with its state
+    st = ap.state
+    assert alt.altitude_amsl_m == pytest.approx(st.alt, abs=0.01)
+    assert alt.altitude_relative_m == pytest.approx(st.alt - ap.home[2], abs=0.01)
+    assert odo.position_body.x_m == pytest.approx(st.y, abs=0.01)  # north
+    assert odo.position_body.y_m == pytest.approx(st.x, abs=0.01)  # east
+    assert odo.position_body.z_m == pytest.approx(-st.z, abs=0.01)  # down
 
 
 def test_battery_falls_in_flight_and_the_mission_completes():
