@@ -29,8 +29,8 @@ BIN = Path(sys.executable).parent
 GROUNDSPEED = 3.0  # m/s: mavflighttime.py's default threshold of "in the air"
 
 
-def tool(name: str, log: Path) -> str:
-    out = subprocess.run([str(BIN / name), str(log)], capture_output=True, text=True,
+def tool(name: str, log: Path, *options: str) -> str:
+    out = subprocess.run([str(BIN / name), *options, str(log)], capture_output=True, text=True,
                          timeout=120, env={**os.environ, "TZ": "UTC"})
     assert out.returncode == 0, out.stderr
     return out.stdout
@@ -53,9 +53,11 @@ def test_pymavlink_tools_read_the_tlog_as_a_px4_log(tmp_path, flown, link):
     assert main(["fly", str(PLAN), "--scenario", str(SCENARIO), "--link", link, "--tlog",
                  str(log), "--start-time", START, "--quiet"]) == 0
     in_air, distance = flown
-    # every frame the vehicle sent is in the log with its sequence number: no loss
-    loss = tool("mavloss.py", log)
-    total = re.search(r"Total: (\d+) packets, (\d+) lost ([\d.]+)%", loss)
+    # every frame the vehicle sent is in the log with its sequence number: no loss. (The
+    # ground station's frames are logged as received, but MAVSDK started in a process that ran
+    # MAVSDK before skips sequence numbers at its start, which mavloss counts as lost.)
+    loss = tool("mavloss.py", log, "--sysid", "1")
+    total = re.search(r"Total \[sysid=1\]: (\d+) packets, (\d+) lost ([\d.]+)%", loss)
     assert total and int(total[1]) > 5000 and int(total[2]) == 0 and total[3] == "0.0", loss
     # the time in the air (GPS fixes above 3 m/s) and the distance flown
     ft = tool("mavflighttime.py", log)
