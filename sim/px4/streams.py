@@ -27,6 +27,7 @@ from sim.px4 import messages as msgs
 from sim.px4.autopilot import IN_MISSION_MODE, MISSION_SUSPENDED, Autopilot, custom_mode
 from sim.px4.battery import Battery
 from sim.px4.clock import unix_us
+from sim.px4.flight_info import FlightInfo
 from sim.px4.health import Health
 from sim.px4.messages import cm, e7
 from sim.vehicle import wrap_pi
@@ -50,6 +51,7 @@ STREAM_HZ = {  # nominal rates, Hz; 0: only when asked for
     M.MAVLINK_MSG_ID_HIL_STATE_QUATERNION: 0.0,
     M.MAVLINK_MSG_ID_ODOMETRY: 0.0,
     M.MAVLINK_MSG_ID_SYSTEM_TIME: 0.0,
+    M.MAVLINK_MSG_ID_FLIGHT_INFORMATION: 0.0,
 }
 LOG_ONLY = {M.MAVLINK_MSG_ID_HEARTBEAT}  # streamed only with a tlog
 PROTOCOL_VERSION = msgs.ProtocolVersion.id  # not in pymavlink's dialects (messages.py)
@@ -107,6 +109,7 @@ class Telemetry:
         self.start_time = start_time  # UTC seconds at simulated time 0
         self.battery = Battery(autopilot.kind)
         self.health = Health(autopilot)
+        self.flight_info = FlightInfo(autopilot)
         self._drawn_to = autopilot.t  # simulated time the battery has been drawn to
         self.streams = [Stream(i, hz) for i, hz in STREAM_HZ.items()]
         self._next = 0.0  # earliest next_t of any stream
@@ -133,6 +136,7 @@ class Telemetry:
             M.MAVLINK_MSG_ID_SYSTEM_TIME:
                 lambda: msgs.system_time(unix_us(self.start_time, self.ap.t), self._ms()),
             PROTOCOL_VERSION: msgs.ProtocolVersion,
+            M.MAVLINK_MSG_ID_FLIGHT_INFORMATION: self.flight_info.message,
         }
 
     # -- scheduling ---------------------------------------------------------------------
@@ -141,7 +145,7 @@ class Telemetry:
         t = self.ap.t
         if t < self._next:
             return []
-        self._draw_battery()
+        self._observe()
         out = []
         nxt = math.inf
         for st in self.streams:
@@ -183,7 +187,7 @@ class Telemetry:
         fn = self._build.get(msg_id)
         if fn is None:
             return None
-        self._draw_battery()
+        self._observe()
         return fn()
 
     def timesync(self, msg) -> list:
@@ -191,7 +195,9 @@ class Telemetry:
         m = msgs.timesync_answer(msg, int(self.ap.t * 1e9))
         return [m] if m is not None else []
 
-    def _draw_battery(self) -> None:
+    def _observe(self) -> None:
+        """Draw the battery for the time since the last look, note arming and takeoff."""
+        self.flight_info.watch()
         t = self.ap.t
         if t > self._drawn_to:
             self.battery.draw(t - self._drawn_to, self.ap.state, self.ap.armed)

@@ -103,6 +103,7 @@ def test_battery_falls_in_flight_and_the_mission_completes():
     """A mission flown with MAVSDK: its battery plugin sees the charge fall and the voltage
     sag under load; the vehicle's MISSION_CURRENT ends in MISSION_STATE_COMPLETE."""
     from mavsdk.asyncio.plugins.action import ActionAsync
+    from mavsdk.asyncio.plugins.info import InfoAsync
     from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
 
     scn = scenario()
@@ -115,6 +116,7 @@ def test_battery_falls_in_flight_and_the_mission_completes():
         try:
             link.upload(fm.MISSION, m.items)
             tel, action = TelemetryAsync(link.system), ActionAsync(link.system)
+            info = InfoAsync(link.system)
 
             async def fly():
                 await tel.set_rate_battery(10.0)  # SET_MESSAGE_INTERVAL on BATTERY_STATUS
@@ -128,16 +130,21 @@ def test_battery_falls_in_flight_and_the_mission_completes():
                 await action.arm()
                 await link.raw.start_mission()
                 await first(tel.subscribe_armed(), lambda a: a)
+                flight = await first(info.subscribe_flight_information(),  # asks for 1 Hz
+                                     lambda f: f.duration_since_takeoff_ms > 0)
                 await first(tel.subscribe_armed(), lambda a: not a, timeout=120.0)
                 await asyncio.sleep(0.5)
                 task.cancel()
-                return before, seen
+                return before, seen, flight
 
-            before, seen = link._run(fly(), timeout=180.0)
+            before, seen, flight = link._run(fly(), timeout=180.0)
         finally:
             link.close()
         states = [ep.autopilot.mission_state]
     assert ep.autopilot.report().completed
+    # FLIGHT_INFORMATION: the first flight since boot, armed and in the air for a while
+    assert flight.flight_uid == 1
+    assert flight.duration_since_arming_ms >= flight.duration_since_takeoff_ms > 0
     in_flight = [b for b in seen if b.current_battery_a > 5.0]  # hovering draws ~13 A
     assert len(in_flight) >= 2
     assert min(b.voltage_v for b in in_flight) < before.voltage_v - 0.2  # sag and discharge
