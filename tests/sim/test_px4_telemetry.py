@@ -64,9 +64,12 @@ def test_mavsdk_reads_a_healthy_armable_px4_on_the_ground():
                 alt = await first(tel.subscribe_altitude())
                 await tel.set_rate_odometry(10.0)  # PX4 streams it only when asked
                 odo = await first(tel.subscribe_odometry())
-                return gps, health, home, battery, unix_us, t_sim, origin, version, alt, odo
+                await tel.set_rate_ground_truth(15.0)  # as PX4's integration tests ask
+                truth = await first(tel.subscribe_ground_truth())
+                return (gps, health, home, battery, unix_us, t_sim, origin, version, alt, odo,
+                        truth)
 
-            gps, health, home, battery, unix_us, t_sim, origin, version, alt, odo = \
+            gps, health, home, battery, unix_us, t_sim, origin, version, alt, odo, truth = \
                 link._run(read())
         finally:
             link.close()
@@ -97,6 +100,9 @@ def test_mavsdk_reads_a_healthy_armable_px4_on_the_ground():
     assert odo.position_body.x_m == pytest.approx(st.y, abs=0.01)  # north
     assert odo.position_body.y_m == pytest.approx(st.x, abs=0.01)  # east
     assert odo.position_body.z_m == pytest.approx(-st.z, abs=0.01)  # down
+    assert truth.latitude_deg == pytest.approx(st.lat, abs=1e-7)
+    assert truth.longitude_deg == pytest.approx(st.lon, abs=1e-7)
+    assert truth.absolute_altitude_m == pytest.approx(st.alt, abs=0.01)
 
 
 def test_battery_falls_in_flight_and_the_mission_completes():
