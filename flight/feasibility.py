@@ -149,7 +149,8 @@ class _Checker:
     def run(self) -> list[Finding]:
         v_max = self.scn.mission.v_max if self.scn is not None else math.inf
         manoeuvres = item_rules(self.m.items, self.vehicle, self.params, self.position, v_max,
-                                self.emit, self.home, px4_params.airspeeds(self.vehicle))
+                                self.emit, self.home,
+                                px4_params.airspeeds(self.vehicle, self.params))
         if manoeuvres is None:
             return self.out
         try:
@@ -183,11 +184,11 @@ class _Checker:
         return self.out
 
     def airframe(self, v_max: float) -> flown.Airframe:
-        cruise, _ = px4_params.default_speed(self.vehicle)
-        climb, sink = px4_params.climb_rates(self.vehicle)
+        cruise, _ = px4_params.default_speed(self.vehicle, self.params)
+        climb, sink = px4_params.climb_rates(self.vehicle, self.params)
         return flown.Airframe(self.vehicle, cruise, v_max, climb, sink,
                               lambda v: turn_radius(max(v, 1e-3), self.bank),
-                              px4_params.altitude_acceptance(self.vehicle))
+                              px4_params.altitude_acceptance(self.vehicle, self.params))
 
     def predict(self, plan: list[flown.Manoeuvre], v_max: float) -> flown.Prediction:
         if self.start is not None:
@@ -216,7 +217,7 @@ class _Checker:
         return (x, y, g)
 
     def default_speed(self, plan: list[flown.Manoeuvre], v_max: float) -> None:
-        speed, name = px4_params.default_speed(self.vehicle)
+        speed, name = px4_params.default_speed(self.vehicle, self.params)
         for m in plan:
             if m.kind == "speed" and m.speed > 0:
                 return
@@ -263,7 +264,7 @@ class _Checker:
         dz = float(b[2] - a[2])
         if abs(dz) < 1e-6:
             return
-        climb, sink = px4_params.climb_rates(VehicleKind.FIXED_WING)
+        climb, sink = px4_params.climb_rates(VehicleKind.FIXED_WING, self.params)
         rate, name = (climb, "FW_T_CLMB_MAX") if dz > 0 else (sink, "FW_T_SINK_MAX")
         v = max(pc.speed, 1e-3)
         gmax = math.degrees(math.asin(min(1.0, rate / v)))
@@ -338,14 +339,14 @@ def check(mission: Mission, scenario=None, vehicle: str | None = None, *,
     """The feasibility report of ``mission`` (against ``scenario`` when given).
 
     ``vehicle`` overrides the scenario's, which overrides the mission's; ``params`` are PX4
-    parameters (default: :func:`flight.px4_params.defaults`); ``wind`` the steady wind (m/s)
-    the tracking envelope is taken at (default: the scenario's); ``start`` a vehicle already
-    in the air.
+    parameters over :func:`flight.px4_params.defaults` (e.g. a ``.params`` file's);
+    ``wind`` the steady wind (m/s) the tracking envelope is taken at (default: the
+    scenario's); ``start`` a vehicle already in the air.
     """
     v = vehicle or (scenario.mission.vehicle if scenario is not None else mission.vehicle)
     if v not in tuple(VehicleKind):
         raise UserError(f"unknown vehicle {v!r} (expected one of: {', '.join(VehicleKind)})")
-    p = params if params is not None else px4_params.defaults(v)
+    p = {**px4_params.defaults(v), **params} if params is not None else px4_params.defaults(v)
     if wind is None:
         wind = scenario.mission.wind.speed if scenario is not None else 0.0
     c = _Checker(mission, scenario, v, bank_deg, p, wind, start)
@@ -372,14 +373,16 @@ RESULT_OF_CODE = {code: getattr(mavlink, f"MAV_MISSION_{name}")
 
 
 def validator(home: tuple[float, float, float], scenario=None, vehicle: str | None = None,
-              stored: Callable[[], Mission] | None = None, *, wind: float | None = None
+              stored: Callable[[], Mission] | None = None, *, wind: float | None = None,
+              params: Mapping[str, float] | None = None
               ) -> Callable[[int, tuple[MissionItem, ...]], tuple[int, str]]:
     """A :class:`flight.mission_protocol.MissionServer` validator: an upload is refused with
     the first error's MAV_MISSION_RESULT (MAV_MISSION_INVALID by default) and message.
 
     ``stored()`` gives the lists the vehicle holds: a mission is checked with the stored fence,
     a fence with the stored mission (whichever arrives last completes the pair), so that what
-    is accepted at upload is what ``uavtp check`` accepts for the same files.
+    is accepted at upload is what ``uavtp check`` accepts for the same files. ``params``: the
+    vehicle's PX4 parameters, read at each check (a live mapping follows its PARAM_SETs).
     """
     def validate(mission_type: int, items: tuple[MissionItem, ...]) -> tuple[int, str]:
         if not items:
@@ -392,7 +395,7 @@ def validator(home: tuple[float, float, float], scenario=None, vehicle: str | No
         held = stored() if stored is not None else Mission(home)
         if mission_type == MISSION:
             return _mission_verdict(Mission(home, items, fence=held.fence, rally=held.rally),
-                                    scenario, vehicle, wind)
+                                    scenario, vehicle, wind, params)
         if mission_type == FENCE:
             geo = scenario.world if scenario is not None else \
                 World(np.zeros((1, 1), dtype=bool), 1.0, Origin(*home))
@@ -402,7 +405,7 @@ def validator(home: tuple[float, float, float], scenario=None, vehicle: str | No
                 return mavlink.MAV_MISSION_INVALID, str(e)
             if held.items:
                 code, msg = _mission_verdict(Mission(home, held.items, fence=items),
-                                             scenario, vehicle, wind)
+                                             scenario, vehicle, wind, params)
                 if code != mavlink.MAV_MISSION_ACCEPTED:
                     return code, f"the stored mission would break this fence: {msg}"
         elif mission_type == RALLY:
@@ -414,9 +417,10 @@ def validator(home: tuple[float, float, float], scenario=None, vehicle: str | No
     return validate
 
 
-def _mission_verdict(mission: Mission, scenario, vehicle: str | None, wind: float | None
-                     ) -> tuple[int, str]:
-    report = check(mission, scenario, vehicle, wind=wind)
+def _mission_verdict(mission: Mission, scenario, vehicle: str | None, wind: float | None,
+                     params: Mapping[str, float] | None = None) -> tuple[int, str]:
+    report = check(mission, scenario, vehicle, wind=wind,
+                   params=dict(params) if params is not None else None)
     if report.errors:
         e = report.errors[0]
         return RESULT_OF_CODE.get(e.code, mavlink.MAV_MISSION_INVALID), e.message

@@ -14,12 +14,13 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from flight import mission as fm
+from flight import px4_params
 from flight.feasibility import MAX_DURATION_S, StartState
 from flight.sequence import Sequencer
 from planner import wind as planner_wind
@@ -28,7 +29,7 @@ from planner.scenario import Scenario, VehicleKind
 from planner.world import World
 from sim import nominal
 from sim.fixed_wing import FixedWing, fixed_wing_limits, loiter_radius
-from sim.guidance import ALT_ACCEPT, MissionGuidance, item_position
+from sim.guidance import MissionGuidance, item_position
 from sim.monitor import NCOL, Monitor, fences_from_items
 from sim.multirotor import CG_ON_GROUND, Multirotor
 from sim.vehicle import GeoFrame, Limits, Setpoint, State, Vec3, Vehicle, heading_deg, terrain_of
@@ -93,11 +94,19 @@ class FlightReport:
         return self.completed and not self.crashed and not self.violations
 
 
-def vehicle_limits(kind: str, scenario: Scenario) -> Limits:
+def vehicle_limits(kind: str, scenario: Scenario,
+                   params: Mapping[str, float] | None = None) -> Limits:
+    """What the vehicle may do: the scenario's v_max; a multicopter's climb, sink, landing
+    and takeoff rates from ``params`` (MPC_*; default: the airframe's, PX4's defaults). The
+    c172x's limits are its own."""
     m = scenario.mission
     if kind == VehicleKind.FIXED_WING:
         return fixed_wing_limits(m.v_max, m.cruise_speed)
-    return Limits(v_max=m.v_max, cruise=min(m.cruise_speed, m.v_max))
+    if params is None:
+        return Limits(v_max=m.v_max, cruise=min(m.cruise_speed, m.v_max))
+    return Limits(v_max=m.v_max, cruise=min(m.cruise_speed, m.v_max),
+                  climb=params["MPC_Z_VEL_MAX_UP"], sink=params["MPC_Z_VEL_MAX_DN"],
+                  land_speed=params["MPC_LAND_SPEED"], takeoff_speed=params["MPC_TKO_SPEED"])
 
 
 def make_vehicle(kind: str, scenario: Scenario) -> Vehicle:
@@ -166,8 +175,10 @@ class Flight:
                  wind: planner_wind.Wind | None = None, *, rate_hz: float | None = None,
                  vehicle: Vehicle | None = None, reset: bool = True,
                  home: Vec3 | None = None, start_index: int = 0,
-                 sequencer: Sequencer | None = None) -> None:
+                 sequencer: Sequencer | None = None,
+                 params: Mapping[str, float] | None = None) -> None:
         kind = kind or scenario.mission.vehicle
+        self.params = params
         self.kind, self.scenario, self.mission = kind, scenario, mission
         world = scenario.world
         self.geo = GeoFrame(world.origin)
@@ -175,29 +186,34 @@ class Flight:
                                                           planner_wind.CALM)
         self.vehicle = vehicle or make_vehicle(kind, scenario)
         v = self.vehicle
+        if params is not None:  # the vehicle flies at the parameters' rates
+            v.limits = vehicle_limits(kind, scenario, params)
         if reset:
-            self.nominal = nominal.nominal(mission, scenario, kind)
+            self.nominal = nominal.nominal(mission, scenario, kind, params=params)
             w = self.wind
             v.set_wind(w.east, w.north, w.turbulence, w.seed)
             x, y, z = self.nominal.start
             at = (x, y, z if kind == VehicleKind.FIXED_WING else 0.0)
             v.reset(at, _facing(self.nominal.plan, at),
-                    nominal.first_speed(self.nominal.plan, kind, v.limits.v_max))
+                    nominal.first_speed(self.nominal.plan, kind, v.limits.v_max, params))
             self.home = self.nominal.home if home is None else home
         else:
             s = v.read()
             self.home = home if home is not None else (s.x, s.y, s.z)
             self.nominal = nominal.nominal(mission, scenario, kind, start=StartState(
-                (s.x, s.y, s.z), self.home, start_index, sequencer, s.ground_speed))
+                (s.x, s.y, s.z), self.home, start_index, sequencer, s.ground_speed),
+                params=params)
         s = v.read()
         self.guidance = MissionGuidance(
             mission.items, self.geo, kind, v.limits, home=self.home, home_alt=mission.home[2],
             start_index=start_index, sequencer=sequencer.copy() if sequencer else None,
-            start=self.nominal.start, position=nominal.item_position(world, mission.home[2]))
+            start=self.nominal.start, position=nominal.item_position(world, mission.home[2]),
+            params=params)
         self.planned = self.nominal.polyline
         self.monitor = Monitor(world, scenario.constraints, self.planned,
                                fences_from_items(mission.fence, self.geo),
-                               alt_tol=ALT_ACCEPT[kind], pieces=self.nominal.prediction.pieces,
+                               alt_tol=px4_params.altitude_acceptance(kind, params),
+                               pieces=self.nominal.prediction.pieces,
                                vehicle=kind, wind=self.wind.speed)
         rate_hz = rate_hz or RATE_HZ[kind]
         self.every = max(1, int(round(1.0 / (rate_hz * v.dt))))

@@ -96,9 +96,9 @@ class MissionGuidance:
         order = nominal.order(self.items, start_index, self.sequencer)  # validates the loops
         self.seqs_flown = {m.seq for m in nominal.flown_part([self.plan[it.seq]
                                                               for it in order])}
-        self.alt_accept = ALT_ACCEPT[kind]
+        self.alt_accept = px4_params.altitude_acceptance(kind, self.params)
         self.accept = self.params["NAV_ACC_RAD"]
-        self.speed = min(nominal.airframe(kind, limits.v_max).cruise, limits.v_max)
+        self.speed = min(nominal.airframe(kind, limits.v_max, self.params).cruise, limits.v_max)
         self.reached: list[tuple[int, float]] = []
         self._last: Vec3 | None = start  # where the present leg starts
         self._sp: Setpoint | None = None

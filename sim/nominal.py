@@ -66,15 +66,16 @@ def airspeeds(kind: str) -> tuple[float, float]:
     return px4_params.airspeeds(kind)
 
 
-def airframe(kind: str, v_max: float) -> flown.Airframe:
+def airframe(kind: str, v_max: float, params: Mapping[str, float] | None = None
+             ) -> flown.Airframe:
     """The check's airframe for ``kind`` under the scenario's ``v_max``: PX4's default speed
     (MPC_XY_CRUISE, FW_AIRSPD_TRIM), its climb and sink rates, the turn radius at the
-    check's bank."""
-    cruise, _ = px4_params.default_speed(kind)
-    climb, sink = px4_params.climb_rates(kind)
+    check's bank; from ``params`` (default: PX4's defaults)."""
+    cruise, _ = px4_params.default_speed(kind, params)
+    climb, sink = px4_params.climb_rates(kind, params)
     return flown.Airframe(kind, cruise, v_max, climb, sink,
                           lambda v: turn_radius(max(v, 1e-3), FW_BANK_DEG),
-                          px4_params.altitude_acceptance(kind))
+                          px4_params.altitude_acceptance(kind, params))
 
 
 def leg_speed(kind: str, speed: float, v_max: float) -> float:
@@ -151,9 +152,10 @@ def standing_start(plan: list[flown.Manoeuvre], kind: str, home_xy: tuple[float,
     return (x, y, ground(x, y))
 
 
-def first_speed(plan: list[flown.Manoeuvre], kind: str, v_max: float) -> float:
+def first_speed(plan: list[flown.Manoeuvre], kind: str, v_max: float,
+                params: Mapping[str, float] | None = None) -> float:
     """The speed of the first leg: PX4's default until a DO_CHANGE_SPEED before it."""
-    v = min(airframe(kind, v_max).cruise, v_max)
+    v = min(airframe(kind, v_max, params).cruise, v_max)
     for m in plan:
         if m.kind == "speed" and m.speed > 0:
             v = leg_speed(kind, m.speed, v_max)
@@ -203,5 +205,5 @@ def nominal(mission: fm.Mission, scenario: Scenario, kind: str, *,
     fly = [replace(x, seq=k) for k, x in enumerate(plan)] if by_visit else plan
     turn = 0.0 if start is None else flown.IN_FLIGHT_TURN
     swing = 0.0 if start is None else redirect_swing(kind, start.speed)
-    pred = flown.predict(fly, airframe(kind, m.v_max), p, here, home, ground, turn, swing)
+    pred = flown.predict(fly, airframe(kind, m.v_max, p), p, here, home, ground, turn, swing)
     return Nominal(plan, [it.seq for it in visits], here, home, pred, ground)

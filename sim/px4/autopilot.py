@@ -47,6 +47,7 @@ from dataclasses import replace
 from pymavlink.dialects.v20 import common as mavlink
 
 from flight import mission as fm
+from flight import px4_params
 from flight.feasibility import StartState, validator
 from flight.mission_protocol import MissionServer, mavutil, statustext_msgs
 from flight.sequence import Sequencer
@@ -69,7 +70,6 @@ SIMULATED_MODES = tuple(AUTO_SUB)
 # MISSION_CURRENT.mission_mode (common.xml, which has no enum for it)
 MISSION_MODE_UNKNOWN, IN_MISSION_MODE, MISSION_SUSPENDED = 0, 1, 2
 
-TAKEOFF_ALT = 10.0  # m above home when a takeoff gives none (kept inside [h_min, h_max])
 OUTBOX = 4096  # messages waiting to go out; the oldest are dropped beyond this
 
 
@@ -97,9 +97,13 @@ class Autopilot:
     (MISSION_ITEM_REACHED, MISSION_CURRENT, STATUSTEXT, ...) collect in :attr:`outbox`."""
 
     def __init__(self, scenario: Scenario, kind: str | None = None, wind: Wind | None = None,
-                 *, clock: Callable[[], float] = time.perf_counter) -> None:
+                 *, clock: Callable[[], float] = time.perf_counter,
+                 params: dict[str, float] | None = None) -> None:
         self.scenario = scenario
         self.kind = kind or scenario.mission.vehicle
+        # the vehicle's PX4 parameters, live (sim.px4.params sets them): checks read them as
+        # they are, each flight a copy taken when it starts
+        self.params = params if params is not None else dict(px4_params.defaults(self.kind))
         self.wind = wind if wind is not None else scenario.mission.wind
         self.clock = clock
         w = scenario.world
@@ -107,7 +111,7 @@ class Autopilot:
         self.home = (o.lat, o.lon, o.alt)
         self.geo = GeoFrame(o)
         self._validator = validator(self.home, scenario, self.kind, stored=self._mission,
-                                    wind=self.wind.speed)
+                                    wind=self.wind.speed, params=self.params)
         self._upload_at = 0  # where a mission uploaded in flight goes on
         self.server = MissionServer(self._validate, on_change=self._lists_changed)
         self.vehicle = make_vehicle(self.kind, scenario)
@@ -206,11 +210,9 @@ class Autopilot:
     def arm(self) -> tuple[int, str]:
         if self.armed:
             return mavlink.MAV_RESULT_ACCEPTED, ""
-        if not self.items:
-            return mavlink.MAV_RESULT_DENIED, "Arming denied: no valid mission (upload one first)"
-        self.armed = True
+        self.armed = True  # PX4 arms without a mission: it stands in HOLD until told to fly
         self._text("Armed", mavlink.MAV_SEVERITY_INFO)
-        if self.mode == "AUTO.MISSION":
+        if self.mode == "AUTO.MISSION" and self.items:
             return self._fly_mission()
         if self.mode == "AUTO.TAKEOFF":
             return self.takeoff()
@@ -259,7 +261,8 @@ class Autopilot:
         if not self.on_ground:
             return mavlink.MAV_RESULT_DENIED, "Takeoff denied: already flying"
         m = self.scenario.mission
-        z = alt_amsl - self.home[2] if math.isfinite(alt_amsl) else TAKEOFF_ALT
+        z = alt_amsl - self.home[2] if math.isfinite(alt_amsl) else \
+            self.params["MIS_TAKEOFF_ALT"]  # PX4's takeoff altitude when none is given
         z = min(max(z, m.h_min), m.h_max)
         s = self.state
         item = inflight.item(self.geo, fm.NAV_TAKEOFF, s.x, s.y, z)
@@ -390,7 +393,7 @@ class Autopilot:
             new = fm.Mission(self.home, items, s.items(fm.FENCE), s.items(fm.RALLY),
                              vehicle=self.kind)
             why = inflight.problem(new, self.scenario, self.kind, self.wind.speed,
-                                   self._here(self._upload_at))
+                                   self._here(self._upload_at), self.params)
             if why:
                 return mavlink.MAV_MISSION_DENIED, f"in flight, from here: {why}"
         return mavlink.MAV_MISSION_ACCEPTED, ""
@@ -431,7 +434,7 @@ class Autopilot:
         if f is None or self.activity != "mission" or self.on_ground:
             return ""
         return inflight.problem(self._mission(), self.scenario, self.kind, self.wind.speed,
-                                f.start_state(seq))
+                                f.start_state(seq), self.params)
 
     def _described_problem(self, then: fm.MissionItem) -> str:
         """Why a return or reposition from here would break a constraint ("" when not)."""
@@ -439,7 +442,7 @@ class Autopilot:
         m = inflight.described(self.home, self.geo, self.kind, (s.x, s.y, s.z), then,
                                self.server.items(fm.FENCE))
         return inflight.reason(inflight.problem(m, self.scenario, self.kind, self.wind.speed,
-                                                self._here(1)))
+                                                self._here(1), self.params))
 
     # -- flights ------------------------------------------------------------------------
     def _mission(self) -> fm.Mission:
@@ -458,7 +461,7 @@ class Autopilot:
         if airborne:
             start = f.start_state(seq) if f is not None else self._here(seq)
             why = inflight.problem(self._mission(), self.scenario, self.kind,
-                                   self.wind.speed, start)
+                                   self.wind.speed, start, self.params)
             if why:
                 return mavlink.MAV_RESULT_DENIED, f"Mission denied: {why}"
         if f is not None and airborne:
@@ -470,7 +473,8 @@ class Autopilot:
             return mavlink.MAV_RESULT_ACCEPTED, ""
         if airborne:
             f = Flight(self._mission(), self.scenario, self.kind, self.wind,
-                       vehicle=self.vehicle, reset=False, home=self.launch, start_index=seq)
+                       vehicle=self.vehicle, reset=False, home=self.launch, start_index=seq,
+                       params=dict(self.params))
         else:
             f = self._new_flight(self._mission())
             if seq:
@@ -489,7 +493,8 @@ class Autopilot:
 
     def _new_flight(self, mission: fm.Mission) -> Flight:
         """A flight from the ground: a fresh simulation at the mission's start (home)."""
-        f = Flight(mission, self.scenario, self.kind, self.wind, vehicle=self.vehicle)
+        f = Flight(mission, self.scenario, self.kind, self.wind, vehicle=self.vehicle,
+                   params=dict(self.params))
         self.launch = f.home
         self.crashed = None
         return f
@@ -501,7 +506,7 @@ class Autopilot:
             f = self._new_flight(m)
         else:
             f = Flight(m, self.scenario, self.kind, self.wind, vehicle=self.vehicle,
-                       reset=False, home=self.launch)
+                       reset=False, home=self.launch, params=dict(self.params))
         self._pause_mission()
         self._switch(f, activity)
 

@@ -56,7 +56,7 @@ import struct
 import threading
 import time
 from collections import Counter
-from collections.abc import Hashable
+from collections.abc import Hashable, Mapping
 from pathlib import Path
 
 from pymavlink.dialects.v20 import common as mavlink
@@ -67,10 +67,12 @@ from planner.errors import UserError
 from planner.files import Recording
 from planner.scenario import Scenario
 from sim.flight import Wind
+from sim.px4 import ftp
 from sim.px4.autopilot import Autopilot
 from sim.px4.clients import CLIENT_TIMEOUT_S, MAX_CLIENTS, ClientTable
 from sim.px4.commands import Commands
 from sim.px4.intake import Intake
+from sim.px4.params import Parameters
 from sim.px4.signing import OK, UNSIGNED, SignatureCheck, signing_timestamp
 from sim.px4.streams import Telemetry
 
@@ -133,12 +135,14 @@ class Endpoint:
     def __init__(self, scenario: Scenario, *, listen: str = "udpin:127.0.0.1:0",
                  vehicle: str | None = None, speedup: float = math.inf,
                  tlog: str | Path | None = None, signing_key: bytes | None = None,
-                 wind: Wind | None = None) -> None:
+                 wind: Wind | None = None, params: Mapping[str, float] | None = None
+                 ) -> None:
         kind, host, port = parse_listen(listen)
         self.speedup = parse_speedup(speedup) if isinstance(speedup, str) else float(speedup)
         if not self.speedup > 0:
             raise UserError(f"speed-up must be > 0, got {speedup}")
-        self.autopilot = Autopilot(scenario, vehicle, wind)
+        self.params = Parameters(vehicle or scenario.mission.vehicle, params)
+        self.autopilot = Autopilot(scenario, vehicle, wind, params=self.params.values)
         self.telemetry = Telemetry(self.autopilot, log=tlog is not None)
         self.commands = Commands(self.autopilot, self.telemetry)
         self.autopilot.server.check_budget_s = CHECK_BUDGET_S  # checks in a worker thread
@@ -341,6 +345,8 @@ class Endpoint:
             self._send([self.telemetry.heartbeat()])
         for addr, m in ap.server.tick_addressed(wall):
             self._send([m], addr)
+        for addr, m in self.params.due():  # parameter lists, a burst per round
+            self._send([m], addr)
         if wall >= self._next_expiry:
             self._next_expiry = wall + 1.0
             self.clients.expire(wall)
@@ -406,6 +412,11 @@ class Endpoint:
         elif name.startswith("MISSION_"):
             with self.autopilot.server.heard_from(addr):  # a partner is address and ids
                 out = self.autopilot.handle_mission(m, wall)
+        elif name.startswith("PARAM_"):
+            if self._for_us(m):
+                out = self.params.handle(m, addr)
+        elif name == "FILE_TRANSFER_PROTOCOL":
+            out = ftp.answer(m, SYSTEM)
         elif name == "SET_MODE":
             if m.target_system == SYSTEM:
                 out = self.commands.set_mode_message(m)

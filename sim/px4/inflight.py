@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 import re
+from collections.abc import Mapping
 
 from flight import mission as fm
 from flight.feasibility import StartState, check
@@ -33,11 +34,12 @@ def continue_at(items: tuple[fm.MissionItem, ...], present: int) -> int:
 
 
 def problem(mission: fm.Mission, scenario: Scenario, kind: str, wind: float,
-            start: StartState) -> str:
+            start: StartState, params: Mapping[str, float] | None = None) -> str:
     """Why flying ``mission`` from ``start`` would break a constraint: the check's first error
-    (its message names the item and the reason), or "" when the flight would be clean."""
+    (its message names the item and the reason), or "" when the flight would be clean.
+    ``params``: the vehicle's PX4 parameters (default: PX4's defaults)."""
     try:
-        report = check(mission, scenario, kind, wind=wind, start=start)
+        report = check(mission, scenario, kind, wind=wind, start=start, params=params)
     except (UserError, ValueError) as e:
         return str(e)
     errors = report.errors

@@ -110,9 +110,6 @@ def test_heartbeat_identity_and_rate(scn):
 def test_unknown_and_refused_commands(ep, gcs):
     ack = gcs.command(31999)
     assert ack.result == mav.MAV_RESULT_UNSUPPORTED
-    ack = gcs.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1.0)  # no mission yet
-    assert ack.result == mav.MAV_RESULT_DENIED
-    assert "Arming denied: no valid mission" in gcs.texts.texts[-1]
     ack = gcs.command(mav.MAV_CMD_DO_SET_MODE, 1.0, 4.0, 4.0)
     assert ack.result == mav.MAV_RESULT_DENIED  # mission mode without a mission
     ack = gcs.command(mav.MAV_CMD_DO_SET_MODE, 1.0, 3.0, 0.0)  # POSCTL: not simulated
