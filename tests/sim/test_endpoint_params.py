@@ -8,14 +8,17 @@ import math
 import struct
 import time
 
+import numpy as np
 import pytest
 
+from flight import mission as fm
 from flight import px4_params
 from flight.link import mavsdk_connect, quiet_mavsdk_logs
-from flight.mission_protocol import connect, mav
+from flight.mission_protocol import MissionClient, connect, mav
+from sim.monitor import T, X, Y
 from sim.px4 import ftp
 from sim.px4.endpoint import HEARTBEAT_HZ, Endpoint
-from tests.sim.helpers import scenario
+from tests.sim.helpers import mission, scenario
 
 NAMES = px4_params.names()
 
@@ -194,3 +197,91 @@ def test_mavsdk_param_plugin_gets_sets_and_lists(ep):
     assert len(ints) + len(floats) == len(NAMES)
     assert set(ints) == {n for n in NAMES if px4_params.spec(n).type == px4_params.INT32}
     assert ints["GF_ACTION"] == 2 and floats["RTL_RETURN_ALT"] == 60.0
+
+
+def _arm_and_fly(conn, ep, timeout: float = 60.0) -> None:
+    ack = _command(conn, mav.MAV_CMD_COMPONENT_ARM_DISARM, 1.0)
+    assert ack.result == mav.MAV_RESULT_ACCEPTED
+    ack = _command(conn, mav.MAV_CMD_DO_SET_MODE, 1.0, 4.0, 4.0)  # AUTO.MISSION
+    assert ack.result == mav.MAV_RESULT_ACCEPTED
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and not ep.autopilot.mission_done:
+        time.sleep(0.02)
+    assert ep.autopilot.mission_done
+
+
+def _command(conn, command: int, *params: float):
+    p = list(params) + [0.0] * (7 - len(params))
+    conn.mav.command_long_send(1, 1, command, 0, *p)
+    return _wait(conn, "COMMAND_ACK", lambda m: m.command == command)
+
+
+def test_a_mission_flies_with_the_acceptance_radius_set(ep, conn, scn):
+    """NAV_ACC_RAD 3 (the multicopter default is 2): a waypoint without its own radius counts
+    reached 3 m short of it."""
+    conn.mav.param_set_send(1, 1, b"NAV_ACC_RAD", 3.0, mav.MAV_PARAM_TYPE_REAL32)
+    assert _wait(conn, "PARAM_VALUE", lambda m: m.param_id == "NAV_ACC_RAD").param_value == 3
+    corner = (120.0, 20.0, 20.0)
+    m = mission(scn, [(20.0, 20.0, 20.0), corner, (120.0, 120.0, 20.0)], accept=0.0)
+    MissionClient(conn, (1, 1)).upload(m.items, fm.MISSION)
+    _arm_and_fly(conn, ep)
+    report = ep.autopilot.report()
+    assert report.completed and not report.violations
+    t_reached = next(t for seq, t in report.reached if seq == 2)  # the corner
+    s = report.samples
+    x = np.interp(t_reached, s[:, T], s[:, X])
+    y = np.interp(t_reached, s[:, T], s[:, Y])
+    d = math.hypot(x - corner[0], y - corner[1])
+    assert 2.2 < d <= 3.05  # reached at the 3 m circle (at 2 m it would be within 2 m)
+
+
+async def _until(check, timeout: float, poll):
+    """Poll ``poll()`` until ``check(values so far)`` or the deadline; the values."""
+    seen = [await poll()]
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and not check(seen):
+        await asyncio.sleep(0.02)
+        seen.append(await poll())
+    return seen
+
+
+@pytest.mark.parametrize("end", ["land", "rtl"])
+def test_mavsdk_arm_takeoff_then_land_or_return_without_a_mission(scn, end):
+    from mavsdk.asyncio.plugins.action import ActionAsync
+    from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
+
+    with Endpoint(scn, speedup=10.0) as ep:  # telemetry keeps up with the flight
+        _takeoff_then(ep, end, ActionAsync, TelemetryAsync)
+
+
+def _takeoff_then(ep, end: str, ActionAsync, TelemetryAsync) -> None:  # noqa: N803
+    ap = ep.autopilot
+
+    async def body(system):
+        a, tel = ActionAsync(system), TelemetryAsync(system)
+
+        async def alt():  # NaN until MAVSDK has a position
+            return (await tel.position()).relative_altitude_m
+
+        await a.set_takeoff_altitude(15.0)  # MIS_TAKEOFF_ALT
+        await a.set_return_to_launch_altitude(30.0)  # RTL_RETURN_ALT
+        assert not ap.items
+        await a.arm()
+        await a.takeoff()
+        await _until(lambda v: ap.activity == "hold", 30, alt)
+        held = ap.state.z  # the climb may outrun telemetry (the simulation runs flat out):
+        climb = await _until(lambda v: v[-1] > held - 0.2, 10, alt)  # telemetry shows it
+        await (a.land() if end == "land" else a.return_to_launch())
+        down = await _until(lambda v: not ap.armed and v[-1] < 0.5, 60, alt)
+        return climb, held, down
+
+    climb, held, down = asyncio.run(_with_mavsdk(ep.url, body))
+    assert ap.params["MIS_TAKEOFF_ALT"] == 15.0 and ap.params["RTL_RETURN_ALT"] == 30.0
+    assert held == pytest.approx(15.0, abs=0.8)  # NAV_MC_ALT_RAD
+    climb, down = [v for v in climb if math.isfinite(v)], [v for v in down if math.isfinite(v)]
+    assert max(climb) == pytest.approx(15.0, abs=0.8)
+    if end == "rtl":  # climbs to the return altitude first, then lands at the launch point
+        assert max(down) == pytest.approx(30.0, abs=0.8)
+    else:
+        assert max(down) < 15.8
+    assert not ap.armed and ap.state.h_agl < 0.5 and down[-1] < 0.5
