@@ -45,3 +45,7 @@ class MissionRejected(LinkError):
 
 class VerifyError(LinkError):
     """What was downloaded after an upload differs from what was uploaded."""
+
+
+class ParamsFileError(MissionFileError):
+    """A QGroundControl ``.params`` file that cannot be read."""

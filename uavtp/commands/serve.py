@@ -38,10 +38,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--wind", metavar="SPEED[@FROM][:TURB]",
                    help="steady wind and Dryden turbulence, e.g. 6@270:moderate")
     p.add_argument("--seed", type=int, default=1, help="turbulence seed (default 1)")
+    p.add_argument("--params", metavar="FILE",
+                   help="QGroundControl .params file: the vehicle's PX4 parameters at start "
+                        "(default: PX4's defaults; ground stations may change them)")
 
 
 def run(args: argparse.Namespace) -> int:
     from flight.link import mavsdk_url
+    from flight.params_file import read_params
     from planner.scenario import load_scenario
     from sim.flight import Wind
     from sim.px4.endpoint import Endpoint, parse_key, parse_listen, parse_speedup
@@ -53,15 +57,21 @@ def run(args: argparse.Namespace) -> int:
     wind = Wind.parse(args.wind, args.seed) if args.wind else None
     if args.tlog:
         output_path(args.tlog)
+    params = read_params(args.params) if args.params else None
     scenario = load_scenario(args.scenario)
     ep = Endpoint(scenario, listen=args.listen, vehicle=args.vehicle, speedup=speedup,
-                  tlog=args.tlog, signing_key=key, wind=wind)
+                  tlog=args.tlog, signing_key=key, wind=wind,
+                  params=params.values if params is not None else None)
     ap = ep.autopilot
     pace = "as fast as possible" if speedup == float("inf") else f"{speedup:g}x real time"
     print(f"uavtp serve: {args.scenario}: PX4 {ap.kind} (sysid 1) on {ep.listen}, {pace}"
           + (", signing required" if key else "") + f"; ground stations connect with "
           f"{ep.url} (MAVSDK: {mavsdk_url(ep.url)}); Ctrl-C stops", file=sys.stderr,
           flush=True)
+    if params is not None:
+        print(f"uavtp serve: {args.params}: {len(params.values)} parameters set, "
+              f"{len(params.ignored)} the simulated vehicle does not have ignored",
+              file=sys.stderr, flush=True)
 
     def stop(signum, frame) -> None:
         ep.stop()
