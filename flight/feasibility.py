@@ -30,6 +30,7 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from flight import flown, px4_params
 from flight.flight_checks import FlightChecks
+from flight.implied_takeoff import with_implied_takeoff
 from flight.mission import (
     AMSL_FRAMES,
     FENCE,
@@ -160,6 +161,10 @@ class _Checker:
             self.emit(Finding(e.item, "error", e.code, e.message))
             return self.out
         plan = [manoeuvres[it.seq] for it in order]
+        if self.start is None:  # on the ground: PX4's climb first when there is no takeoff
+            hx, hy = float(self.home[0]), float(self.home[1])
+            g = _ground(self.scn.world)(hx, hy) if self.scn is not None else 0.0
+            plan = with_implied_takeoff(plan, self.vehicle, self.params, (hx, hy, g))
         self.default_speed(plan, v_max)
         pred = self.predict(plan, v_max)
         self.prediction = pred

@@ -98,6 +98,7 @@ class Manoeuvre:
     radius: float = 0.0  # loiter: the circle a fixed-wing flies (a multicopter holds)
     to_alt: bool = False  # loiter: until the item's altitude is reached
     speed: float = 0.0  # speed: m/s
+    implied: bool = False  # takeoff: PX4's climb before a mission without one
 
     @property
     def positional(self) -> bool:

@@ -189,16 +189,19 @@ def _speed_rule(n: int, v: float, vehicle: str, v_max: float, airspeed: tuple[fl
 def _takeoff_and_landing(items: tuple[MissionItem, ...], pts: list[Resolved],
                          params: Mapping[str, float], home: np.ndarray, emit: _Counter) -> None:
     first = pts[0].item
-    if first.command != NAV_TAKEOFF:
-        emit(_err(first.seq, "takeoff-first", f"item {first.seq}: the first position item is "
-                  f"command {first.command}, not a takeoff (NAV_TAKEOFF)"))
-    else:  # PX4: the takeoff altitude must clear the acceptance radius by a metre
+    if items[0].command == NAV_LAND:
+        emit(_err(items[0].seq, "starts-with-landing", f"item {items[0].seq}: the mission "
+                  "starts with a landing (PX4 refuses it on the ground)"))
+    if first.command == NAV_TAKEOFF:  # PX4: the takeoff must clear its acceptance radius by 1 m
         z_rel = float(pts[0].p[2] - home[2])
         need = params["NAV_ACC_RAD"] + 1.0
         if z_rel < need - 1e-9:
             emit(_err(first.seq, "takeoff-altitude", f"item {first.seq}: takeoff altitude "
                       f"{z_rel:g} m above home is below PX4's minimum {need:g} m "
                       "(NAV_ACC_RAD + 1 m)", "altitude", need - z_rel))
+    _takeoff_land_required(first.command == NAV_TAKEOFF,
+                           any(q.item.command == NAV_LAND for q in pts),
+                           int(params["MIS_TKO_LAND_REQ"]), first.seq, emit)
     for q in pts[1:]:
         if q.item.command == NAV_TAKEOFF:
             emit(_err(q.item.seq, "takeoff-first",
@@ -212,6 +215,30 @@ def _takeoff_and_landing(items: tuple[MissionItem, ...], pts: list[Resolved],
     if last.command != NAV_LAND and not rtl_after:
         emit(Finding(last.seq, "warning", "no-landing", f"item {last.seq}: the mission ends "
                      "without a landing or return to launch; PX4 then holds position there"))
+
+
+# MIS_TKO_LAND_REQ (PX4's FeasibilityChecker::checkTakeoffLandAvailable): what a mission must
+# have; 5 is "a landing in the air, else both or neither", checked here as from the ground
+_TKO_LAND = {1: ("takeoff",), 2: ("landing",), 3: ("takeoff", "landing"), 4: "both or neither",
+             5: "both or neither"}
+
+
+def _takeoff_land_required(takeoff: bool, landing: bool, req: int, seq: int,
+                           emit: _Counter) -> None:
+    need = _TKO_LAND.get(req)
+    if need is None:
+        return
+    if need == "both or neither":
+        if takeoff != landing:
+            what = "a landing item or no takeoff" if takeoff else "a takeoff item or no landing"
+            emit(_err(seq, "takeoff-landing-required", f"the mission needs {what} "
+                      f"(MIS_TKO_LAND_REQ {req}: both or neither)"))
+        return
+    missing = [w for w in need if not {"takeoff": takeoff, "landing": landing}[w]]
+    if missing:
+        emit(_err(seq, "takeoff-landing-required", f"the mission has no "
+                  f"{' and no '.join(missing)} item; MIS_TKO_LAND_REQ {req} requires "
+                  f"{' and '.join('a ' + w for w in need)}"))
 
 
 def _spacing(pts: list[Resolved], params: Mapping[str, float], home: np.ndarray,

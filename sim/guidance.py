@@ -82,7 +82,8 @@ class MissionGuidance:
                  home: Vec3 = (0.0, 0.0, 0.0), home_alt: float | None = None,
                  params: Mapping[str, float] | None = None, start_index: int = 0,
                  sequencer: Sequencer | None = None, start: Vec3 | None = None,
-                 position: Callable[[fm.MissionItem], Vec3] | None = None) -> None:
+                 position: Callable[[fm.MissionItem], Vec3] | None = None,
+                 climb_to: float | None = None) -> None:
         self.kind, self.limits, self.home = kind, limits, home
         self.params = params if params is not None else px4_params.defaults(kind)
         self.items = tuple(sorted(items, key=lambda i: i.seq))
@@ -104,6 +105,7 @@ class MissionGuidance:
         self._sp: Setpoint | None = None
         self._final: Setpoint | None = None
         self._ph: dict = {}  # the present item's state
+        self._climb_to = climb_to  # PX4's takeoff before a mission without one (ENU z)
         self.cur = self._resolve(start_index)
         self.finished = self.cur is None
 
@@ -138,7 +140,7 @@ class MissionGuidance:
         if self.finished:
             return True
         m = self.plan[self.cur]
-        if m.kind == "takeoff":
+        if m.kind == "takeoff" or self._climb_to is not None:
             return self.kind == VehicleKind.FIXED_WING
         if m.kind == "land":
             return self.kind == VehicleKind.MULTIROTOR and self._ph.get("phase") != "down"
@@ -154,6 +156,10 @@ class MissionGuidance:
         """The setpoint for the vehicle now; advances past every item reached."""
         if self._last is None:
             self._last = s.enu
+        if self._climb_to is not None:
+            sp = self._implied_climb(s)
+            if sp is not None:
+                return self._keep(sp)
         for _ in range(PASSES):
             if self.finished:
                 return self._keep(self._end(s))
@@ -276,6 +282,16 @@ class MissionGuidance:
             self._advance(m, s, (x, y, z))
             return None
         return Setpoint(TAKEOFF, ph["at"], speed=0.0)
+
+    def _implied_climb(self, s: State) -> Setpoint | None:
+        """Climb where the vehicle stands to ``climb_to`` (flight.implied_takeoff); None
+        once there (the first item is flown from the top of the climb, nothing reached)."""
+        tz = self._climb_to
+        at = self._ph.setdefault("climb at", (s.x, s.y, tz))
+        if s.z >= tz - self.alt_accept:
+            self._last, self._ph, self._climb_to = at, {}, None
+            return None
+        return Setpoint(TAKEOFF, at, speed=0.0)
 
     def _delay(self, m: flown.Manoeuvre, s: State) -> Setpoint | None:
         ph = self._ph

@@ -27,6 +27,7 @@ import numpy as np
 from flight import flown, px4_params
 from flight import mission as fm
 from flight.feasibility import FW_BANK_DEG, StartState, redirect_swing
+from flight.implied_takeoff import with_implied_takeoff
 from flight.sequence import DO_JUMP, SequenceError, Sequencer, flight_order, jump_problem
 from planner.errors import UserError
 from planner.scenario import Scenario, VehicleKind
@@ -199,10 +200,14 @@ def nominal(mission: fm.Mission, scenario: Scenario, kind: str, *,
     if start is None:
         hx, hy, _ = world.from_geodetic(np.array([[mission.home[0], mission.home[1],
                                                     world.origin.alt]]))[0]
+        plan = with_implied_takeoff(plan, kind, p, (hx, hy, ground(hx, hy)))
         home = here = standing_start(plan, kind, (hx, hy), ground)
     else:
         here, home = tuple(start.position), tuple(start.home)
-    fly = [replace(x, seq=k) for k, x in enumerate(plan)] if by_visit else plan
+    fly = plan
+    if by_visit:  # an implied takeoff counts as the visit of the item it climbs to
+        ks = np.cumsum([not x.implied for x in plan]) - 1
+        fly = [replace(x, seq=int(k) + x.implied) for k, x in zip(ks, plan, strict=True)]
     turn = 0.0 if start is None else flown.IN_FLIGHT_TURN
     swing = 0.0 if start is None else redirect_swing(kind, start.speed)
     pred = flown.predict(fly, airframe(kind, m.v_max, p), p, here, home, ground, turn, swing)

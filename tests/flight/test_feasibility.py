@@ -253,8 +253,12 @@ def test_fixed_wing_turns_climbs_loiters_and_landing():
 def test_px4_structure_checks():
     scn = box_scenario()
     m = from_plan(known_result(CLEAN), scn)
-    no_takeoff = with_items(m, m.items[1:])
-    assert errors(check(no_takeoff, scn)) == [(1, "takeoff-first")]
+    no_takeoff = with_items(m, m.items[1:])  # PX4 takes off first (MIS_TKO_LAND_REQ 0)
+    assert errors(check(no_takeoff, scn)) == []
+    assert errors(check(no_takeoff, scn, params={"MIS_TKO_LAND_REQ": 1})) == \
+        [(1, "takeoff-landing-required")]
+    assert errors(check(with_items(m, list(m.items[:2]) + [m.items[0]]), scn)) == \
+        [(2, "takeoff-first")]  # a takeoff after a position item
     after_land = with_items(m, list(m.items) + [m.items[2]])
     assert (5, "land-not-last") in errors(check(after_land, scn))
     odd = list(m.items)

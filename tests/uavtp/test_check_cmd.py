@@ -67,11 +67,11 @@ def test_vehicle_option_and_wpl_input(plans, capsys):
     # flown by the c172x: below its 28 m/s minimum airspeed, and its climbs, turns and
     # landing are the aircraft's
     assert rc == 1 and {"speed-stall", "climb-angle", "landing-slope"} <= codes
-    # Mission Planner's file starts with a waypoint, not a takeoff
-    assert main(["check", str(QGC / "MissionPlanner.waypoints"), "--json", "-"]) == 1
+    # Mission Planner's file starts with a waypoint, not a takeoff: PX4 (MIS_TKO_LAND_REQ 0)
+    # takes off first and flies it
+    assert main(["check", str(QGC / "MissionPlanner.waypoints"), "--json", "-"]) == 0
     report = json.loads(capsys.readouterr().out)
-    assert [(f["item"], f["code"]) for f in report["findings"]] == \
-        [(0, "takeoff-first"), (4, "no-landing")]
+    assert [(f["item"], f["code"]) for f in report["findings"]] == [(4, "no-landing")]
 
 
 @pytest.mark.parametrize("text,expect", [
