@@ -22,7 +22,6 @@ import numpy as np
 from flight import mission as fm
 from flight import px4_params
 from flight.feasibility import MAX_DURATION_S, StartState
-from flight.implied_takeoff import implied_climb
 from flight.sequence import Sequencer
 from planner import wind as planner_wind
 from planner.errors import UserError
@@ -209,7 +208,7 @@ class Flight:
             mission.items, self.geo, kind, v.limits, home=self.home, home_alt=mission.home[2],
             start_index=start_index, sequencer=sequencer.copy() if sequencer else None,
             start=self.nominal.start, position=nominal.item_position(world, mission.home[2]),
-            params=params, climb_to=implied_climb(self.nominal.plan))
+            params=params, climb_to=self.nominal.climb)
         self.planned = self.nominal.polyline
         self.monitor = Monitor(world, scenario.constraints, self.planned,
                                fences_from_items(mission.fence, self.geo),

@@ -27,7 +27,7 @@ import numpy as np
 from flight import flown, px4_params
 from flight import mission as fm
 from flight.feasibility import FW_BANK_DEG, StartState, redirect_swing
-from flight.implied_takeoff import with_implied_takeoff
+from flight.implied_takeoff import implied_climb, with_implied_takeoff
 from flight.sequence import DO_JUMP, SequenceError, Sequencer, flight_order, jump_problem
 from planner.errors import UserError
 from planner.scenario import Scenario, VehicleKind
@@ -176,6 +176,7 @@ class Nominal:
     home: Vec3
     prediction: flown.Prediction
     ground: Ground
+    climb: float | None = None  # PX4's climb first, to this z (flight.implied_takeoff)
 
     @property
     def polyline(self) -> np.ndarray:
@@ -200,15 +201,17 @@ def nominal(mission: fm.Mission, scenario: Scenario, kind: str, *,
     if start is None:
         hx, hy, _ = world.from_geodetic(np.array([[mission.home[0], mission.home[1],
                                                     world.origin.alt]]))[0]
-        plan = with_implied_takeoff(plan, kind, p, (hx, hy, ground(hx, hy)))
-        home = here = standing_start(plan, kind, (hx, hy), ground)
+        full = with_implied_takeoff(plan, kind, p, (hx, hy, ground(hx, hy)))
+        home = here = standing_start(full, kind, (hx, hy), ground)
     else:
+        full = plan
         here, home = tuple(start.position), tuple(start.home)
-    fly = plan
+    fly = full
     if by_visit:  # an implied takeoff counts as the visit of the item it climbs to
-        ks = np.cumsum([not x.implied for x in plan]) - 1
-        fly = [replace(x, seq=int(k) + x.implied) for k, x in zip(ks, plan, strict=True)]
+        ks = np.cumsum([not x.implied for x in full]) - 1
+        fly = [replace(x, seq=int(k) + x.implied) for k, x in zip(ks, full, strict=True)]
     turn = 0.0 if start is None else flown.IN_FLIGHT_TURN
     swing = 0.0 if start is None else redirect_swing(kind, start.speed)
     pred = flown.predict(fly, airframe(kind, m.v_max, p), p, here, home, ground, turn, swing)
-    return Nominal(plan, [it.seq for it in visits], here, home, pred, ground)
+    return Nominal(plan, [it.seq for it in visits], here, home, pred, ground,
+                   implied_climb(full))
