@@ -1,9 +1,10 @@
 """Pre-upload feasibility report of a mission, item by item.
 
-Checks what PX4's feasibility checker refuses (commands, frames, takeoff first, landing last,
-geofence, waypoint distances, fixed-wing landing slope) and, with --scenario, what the
-scenario forbids (d_min along every leg, the altitude band, v_max, fixed-wing turns and
-climbs). Exit status 1 when the mission is not feasible. Reads .plan and QGC WPL 110 files.
+Checks what PX4's feasibility checker refuses (commands, frames, a takeoff or landing as
+MIS_TKO_LAND_REQ requires, landing last, geofence, waypoint distances, fixed-wing landing
+slope; with the PX4 parameters of --params FILE, else PX4's defaults) and, with --scenario,
+what the scenario forbids (d_min along every leg, the altitude band, v_max, fixed-wing turns
+and climbs). Exit status 1 when the mission is not feasible. Reads .plan and QGC WPL 110 files.
 """
 
 from __future__ import annotations

@@ -4,7 +4,9 @@ MAVSDK, MAVProxy or pymavlink talk to over MAVLink 2 on UDP, and that flies in J
 Uploads of missions, geofences and rally points are checked against the scenario before
 they replace the stored ones (a rejected upload keeps the old mission; its MISSION_ACK says
 why, and so does a STATUSTEXT naming the item). Arm, set AUTO.MISSION (or MISSION_START) and
-the vehicle flies; takeoff, land, RTL, reposition and speed commands work too. Telemetry is
+the vehicle flies; arm and take off without a mission, land, RTL, reposition and speed
+commands work too. Ground stations read and set its PX4 parameters over the parameter
+protocol (--params FILE starts it with a QGroundControl .params file's values). Telemetry is
 in simulated time, at --speedup times real time ('max': as fast as the machine allows while
 the vehicle is under way). It listens on loopback unless --listen says otherwise; with
 --signing-key only MAVLink 2-signed messages are obeyed. Ctrl-C stops it and prints what it
