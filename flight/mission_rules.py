@@ -32,6 +32,9 @@ from flight.mission import (
 from flight.sequence import DO_JUMP, jump_problem
 from planner.scenario import VehicleKind
 
+# no aircraft flies beyond the Karman line: an altitude past it is a broken file, and
+# predicting a flight there (legs of 10^9 m, sampled by the metre) would never end
+MAX_ALTITUDE_M = 100_000.0
 PX4_FRAMES = {FRAME_GLOBAL, FRAME_GLOBAL_RELATIVE_ALT, FRAME_GLOBAL_INT,
               FRAME_GLOBAL_RELATIVE_ALT_INT}
 
@@ -165,6 +168,10 @@ def _position_ok(it: MissionItem, emit: _Counter) -> bool:
     if not (-90e7 <= it.x <= 90e7 and -180e7 <= it.y <= 180e7):
         emit(_err(n, "bad-position", f"item {n}: latitude {it.lat:g} / longitude {it.lon:g} "
                   "is not a position on Earth", "world"))
+        return False
+    if math.isfinite(it.z) and abs(it.z) > MAX_ALTITUDE_M:  # NaN: altitude-unknown, later
+        emit(_err(n, "bad-position", f"item {n}: altitude {it.z:g} m is not an altitude "
+                  f"anything flies at (beyond {MAX_ALTITUDE_M / 1000:g} km)", "world"))
         return False
     return True
 
