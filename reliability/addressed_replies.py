@@ -38,8 +38,8 @@ def _cmd(command: int, *params: float, component: int = 1):
 
 ACTS = {
     "command accepted": lambda items: [_cmd(mav.MAV_CMD_REQUEST_MESSAGE, 148.0)],
-    "command denied (arm without a mission)": lambda items: [
-        _cmd(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1.0)],
+    # (PX4 arms without a mission, so the denied command is a takeoff while disarmed)
+    "command denied (takeoff while disarmed)": lambda items: [_cmd(mav.MAV_CMD_NAV_TAKEOFF)],
     "unknown command": lambda items: [_cmd(31999)],
     "command for all components": lambda items: [_cmd(mav.MAV_CMD_REQUEST_MESSAGE, 148.0,
                                                       component=0)],
@@ -59,7 +59,7 @@ ACTS = {
     "whole upload": lambda items: [mav.MAVLink_mission_count_message(1, 1, len(items), 0)]
     + [item_msg(it, (1, 1)) for it in items],
 }
-WITHOUT_MISSION = {"command denied (arm without a mission)"}
+WITHOUT_MISSION = {"command denied (takeoff while disarmed)"}
 
 
 @dataclass(frozen=True)
