@@ -82,6 +82,9 @@ HEARTBEAT_HZ = 4.0
 SLICE_S = 0.01  # wall seconds of simulation between looks at the socket
 RCVBUF = 1 << 21  # bytes the kernel may hold for the socket (it caps this at rmem_max)
 UNSIGNED_OK = {mavlink.MAVLINK_MSG_ID_HEARTBEAT, mavlink.MAVLINK_MSG_ID_RADIO_STATUS}
+# answered, but not what makes a sender a served client (sim.px4.clients): anyone may flood
+# parameter and FTP requests
+UNRANKED = {"PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET", "FILE_TRANSFER_PROTOCOL"}
 # The verdict on an upload must reach the client before it stops waiting for the final ACK:
 # MAVSDK gives up about 2 s after its last item (1.5 s after a lost one), our client after
 # 1.5 s per try; a check that takes longer is answered DENIED ("still being checked").
@@ -345,7 +348,7 @@ class Endpoint:
             self._send([self.telemetry.heartbeat()])
         for addr, m in ap.server.tick_addressed(wall):
             self._send([m], addr)
-        for addr, m in self.params.due():  # parameter lists, a burst per round
+        for addr, m in self.params.due(wall):  # parameter lists, a burst per round
             self._send([m], addr)
         if wall >= self._next_expiry:
             self._next_expiry = wall + 1.0
@@ -414,7 +417,7 @@ class Endpoint:
                 out = self.autopilot.handle_mission(m, wall)
         elif name.startswith("PARAM_"):
             if self._for_us(m):
-                out = self.params.handle(m, addr)
+                out = self.params.handle(m, addr, wall)
         elif name == "FILE_TRANSFER_PROTOCOL":
             out = ftp.answer(m, SYSTEM)
         elif name == "SET_MODE":
@@ -423,7 +426,8 @@ class Endpoint:
             else:
                 self.stats["wrong_target"] += 1
         if out:
-            self._heard(addr, wall, signed, served=True)
+            if name not in UNRANKED:
+                self._heard(addr, wall, signed, served=True)
             self._send(out, addr)
 
     @staticmethod

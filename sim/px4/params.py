@@ -35,6 +35,10 @@ from flight.px4_params import INT32
 from planner.errors import UserError
 
 BURST = 10  # PARAM_VALUEs sent to one ground station per round of the loop
+# at most this many parameter messages a second to one ground station (a bucket of
+# BUCKET): PX4 sends parameters only while its link has room, so a station that floods
+# requests gets some answers, not a stream that crowds out heartbeats and other answers
+RATE_HZ, BUCKET = 200.0, 40.0
 MAV_TYPE = {px4_params.INT32: mavlink.MAV_PARAM_TYPE_INT32,
             px4_params.REAL32: mavlink.MAV_PARAM_TYPE_REAL32}
 
@@ -71,6 +75,7 @@ class Parameters:
         self.names = px4_params.names()
         self._index = {n: i for i, n in enumerate(self.names)}
         self._lists: OrderedDict[Hashable, int] = OrderedDict()  # requester -> next index
+        self._tokens: dict[Hashable, tuple[float, float]] = {}  # requester -> (tokens, when)
         self._text_id = 0
 
     @property
@@ -85,26 +90,39 @@ class Parameters:
             name.encode("ascii"), encode(self.values[name], p.type), MAV_TYPE[p.type],
             len(self.names), self._index[name])
 
-    def handle(self, msg, addr: Hashable) -> list:
-        """The immediate answer to one PARAM_* message (a list starts streaming instead)."""
+    def handle(self, msg, addr: Hashable, wall: float) -> list:
+        """The immediate answer to one PARAM_* message (a list starts streaming instead); a
+        PARAM_SET is applied even when the answer is over the sender's rate."""
         kind = msg.get_type()
         if kind == "PARAM_REQUEST_LIST":
             self._lists[addr] = 0
             self._lists.move_to_end(addr)
             return []
         if kind == "PARAM_REQUEST_READ":
-            return self._read(msg)
-        if kind == "PARAM_SET":
-            return self._set(msg)
-        return []
+            out = self._read(msg)
+        elif kind == "PARAM_SET":
+            out = self._set(msg)
+        else:
+            return []
+        return out if self._take(addr, wall, 1) else []
 
-    def due(self) -> list[tuple[Hashable, object]]:
+    def _take(self, addr: Hashable, wall: float, n: int) -> int:
+        """How many of ``n`` messages ``addr`` may be sent now (its token bucket)."""
+        tokens, when = self._tokens.get(addr, (BUCKET, wall))
+        tokens = min(BUCKET, tokens + (wall - when) * RATE_HZ)
+        k = min(n, int(tokens))
+        self._tokens[addr] = (tokens - k, wall)
+        if len(self._tokens) > 256:  # forget stations long gone
+            self._tokens = {a: v for a, v in self._tokens.items() if wall - v[1] < 10.0}
+        return k
+
+    def due(self, wall: float) -> list[tuple[Hashable, object]]:
         """The next PARAM_VALUEs of the lists being sent: (address, message), at most
-        :data:`BURST` per ground station."""
+        :data:`BURST` per ground station and round, within its rate."""
         out = []
         for addr in list(self._lists):
             start = self._lists[addr]
-            stop = min(start + BURST, len(self.names))
+            stop = min(start + self._take(addr, wall, BURST), len(self.names))
             out += [(addr, self.value_message(self.names[i])) for i in range(start, stop)]
             if stop >= len(self.names):
                 del self._lists[addr]

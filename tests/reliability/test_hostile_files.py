@@ -154,8 +154,8 @@ def test_a_wpl_file_with_a_byte_order_mark_reads(tmp_path):
     # was: "not valid JSON" (the BOM hid the WPL header)
     wpl = tmp_path / "bom.waypoints"
     wpl.write_bytes(b"\xef\xbb\xbf" + (QGC / "MissionPlanner.waypoints").read_bytes())
-    p = uavtp("check", str(wpl))
-    assert p.returncode == 1 and p.stdout.startswith(f"{wpl}: 5 mission items"), p.stderr
+    p = uavtp("check", str(wpl))  # feasible: PX4 flies it (MIS_TKO_LAND_REQ 0), a warning
+    assert p.returncode == 0 and p.stdout.startswith(f"{wpl}: 5 mission items"), p.stderr
     assert p.stderr == ""
 
 

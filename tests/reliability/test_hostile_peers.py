@@ -74,8 +74,9 @@ def test_a_command_ack_reaches_only_the_station_that_sent_the_command(scn):
         a, b = RawGcs(ep.port, 250, 190), RawGcs(ep.port, 251, 190)
         try:
             assert b.ping()  # both are clients
-            arm = a.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1.0)  # DENIED: no mission
-            assert arm is not None and arm.result == mav.MAV_RESULT_DENIED
+            # DENIED, with a STATUSTEXT for a only (PX4 arms without a mission: take off)
+            takeoff = a.command(mav.MAV_CMD_NAV_TAKEOFF)
+            assert takeoff is not None and takeoff.result == mav.MAV_RESULT_DENIED
             a.send(mav.MAVLink_mission_request_list_message(1, 1, 0))
             assert a.wait(lambda m: m.get_type() == "MISSION_COUNT") is not None
             assert b.ping()  # FIFO: what the vehicle sent b before its own answer has arrived
