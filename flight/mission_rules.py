@@ -32,6 +32,9 @@ from flight.mission import (
 from flight.sequence import DO_JUMP, jump_problem
 from planner.scenario import VehicleKind
 
+# no aircraft flies beyond the Karman line: an altitude past it is a broken file, and
+# predicting a flight there (legs of 10^9 m, sampled by the metre) would never end
+MAX_ALTITUDE_M = 100_000.0
 PX4_FRAMES = {FRAME_GLOBAL, FRAME_GLOBAL_RELATIVE_ALT, FRAME_GLOBAL_INT,
               FRAME_GLOBAL_RELATIVE_ALT_INT}
 
@@ -166,6 +169,10 @@ def _position_ok(it: MissionItem, emit: _Counter) -> bool:
         emit(_err(n, "bad-position", f"item {n}: latitude {it.lat:g} / longitude {it.lon:g} "
                   "is not a position on Earth", "world"))
         return False
+    if math.isfinite(it.z) and abs(it.z) > MAX_ALTITUDE_M:  # NaN: altitude-unknown, later
+        emit(_err(n, "bad-position", f"item {n}: altitude {it.z:g} m is not an altitude "
+                  f"anything flies at (beyond {MAX_ALTITUDE_M / 1000:g} km)", "world"))
+        return False
     return True
 
 
@@ -189,16 +196,19 @@ def _speed_rule(n: int, v: float, vehicle: str, v_max: float, airspeed: tuple[fl
 def _takeoff_and_landing(items: tuple[MissionItem, ...], pts: list[Resolved],
                          params: Mapping[str, float], home: np.ndarray, emit: _Counter) -> None:
     first = pts[0].item
-    if first.command != NAV_TAKEOFF:
-        emit(_err(first.seq, "takeoff-first", f"item {first.seq}: the first position item is "
-                  f"command {first.command}, not a takeoff (NAV_TAKEOFF)"))
-    else:  # PX4: the takeoff altitude must clear the acceptance radius by a metre
+    if items[0].command == NAV_LAND:
+        emit(_err(items[0].seq, "starts-with-landing", f"item {items[0].seq}: the mission "
+                  "starts with a landing (PX4 refuses it on the ground)"))
+    if first.command == NAV_TAKEOFF:  # PX4: the takeoff must clear its acceptance radius by 1 m
         z_rel = float(pts[0].p[2] - home[2])
         need = params["NAV_ACC_RAD"] + 1.0
         if z_rel < need - 1e-9:
             emit(_err(first.seq, "takeoff-altitude", f"item {first.seq}: takeoff altitude "
                       f"{z_rel:g} m above home is below PX4's minimum {need:g} m "
                       "(NAV_ACC_RAD + 1 m)", "altitude", need - z_rel))
+    _takeoff_land_required(first.command == NAV_TAKEOFF,
+                           any(q.item.command == NAV_LAND for q in pts),
+                           int(params["MIS_TKO_LAND_REQ"]), first.seq, emit)
     for q in pts[1:]:
         if q.item.command == NAV_TAKEOFF:
             emit(_err(q.item.seq, "takeoff-first",
@@ -212,6 +222,30 @@ def _takeoff_and_landing(items: tuple[MissionItem, ...], pts: list[Resolved],
     if last.command != NAV_LAND and not rtl_after:
         emit(Finding(last.seq, "warning", "no-landing", f"item {last.seq}: the mission ends "
                      "without a landing or return to launch; PX4 then holds position there"))
+
+
+# MIS_TKO_LAND_REQ (PX4's FeasibilityChecker::checkTakeoffLandAvailable): what a mission must
+# have; 5 is "a landing in the air, else both or neither", checked here as from the ground
+_TKO_LAND = {1: ("takeoff",), 2: ("landing",), 3: ("takeoff", "landing"), 4: "both or neither",
+             5: "both or neither"}
+
+
+def _takeoff_land_required(takeoff: bool, landing: bool, req: int, seq: int,
+                           emit: _Counter) -> None:
+    need = _TKO_LAND.get(req)
+    if need is None:
+        return
+    if need == "both or neither":
+        if takeoff != landing:
+            what = "a landing item or no takeoff" if takeoff else "a takeoff item or no landing"
+            emit(_err(seq, "takeoff-landing-required", f"the mission needs {what} "
+                      f"(MIS_TKO_LAND_REQ {req}: both or neither)"))
+        return
+    missing = [w for w in need if not {"takeoff": takeoff, "landing": landing}[w]]
+    if missing:
+        emit(_err(seq, "takeoff-landing-required", f"the mission has no "
+                  f"{' and no '.join(missing)} item; MIS_TKO_LAND_REQ {req} requires "
+                  f"{' and '.join('a ' + w for w in need)}"))
 
 
 def _spacing(pts: list[Resolved], params: Mapping[str, float], home: np.ndarray,

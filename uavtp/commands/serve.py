@@ -4,7 +4,9 @@ MAVSDK, MAVProxy or pymavlink talk to over MAVLink 2 on UDP, and that flies in J
 Uploads of missions, geofences and rally points are checked against the scenario before
 they replace the stored ones (a rejected upload keeps the old mission; its MISSION_ACK says
 why, and so does a STATUSTEXT naming the item). Arm, set AUTO.MISSION (or MISSION_START) and
-the vehicle flies; takeoff, land, RTL, reposition and speed commands work too. Telemetry is
+the vehicle flies; arm and take off without a mission, land, RTL, reposition and speed
+commands work too. Ground stations read and set its PX4 parameters over the parameter
+protocol (--params FILE starts it with a QGroundControl .params file's values). Telemetry is
 in simulated time, at --speedup times real time ('max': as fast as the machine allows while
 the vehicle is under way). It listens on loopback unless --listen says otherwise; with
 --signing-key only MAVLink 2-signed messages are obeyed. Ctrl-C stops it and prints what it
@@ -41,10 +43,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--wind", metavar="SPEED[@FROM][:TURB]",
                    help="steady wind and Dryden turbulence, e.g. 6@270:moderate")
     p.add_argument("--seed", type=int, default=1, help="turbulence seed (default 1)")
+    p.add_argument("--params", metavar="FILE",
+                   help="QGroundControl .params file: the vehicle's PX4 parameters at start "
+                        "(default: PX4's defaults; ground stations may change them)")
 
 
 def run(args: argparse.Namespace) -> int:
     from flight.link import mavsdk_url
+    from flight.params_file import read_params
     from planner.scenario import load_scenario
     from sim.flight import Wind
     from sim.px4.clock import parse_start_time
@@ -58,15 +64,21 @@ def run(args: argparse.Namespace) -> int:
     start = parse_start_time(args.start_time)
     if args.tlog:
         output_path(args.tlog)
+    params = read_params(args.params) if args.params else None
     scenario = load_scenario(args.scenario)
     ep = Endpoint(scenario, listen=args.listen, vehicle=args.vehicle, speedup=speedup,
-                  tlog=args.tlog, signing_key=key, wind=wind, start_time=start)
+                  tlog=args.tlog, signing_key=key, wind=wind, start_time=start,
+                  params=params.values if params is not None else None)
     ap = ep.autopilot
     pace = "as fast as possible" if speedup == float("inf") else f"{speedup:g}x real time"
     print(f"uavtp serve: {args.scenario}: PX4 {ap.kind} (sysid 1) on {ep.listen}, {pace}"
           + (", signing required" if key else "") + f"; ground stations connect with "
           f"{ep.url} (MAVSDK: {mavsdk_url(ep.url)}); Ctrl-C stops", file=sys.stderr,
           flush=True)
+    if params is not None:
+        print(f"uavtp serve: {args.params}: {len(params.values)} parameters set, "
+              f"{len(params.ignored)} the simulated vehicle does not have ignored",
+              file=sys.stderr, flush=True)
 
     def stop(signum, frame) -> None:
         ep.stop()
