@@ -39,6 +39,7 @@ from planner.errors import UserError
 from planner.lattice import Constraints
 from planner.obstacles import Hill
 from planner.world import World
+from sim.figures import Figures, exact_min_clearance
 from sim.track import NominalPath, track_errors
 from sim.vehicle import GeoFrame, Vec3
 
@@ -112,7 +113,7 @@ class Monitor:
         # buffer holds that many, the oldest checked samples are folded into _past and dropped
         self.max_rows = max_rows
         self._buf = np.zeros((min(capacity, max_rows or capacity), NCOL))
-        self._past = _Figures()
+        self._past = Figures()
         self.dropped = 0  # samples folded out of the buffer
         self.n = 0  # samples stored
         self._done = 0  # samples checked
@@ -405,7 +406,7 @@ class Monitor:
         if self.crash is not None and len(s):  # the impact itself belongs to the flight's numbers
             band = band.copy()
             band[-1] = True
-        f = _Figures()
+        f = Figures()
         f.add(self._past)
         f.add(self._figures(s, band, points=len(s)))
         if self.crash_kind == "collision":
@@ -422,10 +423,10 @@ class Monitor:
             "track_max_m": _r(f.err_max) if f.err_n else 0.0,
         }
 
-    def _figures(self, s: np.ndarray, band: np.ndarray, points: int) -> _Figures:
+    def _figures(self, s: np.ndarray, band: np.ndarray, points: int) -> Figures:
         """The summary's figures of samples ``s``: the clearance over all of them (the exact
         one between consecutive band samples), the rest over the first ``points``."""
-        f = _Figures(points=points)
+        f = Figures(points=points)
         if not len(s):
             return f
         w = self.world
@@ -434,7 +435,7 @@ class Monitor:
         f.clear_all = float(np.min(c))
         f.band_any = bool(band[:points].any())
         if band.any():
-            f.clear_band = _exact_min(w, q, c, band)
+            f.clear_band = exact_min_clearance(w, q, c, band)
         p, b = s[:points], band[:points]
         if points:
             f.z_all = (float(p[:, Z].min()), float(p[:, Z].max()))
@@ -457,48 +458,6 @@ class Monitor:
         if not len(self.planned):
             return np.zeros(0)
         return track_errors(p, self.planned)[0]
-
-
-def _exact_min(w: World, q: np.ndarray, c: np.ndarray, band: np.ndarray) -> float:
-    """The exact smallest clearance of the path through the band samples ``q`` (clearances
-    ``c``), flown straight between consecutive ones."""
-    best = float(np.min(c[band]))
-    both = np.flatnonzero(band[:-1] & band[1:])
-    if not len(both) or not math.isfinite(best):
-        return best
-    seg = np.linalg.norm(q[both + 1] - q[both], axis=1)
-    # clearance is 1-Lipschitz: only a segment whose ends allow a lower value is searched
-    for i in both[(c[both] + c[both + 1] - seg) / 2.0 < best]:
-        best = min(best, w.segment_clearance(q[i], q[i + 1])[0])
-    return best
-
-
-@dataclass
-class _Figures:
-    """The summary's figures of a run of samples, combined with :meth:`add`."""
-
-    points: int = 0
-    band_any: bool = False
-    clear_band: float = math.inf
-    clear_all: float = math.inf
-    z_band: tuple[float, float] = (math.inf, -math.inf)
-    z_all: tuple[float, float] = (math.inf, -math.inf)
-    gs_max: float = 0.0
-    err_sq: float = 0.0
-    err_n: int = 0
-    err_max: float = 0.0
-
-    def add(self, o: _Figures) -> None:
-        self.points += o.points
-        self.band_any |= o.band_any
-        self.clear_band = min(self.clear_band, o.clear_band)
-        self.clear_all = min(self.clear_all, o.clear_all)
-        self.z_band = (min(self.z_band[0], o.z_band[0]), max(self.z_band[1], o.z_band[1]))
-        self.z_all = (min(self.z_all[0], o.z_all[0]), max(self.z_all[1], o.z_all[1]))
-        self.gs_max = max(self.gs_max, o.gs_max)
-        self.err_sq += o.err_sq
-        self.err_n += o.err_n
-        self.err_max = max(self.err_max, o.err_max)
 
 
 def _r(v: float) -> float:
