@@ -9,7 +9,7 @@ error names the limit).
 Writing: every file goes to a temporary file beside it (same folder, so the rename is
 atomic), is fsync'd and then renamed over the target (``os.replace``). A write that fails
 (disk full, file size limit, permission) removes the temporary file and keeps the old one; a
-process killed mid-write leaves the old file whole (and a hidden ``.NAME-XXXXXXXX.tmp...``
+process killed mid-write leaves the old file whole (and a hidden ``.NAME-<random>.tmp...``
 beside it). A target that exists and is not a regular file (``/dev/null``, a FIFO, a
 terminal) is written straight through: there is no old content to keep. ``-`` is stdout.
 

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from planner.files import write_figure
 from planner.plot import draw_path, draw_world
 from planner.world import World
 from sim.monitor import BAND, VE, VN, T, X, Y, Z
@@ -42,7 +43,7 @@ def flight_figure(world: World, samples: np.ndarray, planned: np.ndarray, path: 
     _profiles(alt, spd, s, h_min, h_max, v_max, violations or [])
     fig.tight_layout()
     out = Path(path)
-    fig.savefig(out, dpi=110)
+    write_figure(fig, out, dpi=110)  # atomically, as every output
     plt.close(fig)
     return out
 

@@ -24,7 +24,7 @@ import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
 from flight import mission as fm
-from planner.errors import UserError
+from planner.files import write_bytes
 from planner.world import World
 from sim.monitor import CRASH_KINDS, PITCH, ROLL, VE, VN, VU, YAW, T, X, Z
 from sim.px4 import messages as msgs
@@ -141,8 +141,5 @@ def write_tlog(path: str | Path, report, world: World, mission: fm.Mission,
     frames = tlog_frames(report, world, mission, rate_hz, start_time)
     data = b"".join(struct.pack(">Q", t) + f for t, f in frames)
     p = Path(path)
-    try:
-        p.write_bytes(data)
-    except OSError as e:
-        raise UserError(f"{path}: cannot write: {e.strerror or e}") from None
+    write_bytes(p, data)  # atomically; a failure is a one-line UserError naming the file
     return p

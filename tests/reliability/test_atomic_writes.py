@@ -194,10 +194,6 @@ def test_output_path_refuses_before_the_work(tmp_path):
 # product code writes files only through planner.files: these two writers of sim/ (being
 # rewritten on another branch) are called only through files.write_to_path (uavtp fly), which
 # gives them a temporary file beside the target to write
-NOT_YET = {
-    "sim/plot.py": "fig.savefig(out, dpi=110)",  # -> files.write_figure(fig, out, dpi=110)
-    "sim/telemetry.py": "p.write_bytes(data)",  # -> files.write_bytes(p, data)
-}
 RAW_WRITE = re.compile(r"""open\([^)]*['"](w|wb|a)['"]|\.write_text\(|\.write_bytes\(|"""
                        r"""np\.save\(|savefig\(""")
 
@@ -210,7 +206,7 @@ def test_product_code_writes_only_through_planner_files():
                 rel == "planner/files.py":
             continue
         for n, line in enumerate(path.read_text().splitlines(), 1):
-            if RAW_WRITE.search(line) and NOT_YET.get(rel, "\0") not in line:
+            if RAW_WRITE.search(line):
                 bad.append(f"{rel}:{n}: {line.strip()}")
     assert bad == []
 
