@@ -250,11 +250,13 @@ class _Checker:
 
     # -- fixed-wing ---------------------------------------------------------------------------
     def fixed_wing(self, plan: list[flown.Manoeuvre], pred: flown.Prediction) -> None:
+        told: set[int] = set()  # an item flown as several orbits (loiter to altitude) once
         for pc in pred.pieces:
             if pc.kind == "orbit":
                 r_turn = turn_radius(max(pc.speed, 1e-3), self.bank)
                 r = pc.radius
-                if r < r_turn - 1e-6:
+                if r < r_turn - 1e-6 and pc.seq not in told:
+                    told.add(pc.seq)
                     self.emit(Finding(pc.seq, "error", "loiter-radius", f"item {pc.seq}: a "
                                       f"loiter radius of {r:.0f} m is below the turn radius "
                                       f"{r_turn:.1f} m at {pc.speed:g} m/s", "turn",

@@ -272,6 +272,13 @@ def test_fixed_wing_turns_climbs_loiters_and_landing():
     # a landing straight below the last waypoint is far steeper than FW_LND_ANG
     land = from_plan(known_result([[500, 500, 300], [5500, 500, 300]]), fw, end="land")
     assert (land.items[-1].seq, "landing-slope") in errors(check(land, fw))
+    # a loiter to altitude of radius 1 m (param2, as in PX4's fw_mission.plan) between two
+    # waypoints is flown as an orbit and an exit orbit: one error, not one per orbit
+    corner = from_plan(known_result([[500, 500, 300], [2500, 500, 300], [2500, 2500, 300]]), fw)
+    items = list(corner.items)
+    items[-3] = replace(items[-3], command=fm.NAV_LOITER_TO_ALT, param1=75.0, param2=1.0)
+    loiter = [e for e in errors(check(with_items(corner, items), fw)) if e[1] == "loiter-radius"]
+    assert loiter == [(items[-3].seq, "loiter-radius")]
 
 
 def test_px4_structure_checks():
