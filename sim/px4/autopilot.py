@@ -229,6 +229,18 @@ class Autopilot:
         self._park()
         return mavlink.MAV_RESULT_ACCEPTED, ""
 
+    def reboot(self) -> None:
+        """Back to the state of a fresh boot on the ground (disarmed), keeping the stored
+        lists and the parameters; the clock goes on (see sim.px4.commands)."""
+        assert not self.armed
+        self.crashed = None
+        self.mode = "AUTO.LOITER"
+        self.mission_flight = None
+        self.server.current = 0
+        sx, sy = self.scenario.mission.start[0], self.scenario.mission.start[1]
+        self.parked = self._parked_state(sx, sy, 0.0)
+        self._lists_changed(fm.MISSION, self.items)  # at the mission's start, if there is one
+
     def set_mode(self, name: str) -> tuple[int, str]:
         if name not in AUTO_SUB:
             return (mavlink.MAV_RESULT_DENIED,

@@ -14,6 +14,7 @@ from pymavlink.dialects.v20 import common as mavlink
 from flight import mission as fm
 from flight.mission_protocol import statustext_msgs
 from sim.px4.autopilot import Autopilot, mode_name, mode_of
+from sim.px4.health import arming_refusal
 from sim.px4.streams import PROTOCOL_VERSION, Telemetry
 
 
@@ -67,6 +68,7 @@ class Commands:
                 lambda c: self._send(PROTOCOL_VERSION),
             mavlink.MAV_CMD_MISSION_START: self._mission_start,
             mavlink.MAV_CMD_DO_SET_MISSION_CURRENT: self._set_current,
+            mavlink.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN: self._reboot,
         }
 
     def handle(self, msg) -> list:
@@ -99,6 +101,9 @@ class Commands:
     # -- the commands: each returns (MAV_RESULT, reason, messages to send after the ACK) --
     def _arm_disarm(self, c: Command):
         if c.params[0] == 1.0:
+            why = "" if self.ap.armed else arming_refusal(self.ap, self.tm.battery_critical())
+            if why:  # what the pre-arm check bit of SYS_STATUS says
+                return mavlink.MAV_RESULT_DENIED, why, []
             return (*self.ap.arm(), [])
         if c.params[0] == 0.0:
             return (*self.ap.disarm(), [])
@@ -117,6 +122,21 @@ class Commands:
             return (mavlink.MAV_RESULT_DENIED,
                     f"set mode: PX4 mode {main}.{sub} is not simulated", [])
         return (*self.ap.set_mode(name), [])
+
+    def _reboot(self, c: Command):
+        """param1 1 reboots the autopilot (disarmed only, as PX4): a crash is forgotten, the
+        vehicle stands where its mission starts with a full battery; the stored lists and
+        the parameters are kept (PX4 keeps them on its SD card). 0 does nothing; shutting
+        down or the bootloader (2, 3) are not simulated."""
+        if c.params[0] == 0.0:
+            return mavlink.MAV_RESULT_ACCEPTED, "", []
+        if c.params[0] != 1.0:
+            return mavlink.MAV_RESULT_UNSUPPORTED, "reboot: only param1 = 1 is simulated", []
+        if self.ap.armed:
+            return mavlink.MAV_RESULT_DENIED, "Reboot denied: armed", []
+        self.ap.reboot()
+        self.tm.new_battery()
+        return mavlink.MAV_RESULT_ACCEPTED, "Rebooted", []
 
     def _takeoff(self, c: Command):
         return (*self.ap.takeoff(self._amsl(c)), [])

@@ -26,6 +26,7 @@ from flight import mission as fm
 from flight.geofence import Zone, fence_breach
 from planner.errors import UserError
 from sim.monitor import fences_from_items
+from sim.px4.battery import CRITICAL_PCT
 
 S = mavlink  # the flags' names are pymavlink's (common.xml MAV_SYS_STATUS_SENSOR)
 ALWAYS_PRESENT = (S.MAV_SYS_STATUS_SENSOR_3D_GYRO | S.MAV_SYS_STATUS_SENSOR_3D_ACCEL
@@ -48,12 +49,22 @@ def sensor_words(kind: str, battery_critical: bool) -> tuple[int, int, int]:
     return present, present | (REPORTED & ~health), health
 
 
+def arming_refusal(ap, battery_critical: bool) -> str:
+    """Why PX4 would not arm now ("" when it would): a crash (until a reboot), the battery
+    below its critical level, or AUTO.MISSION without a mission."""
+    if ap.crashed:
+        return f"Arming denied: crashed ({ap.crashed}); reboot the vehicle"
+    if battery_critical:
+        return f"Arming denied: battery below {CRITICAL_PCT} % (BAT_CRIT_THR)"
+    if ap.mode == "AUTO.MISSION" and not ap.items:
+        return "Arming denied: mission mode without a valid mission"
+    return ""
+
+
 def armable(ap, battery_critical: bool) -> bool:
-    """Whether PX4 would arm now (or could, when armed): not crashed, the battery above its
-    critical level, and the mode one PX4 arms in (AUTO.MISSION only with a mission)."""
-    if ap.crashed or battery_critical:
-        return False
-    return ap.mode != "AUTO.MISSION" or bool(ap.items)
+    """Whether PX4 would arm now (or could, when armed): the pre-arm check bit, which says
+    what :meth:`sim.px4.commands.Commands` does with an arm command."""
+    return not arming_refusal(ap, battery_critical)
 
 
 class Health:

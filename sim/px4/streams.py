@@ -195,6 +195,16 @@ class Telemetry:
         m = msgs.timesync_answer(msg, int(self.ap.t * 1e9))
         return [m] if m is not None else []
 
+    def battery_critical(self) -> bool:
+        """The battery, drawn up to now, is below PX4's critical level."""
+        self._observe()
+        return self.battery.critical
+
+    def new_battery(self) -> None:
+        """A full battery (the vehicle rebooted on the ground with a fresh pack)."""
+        self._observe()
+        self.battery = Battery(self.ap.kind)
+
     def _observe(self) -> None:
         """Draw the battery for the time since the last look, note arming and takeoff."""
         self.flight_info.watch()

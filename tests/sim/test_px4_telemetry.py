@@ -265,3 +265,45 @@ def test_sys_status_bits_as_px4_sets_them_with_the_geofence_and_a_flat_battery()
     s = tm.message(mavlink.MAVLINK_MSG_ID_SYS_STATUS)
     assert not s.onboard_control_sensors_health & (prearm | mavlink.MAV_SYS_STATUS_SENSOR_BATTERY)
     assert s.battery_remaining == 5
+
+
+def test_arming_follows_the_pre_arm_bit_after_a_crash_and_on_a_flat_battery():
+    """The pre-arm bit and an arm command agree: a crashed vehicle or a flat battery is not
+    armable and an arm command is denied with the reason; a reboot (disarmed) forgets the
+    crash and brings a full battery, keeping the stored mission."""
+    from sim.px4.autopilot import Autopilot
+    from sim.px4.commands import Commands
+    from sim.px4.streams import Telemetry
+
+    scn = scenario()
+    ap = Autopilot(scn)
+    tm = Telemetry(ap)
+    cmds = Commands(ap, tm)
+    prearm = mavlink.MAV_SYS_STATUS_PREARM_CHECK
+
+    def command(cmd: int, p1: float):
+        acks = [m for m in cmds.handle(mavlink.MAVLink_command_long_message(
+            1, 1, cmd, 0, p1, 0, 0, 0, 0, 0, 0)) if m.get_type() == "COMMAND_ACK"]
+        return acks[0].result
+
+    def bit() -> bool:
+        return bool(tm.message(mavlink.MAVLINK_MSG_ID_SYS_STATUS).onboard_control_sensors_health
+                    & prearm)
+
+    arm, reboot = mavlink.MAV_CMD_COMPONENT_ARM_DISARM, mavlink.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN
+    ap.server.stored[fm.MISSION] = tuple(mission(scn, [(20, 20, 10), (60, 20, 10)]).items)
+    ap.crashed = "collision with obstacle 0"
+    assert not bit()
+    assert command(arm, 1.0) == mavlink.MAV_RESULT_DENIED and not ap.armed
+    texts = [m.text for m in cmds.handle(mavlink.MAVLink_command_long_message(
+        1, 1, arm, 0, 1.0, 0, 0, 0, 0, 0, 0)) if m.get_type() == "STATUSTEXT"]
+    assert texts and texts[0].startswith("Arming denied: crashed (collision")
+    assert command(reboot, 2.0) == mavlink.MAV_RESULT_UNSUPPORTED
+    tm.battery.soc = 0.05
+    assert command(reboot, 1.0) == mavlink.MAV_RESULT_ACCEPTED
+    assert ap.crashed is None and tm.battery.remaining_pct == 100 and ap.items and bit()
+    tm.battery.soc = 0.05  # flat again: not armable, the arm denied
+    assert not bit() and command(arm, 1.0) == mavlink.MAV_RESULT_DENIED
+    tm.new_battery()
+    assert bit() and command(arm, 1.0) == mavlink.MAV_RESULT_ACCEPTED and ap.armed
+    assert command(reboot, 1.0) == mavlink.MAV_RESULT_DENIED  # PX4 does not reboot armed
