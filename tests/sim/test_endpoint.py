@@ -159,7 +159,9 @@ def test_uploads_survive_ten_percent_loss_each_way(client):
     assert len(m.items) == 50
     with Endpoint(scn) as ep, \
             Relay(("127.0.0.1", ep.port), up=Faults(drop=0.1), seed=7) as relay:
-        link = fl.open_link(relay.url, client, timeout_s=10)
+        # 30 s: the clients' own retry timers run on wall time, which a loaded machine
+        # stretches (a 10 s limit failed once under load); the loss is what is tested
+        link = fl.open_link(relay.url, client, timeout_s=30)
         try:
             link.upload(fm.MISSION, m.items)
         finally:
