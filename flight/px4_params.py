@@ -21,6 +21,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
 
+from flight import px4_params_extra, rtl_destination
 from planner.scenario import VehicleKind
 
 INT32, REAL32 = "INT32", "REAL32"
@@ -57,7 +58,8 @@ _TABLE: dict[str, Param] = {
     "MIS_TKO_LAND_REQ": _i(0, 0, 5, "takeoff/landing a mission needs (0: none)"),
     "RTL_RETURN_ALT": _r(60.0, 0.0, 10000.0, "m above home: the return altitude"),
     "RTL_DESCEND_ALT": _r(30.0, 2.0, 10000.0, "m above home: where a return descends to"),
-    "RTL_TYPE": _i(0, 0, 3, "return type (0: straight home; the one simulated)"),
+    "RTL_TYPE": _i(0, 0, 6, "return type: 0 / 6 closest of home and rally points, 5 closest "
+                   "rally point (flight.rtl_destination)"),
     "MPC_XY_CRUISE": _r(5.0, 0.5, 100.0, "m/s: multicopter mission speed when none is set"),
     "MPC_XY_VEL_MAX": _r(12.0, 0.5, 100.0, "m/s: multicopter horizontal speed limit"),
     "MPC_Z_VEL_MAX_UP": _r(3.0, 0.5, 8.0, "m/s: multicopter climb"),
@@ -77,6 +79,13 @@ _TABLE: dict[str, Param] = {
     "COM_RCL_EXCEPT": _i(0, 0, 31, "modes where RC loss is ignored (bitmask)"),
     "PWM_MAIN_FUNC5": _i(0, 0, 2000, "output function of main PWM 5 (0: disabled)"),
 }
+_TABLE.update({k: Param(*v) for k, v in px4_params_extra.table(set(_TABLE)).items()})
+# values inside a parameter's range that the simulator does not fly (refused, with why)
+_NOT_FLOWN = {"RTL_TYPE": (set(rtl_destination.TYPES), rtl_destination.NOT_FLOWN),
+              **{f"PWM_MAIN_FUNC{n}": (set(px4_params_extra.FUNCTIONS),
+                                       "output functions other than motors 1-4 and actuator "
+                                       "set 1-6 are not simulated")
+                 for n in range(1, px4_params_extra.OUTPUTS + 1)}}
 _VEHICLE = {
     VehicleKind.MULTIROTOR: {"NAV_ACC_RAD": 2.0},
     VehicleKind.FIXED_WING: {"FW_AIRSPD_MIN": 28.0, "FW_AIRSPD_TRIM": 40.0, "FW_AIRSPD_MAX": 55.0,
@@ -113,6 +122,9 @@ def value_problem(name: str, value: float) -> str:
         return f"{name} is an integer parameter, got {value:g}"
     if not p.lo <= value <= p.hi:
         return f"{name} {value:g} is outside {p.lo:g}..{p.hi:g}"
+    flown, why = _NOT_FLOWN.get(name, (None, ""))
+    if flown is not None and int(value) not in flown:
+        return f"{name} {value:g}: {why}"
     return ""
 
 

@@ -148,6 +148,7 @@ class Endpoint:
         if not self.speedup > 0:
             raise UserError(f"speed-up must be > 0, got {speedup}")
         self.params = Parameters(vehicle or scenario.mission.vehicle, params)
+        self.ftp = ftp.FtpServer(SYSTEM, self.params)
         self.autopilot = Autopilot(scenario, vehicle, wind, params=self.params.values)
         self.telemetry = Telemetry(self.autopilot, log=tlog is not None)
         self.commands = Commands(self.autopilot, self.telemetry)
@@ -423,7 +424,7 @@ class Endpoint:
             if self._for_us(m):
                 out = self.params.handle(m, addr, wall)
         elif name == "FILE_TRANSFER_PROTOCOL":
-            out = ftp.answer(m, SYSTEM)
+            out = self.ftp.answer(m)
         elif name == "SET_MODE":
             if m.target_system == SYSTEM:
                 out = self.commands.set_mode_message(m)

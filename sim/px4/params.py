@@ -72,6 +72,7 @@ class Parameters:
             self.values: dict[str, float] = px4_params.with_values(vehicle, values)
         except ValueError as e:
             raise UserError(f"parameters: {e}") from None
+        self.defaults = px4_params.defaults(vehicle)
         self.names = px4_params.names()
         self._index = {n: i for i, n in enumerate(self.names)}
         self._lists: OrderedDict[Hashable, int] = OrderedDict()  # requester -> next index
@@ -133,6 +134,22 @@ class Parameters:
     def forget(self, addr: Hashable) -> None:
         """A ground station that has gone: stop its list."""
         self._lists.pop(addr, None)
+
+    def type_of(self, name: str) -> str:
+        """INT32 or REAL32 (:mod:`flight.px4_params`)."""
+        p = px4_params.spec(name)
+        assert p is not None
+        return p.type
+
+    def store(self, name: str, value: float) -> str:
+        """Set ``name`` as a PARAM_SET would (an FTP upload): "" when stored, else why not."""
+        p = px4_params.spec(name)
+        if p is None:
+            return f"unknown parameter {name}"
+        why = px4_params.value_problem(name, value)
+        if not why:
+            self.values[name] = int(value) if p.type == INT32 else value
+        return why
 
     def _error(self, msg, name: str, index: int) -> list:
         return [mavlink.MAVLink_param_error_message(

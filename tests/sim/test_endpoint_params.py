@@ -141,7 +141,7 @@ def _ftp(conn, opcode: int, seq: int, data: bytes = b"") -> list[int]:
 
 
 def test_ftp_requests_are_answered_at_once(conn):
-    p = _ftp(conn, mav.MAV_FTP_OPCODE_OPENFILERO, 7, b"@PARAM/param.pck\0")
+    p = _ftp(conn, mav.MAV_FTP_OPCODE_OPENFILERO, 7, b"/fs/microsd/log\0")
     seq, _, opcode, size, req, *_ = ftp.HEADER.unpack(bytes(p[:ftp.HEADER.size]))
     assert (seq, opcode, size, req) == (8, mav.MAV_FTP_OPCODE_NAK, 1,
                                         mav.MAV_FTP_OPCODE_OPENFILERO)
