@@ -207,8 +207,11 @@ class _Checker:
         if self.start is not None:
             turn = flown.IN_FLIGHT_TURN
             swing = redirect_swing(self.vehicle, self.start.speed, self.bank)
+        rally = tuple(tuple(float(c) for c in self._enu(
+            it.lat, it.lon, height_above_origin(it, self.m.home[2], self.origin_alt)))
+            for it in self.m.rally if it.command == NAV_RALLY_POINT)
         return flown.predict(plan, self.airframe(v_max), self.params, start, home, ground, turn,
-                             swing)
+                             swing, rally)
 
     def _standing_start(self, plan: list[flown.Manoeuvre]) -> tuple[float, float, float]:
         """Where the simulated vehicle starts: at the takeoff item (or home), on the ground;

@@ -24,9 +24,10 @@ Manoeuvres, as PX4's navigator flies them (multicopter / fixed-wing):
 * ``delay`` (NAV_DELAY): hold where the vehicle is for param1 seconds.
 * ``land`` (NAV_LAND): a multicopter flies to above the point at its altitude and descends
   vertically; a fixed-wing glides down at FW_LND_ANG.
-* ``rtl`` (NAV_RETURN_TO_LAUNCH): climb to RTL_RETURN_ALT above home when lower, fly straight
-  home, then a multicopter descends and lands; a fixed-wing circles home at NAV_LOITER_RAD,
-  descending to RTL_DESCEND_ALT.
+* ``rtl`` (NAV_RETURN_TO_LAUNCH): climb to RTL_RETURN_ALT above home (or the rally point
+  RTL_TYPE chooses, :mod:`flight.rtl_destination`) when lower, fly straight there, then a
+  multicopter descends and lands; a fixed-wing circles there at NAV_LOITER_RAD, descending
+  to RTL_DESCEND_ALT.
 * ``speed`` (DO_CHANGE_SPEED): the speed of the following legs (param2, m/s).
 * ``marker``: items that change nothing the vehicle flies (DO_LAND_START, camera, gimbal and
   payload commands): passed at once.
@@ -46,6 +47,7 @@ import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
 from flight import mission as fm
+from flight import rtl_destination
 from planner.scenario import VehicleKind
 
 Vec3 = tuple[float, float, float]
@@ -296,8 +298,10 @@ def fillet(p: np.ndarray, v: np.ndarray, q: np.ndarray, r: float) -> np.ndarray 
 class _Predictor:
     def __init__(self, manoeuvres: list[Manoeuvre], af: Airframe, params: Mapping[str, float],
                  start: Vec3, home: Vec3, ground: Callable[[float, float], float],
-                 first_turn: float = 0.0, first_swing: float = 0.0) -> None:
+                 first_turn: float = 0.0, first_swing: float = 0.0,
+                 rally: tuple[Vec3, ...] = ()) -> None:
         self.m, self.af, self.p = manoeuvres, af, params
+        self.rally = rally
         self.first_turn, self.first_swing = first_turn, first_swing
         self._pending_cut = 0.0  # for the next leg: the depth of the corner cut before it
         self._pending_swing = 0.0  # for the next leg: how far from its start it may begin
@@ -509,7 +513,7 @@ class _Predictor:
             if m.kind in ("speed", "marker", "delay"):
                 continue
             if m.kind == "rtl":
-                return self.home
+                return self._rtl_goal()
             return m.target if m.positional else None
         return None
 
@@ -542,8 +546,13 @@ class _Predictor:
         self.out.ends = "landed"
         self.last = self.pos
 
+    def _rtl_goal(self) -> Vec3:
+        """Home or a rally point: where a return from here goes (RTL_TYPE)."""
+        return rtl_destination.destination(self.pos, self.home, self.rally,
+                                           int(self.p.get("RTL_TYPE", 0)))
+
     def _rtl(self, i: int, m: Manoeuvre) -> None:
-        hx, hy, hz = self.home
+        hx, hy, hz = self._rtl_goal()
         x, y, z = self.pos
         zr = max(z, hz + self.p["RTL_RETURN_ALT"])
         if self.af.kind == VehicleKind.MULTIROTOR:
@@ -575,12 +584,15 @@ def _point_line_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
 
 def predict(manoeuvres: list[Manoeuvre], airframe: Airframe, params: Mapping[str, float],
             start: Vec3, home: Vec3, ground: Callable[[float, float], float] | None = None,
-            first_turn: float = 0.0, first_swing: float = 0.0) -> Prediction:
+            first_turn: float = 0.0, first_swing: float = 0.0,
+            rally: tuple[Vec3, ...] = ()) -> Prediction:
     """The nominal flight of ``manoeuvres`` (in flight order) from ``start`` (ENU; standing
     on the ground, or in the air for a fixed-wing); RTL returns to ``home``; ``ground(x, y)``
     is the height a vehicle stands at (0 by default). ``first_turn`` (deg): the heading
     change onto the first leg (NaN, IN_FLIGHT_TURN: from a state in flight whose course is
     not known; the tracking envelope then takes the worst turn); ``first_swing`` (m): what
-    a first leg flown from there may swing out beyond the envelope (its ``slack``)."""
+    a first leg flown from there may swing out beyond the envelope (its ``slack``);
+    ``rally``: the rally points (ENU) a return may go to instead of home
+    (:mod:`flight.rtl_destination`)."""
     return _Predictor(manoeuvres, airframe, params, start, home,
-                      ground or (lambda x, y: 0.0), first_turn, first_swing).run()
+                      ground or (lambda x, y: 0.0), first_turn, first_swing, rally).run()

@@ -210,7 +210,8 @@ class Flight:
             mission.items, self.geo, kind, v.limits, home=self.home, home_alt=mission.home[2],
             start_index=start_index, sequencer=sequencer.copy() if sequencer else None,
             start=self.nominal.start, position=nominal.item_position(world, mission.home[2]),
-            params=params, climb_to=self.nominal.climb)
+            params=params, climb_to=self.nominal.climb,
+            rally=nominal.rally_points(mission, nominal.item_position(world, mission.home[2])))
         self.planned = self.nominal.polyline
         self.monitor = Monitor(world, scenario.constraints, self.planned,
                                fences_from_items(mission.fence, self.geo),

@@ -34,7 +34,7 @@ import math
 from collections.abc import Callable, Mapping
 from dataclasses import replace
 
-from flight import flown, px4_params
+from flight import flown, px4_params, rtl_destination
 from flight import mission as fm
 from flight.sequence import SequenceError, Sequencer
 from planner.errors import UserError
@@ -83,8 +83,9 @@ class MissionGuidance:
                  params: Mapping[str, float] | None = None, start_index: int = 0,
                  sequencer: Sequencer | None = None, start: Vec3 | None = None,
                  position: Callable[[fm.MissionItem], Vec3] | None = None,
-                 climb_to: float | None = None) -> None:
+                 climb_to: float | None = None, rally: tuple[Vec3, ...] = ()) -> None:
         self.kind, self.limits, self.home = kind, limits, home
+        self.rally = rally  # where a return may go instead of home (flight.rtl_destination)
         self.params = params if params is not None else px4_params.defaults(kind)
         self.items = tuple(sorted(items, key=lambda i: i.seq))
         pos = position or (lambda it: item_position(it, geo_frame, home_alt))
@@ -255,7 +256,8 @@ class MissionGuidance:
         if m.kind == "land":
             return (m.target[0], m.target[1], at[2])
         if m.kind == "rtl":
-            return (self.home[0], self.home[1], at[2])
+            goal = self._rtl_goal(at)
+            return (goal[0], goal[1], at[2])
         return None
 
     # -- the manoeuvres -------------------------------------------------------------------
@@ -467,7 +469,7 @@ class MissionGuidance:
         if nxt_m is not None and nxt_m.positional:
             q = nxt_m.target
         elif nxt_m is not None and nxt_m.kind == "rtl":
-            q = self.home
+            q = self._rtl_goal((s.x, s.y, s.z))
         e = geo.circle_exit(c[:2], ph["r"], q[:2]) if q is not None else None
         ph["phase"], ph["z"] = "exit", c[2]
         if e is None:
@@ -491,9 +493,16 @@ class MissionGuidance:
             ph["phase"] = "down"
         return Setpoint(LAND, (x, y, 0.0), above, speed=self.speed)
 
+    def _rtl_goal(self, at: Vec3) -> Vec3:
+        """Home or a rally point: where a return from ``at`` goes (RTL_TYPE)."""
+        return rtl_destination.destination(at, self.home, self.rally,
+                                           int(self.params.get("RTL_TYPE", 0)))
+
     def _rtl(self, m: flown.Manoeuvre, s: State) -> Setpoint | None:
         ph = self._ph
-        hx, hy, hz = self.home
+        if "goal" not in ph:  # chosen once, where the return starts
+            ph["goal"] = self._rtl_goal(self._last if self._last is not None else s.enu)
+        hx, hy, hz = ph["goal"]
         if "zr" not in ph:
             ph["zr"] = max(self._last[2], hz + self.params["RTL_RETURN_ALT"])
         zr = ph["zr"]
@@ -517,7 +526,7 @@ class MissionGuidance:
         """Home on the tangent of the circle over it (climbing on the way), one descending
         turn down to RTL_DESCEND_ALT above home, then round and round there."""
         ph = self._ph
-        hx, hy, hz = self.home
+        hx, hy, hz = ph["goal"]
         c = (hx, hy, zr)
         if "phase" not in ph:
             self._enter_circle(c, loiter_radius(self.speed), zr)

@@ -183,6 +183,12 @@ class Nominal:
         return self.prediction.polyline()
 
 
+def rally_points(mission: fm.Mission, position: Position) -> tuple[Vec3, ...]:
+    """The ENU positions of ``mission``'s rally points (where a return may go)."""
+    return tuple(tuple(float(c) for c in position(it)) for it in mission.rally
+                 if it.command == fm.NAV_RALLY_POINT)
+
+
 def nominal(mission: fm.Mission, scenario: Scenario, kind: str, *,
             start: StartState | None = None, by_visit: bool = False,
             params: Mapping[str, float] | None = None) -> Nominal:
@@ -212,6 +218,7 @@ def nominal(mission: fm.Mission, scenario: Scenario, kind: str, *,
         fly = [replace(x, seq=int(k) + x.implied) for k, x in zip(ks, full, strict=True)]
     turn = 0.0 if start is None else flown.IN_FLIGHT_TURN
     swing = 0.0 if start is None else redirect_swing(kind, start.speed)
-    pred = flown.predict(fly, airframe(kind, m.v_max, p), p, here, home, ground, turn, swing)
+    pred = flown.predict(fly, airframe(kind, m.v_max, p), p, here, home, ground, turn, swing,
+                         rally_points(mission, position))
     return Nominal(plan, [it.seq for it in visits], here, home, pred, ground,
                    implied_climb(full))

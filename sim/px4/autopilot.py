@@ -443,7 +443,7 @@ class Autopilot:
         """Why a return or reposition from here would break a constraint ("" when not)."""
         s = self.state
         m = inflight.described(self.home, self.geo, self.kind, (s.x, s.y, s.z), then,
-                               self.server.items(fm.FENCE))
+                               self.server.items(fm.FENCE), self.server.items(fm.RALLY))
         return inflight.reason(inflight.problem(m, self.scenario, self.kind, self.wind.speed,
                                                 self._here(1), self.params))
 
@@ -504,7 +504,7 @@ class Autopilot:
 
     def _start(self, items: list[fm.MissionItem], activity: str) -> None:
         m = fm.Mission(self.home, fm.resequence(items, fm.MISSION),
-                       self.server.items(fm.FENCE), vehicle=self.kind)
+                       self.server.items(fm.FENCE), self.server.items(fm.RALLY), vehicle=self.kind)
         if self.flight is None:
             f = self._new_flight(m)
         else:

@@ -54,11 +54,13 @@ def item(geo: GeoFrame, command: int, x: float, y: float, z: float) -> fm.Missio
 
 
 def described(home: tuple[float, float, float], geo: GeoFrame, kind: str, here: Vec3,
-              then: fm.MissionItem, fence: tuple[fm.MissionItem, ...]) -> fm.Mission:
+              then: fm.MissionItem, fence: tuple[fm.MissionItem, ...],
+              rally: tuple[fm.MissionItem, ...] = ()) -> fm.Mission:
     """The mission a command in flight describes: a takeoff where the vehicle is, then
-    ``then`` (flown from item 1)."""
+    ``then`` (flown from item 1), with the stored fence and rally points (a return may go to
+    one)."""
     items = [item(geo, fm.NAV_TAKEOFF, *here), then]
-    return fm.Mission(home, fm.resequence(items, fm.MISSION), fence, vehicle=kind)
+    return fm.Mission(home, fm.resequence(items, fm.MISSION), fence, rally, vehicle=kind)
 
 
 def reason(why: str) -> str:
