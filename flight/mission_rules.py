@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from flight import flown
+from flight import command_params, flown
 from flight.mission import (
     FRAME_GLOBAL,
     FRAME_GLOBAL_INT,
@@ -93,9 +93,9 @@ def item_rules(items: tuple[MissionItem, ...], vehicle: str, params: Mapping[str
         out[it.seq] = m
         if m.positional:
             resolved.append(Resolved(it, np.asarray(m.target, dtype=float)))
-    if not resolved and not errors_before.errors:
-        errors_before(Finding(-1, "error", "no-waypoints",
-                              "the mission has no position items to fly"))
+    if not resolved and not errors_before.errors:  # PX4 stores it; the vehicle will not fly it
+        errors_before(Finding(-1, "warning", "no-waypoints", "the mission has no position "
+                              "items to fly: it is stored, and mission mode refused"))
     if resolved:
         _takeoff_and_landing(items, resolved, params, home_enu, errors_before)
         _spacing(resolved, params, home_enu, errors_before)
@@ -122,6 +122,12 @@ def _err(n: int, code: str, msg: str, constraint: str = "mission",
     return Finding(n, "error", code, msg, constraint, by)
 
 
+def flies_somewhere(items: tuple[MissionItem, ...]) -> bool:
+    """The mission has an item with a position to fly to (a return alone does not count: on
+    the ground it goes nowhere)."""
+    return any(it.is_position and it.command != NAV_RETURN_TO_LAUNCH for it in items)
+
+
 def _one_item(it: MissionItem, vehicle: str, params: Mapping[str, float], position, v_max,
               emit: _Counter, count: int, airspeed: tuple[float, float]
               ) -> flown.Manoeuvre | None:
@@ -133,6 +139,11 @@ def _one_item(it: MissionItem, vehicle: str, params: Mapping[str, float], positi
     if it.mission_type != MISSION:
         emit(_err(n, "mission-type", f"item {n}: mission_type {it.mission_type} in the mission "
                   "list (fence and rally items belong in their own lists)"))
+        return None
+    unused = command_params.mission_item_problem(it)  # PX4 checks this first, as items arrive
+    if unused is not None:
+        emit(_err(n, f"unused-param{command_params.MISSION_RESULT.index(unused[0]) + 1}",
+                  unused[1]))
         return None
     if it.command == DO_JUMP:
         why = jump_problem(it, count)

@@ -50,6 +50,7 @@ from flight import mission as fm
 from flight import px4_params
 from flight.feasibility import StartState, validator
 from flight.mission_protocol import MissionServer, mavutil, statustext_msgs
+from flight.mission_rules import flies_somewhere
 from flight.sequence import Sequencer
 from planner.scenario import Scenario
 from planner.wind import Wind
@@ -235,6 +236,8 @@ class Autopilot:
                     f"mode {name} is not simulated (modes: {', '.join(SIMULATED_MODES)})")
         if name == "AUTO.MISSION" and not self.items:
             return mavlink.MAV_RESULT_DENIED, "Mission mode denied: no valid mission"
+        if name == "AUTO.MISSION" and not flies_somewhere(self.items):
+            return mavlink.MAV_RESULT_DENIED, "Mission mode denied: no position items to fly"
         if name == "AUTO.MISSION":
             if not self.armed:
                 self.mode = name
@@ -287,7 +290,8 @@ class Autopilot:
     def rtl(self) -> tuple[int, str]:
         """Return to launch; refused when the return from here would break a constraint."""
         if self.on_ground:
-            return mavlink.MAV_RESULT_DENIED, "RTL denied: on the ground"
+            # PX4: a mode it cannot engage now (landed) is temporarily rejected, not denied
+            return mavlink.MAV_RESULT_TEMPORARILY_REJECTED, "RTL rejected: on the ground"
         back = fm.MissionItem(0, fm.FRAME_MISSION, fm.NAV_RETURN_TO_LAUNCH)
         why = self._described_problem(back)
         if why:

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import common as mavlink
 
+from flight import command_params
 from flight import mission as fm
 from flight.mission_protocol import statustext_msgs
 from sim.px4.autopilot import Autopilot, mode_name, mode_of
@@ -73,7 +74,11 @@ class Commands:
         """The answer to one COMMAND_LONG / COMMAND_INT: [STATUSTEXT], COMMAND_ACK, [message]."""
         c = Command.of(msg)
         fn = self.table.get(c.command)
-        if fn is None:
+        unused = command_params.command_problem(c.command, _raw_params(msg),
+                                                msg.get_type() == "COMMAND_INT")
+        if unused:  # PX4 refuses a value in a parameter it does not read, first
+            result, reason, extra = mavlink.MAV_RESULT_DENIED, unused, []
+        elif fn is None:
             result, reason, extra = mavlink.MAV_RESULT_UNSUPPORTED, "", []
         else:
             result, reason, extra = fn(c)
@@ -175,6 +180,14 @@ class Commands:
         if c.frame in fm.AMSL_FRAMES:
             return c.alt
         return math.nan
+
+
+def _raw_params(msg) -> tuple[float, ...]:
+    """A command's seven parameters as they came (COMMAND_INT: x and y as int32)."""
+    head = (msg.param1, msg.param2, msg.param3, msg.param4)
+    if msg.get_type() == "COMMAND_INT":
+        return (*head, msg.x, msg.y, msg.z)
+    return (*head, msg.param5, msg.param6, msg.param7)
 
 
 def _whole(v: float) -> int | None:
