@@ -30,7 +30,8 @@ Manoeuvres, as PX4's navigator flies them (multicopter / fixed-wing):
   to RTL_DESCEND_ALT.
 * ``speed`` (DO_CHANGE_SPEED): the speed of the following legs (param2, m/s).
 * ``marker``: items that change nothing the vehicle flies (DO_LAND_START, camera, gimbal and
-  payload commands): passed at once.
+  payload commands, DO_SET_ACTUATOR, COMPONENT_ARM_DISARM but a forced disarm): passed at
+  once.
 
 Commands the simulator cannot fly (VTOL commands, NAV_LOITER_TURNS, which PX4's own checker
 refuses, CONDITION_GATE, DO_SET_HOME in a mission, a time-of-day NAV_DELAY) raise
@@ -65,7 +66,11 @@ MARKERS = frozenset(getattr(mavlink, f"MAV_CMD_{n}") for n in (
     "DO_WINCH", "DO_SET_CAM_TRIGG_INTERVAL", "OBLIQUE_SURVEY", "SET_CAMERA_MODE",
     "SET_CAMERA_ZOOM", "SET_CAMERA_FOCUS", "DO_GIMBAL_MANAGER_PITCHYAW",
     "DO_GIMBAL_MANAGER_CONFIGURE", "IMAGE_START_CAPTURE", "IMAGE_STOP_CAPTURE",
-    "DO_TRIGGER_CONTROL", "VIDEO_START_CAPTURE", "VIDEO_STOP_CAPTURE"))
+    "DO_TRIGGER_CONTROL", "VIDEO_START_CAPTURE", "VIDEO_STOP_CAPTURE",
+    # outputs, not flight: the vehicle applies it as it passes (sim.px4.actuators)
+    "DO_SET_ACTUATOR"))
+ARM_DISARM = mavlink.MAV_CMD_COMPONENT_ARM_DISARM
+FORCE = 21196  # COMPONENT_ARM_DISARM param2: force (common.xml's magic number)
 NAV_DELAY = mavlink.MAV_CMD_NAV_DELAY
 NOT_SIMULATED = {
     mavlink.MAV_CMD_NAV_LOITER_TURNS: "PX4 does not fly NAV_LOITER_TURNS in a mission (its "
@@ -123,6 +128,11 @@ def manoeuvre(item: fm.MissionItem, position: Callable[[fm.MissionItem], Vec3], 
     if cmd == fm.DO_CHANGE_SPEED:
         return Manoeuvre(n, "speed", speed=_number(item.param2, -1.0))
     if cmd in MARKERS:
+        return Manoeuvre(n, "marker")
+    if cmd == ARM_DISARM:  # PX4's navigator sends it on: arming armed is nothing, a
+        if item.param1 == 0.0 and item.param2 == FORCE:  # disarm in the air PX4 refuses
+            raise Unflyable(n, "unsupported-command", f"item {n}: a forced disarm in a "
+                            "mission stops the motors in flight")
         return Manoeuvre(n, "marker")
     if cmd == NAV_DELAY:
         d = _number(item.param1, -1.0)

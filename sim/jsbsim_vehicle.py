@@ -100,6 +100,11 @@ class JsbsimVehicle(Vehicle):
         s.armed = self._armed_now()
         return s
 
+    @property
+    def throttle(self) -> float:
+        """The throttle command (0..1; a multicopter's collective): what the motors run at."""
+        return float(self._fdm["fcs/throttle-cmd-norm"])
+
     @abstractmethod
     def _armed_now(self) -> bool:
         """The armed flag of the state just read (its other fields are up to date)."""

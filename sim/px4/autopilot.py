@@ -58,6 +58,7 @@ from sim.fixed_wing import AIRSPEED_MAX, AIRSPEED_MIN
 from sim.flight import Flight, FlightReport, make_vehicle, standing_height, start_pose
 from sim.monitor import CRASH_KINDS
 from sim.px4 import inflight
+from sim.px4.actuators import Actuators
 from sim.vehicle import GeoFrame, State, Vec3, terrain_of
 
 # PX4 custom modes (PX4 src/modules/commander/px4_custom_mode.h, named by pymavlink's mavutil):
@@ -118,6 +119,7 @@ class Autopilot:
                                     wind=self.wind.speed, params=self.params)
         self._upload_at = 0  # where a mission uploaded in flight goes on
         self.server = MissionServer(self._validate, on_change=self._lists_changed)
+        self.actuators = Actuators(self.params)  # the PWM outputs (DO_SET_ACTUATOR)
         self.vehicle = make_vehicle(self.kind, scenario)
         self._terrain = terrain_of(w)
         self._standing = standing_height(w, self.kind)
@@ -599,6 +601,7 @@ class Autopilot:
             if self.activity == "mission":
                 for seq, _ in g.reached[n_reached:]:
                     self.outbox.append(mavlink.MAVLink_mission_item_reached_message(seq))
+                    self.actuators.passed(self.items[seq])
                 self.server.current = g.current if g.current is not None else g.reached[-1][0]
                 self._current_changed()
             n_reached = len(g.reached)

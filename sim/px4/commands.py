@@ -14,6 +14,7 @@ from pymavlink.dialects.v20 import common as mavlink
 from flight import command_params
 from flight import mission as fm
 from flight.mission_protocol import statustext_msgs
+from sim.px4 import actuators
 from sim.px4.autopilot import Autopilot, mode_name, mode_of
 from sim.px4.streams import PROTOCOL_VERSION, Telemetry
 
@@ -30,6 +31,7 @@ class Command:
     alt: float
     frame: int
     partner: tuple[int, int]
+    xy: tuple[int, int] | None = None  # COMMAND_INT's x / y as they came
 
     @classmethod
     def of(cls, msg) -> Command:
@@ -38,7 +40,8 @@ class Command:
         if msg.get_type() == "COMMAND_INT":
             lat = msg.x / 1e7 if msg.x else math.nan
             lon = msg.y / 1e7 if msg.y else math.nan
-            return cls(int(msg.command), p, lat, lon, float(msg.z), int(msg.frame), partner)
+            return cls(int(msg.command), p, lat, lon, float(msg.z), int(msg.frame), partner,
+                       (int(msg.x), int(msg.y)))
         return cls(int(msg.command), p, float(msg.param5), float(msg.param6),
                    float(msg.param7), fm.FRAME_GLOBAL, partner)
 
@@ -68,6 +71,7 @@ class Commands:
                 lambda c: self._send(PROTOCOL_VERSION),
             mavlink.MAV_CMD_MISSION_START: self._mission_start,
             mavlink.MAV_CMD_DO_SET_MISSION_CURRENT: self._set_current,
+            mavlink.MAV_CMD_DO_SET_ACTUATOR: self._set_actuator,
         }
 
     def handle(self, msg) -> list:
@@ -170,6 +174,14 @@ class Commands:
         if not math.isfinite(seq) or seq < 0:
             return mavlink.MAV_RESULT_ACCEPTED, "", []  # -1: unchanged
         return (*self.ap.set_current(int(seq)), [])
+
+    def _set_actuator(self, c: Command):
+        if c.xy is None:  # COMMAND_LONG: params 5 / 6 as floats, param7 the set index
+            values = actuators.decode((*c.params, c.lat, c.lon))
+        else:
+            values = actuators.decode(c.params, *c.xy)
+        why = self.ap.actuators.apply(values, c.alt)
+        return (mavlink.MAV_RESULT_DENIED if why else mavlink.MAV_RESULT_ACCEPTED), why, []
 
     def _amsl(self, c: Command) -> float:
         """The command's altitude as AMSL metres (NaN when not given)."""

@@ -52,6 +52,7 @@ STREAM_HZ = {  # nominal rates, Hz; 0: only when asked for
     M.MAVLINK_MSG_ID_ODOMETRY: 0.0,
     M.MAVLINK_MSG_ID_SYSTEM_TIME: 0.0,
     M.MAVLINK_MSG_ID_FLIGHT_INFORMATION: 0.0,
+    M.MAVLINK_MSG_ID_ACTUATOR_OUTPUT_STATUS: 0.0,
 }
 LOG_ONLY = {M.MAVLINK_MSG_ID_HEARTBEAT}  # streamed only with a tlog
 PROTOCOL_VERSION = msgs.ProtocolVersion.id  # not in pymavlink's dialects (messages.py)
@@ -137,6 +138,8 @@ class Telemetry:
                 lambda: msgs.system_time(unix_us(self.start_time, self.ap.t), self._ms()),
             PROTOCOL_VERSION: msgs.ProtocolVersion,
             M.MAVLINK_MSG_ID_FLIGHT_INFORMATION: self.flight_info.message,
+            M.MAVLINK_MSG_ID_ACTUATOR_OUTPUT_STATUS: lambda: self.ap.actuators.status(
+                self._us(), self.ap.armed, getattr(self.ap.vehicle, "throttle", 0.0)),
         }
 
     # -- scheduling ---------------------------------------------------------------------
