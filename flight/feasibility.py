@@ -100,6 +100,9 @@ class StartState:
     current: int
     sequencer: Sequencer | None = None
     speed: float = 0.0  # ground speed now (m/s): a new course swings out before it holds
+    # a command's flight (RTL, reposition), checked as the mission that describes it: PX4's
+    # mission rules (takeoff and landing items, first-waypoint distance) are not for it
+    command: bool = False
 
 
 def redirect_swing(vehicle: str, speed: float, bank_deg: float = FW_BANK_DEG) -> float:
@@ -152,7 +155,8 @@ class _Checker:
         v_max = self.scn.mission.v_max if self.scn is not None else math.inf
         manoeuvres = item_rules(self.m.items, self.vehicle, self.params, self.position, v_max,
                                 self.emit, self.home,
-                                px4_params.airspeeds(self.vehicle, self.params))
+                                px4_params.airspeeds(self.vehicle, self.params),
+                                mission=not (self.start is not None and self.start.command))
         if manoeuvres is None:
             return self.out
         try:

@@ -73,12 +73,13 @@ class Resolved:
 
 def item_rules(items: tuple[MissionItem, ...], vehicle: str, params: Mapping[str, float],
                position: Callable[[MissionItem], np.ndarray], v_max: float, emit: Emit,
-               home_enu: np.ndarray, airspeed: tuple[float, float]
+               home_enu: np.ndarray, airspeed: tuple[float, float], *, mission: bool = True
                ) -> dict[int, flown.Manoeuvre] | None:
     """Apply the per-item rules; the manoeuvre of every item (by seq), or None when some item
     cannot be turned into one (the flight is then undefined and not predicted; errors such as
     a speed above v_max still let it be). ``airspeed`` is the fixed-wing's (FW_AIRSPD_MIN,
-    FW_AIRSPD_MAX)."""
+    FW_AIRSPD_MAX); ``mission`` False: the items describe a command's flight, to which PX4's
+    whole-mission rules (takeoff and landing, spacing) do not apply."""
     if not items:
         emit(Finding(-1, "error", "empty", "the mission has no items"))
         return None
@@ -96,7 +97,7 @@ def item_rules(items: tuple[MissionItem, ...], vehicle: str, params: Mapping[str
     if not resolved and not errors_before.errors:  # PX4 stores it; the vehicle will not fly it
         errors_before(Finding(-1, "warning", "no-waypoints", "the mission has no position "
                               "items to fly: it is stored, and mission mode refused"))
-    if resolved:
+    if resolved and mission:
         _takeoff_and_landing(items, resolved, params, home_enu, errors_before)
         _spacing(resolved, params, home_enu, errors_before)
     return None if errors_before.blocking or not resolved else out

@@ -451,7 +451,8 @@ class Autopilot:
         m = inflight.described(self.home, self.geo, self.kind, (s.x, s.y, s.z), then,
                                self.server.items(fm.FENCE), self.server.items(fm.RALLY))
         return inflight.reason(inflight.problem(m, self.scenario, self.kind, self.wind.speed,
-                                                self._here(1), self.params))
+                                                replace(self._here(1), command=True),
+                                                self.params))
 
     # -- flights ------------------------------------------------------------------------
     def _mission(self) -> fm.Mission:

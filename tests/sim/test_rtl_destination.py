@@ -131,3 +131,26 @@ async def _wait(cond, timeout: float) -> None:
     while not cond():
         assert time.monotonic() < deadline, "condition not met in time"
         await asyncio.sleep(0.02)
+
+
+def test_a_return_from_a_low_hover_is_not_held_to_mission_rules():
+    """Hovering at MIS_TAKEOFF_ALT 2.5 m (below NAV_ACC_RAD + 1 m, PX4's minimum for a
+    mission's takeoff item): a return is a command, not a mission, and is flown."""
+    from mavsdk.asyncio.plugins.action import ActionAsync
+
+    low = scenario(world={"size": [61, 61, 8], "resolution": 10.0}, h_min=1.0, d_min=1.0)
+    with Endpoint(low) as ep:
+        ap = ep.autopilot
+
+        async def body(system):
+            a = ActionAsync(system)
+            await a.arm()
+            await a.takeoff()
+            await _wait(lambda: ap.activity == "hold", 60)
+            held = ap.state.h_agl
+            await a.return_to_launch()
+            await _wait(lambda: not ap.armed, 120)
+            return held
+
+        held = asyncio.run(_session(ep.url, body))
+        assert held == pytest.approx(2.5, abs=0.8) and ap.state.on_ground
