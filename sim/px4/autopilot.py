@@ -602,7 +602,8 @@ class Autopilot:
             if self.activity == "mission":
                 for seq, _ in g.reached[n_reached:]:
                     self.outbox.append(mavlink.MAVLink_mission_item_reached_message(seq))
-                    self.actuators.passed(self.items[seq])
+                    if seq < len(self.items):  # (a list replaced in flight may be shorter)
+                        self.actuators.passed(self.items[seq])
                 self.server.current = g.current if g.current is not None else g.reached[-1][0]
                 self._current_changed()
             n_reached = len(g.reached)
