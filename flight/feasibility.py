@@ -100,6 +100,9 @@ class StartState:
     current: int
     sequencer: Sequencer | None = None
     speed: float = 0.0  # ground speed now (m/s): a new course swings out before it holds
+    # a command's flight (RTL, reposition), checked as the mission that describes it: PX4's
+    # mission rules (takeoff and landing items, first-waypoint distance) are not for it
+    command: bool = False
 
 
 def redirect_swing(vehicle: str, speed: float, bank_deg: float = FW_BANK_DEG) -> float:
@@ -152,7 +155,8 @@ class _Checker:
         v_max = self.scn.mission.v_max if self.scn is not None else math.inf
         manoeuvres = item_rules(self.m.items, self.vehicle, self.params, self.position, v_max,
                                 self.emit, self.home,
-                                px4_params.airspeeds(self.vehicle, self.params))
+                                px4_params.airspeeds(self.vehicle, self.params),
+                                mission=not (self.start is not None and self.start.command))
         if manoeuvres is None:
             return self.out
         try:
@@ -207,8 +211,11 @@ class _Checker:
         if self.start is not None:
             turn = flown.IN_FLIGHT_TURN
             swing = redirect_swing(self.vehicle, self.start.speed, self.bank)
+        rally = tuple(tuple(float(c) for c in self._enu(
+            it.lat, it.lon, height_above_origin(it, self.m.home[2], self.origin_alt)))
+            for it in self.m.rally if it.command == NAV_RALLY_POINT)
         return flown.predict(plan, self.airframe(v_max), self.params, start, home, ground, turn,
-                             swing)
+                             swing, rally)
 
     def _standing_start(self, plan: list[flown.Manoeuvre]) -> tuple[float, float, float]:
         """Where the simulated vehicle starts: at the takeoff item (or home), on the ground;
@@ -372,10 +379,14 @@ def check(mission: Mission, scenario=None, vehicle: str | None = None, *,
 _RESULT = {
     "UNSUPPORTED": ("unsupported-command",),
     "UNSUPPORTED_FRAME": ("unsupported-frame",),
-    "INVALID_PARAM7": ("altitude-high", "altitude-low", "altitude-unknown", "takeoff-altitude"),
-    "INVALID_PARAM2": ("speed", "speed-stall"),
-    "INVALID_PARAM1": ("do-jump", "loiter-radius"),
-    "INVALID_PARAM5_X": ("bad-position", "outside-world"),
+    "INVALID_PARAM7": ("altitude-high", "altitude-low", "altitude-unknown", "takeoff-altitude",
+                       "unused-param7"),
+    "INVALID_PARAM2": ("speed", "speed-stall", "unused-param2"),
+    "INVALID_PARAM1": ("do-jump", "loiter-radius", "unused-param1"),
+    "INVALID_PARAM3": ("unused-param3",),
+    "INVALID_PARAM4": ("unused-param4",),
+    "INVALID_PARAM5_X": ("bad-position", "outside-world", "unused-param5"),
+    "INVALID_PARAM6_Y": ("unused-param6",),
     "INVALID": ("mission-type", "invalid-value"),
     # safety breaches: the vehicle refuses to fly them
     "DENIED": ("clearance", "segment-clearance", "turn-clearance", "corner-clearance",

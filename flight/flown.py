@@ -24,12 +24,14 @@ Manoeuvres, as PX4's navigator flies them (multicopter / fixed-wing):
 * ``delay`` (NAV_DELAY): hold where the vehicle is for param1 seconds.
 * ``land`` (NAV_LAND): a multicopter flies to above the point at its altitude and descends
   vertically; a fixed-wing glides down at FW_LND_ANG.
-* ``rtl`` (NAV_RETURN_TO_LAUNCH): climb to RTL_RETURN_ALT above home when lower, fly straight
-  home, then a multicopter descends and lands; a fixed-wing circles home at NAV_LOITER_RAD,
-  descending to RTL_DESCEND_ALT.
+* ``rtl`` (NAV_RETURN_TO_LAUNCH): climb to RTL_RETURN_ALT above home (or the rally point
+  RTL_TYPE chooses, :mod:`flight.rtl_destination`) when lower, fly straight there, then a
+  multicopter descends and lands; a fixed-wing circles there at NAV_LOITER_RAD, descending
+  to RTL_DESCEND_ALT.
 * ``speed`` (DO_CHANGE_SPEED): the speed of the following legs (param2, m/s).
 * ``marker``: items that change nothing the vehicle flies (DO_LAND_START, camera, gimbal and
-  payload commands): passed at once.
+  payload commands, DO_SET_ACTUATOR, COMPONENT_ARM_DISARM but a forced disarm): passed at
+  once.
 
 Commands the simulator cannot fly (VTOL commands, NAV_LOITER_TURNS, which PX4's own checker
 refuses, CONDITION_GATE, DO_SET_HOME in a mission, a time-of-day NAV_DELAY) raise
@@ -46,6 +48,7 @@ import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
 from flight import mission as fm
+from flight import rtl_destination
 from planner.scenario import VehicleKind
 
 Vec3 = tuple[float, float, float]
@@ -63,7 +66,11 @@ MARKERS = frozenset(getattr(mavlink, f"MAV_CMD_{n}") for n in (
     "DO_WINCH", "DO_SET_CAM_TRIGG_INTERVAL", "OBLIQUE_SURVEY", "SET_CAMERA_MODE",
     "SET_CAMERA_ZOOM", "SET_CAMERA_FOCUS", "DO_GIMBAL_MANAGER_PITCHYAW",
     "DO_GIMBAL_MANAGER_CONFIGURE", "IMAGE_START_CAPTURE", "IMAGE_STOP_CAPTURE",
-    "DO_TRIGGER_CONTROL", "VIDEO_START_CAPTURE", "VIDEO_STOP_CAPTURE"))
+    "DO_TRIGGER_CONTROL", "VIDEO_START_CAPTURE", "VIDEO_STOP_CAPTURE",
+    # outputs, not flight: the vehicle applies it as it passes (sim.px4.actuators)
+    "DO_SET_ACTUATOR"))
+ARM_DISARM = mavlink.MAV_CMD_COMPONENT_ARM_DISARM
+FORCE = 21196  # COMPONENT_ARM_DISARM param2: force (common.xml's magic number)
 NAV_DELAY = mavlink.MAV_CMD_NAV_DELAY
 NOT_SIMULATED = {
     mavlink.MAV_CMD_NAV_LOITER_TURNS: "PX4 does not fly NAV_LOITER_TURNS in a mission (its "
@@ -121,6 +128,11 @@ def manoeuvre(item: fm.MissionItem, position: Callable[[fm.MissionItem], Vec3], 
     if cmd == fm.DO_CHANGE_SPEED:
         return Manoeuvre(n, "speed", speed=_number(item.param2, -1.0))
     if cmd in MARKERS:
+        return Manoeuvre(n, "marker")
+    if cmd == ARM_DISARM:  # PX4's navigator sends it on: arming armed is nothing, a
+        if item.param1 == 0.0 and item.param2 == FORCE:  # disarm in the air PX4 refuses
+            raise Unflyable(n, "unsupported-command", f"item {n}: a forced disarm in a "
+                            "mission stops the motors in flight")
         return Manoeuvre(n, "marker")
     if cmd == NAV_DELAY:
         d = _number(item.param1, -1.0)
@@ -296,8 +308,10 @@ def fillet(p: np.ndarray, v: np.ndarray, q: np.ndarray, r: float) -> np.ndarray 
 class _Predictor:
     def __init__(self, manoeuvres: list[Manoeuvre], af: Airframe, params: Mapping[str, float],
                  start: Vec3, home: Vec3, ground: Callable[[float, float], float],
-                 first_turn: float = 0.0, first_swing: float = 0.0) -> None:
+                 first_turn: float = 0.0, first_swing: float = 0.0,
+                 rally: tuple[Vec3, ...] = ()) -> None:
         self.m, self.af, self.p = manoeuvres, af, params
+        self.rally = rally
         self.first_turn, self.first_swing = first_turn, first_swing
         self._pending_cut = 0.0  # for the next leg: the depth of the corner cut before it
         self._pending_swing = 0.0  # for the next leg: how far from its start it may begin
@@ -509,7 +523,7 @@ class _Predictor:
             if m.kind in ("speed", "marker", "delay"):
                 continue
             if m.kind == "rtl":
-                return self.home
+                return self._rtl_goal()
             return m.target if m.positional else None
         return None
 
@@ -542,8 +556,13 @@ class _Predictor:
         self.out.ends = "landed"
         self.last = self.pos
 
+    def _rtl_goal(self) -> Vec3:
+        """Home or a rally point: where a return from here goes (RTL_TYPE)."""
+        return rtl_destination.destination(self.pos, self.home, self.rally,
+                                           int(self.p.get("RTL_TYPE", 0)))
+
     def _rtl(self, i: int, m: Manoeuvre) -> None:
-        hx, hy, hz = self.home
+        hx, hy, hz = self._rtl_goal()
         x, y, z = self.pos
         zr = max(z, hz + self.p["RTL_RETURN_ALT"])
         if self.af.kind == VehicleKind.MULTIROTOR:
@@ -575,12 +594,15 @@ def _point_line_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
 
 def predict(manoeuvres: list[Manoeuvre], airframe: Airframe, params: Mapping[str, float],
             start: Vec3, home: Vec3, ground: Callable[[float, float], float] | None = None,
-            first_turn: float = 0.0, first_swing: float = 0.0) -> Prediction:
+            first_turn: float = 0.0, first_swing: float = 0.0,
+            rally: tuple[Vec3, ...] = ()) -> Prediction:
     """The nominal flight of ``manoeuvres`` (in flight order) from ``start`` (ENU; standing
     on the ground, or in the air for a fixed-wing); RTL returns to ``home``; ``ground(x, y)``
     is the height a vehicle stands at (0 by default). ``first_turn`` (deg): the heading
     change onto the first leg (NaN, IN_FLIGHT_TURN: from a state in flight whose course is
     not known; the tracking envelope then takes the worst turn); ``first_swing`` (m): what
-    a first leg flown from there may swing out beyond the envelope (its ``slack``)."""
+    a first leg flown from there may swing out beyond the envelope (its ``slack``);
+    ``rally``: the rally points (ENU) a return may go to instead of home
+    (:mod:`flight.rtl_destination`)."""
     return _Predictor(manoeuvres, airframe, params, start, home,
-                      ground or (lambda x, y: 0.0), first_turn, first_swing).run()
+                      ground or (lambda x, y: 0.0), first_turn, first_swing, rally).run()

@@ -50,6 +50,7 @@ from flight import mission as fm
 from flight import px4_params
 from flight.feasibility import StartState, validator
 from flight.mission_protocol import MissionServer, mavutil, statustext_msgs
+from flight.mission_rules import flies_somewhere
 from flight.sequence import Sequencer
 from planner.scenario import Scenario
 from planner.wind import Wind
@@ -57,6 +58,7 @@ from sim.fixed_wing import AIRSPEED_MAX, AIRSPEED_MIN
 from sim.flight import Flight, FlightReport, make_vehicle, standing_height, start_pose
 from sim.monitor import CRASH_KINDS
 from sim.px4 import inflight
+from sim.px4.actuators import Actuators
 from sim.vehicle import GeoFrame, State, Vec3, terrain_of
 
 # PX4 custom modes (PX4 src/modules/commander/px4_custom_mode.h, named by pymavlink's mavutil):
@@ -117,6 +119,7 @@ class Autopilot:
                                     wind=self.wind.speed, params=self.params)
         self._upload_at = 0  # where a mission uploaded in flight goes on
         self.server = MissionServer(self._validate, on_change=self._lists_changed)
+        self.actuators = Actuators(self.params)  # the PWM outputs (DO_SET_ACTUATOR)
         self.vehicle = make_vehicle(self.kind, scenario)
         self._terrain = terrain_of(w)
         self._standing = standing_height(w, self.kind)
@@ -247,6 +250,8 @@ class Autopilot:
                     f"mode {name} is not simulated (modes: {', '.join(SIMULATED_MODES)})")
         if name == "AUTO.MISSION" and not self.items:
             return mavlink.MAV_RESULT_DENIED, "Mission mode denied: no valid mission"
+        if name == "AUTO.MISSION" and not flies_somewhere(self.items):
+            return mavlink.MAV_RESULT_DENIED, "Mission mode denied: no position items to fly"
         if name == "AUTO.MISSION":
             if not self.armed:
                 self.mode = name
@@ -299,7 +304,8 @@ class Autopilot:
     def rtl(self) -> tuple[int, str]:
         """Return to launch; refused when the return from here would break a constraint."""
         if self.on_ground:
-            return mavlink.MAV_RESULT_DENIED, "RTL denied: on the ground"
+            # PX4: a mode it cannot engage now (landed) is temporarily rejected, not denied
+            return mavlink.MAV_RESULT_TEMPORARILY_REJECTED, "RTL rejected: on the ground"
         back = fm.MissionItem(0, fm.FRAME_MISSION, fm.NAV_RETURN_TO_LAUNCH)
         why = self._described_problem(back)
         if why:
@@ -455,9 +461,10 @@ class Autopilot:
         """Why a return or reposition from here would break a constraint ("" when not)."""
         s = self.state
         m = inflight.described(self.home, self.geo, self.kind, (s.x, s.y, s.z), then,
-                               self.server.items(fm.FENCE))
+                               self.server.items(fm.FENCE), self.server.items(fm.RALLY))
         return inflight.reason(inflight.problem(m, self.scenario, self.kind, self.wind.speed,
-                                                self._here(1), self.params))
+                                                replace(self._here(1), command=True),
+                                                self.params))
 
     # -- flights ------------------------------------------------------------------------
     def _mission(self) -> fm.Mission:
@@ -516,7 +523,7 @@ class Autopilot:
 
     def _start(self, items: list[fm.MissionItem], activity: str) -> None:
         m = fm.Mission(self.home, fm.resequence(items, fm.MISSION),
-                       self.server.items(fm.FENCE), vehicle=self.kind)
+                       self.server.items(fm.FENCE), self.server.items(fm.RALLY), vehicle=self.kind)
         if self.flight is None:
             f = self._new_flight(m)
         else:
@@ -607,6 +614,8 @@ class Autopilot:
             if self.activity == "mission":
                 for seq, _ in g.reached[n_reached:]:
                     self.outbox.append(mavlink.MAVLink_mission_item_reached_message(seq))
+                    if seq < len(self.items):  # (a list replaced in flight may be shorter)
+                        self.actuators.passed(self.items[seq])
                 self.server.current = g.current if g.current is not None else g.reached[-1][0]
                 self._current_changed()
             n_reached = len(g.reached)

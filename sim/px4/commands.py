@@ -11,8 +11,10 @@ from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import common as mavlink
 
+from flight import command_params
 from flight import mission as fm
 from flight.mission_protocol import statustext_msgs
+from sim.px4 import actuators
 from sim.px4.autopilot import Autopilot, mode_name, mode_of
 from sim.px4.health import arming_refusal
 from sim.px4.streams import PROTOCOL_VERSION, Telemetry
@@ -30,6 +32,7 @@ class Command:
     alt: float
     frame: int
     partner: tuple[int, int]
+    xy: tuple[int, int] | None = None  # COMMAND_INT's x / y as they came
 
     @classmethod
     def of(cls, msg) -> Command:
@@ -38,7 +41,8 @@ class Command:
         if msg.get_type() == "COMMAND_INT":
             lat = msg.x / 1e7 if msg.x else math.nan
             lon = msg.y / 1e7 if msg.y else math.nan
-            return cls(int(msg.command), p, lat, lon, float(msg.z), int(msg.frame), partner)
+            return cls(int(msg.command), p, lat, lon, float(msg.z), int(msg.frame), partner,
+                       (int(msg.x), int(msg.y)))
         return cls(int(msg.command), p, float(msg.param5), float(msg.param6),
                    float(msg.param7), fm.FRAME_GLOBAL, partner)
 
@@ -69,13 +73,18 @@ class Commands:
             mavlink.MAV_CMD_MISSION_START: self._mission_start,
             mavlink.MAV_CMD_DO_SET_MISSION_CURRENT: self._set_current,
             mavlink.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN: self._reboot,
+            mavlink.MAV_CMD_DO_SET_ACTUATOR: self._set_actuator,
         }
 
     def handle(self, msg) -> list:
         """The answer to one COMMAND_LONG / COMMAND_INT: [STATUSTEXT], COMMAND_ACK, [message]."""
         c = Command.of(msg)
         fn = self.table.get(c.command)
-        if fn is None:
+        unused = command_params.command_problem(c.command, _raw_params(msg),
+                                                msg.get_type() == "COMMAND_INT")
+        if unused:  # PX4 refuses a value in a parameter it does not read, first
+            result, reason, extra = mavlink.MAV_RESULT_DENIED, unused, []
+        elif fn is None:
             result, reason, extra = mavlink.MAV_RESULT_UNSUPPORTED, "", []
         else:
             result, reason, extra = fn(c)
@@ -186,6 +195,14 @@ class Commands:
             return mavlink.MAV_RESULT_ACCEPTED, "", []  # -1: unchanged
         return (*self.ap.set_current(int(seq)), [])
 
+    def _set_actuator(self, c: Command):
+        if c.xy is None:  # COMMAND_LONG: params 5 / 6 as floats, param7 the set index
+            values = actuators.decode((*c.params, c.lat, c.lon))
+        else:
+            values = actuators.decode(c.params, *c.xy)
+        why = self.ap.actuators.apply(values, c.alt)
+        return (mavlink.MAV_RESULT_DENIED if why else mavlink.MAV_RESULT_ACCEPTED), why, []
+
     def _amsl(self, c: Command) -> float:
         """The command's altitude as AMSL metres (NaN when not given)."""
         if not math.isfinite(c.alt):
@@ -195,6 +212,14 @@ class Commands:
         if c.frame in fm.AMSL_FRAMES:
             return c.alt
         return math.nan
+
+
+def _raw_params(msg) -> tuple[float, ...]:
+    """A command's seven parameters as they came (COMMAND_INT: x and y as int32)."""
+    head = (msg.param1, msg.param2, msg.param3, msg.param4)
+    if msg.get_type() == "COMMAND_INT":
+        return (*head, msg.x, msg.y, msg.z)
+    return (*head, msg.param5, msg.param6, msg.param7)
 
 
 def _whole(v: float) -> int | None:
