@@ -29,6 +29,7 @@ COMMANDS = {
     "fly": "fly a .plan mission in JSBSim (directly or through the endpoint)",
     "replay": "re-check a recorded flight (.tlog) offline",
     "bench": "regenerate one of the paper's tables with our own measurements",
+    "campaign": "run a grid of scenarios x planners x seeds x winds, resumable, on Dask",
 }
 
 

@@ -1,0 +1,175 @@
+"""Running the cells: here, one after the other, or as Dask tasks (``dask[distributed]``) on
+a LocalCluster (``--workers N``: N processes on 127.0.0.1, one thread each) or on an
+existing cluster (``--scheduler tcp://HOST:PORT``), with no change to the campaign.
+
+Each cell is one task; its scenario travels once as a task of its own (recomputed, not
+lost, if the worker holding it dies, as scattered data would be), and the lattice optimum
+of each scenario x vehicle x wind once, as a task the cells depend on. The workers need no
+shared folder: rows come back to this process, which stores each at once.
+
+A worker that dies has its tasks run again on another worker (the scheduler reassigns
+them); a task that was running on ``allowed_failures + 1`` workers as they died is given up
+(Dask's ``KilledWorker``) and its cell recorded as ``lost`` with that reason. On a
+LocalCluster the limit is ours (:data:`ALLOWED_FAILURES`); an existing cluster's scheduler
+keeps its own (``distributed.scheduler.allowed-failures``, default 3).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import os
+import re
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from planner.errors import UserError
+from uavtp.campaign.grid import Cell
+from uavtp.campaign.stages import optimum, run_cell
+from uavtp.campaign.warm import WarmKernels, warm_kernels
+
+ALLOWED_FAILURES = 3  # Dask's default: a cell may be running on 3 dying workers and retried
+ADDRESS = re.compile(r"(tcp|tls)://[^\s/:]+:\d{1,5}")
+OnRow = Callable[[Cell, dict[str, Any]], None]
+Task = Callable[..., dict[str, Any]]
+
+
+@dataclass(frozen=True)
+class Engine:
+    """Where the cells run: ``workers`` processes of a LocalCluster, the cluster at
+    ``scheduler``, or (neither) this process."""
+
+    workers: int | None = None
+    scheduler: str | None = None
+    allowed_failures: int = ALLOWED_FAILURES
+
+    @property
+    def name(self) -> str:
+        if self.scheduler:
+            return f"dask cluster at {self.scheduler}"
+        if self.workers:
+            return f"dask LocalCluster of {self.workers} worker{'s' * (self.workers != 1)}"
+        return "serial (this process)"
+
+
+def check_engine(engine: Engine) -> None:
+    """The options' own values: a one-line error naming the option."""
+    if engine.workers is not None and engine.scheduler is not None:
+        raise UserError("--workers and --scheduler: give one or the other")
+    if engine.workers is not None and not 1 <= engine.workers <= 1024:
+        raise UserError(f"--workers must be in [1, 1024], got {engine.workers}")
+    if engine.scheduler is not None:
+        m = ADDRESS.fullmatch(engine.scheduler)
+        if not m or not 1 <= int(engine.scheduler.rsplit(":", 1)[1]) <= 65535:
+            raise UserError(f"--scheduler {engine.scheduler[:60]!r}: expected "
+                            "tcp://HOST:PORT (a port in 1-65535)")
+
+
+def run(cells: list[Cell], scenarios: list, engine: Engine, on_row: OnRow,
+        task: Task = run_cell) -> None:
+    """Run ``cells`` (``scenarios``: the loaded scenario of each index) and call
+    ``on_row(cell, row)`` in this process as each finishes, in the order they finish.
+    ``task`` is :func:`uavtp.campaign.stages.run_cell` (tests give one that misbehaves)."""
+    if engine.workers is None and engine.scheduler is None:
+        _serial(cells, scenarios, on_row, task)
+    else:
+        _dask(cells, scenarios, engine, on_row, task)
+
+
+def _serial(cells: list[Cell], scenarios: list, on_row: OnRow, task: Task) -> None:
+    best: dict[tuple, dict[str, Any]] = {}
+    for cell in cells:
+        k = (cell.scenario, cell.vehicle, cell.wind)
+        if k not in best:
+            best[k] = optimum(scenarios[cell.scenario], cell.vehicle, cell.wind)
+        on_row(cell, task(cell, scenarios[cell.scenario], best[k]))
+
+
+def _given(x: Any) -> Any:
+    """A task whose result is its argument: data that Dask can recompute."""
+    return x
+
+
+def _cell_task(task: Task, cell: Cell, scenario, best: dict[str, Any],
+               numba_threads: int | None) -> dict[str, Any]:
+    if numba_threads:
+        import numba
+
+        numba.set_num_threads(min(numba_threads, numba.config.NUMBA_NUM_THREADS))
+    return task(cell, scenario, best)
+
+
+def _dask(cells: list[Cell], scenarios: list, engine: Engine, on_row: OnRow,
+          task: Task) -> None:
+    import dask
+    from distributed import Client, LocalCluster, as_completed
+    from distributed.scheduler import KilledWorker
+
+    cluster = client = None
+    with contextlib.ExitStack() as stack:
+        stack.enter_context(dask.config.set({
+            "distributed.scheduler.allowed-failures": engine.allowed_failures,
+            "distributed.admin.tick.limit": "1h",  # a long cell is not a stuck event loop
+        }))
+        if engine.scheduler:
+            try:
+                client = Client(engine.scheduler, timeout="20s")
+            except (OSError, TimeoutError) as e:
+                raise UserError(f"--scheduler {engine.scheduler}: cannot connect: "
+                                f"{str(e).splitlines()[0][:160]}") from None
+            numba_threads = None  # the cluster's own arrangement
+        else:
+            cluster = LocalCluster(n_workers=engine.workers, threads_per_worker=1,
+                                   processes=True, host="127.0.0.1", dashboard_address=None,
+                                   silence_logs=logging.CRITICAL)
+            client = Client(cluster)
+            # one worker a core: numba's parallel ant walk gets the cores a worker has
+            numba_threads = max(1, (os.cpu_count() or 1) // engine.workers)
+        stack.callback(_close, client, cluster)
+        kinds = {(s.world.ndim, a) for s in scenarios for a in {c.algorithm for c in cells}}
+        client.register_plugin(WarmKernels(sorted(kinds), numba_threads), name="uavtp-warm")
+        scen = {i: client.submit(_given, scenarios[i], key=f"scenario-{i}", pure=False)
+                for i in sorted({c.scenario for c in cells})}
+        best = {}
+        for c in cells:
+            k = (c.scenario, c.vehicle, c.wind)
+            if k not in best:
+                best[k] = client.submit(optimum, scen[c.scenario], c.vehicle, c.wind,
+                                        key=f"optimum-{len(best)}-{c.id}", pure=False)
+        futures = {client.submit(_cell_task, task, c, scen[c.scenario],
+                                 best[(c.scenario, c.vehicle, c.wind)], numba_threads,
+                                 key=f"cell-{c.id}", pure=False): c for c in cells}
+        try:
+            for fut in as_completed(futures):
+                cell = futures[fut]
+                try:
+                    row = fut.result()
+                except KilledWorker as e:
+                    row = lost_row(cell, f"lost: the workers running it died "
+                                   f"{engine.allowed_failures + 1} times (Dask KilledWorker: "
+                                   f"{e})")
+                except Exception as e:  # the task never ran (a lost dependency, ...)
+                    row = lost_row(cell, f"lost: {type(e).__name__}: {e}")
+                on_row(cell, row)
+        except KeyboardInterrupt:
+            client.cancel(list(futures), force=True)
+            raise
+
+
+def _close(client, cluster) -> None:
+    with contextlib.suppress(Exception):
+        client.close(timeout=10)
+    if cluster is not None:
+        with contextlib.suppress(Exception):
+            cluster.close(timeout=20)
+
+
+def lost_row(cell: Cell, reason: str) -> dict[str, Any]:
+    """The row of a cell that produced none: recorded, never dropped."""
+    return {"cell": cell.id, "scenario": cell.scenario_name, "algorithm": cell.algorithm,
+            "seed": cell.seed, "wind": cell.wind, "vehicle": None, "link": cell.link,
+            "status": "lost", "failed_stage": None, "reason": reason[:2000]}
+
+
+__all__ = ["ALLOWED_FAILURES", "Engine", "check_engine", "lost_row", "run", "warm_kernels"]
