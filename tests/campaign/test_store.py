@@ -14,15 +14,6 @@ from tests.campaign.helpers import cell_rows, child, wait_for, write_campaign
 from uavtp.cli import main
 
 
-@pytest.fixture(scope="module")
-def serial(tmp_path_factory):
-    d = tmp_path_factory.mktemp("serial")
-    path = write_campaign(d)
-    out = d / "out"
-    rc = main(["campaign", str(path), "--out", str(out), "--json", str(d / "c.json"), "-q"])
-    return rc, out, json.loads((d / "c.json").read_text())
-
-
 def test_every_cell_has_a_row_with_every_stage(serial):
     rc, out, result = serial
     assert rc == 0
@@ -77,7 +68,7 @@ def test_a_rerun_of_a_finished_campaign_runs_nothing(serial, capsys):
 
 
 def test_a_failing_stage_stops_the_cell_and_says_why(tmp_path):
-    # a wind the multirotor cannot hold its track in: the check refuses or the flight fails
+    # the scenario's 8 m/s cruise flown by the fixed-wing (stall 28 m/s): never feasible
     path = write_campaign(tmp_path, algorithms='["astar"]', seeds="1", winds='["0"]',
                           vehicle='"fixed-wing"')
     out = tmp_path / "out"

@@ -2,16 +2,20 @@
 a LocalCluster (``--workers N``: N processes on 127.0.0.1, one thread each) or on an
 existing cluster (``--scheduler tcp://HOST:PORT``), with no change to the campaign.
 
-Each cell is one task; its scenario travels once as a task of its own (recomputed, not
-lost, if the worker holding it dies, as scattered data would be), and the lattice optimum
-of each scenario x vehicle x wind once, as a task the cells depend on. The workers need no
+Each cell is one task; its scenario travels once as a task of its own, copied to every
+worker (recomputed, not lost, if every worker holding it dies, as scattered data would be),
+and the lattice optimum of each scenario x vehicle x wind is computed once, as a task, before
+the cells. As many cells are in flight as the cluster has threads. The workers need no
 shared folder: rows come back to this process, which stores each at once.
 
 A worker that dies has its tasks run again on another worker (the scheduler reassigns
 them); a task that was running on ``allowed_failures + 1`` workers as they died is given up
 (Dask's ``KilledWorker``) and its cell recorded as ``lost`` with that reason. On a
 LocalCluster the limit is ours (:data:`ALLOWED_FAILURES`); an existing cluster's scheduler
-keeps its own (``distributed.scheduler.allowed-failures``, default 3).
+keeps its own (``distributed.scheduler.allowed-failures``, default 3), and should set
+``distributed.scheduler.worker-saturation`` to 1.0 as the LocalCluster's is: Dask counts a
+death against every task a dying worker held, queued ones too, so a cell queued behind a
+deadly one on two dying workers would be given up with it.
 """
 
 from __future__ import annotations
@@ -110,6 +114,9 @@ def _dask(cells: list[Cell], scenarios: list, engine: Engine, on_row: OnRow,
     with contextlib.ExitStack() as stack:
         stack.enter_context(dask.config.set({
             "distributed.scheduler.allowed-failures": engine.allowed_failures,
+            # a worker holds only the cells it runs: a worker that dies then takes only its
+            # running cell's count of deaths up, not those of cells queued behind it
+            "distributed.scheduler.worker-saturation": 1.0,
             "distributed.admin.tick.limit": "1h",  # a long cell is not a stuck event loop
         }))
         if engine.scheduler:
@@ -131,18 +138,36 @@ def _dask(cells: list[Cell], scenarios: list, engine: Engine, on_row: OnRow,
         client.register_plugin(WarmKernels(sorted(kinds), numba_threads), name="uavtp-warm")
         scen = {i: client.submit(_given, scenarios[i], key=f"scenario-{i}", pure=False)
                 for i in sorted({c.scenario for c in cells})}
-        best = {}
+        asked = {}
         for c in cells:
             k = (c.scenario, c.vehicle, c.wind)
-            if k not in best:
-                best[k] = client.submit(optimum, scen[c.scenario], c.vehicle, c.wind,
-                                        key=f"optimum-{len(best)}-{c.id}", pure=False)
-        futures = {client.submit(_cell_task, task, c, scen[c.scenario],
-                                 best[(c.scenario, c.vehicle, c.wind)], numba_threads,
-                                 key=f"cell-{c.id}", pure=False): c for c in cells}
+            if k not in asked:
+                asked[k] = client.submit(optimum, scen[c.scenario], c.vehicle, c.wind,
+                                         key=f"optimum-{len(asked)}-{c.id}", pure=False)
+        # the optima come here and go to the cells as values, and every worker holds every
+        # scenario: a cell then has no reason to queue on the worker that made its inputs
+        # (and die there with another cell that kills it)
+        best = {k: _optimum(f) for k, f in asked.items()}
+        client.replicate(list(scen.values()))
+        pending = list(reversed(cells))
+        futures: dict[Any, Cell] = {}
+        done = as_completed()
+
+        def submit() -> None:
+            # as many cells in flight as the cluster has threads (asked again as workers come
+            # and go): a cell waits here, not queued on a worker that may die under another
+            while pending and len(futures) < _threads(client):
+                c = pending.pop()
+                fut = client.submit(_cell_task, task, c, scen[c.scenario],
+                                    best[(c.scenario, c.vehicle, c.wind)], numba_threads,
+                                    key=f"cell-{c.id}", pure=False)
+                futures[fut] = c
+                done.add(fut)
+
         try:
-            for fut in as_completed(futures):
-                cell = futures[fut]
+            submit()
+            for fut in done:
+                cell = futures.pop(fut)
                 try:
                     row = fut.result()
                 except KilledWorker as e:
@@ -152,9 +177,27 @@ def _dask(cells: list[Cell], scenarios: list, engine: Engine, on_row: OnRow,
                 except Exception as e:  # the task never ran (a lost dependency, ...)
                     row = lost_row(cell, f"lost: {type(e).__name__}: {e}")
                 on_row(cell, row)
+                submit()
+                if not futures and pending:  # every worker gone: wait for one to come
+                    client.wait_for_workers(1)
+                    submit()
         except KeyboardInterrupt:
             client.cancel(list(futures), force=True)
             raise
+
+
+def _optimum(fut) -> dict[str, Any]:
+    try:
+        return fut.result()
+    except Exception:  # its workers died: the cells go on without length / optimum
+        return {"optimum_m": None, "optimum_time_s": None}
+
+
+def _threads(client) -> int:
+    """The threads of the cluster's workers now (at least 1: with none, one cell waits for
+    the first worker to come)."""
+    workers = client.scheduler_info().get("workers", {})
+    return max(1, sum(w.get("nthreads", 1) for w in workers.values()))
 
 
 def _close(client, cluster) -> None:

@@ -5,8 +5,8 @@ compiles them into ``planner/__pycache__`` and every later one (each Dask worker
 restarted after a crash) loads them from there. A worker would still pay that load, and the
 first compile on a new machine, in its first cell; :class:`WarmKernels` pays it at the
 worker's start instead, with a plan of each of the campaign's algorithms on a tiny empty
-world of each dimension the campaign has (numba compiles per array dimension), so every
-cell's time is its own work.
+world of each dimension the campaign has (numba compiles per array dimension), and imports
+the stages' modules, so every cell's time is its own work.
 """
 
 from __future__ import annotations
@@ -47,3 +47,9 @@ class WarmKernels(WorkerPlugin):
 
             numba.set_num_threads(min(self.numba_threads, numba.config.NUMBA_NUM_THREADS))
         warm_kernels(self.kinds)
+        # and the stages' modules (JSBSim, pymavlink, MAVSDK's binding): seconds, once
+        import flight.feasibility  # noqa: F401
+        import sim.flight  # noqa: F401
+        import sim.px4.ground_station  # noqa: F401
+        import sim.replay  # noqa: F401
+        import sim.telemetry  # noqa: F401
