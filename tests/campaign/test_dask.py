@@ -134,3 +134,27 @@ def test_a_cell_that_keeps_killing_workers_is_recorded_lost(tmp_path):
     assert [(r["algorithm"], r["seed"]) for r in lost] == [("astar", 1)]
     assert "died 3 times" in lost[0]["reason"] and "KilledWorker" in lost[0]["reason"]
     assert all(r["status"] == "passed" for r in got.values() if r not in lost)
+
+
+def test_ctrl_c_stops_a_local_cluster_keeping_the_finished_cells(serial, tmp_path):
+    import signal as sig
+
+    _, serial_out, _ = serial
+    path = write_campaign(tmp_path)
+    out = tmp_path / "out"
+    p = child("campaign", str(path), "--out", str(out), "--workers", "2", "-q")
+    try:
+        wait_for(lambda: len(list((out / "cells").glob("*.json"))) >= 1, 600,
+                 "a first cell stored", p)
+        p.send_signal(sig.SIGINT)
+        _, err = p.communicate(timeout=180)
+    finally:
+        _stop(p)
+    assert p.returncode == 130 and "interrupted:" in err, err
+    kept = cell_rows(out)
+    assert 1 <= len(kept) < 8
+    # the rest, serially this time: the same rows as a serial run from the start
+    assert main(["campaign", str(path), "--out", str(out), "-q"]) == 0
+    rows = cell_rows(out)
+    assert {k: rows[k] for k in kept} == kept
+    assert results(rows) == results(cell_rows(serial_out))
