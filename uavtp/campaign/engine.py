@@ -82,6 +82,8 @@ def run(cells: list[Cell], scenarios: list, engine: Engine, on_row: OnRow,
 
 
 def _serial(cells: list[Cell], scenarios: list, on_row: OnRow, task: Task) -> None:
+    # as a worker does at its start: no cell's time holds the kernels' loading
+    warm_kernels(sorted({(s.world.ndim, c.algorithm) for s in scenarios for c in cells}))
     best: dict[tuple, dict[str, Any]] = {}
     for cell in cells:
         k = (cell.scenario, cell.vehicle, cell.wind)
