@@ -107,3 +107,21 @@ def test_ctrl_c_keeps_the_finished_cells_and_the_rerun_runs_only_the_rest(tmp_pa
     rows = cell_rows(out)
     assert len(rows) == 12
     assert {k: rows[k] for k in kept} == kept  # the finished cells were not run again
+
+
+def test_link_mavsdk_flies_each_cell_through_its_own_endpoint(tmp_path, serial):
+    _, serial_out, _ = serial
+    path = write_campaign(tmp_path, algorithms='["astar"]', seeds="1", winds='["0"]',
+                          link='"mavsdk"')
+    out = tmp_path / "out"
+    assert main(["campaign", str(path), "--out", str(out), "-q"]) == 0
+    (row,) = cell_rows(out).values()
+    assert (row["status"], row["fly_link"], row["replay_link"]) == ("passed", "mavsdk",
+                                                                   "replay")
+    # the same mission as the serial run's link-none cell, uploaded by MAVSDK and flown by
+    # the endpoint's vehicle, then replayed from the endpoint's own tlog
+    plain = next(r for r in cell_rows(serial_out).values()
+                 if (r["algorithm"], r["seed"], r["wind"]) == ("astar", 1, "0"))
+    assert row["plan_length_m"] == plain["plan_length_m"]
+    assert row["fly_items_reached"] == row["fly_items_total"] == plain["fly_items_total"]
+    assert row["replay_min_clearance_m"] == pytest.approx(row["fly_min_clearance_m"], abs=0.05)
