@@ -158,3 +158,30 @@ def test_ctrl_c_stops_a_local_cluster_keeping_the_finished_cells(serial, tmp_pat
     rows = cell_rows(out)
     assert {k: rows[k] for k in kept} == kept
     assert results(rows) == results(cell_rows(serial_out))
+
+
+def _kernel_stats() -> tuple[int, int, int]:
+    """In a worker: A*'s compiled signatures, numba cache hits and misses so far."""
+    import planner.graph_search as g
+
+    st = g.best_first.stats
+    return len(g.best_first.signatures), sum(st.cache_hits.values()), \
+        sum(st.cache_misses.values())
+
+
+def test_a_worker_loads_the_kernels_at_its_start_from_numbas_cache():
+    import logging
+
+    from distributed import Client, LocalCluster
+
+    from uavtp.campaign.warm import WarmKernels, warm_kernels
+
+    warm_kernels([(2, "astar")])  # the machine's cache holds the kernel (compiled once)
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address=None, silence_logs=logging.CRITICAL) as cluster, \
+            Client(cluster) as client:
+        assert list(client.run(_kernel_stats).values()) == [(0, 0, 0)]  # a fresh process
+        client.register_plugin(WarmKernels([(2, "astar")], 1), name="uavtp-warm")
+        # before any cell: loaded from the cache, not compiled again
+        ((n, hits, misses),) = client.run(_kernel_stats).values()
+        assert n == 1 and hits >= 1 and misses == 0

@@ -12,10 +12,10 @@ A worker that dies has its tasks run again on another worker (the scheduler reas
 them); a task that was running on ``allowed_failures + 1`` workers as they died is given up
 (Dask's ``KilledWorker``) and its cell recorded as ``lost`` with that reason. On a
 LocalCluster the limit is ours (:data:`ALLOWED_FAILURES`); an existing cluster's scheduler
-keeps its own (``distributed.scheduler.allowed-failures``, default 3), and should set
-``distributed.scheduler.worker-saturation`` to 1.0 as the LocalCluster's is: Dask counts a
-death against every task a dying worker held, queued ones too, so a cell queued behind a
-deadly one on two dying workers would be given up with it.
+keeps its own (``distributed.scheduler.allowed-failures``, default 3). Dask counts a death
+against every task the dying worker held, queued ones too: that is why no more cells are in
+flight than there are threads, and why no cell waits on a worker for its inputs, so that a
+cell is not given up with a deadly one it was queued behind.
 """
 
 from __future__ import annotations
@@ -116,8 +116,7 @@ def _dask(cells: list[Cell], scenarios: list, engine: Engine, on_row: OnRow,
     with contextlib.ExitStack() as stack:
         stack.enter_context(dask.config.set({
             "distributed.scheduler.allowed-failures": engine.allowed_failures,
-            # a worker holds only the cells it runs: a worker that dies then takes only its
-            # running cell's count of deaths up, not those of cells queued behind it
+            # no root task queued on a worker beyond its threads (as the cells, see above)
             "distributed.scheduler.worker-saturation": 1.0,
             "distributed.admin.tick.limit": "1h",  # a long cell is not a stuck event loop
         }))
@@ -198,8 +197,7 @@ def _optimum(fut) -> dict[str, Any]:
 def _threads(client) -> int:
     """The threads of the cluster's workers now (at least 1: with none, one cell waits for
     the first worker to come)."""
-    workers = client.scheduler_info().get("workers", {})
-    return max(1, sum(w.get("nthreads", 1) for w in workers.values()))
+    return max(1, sum(client.nthreads().values()))
 
 
 def _close(client, cluster) -> None:
