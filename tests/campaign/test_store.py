@@ -80,14 +80,15 @@ def test_a_failing_stage_stops_the_cell_and_says_why(tmp_path):
     assert not any(k.startswith(tuple(f"{s}_" for s in later)) for k in row), row
 
 
-def test_ctrl_c_keeps_the_finished_cells_and_the_rerun_runs_only_the_rest(tmp_path):
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_ctrl_c_keeps_the_finished_cells_and_the_rerun_runs_only_the_rest(tmp_path, signum):
     path = write_campaign(tmp_path, seeds="3", stages='["plan", "check", "fly"]')
     out = tmp_path / "out"
     p = child("campaign", str(path), "--out", str(out), "-q")
     try:
         wait_for(lambda: len(list((out / "cells").glob("*.json"))) >= 1, 300,
                  "a first cell stored", p)
-        p.send_signal(signal.SIGINT)
+        p.send_signal(signum)
         _, err = p.communicate(timeout=120)
     finally:
         if p.poll() is None:

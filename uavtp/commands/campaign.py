@@ -7,8 +7,8 @@ one process and thread per worker) or --scheduler tcp://HOST:PORT (an existing c
 workers need uavtp installed, not the files: the scenarios travel with the tasks). Each
 finished cell is stored at once in --out DIR (DIR/cells/CELL.json); the same command again
 runs only the cells not stored. A worker that dies has its cells run elsewhere; a cell that
-kills every worker it runs on is recorded as lost, with the reason. Ctrl-C stops, keeping
-every finished cell (exit 130). Writes the table DIR/cells.csv (pandas.read_csv), the
+kills every worker it runs on is recorded as lost, with the reason. Ctrl-C (or SIGTERM)
+stops, keeping every finished cell (exit 130). Writes the table DIR/cells.csv (pandas.read_csv), the
 summary DIR/summary.json and .txt (also printed) and the figure DIR/campaign.png; --json
 FILE one object with cells, done, failed, rows and summary. Exit status 1 when a cell
 failed, 2 for bad input.
@@ -17,7 +17,10 @@ failed, 2 for bad input.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import signal
 import sys
+import threading
 import time
 
 
@@ -66,7 +69,8 @@ def run(args: argparse.Namespace) -> int:
 
     t0 = time.perf_counter()
     interrupted = False
-    with ProgressBar(f"campaign {campaign.name}", enabled=not args.quiet) as bar:
+    with ProgressBar(f"campaign {campaign.name}", enabled=not args.quiet) as bar, \
+            _terminate_as_interrupt():
         bar(len(rows), len(grid))
         try:
             if todo:
@@ -92,6 +96,22 @@ def run(args: argparse.Namespace) -> int:
               f"{args.out}; run the same command again to run the rest", file=sys.stderr)
         return 130
     return 0 if summary["failed"] == 0 else 1
+
+
+@contextlib.contextmanager
+def _terminate_as_interrupt():
+    """SIGTERM (a batch system's stop, ``kill``) stops the campaign as Ctrl-C does: the
+    cells in flight are cancelled, the workers stopped, the table and summary written."""
+    def stop(*_: object) -> None:
+        raise KeyboardInterrupt
+
+    main = threading.current_thread() is threading.main_thread()
+    old = signal.signal(signal.SIGTERM, stop) if main else None
+    try:
+        yield
+    finally:
+        if main:
+            signal.signal(signal.SIGTERM, old)
 
 
 def check_winds(campaign, scenarios, cell_scenario) -> None:
