@@ -122,7 +122,7 @@ def _dask(cells: list[Cell], scenarios: list, engine: Engine, on_row: OnRow,
         }))
         if engine.scheduler:
             try:
-                client = Client(engine.scheduler, timeout="20s")
+                client = Client(engine.scheduler, timeout="10s")
             except (OSError, TimeoutError) as e:
                 raise UserError(f"--scheduler {engine.scheduler}: cannot connect: "
                                 f"{str(e).splitlines()[0][:160]}") from None

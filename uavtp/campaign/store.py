@@ -23,6 +23,7 @@ from typing import Any
 
 from planner import files
 from planner.errors import UserError
+from planner.files import write_text
 from uavtp.campaign.grid import Cell
 from uavtp.campaign.stages import LEAD
 
@@ -72,7 +73,7 @@ class Store:
 
     def write_table(self, rows: list[dict[str, Any]]) -> Path:
         target = self.folder / "cells.csv"
-        files.write_text(target, table_csv(rows))
+        write_text(target, table_csv(rows))
         return target
 
 
