@@ -10,7 +10,7 @@ import signal
 
 import pytest
 
-from tests.campaign.helpers import cell_rows, child, wait_for, write_campaign
+from tests.campaign.helpers import DATA, cell_rows, child, wait_for, write_campaign
 from uavtp.cli import main
 
 
@@ -126,3 +126,16 @@ def test_link_mavsdk_flies_each_cell_through_its_own_endpoint(tmp_path, serial):
     assert row["plan_length_m"] == plain["plan_length_m"]
     assert row["fly_items_reached"] == row["fly_items_total"] == plain["fly_items_total"]
     assert row["replay_min_clearance_m"] == pytest.approx(row["fly_min_clearance_m"], abs=0.05)
+
+
+def test_a_scenario_whose_start_breaks_the_margin_fails_its_cells_not_the_campaign(tmp_path):
+    text = (DATA / "tiny.toml").read_text().replace("cruise_speed = 8.0",
+                                                    "cruise_speed = 8.0\nmargin = 50.0")
+    (tmp_path / "wide.toml").write_text(text)  # the start is 50 m from the block: < 5 + 50
+    path = write_campaign(tmp_path, scenarios='["wide.toml"]', algorithms='["astar"]',
+                          seeds="1", winds='["0"]', stages='["plan"]')
+    out = tmp_path / "out"
+    assert main(["campaign", str(path), "--out", str(out), "-q"]) == 1
+    (row,) = cell_rows(out).values()
+    assert (row["status"], row["failed_stage"], row["optimum_m"]) == ("failed", "plan", None)
+    assert "start" in row["reason"] and "margin" in row["reason"], row["reason"]

@@ -136,7 +136,13 @@ def _dask(cells: list[Cell], scenarios: list, engine: Engine, on_row: OnRow,
             numba_threads = max(1, (os.cpu_count() or 1) // engine.workers)
         stack.callback(_close, client, cluster)
         kinds = {(s.world.ndim, a) for s in scenarios for a in {c.algorithm for c in cells}}
-        client.register_plugin(WarmKernels(sorted(kinds), numba_threads), name="uavtp-warm")
+        try:
+            client.register_plugin(WarmKernels(sorted(kinds), numba_threads),
+                                   name="uavtp-warm")
+        except Exception as e:  # a worker without uavtp (or another version of it)
+            raise UserError(f"{engine.name}: the workers cannot run uavtp's tasks (is the "
+                            f"same uavtp installed on them?): {type(e).__name__}: "
+                            f"{str(e).splitlines()[0][:200] if str(e) else ''}") from None
         scen = {i: client.submit(_given, scenarios[i], key=f"scenario-{i}", pure=False)
                 for i in sorted({c.scenario for c in cells})}
         asked = {}

@@ -55,8 +55,11 @@ def optimum(scenario, vehicle: str, wind: str) -> dict[str, Any]:
 
     s = cell_scenario(scenario, vehicle, wind, 1)
     t0 = time.perf_counter()
-    r = plan_scenario(s, "dijkstra")
-    return {"optimum_m": _num(r.length_m) if r.found else None,
+    try:
+        r = plan_scenario(s, "dijkstra")
+    except UserError:  # e.g. a start inside the margin: each cell's plan stage says so
+        r = None
+    return {"optimum_m": _num(r.length_m) if r is not None and r.found else None,
             "optimum_time_s": round(time.perf_counter() - t0, 6)}
 
 
@@ -74,10 +77,8 @@ def run_cell(cell: Cell, scenario, best: dict[str, Any] | None = None) -> dict[s
         row.update(best if best is not None else optimum(scenario, cell.vehicle, cell.wind))
         with tempfile.TemporaryDirectory(prefix="uavtp-cell-") as tmp:
             _stages(cell, s, row, Path(tmp))
-    except StageFailed as e:
-        row.update(status="failed", reason=str(e))
-    except UserError as e:
-        row.update(status="failed", reason=str(e))
+    except (StageFailed, UserError) as e:
+        row.update(status="failed", reason=_short(str(e)))
     except Exception as e:  # a programming error: recorded with where it happened
         where = traceback.extract_tb(e.__traceback__)[-1]
         row.update(status="error", reason=f"{type(e).__name__}: {e} "
@@ -87,6 +88,11 @@ def run_cell(cell: Cell, scenario, best: dict[str, Any] | None = None) -> dict[s
     row.update(_where(), cell_time_s=round(time.perf_counter() - t0, 6),
                peak_rss_mb=round(peak_rss_mb(), 3), finished_at=round(time.time(), 3))
     return row
+
+
+def _short(text: str, n: int = 600) -> str:
+    """A reason fit for a table cell (the stage's own columns keep every finding)."""
+    return text if len(text) <= n else f"{text[:n - 40]}... ({len(text)} characters)"
 
 
 def _where() -> dict[str, Any]:
