@@ -27,9 +27,15 @@ def write_campaign(folder: Path, **keys) -> Path:
     return path
 
 
+def stored(out: Path) -> list[Path]:
+    """The cell files in DIR (not the hidden temporary files being written, whose names
+    also end in .json)."""
+    return sorted(p for p in (out / "cells").glob("*.json") if not p.name.startswith("."))
+
+
 def cell_rows(out: Path) -> dict[str, dict]:
     """The stored rows by cell id."""
-    return {p.stem: json.loads(p.read_text()) for p in sorted((out / "cells").glob("*.json"))}
+    return {p.stem: json.loads(p.read_text()) for p in stored(out)}
 
 
 def results(rows: dict[str, dict]) -> dict[str, dict]:

@@ -18,6 +18,7 @@ from tests.campaign.helpers import (
     cell_rows,
     child,
     results,
+    stored,
     wait_for,
     write_campaign,
 )
@@ -84,9 +85,9 @@ def test_a_real_cluster_survives_a_killed_worker(serial, tmp_path):
         camp = child("campaign", str(path), "--out", str(out), "--scheduler", address,
                      "--json", str(tmp_path / "c.json"), "-q")
         procs.append(camp)
-        wait_for(lambda: len(list((out / "cells").glob("*.json"))) >= 1, 600,
+        wait_for(lambda: len(stored(out)) >= 1, 600,
                  "a first cell stored", camp)
-        stored_at_kill = len(list((out / "cells").glob("*.json")))
+        stored_at_kill = len(stored(out))
         os.killpg(procs[1].pid, signal.SIGKILL)  # worker w1: nanny and worker, mid-run
         procs[1].wait(timeout=60)
         _, err = camp.communicate(timeout=900)
@@ -144,7 +145,7 @@ def test_ctrl_c_stops_a_local_cluster_keeping_the_finished_cells(serial, tmp_pat
     out = tmp_path / "out"
     p = child("campaign", str(path), "--out", str(out), "--workers", "2", "-q")
     try:
-        wait_for(lambda: len(list((out / "cells").glob("*.json"))) >= 1, 600,
+        wait_for(lambda: len(stored(out)) >= 1, 600,
                  "a first cell stored", p)
         p.send_signal(sig.SIGINT)
         _, err = p.communicate(timeout=180)

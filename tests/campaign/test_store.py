@@ -10,7 +10,7 @@ import signal
 
 import pytest
 
-from tests.campaign.helpers import DATA, cell_rows, child, wait_for, write_campaign
+from tests.campaign.helpers import DATA, cell_rows, child, stored, wait_for, write_campaign
 from uavtp.cli import main
 
 
@@ -86,7 +86,7 @@ def test_ctrl_c_keeps_the_finished_cells_and_the_rerun_runs_only_the_rest(tmp_pa
     out = tmp_path / "out"
     p = child("campaign", str(path), "--out", str(out), "-q")
     try:
-        wait_for(lambda: len(list((out / "cells").glob("*.json"))) >= 1, 300,
+        wait_for(lambda: len(stored(out)) >= 1, 300,
                  "a first cell stored", p)
         p.send_signal(signum)
         _, err = p.communicate(timeout=120)
