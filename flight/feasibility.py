@@ -30,6 +30,7 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from flight import flown, px4_params
 from flight.flight_checks import FlightChecks
+from flight.home import Home, ground_of, vehicle_home
 from flight.implied_takeoff import with_implied_takeoff
 from flight.mission import (
     AMSL_FRAMES,
@@ -164,7 +165,7 @@ class _Checker:
         plan = [manoeuvres[it.seq] for it in order]
         if self.start is None:  # on the ground: PX4's climb first when there is no takeoff
             hx, hy = float(self.home[0]), float(self.home[1])
-            g = _ground(self.scn.world)(hx, hy) if self.scn is not None else 0.0
+            g = ground_of(self.scn.world)(hx, hy) if self.scn is not None else 0.0
             plan = with_implied_takeoff(plan, self.vehicle, self.params, (hx, hy, g))
         self.default_speed(plan, v_max)
         pred = self.predict(plan, v_max)
@@ -201,8 +202,10 @@ class _Checker:
             start = self.start.position
         else:
             start = self._standing_start(plan)
-        ground = _ground(self.scn.world) if self.scn is not None else None
-        home = start if self.start is None else self.start.home
+        ground = ground_of(self.scn.world) if self.scn is not None else None
+        # from the ground, the return goes home (ENU), the point the vehicle armed at unless a
+        # home was set elsewhere
+        home = tuple(float(v) for v in self.home) if self.start is None else self.start.home
         turn, swing = 0.0, 0.0
         if self.start is not None:
             turn = flown.IN_FLIGHT_TURN
@@ -219,7 +222,7 @@ class _Checker:
         if self.vehicle == VehicleKind.FIXED_WING:
             first = next((m for m in plan if m.positional), None)
             return (x, y, first.target[2] if first is not None else 0.0)
-        g = _ground(self.scn.world)(x, y) if self.scn is not None else 0.0
+        g = ground_of(self.scn.world)(x, y) if self.scn is not None else 0.0
         return (x, y, g)
 
     def default_speed(self, plan: list[flown.Manoeuvre], v_max: float) -> None:
@@ -327,27 +330,18 @@ class _Checker:
                               slope - lim))
 
 
-def _ground(world: World) -> Callable[[float, float], float]:
-    """The height of the ground (the world's hills) at (x, y)."""
-    hills = [ob for ob in world.obstacles if ob.kind == "hill"]
-
-    def ground(x: float, y: float) -> float:
-        if not hills:
-            return 0.0
-        return max(float(h.surface(np.array(x), np.array(y))) for h in hills)
-
-    return ground
-
-
 def check(mission: Mission, scenario=None, vehicle: str | None = None, *,
           bank_deg: float = FW_BANK_DEG, params: Mapping[str, float] | None = None,
-          wind: float | None = None, start: StartState | None = None) -> Report:
+          wind: float | None = None, start: StartState | None = None,
+          home: Home | None = None) -> Report:
     """The feasibility report of ``mission`` (against ``scenario`` when given).
 
     ``vehicle`` overrides the scenario's, which overrides the mission's; ``params`` are PX4
     parameters over :func:`flight.px4_params.defaults` (e.g. a ``.params`` file's);
     ``wind`` the steady wind (m/s) the tracking envelope is taken at (default: the
-    scenario's); ``start`` a vehicle already in the air.
+    scenario's); ``start`` a vehicle already in the air; ``home`` the vehicle's home (lat,
+    lon, alt AMSL), against a scenario by default where it arms for this mission
+    (:func:`flight.home.vehicle_home`).
     """
     v = vehicle or (scenario.mission.vehicle if scenario is not None else mission.vehicle)
     if v not in tuple(VehicleKind):
@@ -356,9 +350,10 @@ def check(mission: Mission, scenario=None, vehicle: str | None = None, *,
     if wind is None:
         wind = scenario.mission.wind.speed if scenario is not None else 0.0
     note = None
-    if scenario is not None:
-        o = scenario.world.origin
-        mission, note = at_vehicle_home(mission, (o.lat, o.lon, o.alt))
+    if home is None and scenario is not None:
+        home = vehicle_home(mission.items, scenario)
+    if home is not None:
+        mission, note = at_vehicle_home(mission, home)
     c = _Checker(mission, scenario, v, bank_deg, p, wind, start)
     findings = c.run()
     if note is not None:
@@ -384,7 +379,8 @@ RESULT_OF_CODE = {code: getattr(mavlink, f"MAV_MISSION_{name}")
                   for name, codes in _RESULT.items() for code in codes}
 
 
-def validator(home: tuple[float, float, float], scenario=None, vehicle: str | None = None,
+def validator(home: Home | Callable[[tuple[MissionItem, ...]], Home], scenario=None,
+              vehicle: str | None = None,
               stored: Callable[[], Mission] | None = None, *, wind: float | None = None,
               params: Mapping[str, float] | None = None
               ) -> Callable[[int, tuple[MissionItem, ...]], tuple[int, str]]:
@@ -395,7 +391,12 @@ def validator(home: tuple[float, float, float], scenario=None, vehicle: str | No
     a fence with the stored mission (whichever arrives last completes the pair), so that what
     is accepted at upload is what ``uavtp check`` accepts for the same files. ``params``: the
     vehicle's PX4 parameters, read at each check (a live mapping follows its PARAM_SETs).
+    ``home``: the vehicle's home, or what it will be for a mission's items (the vehicle's
+    :meth:`sim.px4.autopilot.Autopilot` arms where the mission starts).
     """
+    def home_for(items: tuple[MissionItem, ...]) -> Home:
+        return home(items) if callable(home) else home
+
     def validate(mission_type: int, items: tuple[MissionItem, ...]) -> tuple[int, str]:
         if not items:
             return mavlink.MAV_MISSION_ACCEPTED, ""
@@ -404,19 +405,21 @@ def validator(home: tuple[float, float, float], scenario=None, vehicle: str | No
             if why:
                 kind = MISSION_TYPE_NAMES.get(mission_type, "mission")
                 return mavlink.MAV_MISSION_INVALID, f"{kind} item {it.seq}: {why}"
-        held = stored() if stored is not None else Mission(home)
+        held = stored() if stored is not None else Mission(home_for(()))
         if mission_type == MISSION:
-            return _mission_verdict(Mission(home, items, fence=held.fence, rally=held.rally),
+            h = home_for(items)
+            return _mission_verdict(Mission(h, items, fence=held.fence, rally=held.rally),
                                     scenario, vehicle, wind, params)
         if mission_type == FENCE:
             geo = scenario.world if scenario is not None else \
-                World(np.zeros((1, 1), dtype=bool), 1.0, Origin(*home))
+                World(np.zeros((1, 1), dtype=bool), 1.0, Origin(*home_for(())))
             try:
                 fence_zones(items, geo.from_geodetic)
             except ValueError as e:
                 return mavlink.MAV_MISSION_INVALID, str(e)
             if held.items:
-                code, msg = _mission_verdict(Mission(home, held.items, fence=items),
+                code, msg = _mission_verdict(Mission(home_for(held.items), held.items,
+                                                     fence=items),
                                              scenario, vehicle, wind, params)
                 if code != mavlink.MAV_MISSION_ACCEPTED:
                     return code, f"the stored mission would break this fence: {msg}"
@@ -432,7 +435,7 @@ def validator(home: tuple[float, float, float], scenario=None, vehicle: str | No
 def _mission_verdict(mission: Mission, scenario, vehicle: str | None, wind: float | None,
                      params: Mapping[str, float] | None = None) -> tuple[int, str]:
     report = check(mission, scenario, vehicle, wind=wind,
-                   params=dict(params) if params is not None else None)
+                   params=dict(params) if params is not None else None, home=mission.home)
     if report.errors:
         e = report.errors[0]
         return RESULT_OF_CODE.get(e.code, mavlink.MAV_MISSION_INVALID), e.message

@@ -19,6 +19,7 @@ from pymavlink.dialects.v20 import common as mavlink
 from flight import px4_params
 from flight.errors import MissionBuildError
 from flight.geofence import Zone, self_intersecting, world_zones
+from flight.home import home_at
 from planner.scenario import VehicleKind
 from planner.shaping import turn_radius
 
@@ -275,8 +276,9 @@ def from_plan(result, scenario, *, end: str | None = None) -> Mission:
     NAV_ACC_RAD for the vehicle, in param2; waypoint ``i`` is item ``i + 2``), then NAV_LAND
     at the goal (``end="land"``), NAV_RETURN_TO_LAUNCH (``end="rtl"``) or NAV_LOITER_UNLIM at
     the goal (``end="loiter"``); by default :data:`DEFAULT_END` for the vehicle. Positions are
-    GLOBAL_RELATIVE_ALT (frame 3, as QGroundControl writes them), converted through the
-    world's origin, which is also home; a 2-D scenario flies at ``scenario.mission.altitude``.
+    GLOBAL_RELATIVE_ALT (frame 3, as QGroundControl writes them), their altitudes above home,
+    which is where the vehicle arms: the takeoff point, on the ground there
+    (:func:`flight.home.home_at`); a 2-D scenario flies at ``scenario.mission.altitude``.
     An altitude outside [h_min, h_max] is an error, never clamped. The geofence comes from the
     world (:func:`world_fence`), its inclusion polygon being the world's bounds grown by the
     acceptance radius (waypoints may lie on the edge); ``meta["fence_notes"]`` names obstacles
@@ -311,29 +313,30 @@ def from_plan(result, scenario, *, end: str | None = None) -> Mission:
                                 f"(0, v_max = {m.v_max:g}] m/s")
 
     lla = world.to_geodetic(wp)
+    home = home_at(world, float(wp[0, 0]), float(wp[0, 1]))  # where the vehicle arms
+    rel_z = wp[:, 2] - (home[2] - world.origin.alt)  # heights above home
     x = np.rint(lla[:, 0] * 1e7).astype(np.int64)
     y = np.rint(lla[:, 1] * 1e7).astype(np.int64)
     acc = ACCEPTANCE_RADIUS[m.vehicle]
     nan = math.nan
     rel = FRAME_GLOBAL_RELATIVE_ALT  # as QGroundControl writes them (WPL reads only it as relative)
     items = [MissionItem(0, rel, NAV_TAKEOFF, param1=TAKEOFF_PITCH_DEG[m.vehicle], param4=nan,
-                         x=int(x[0]), y=int(y[0]), z=float(wp[0, 2])),
+                         x=int(x[0]), y=int(y[0]), z=float(rel_z[0])),
              MissionItem(0, FRAME_MISSION, DO_CHANGE_SPEED, param1=float(SPEED_TYPE_GROUND),
                          param2=float(m.cruise_speed), param3=-1.0, param4=0.0)]
     for i in range(len(wp)):
         items.append(MissionItem(0, rel, NAV_WAYPOINT, param2=acc, param4=nan,
-                                 x=int(x[i]), y=int(y[i]), z=float(wp[i, 2])))
+                                 x=int(x[i]), y=int(y[i]), z=float(rel_z[i])))
     if end == "land":
         items.append(MissionItem(0, rel, NAV_LAND, param4=nan, x=int(x[-1]), y=int(y[-1]),
                                  z=0.0))
     elif end == "loiter":
         items.append(MissionItem(0, rel, NAV_LOITER_UNLIM, param3=loiter_radius(m), param4=nan,
-                                 x=int(x[-1]), y=int(y[-1]), z=float(wp[-1, 2])))
+                                 x=int(x[-1]), y=int(y[-1]), z=float(rel_z[-1])))
     else:
         items.append(MissionItem(0, FRAME_MISSION, NAV_RETURN_TO_LAUNCH))
     fence, notes = world_fence(world, wp, acc)
-    o = world.origin
-    return Mission(home=(o.lat, o.lon, o.alt), items=resequence(items, MISSION),
+    return Mission(home=home, items=resequence(items, MISSION),
                    fence=fence, cruise_speed=float(m.cruise_speed), vehicle=m.vehicle,
                    meta={"source": src, "algorithm": result.algorithm, "end": end,
                          "waypoints_enu": wp.tolist(), "fence_notes": notes})

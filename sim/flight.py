@@ -22,6 +22,7 @@ import numpy as np
 from flight import mission as fm
 from flight import px4_params
 from flight.feasibility import MAX_DURATION_S, StartState
+from flight.home import vehicle_home as home_for
 from flight.sequence import Sequencer
 from planner import wind as planner_wind
 from planner.errors import UserError
@@ -31,7 +32,7 @@ from sim import nominal
 from sim.fixed_wing import FixedWing, fixed_wing_limits, loiter_radius
 from sim.guidance import MissionGuidance, item_position
 from sim.monitor import NCOL, Monitor, fences_from_items
-from sim.multirotor import CG_ON_GROUND, Multirotor
+from sim.multirotor import Multirotor
 from sim.vehicle import GeoFrame, Limits, Setpoint, State, Vec3, Vehicle, heading_deg, terrain_of
 
 LINGER_S = 3.0  # seconds flown after the last item when the mission ends in the air
@@ -119,13 +120,13 @@ def make_vehicle(kind: str, scenario: Scenario) -> Vehicle:
 
 
 def standing_height(world: World, kind: str) -> Callable[[float, float], float]:
-    """The height (metres above home) of a vehicle of ``kind`` standing on the ground at
-    (x, y): the world's hills there, plus the multirotor's centre of gravity on its gear."""
+    """The height (ENU z) of a vehicle of ``kind`` standing on the ground at (x, y): the
+    world's hills there (a vehicle's position is its reference point at the foot of its gear,
+    :mod:`sim.multirotor`)."""
     terrain = terrain_of(world)
-    cg = CG_ON_GROUND if kind == VehicleKind.MULTIROTOR else 0.0
 
     def ground(x: float, y: float) -> float:
-        return (terrain(x, y) if terrain is not None else 0.0) + cg
+        return terrain(x, y) if terrain is not None else 0.0
 
     return ground
 
@@ -164,7 +165,9 @@ class Flight:
     unless ``reset`` is False: then the mission is flown from where an existing ``vehicle``
     already is (e.g. hovering after a commanded takeoff), from item ``start_index`` with the
     jump counters of ``sequencer``, and ``home`` (ENU, default: where it is) is where RTL
-    returns to. ``wind`` (default: the scenario's) is set at the reset and is what the
+    returns to. ``vehicle_home`` (lat, lon, alt AMSL) is the home relative altitudes count
+    from (default: where the vehicle arms for this mission, :func:`flight.home.vehicle_home`).
+    ``wind`` (default: the scenario's) is set at the reset and is what the
     tracking envelope is taken at.
 
     ``rate_hz`` is the guidance and monitor rate (the vehicle's own loops run faster); by
@@ -176,12 +179,14 @@ class Flight:
                  vehicle: Vehicle | None = None, reset: bool = True,
                  home: Vec3 | None = None, start_index: int = 0,
                  sequencer: Sequencer | None = None,
-                 params: Mapping[str, float] | None = None) -> None:
+                 params: Mapping[str, float] | None = None,
+                 vehicle_home: tuple[float, float, float] | None = None) -> None:
         kind = kind or scenario.mission.vehicle
         self.params = params
         world = scenario.world
-        o = world.origin
-        mission, _ = fm.at_vehicle_home(mission, (o.lat, o.lon, o.alt))  # the vehicle's home
+        # the vehicle's home: where it arms for this mission, unless the caller knows better
+        mission, _ = fm.at_vehicle_home(mission, vehicle_home if vehicle_home is not None
+                                        else home_for(mission.items, scenario))
         self.kind, self.scenario, self.mission = kind, scenario, mission
         self.geo = GeoFrame(world.origin)
         self.wind = wind if wind is not None else getattr(scenario.mission, "wind",

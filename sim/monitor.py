@@ -48,6 +48,7 @@ T, X, Y, Z, VE, VN, VU, ROLL, PITCH, YAW, BAND, TRACK = range(12)
 NCOL = 12
 
 CRASH_KINDS = ("crash", "collision", "world")  # the violations that end a flight
+ON_SURFACE_M = 0.1  # a position this close above a hill's surface stands on it, not in it
 
 
 @dataclass(frozen=True)
@@ -256,7 +257,9 @@ class Monitor:
             x, y, z = p[idx, 0], p[idx, 1], p[idx, 2]
             zz = np.full(len(idx), w.altitude or 0.0) if w.ndim == 2 else z
             for k, ob in enumerate(self._shapes, start=1):
-                inside = np.asarray(ob.contains(x, y, zz), dtype=bool)
+                # a vehicle's position is the foot of its gear: standing on a hill touches it
+                lift = ON_SURFACE_M if isinstance(ob, Hill) else 0.0
+                inside = np.asarray(ob.contains(x, y, zz + lift), dtype=bool)
                 for j in idx[inside]:
                     if j not in names:
                         names[int(j)] = f"obstacle #{k} ({ob.kind}" + \

@@ -40,6 +40,10 @@ RATE_PER_UNIT = 0.75  # rad/s of body rate per unit of the model's stick inputs
 HOVER_THROTTLE = 0.417  # collective that holds 1 g, measured on the model
 THRUST_EXPONENT = 0.6  # collective ~ hover * (thrust / weight) ** 0.6, measured on the model
 CG_ON_GROUND = 0.155  # height of the centre of gravity when standing on the gear, metres
+# The vehicle's position (State z, alt, h_agl; the outer loops') is its reference point at the
+# foot of the gear, CG_ON_GROUND below the centre of gravity: standing, it is the ground, as
+# PX4's estimate is where the vehicle stands, so home (where it arms) is the ground under it
+# and a takeoff to 10 m above home ends 10 m above the ground it started from.
 
 
 class Multirotor(JsbsimVehicle):
@@ -108,6 +112,17 @@ class Multirotor(JsbsimVehicle):
         return self.read()
 
     # -- interface -------------------------------------------------------------------------
+    def read(self) -> State:
+        s = super().read()  # the centre of gravity's; the reference point is below it
+        s.alt -= CG_ON_GROUND
+        s.z -= CG_ON_GROUND
+        s.h_agl -= CG_ON_GROUND
+        return s
+
+    def _position(self) -> Vec3:
+        x, y, z = super()._position()
+        return x, y, z - CG_ON_GROUND
+
     def command(self, setpoint: Setpoint) -> None:
         old = self._setpoint
         self._setpoint = setpoint
@@ -130,13 +145,13 @@ class Multirotor(JsbsimVehicle):
         return not self._armed and self.state.on_ground
 
     def _contact(self, s: State) -> str | None:
-        if s.on_ground or s.h_agl < CG_ON_GROUND + 0.05:
+        if s.on_ground or s.h_agl < 0.05:
             v = math.sqrt(s.ve * s.ve + s.vn * s.vn + s.vu * s.vu)
             if v > 2.0:
                 return f"hit the ground at {v:.1f} m/s"
             if self._airborne and self._setpoint.mode in (GOTO, LOITER):
                 return f"flew into the ground at {v:.1f} m/s"
-        elif s.h_agl > CG_ON_GROUND + 0.5:
+        elif s.h_agl > 0.5:
             self._airborne = True
         return None
 

@@ -199,10 +199,10 @@ def nominal(mission: fm.Mission, scenario: Scenario, kind: str, *,
     plan = [ms[it.seq] for it in visits]
     ground = ground_of(world)
     if start is None:
-        hx, hy, _ = world.from_geodetic(np.array([[mission.home[0], mission.home[1],
-                                                    world.origin.alt]]))[0]
+        hx, hy, hz = world.from_geodetic(np.array([mission.home]))[0]
         full = with_implied_takeoff(plan, kind, p, (hx, hy, ground(hx, hy)))
-        home = here = standing_start(full, kind, (hx, hy), ground)
+        here = standing_start(full, kind, (hx, hy), ground)
+        home = (float(hx), float(hy), float(hz))  # where the vehicle armed, or was told
     else:
         full = plan
         here, home = tuple(start.position), tuple(start.home)

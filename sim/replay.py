@@ -33,6 +33,7 @@ import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
 from flight import mission as fm
+from flight.home import vehicle_home
 from planner.errors import UserError
 from planner.scenario import Scenario, VehicleKind
 from sim import replay_items as ri
@@ -97,6 +98,9 @@ def replay(log: Tlog | str | Path, scenario: Scenario, mission: fm.Mission | Non
         notes.append(f"the log's vehicle is a {log.vehicle}; replayed as a {kind}")
     mission, source = _mission(log, mission, (o.lat, o.lon, o.alt), notes)
     mission, offset = _flown_items(log, mission, notes)
+    # the vehicle's home: the one it reported, else where it armed for this mission
+    home = log.home if log.home is not None else vehicle_home(mission.items, scenario)
+    mission, _ = fm.at_vehicle_home(mission, home)
     nom = nominal(mission, scenario, kind, by_visit=True)
     visits = flown_part(nom.plan)
     items = {it.seq: it for it in mission.items}

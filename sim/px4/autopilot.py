@@ -24,11 +24,11 @@ list). The vehicle is flown by :class:`sim.flight.Flight`:
   vehicle is; AUTO.RTL returns to where it took off (and lands, multirotor); DO_REPOSITION
   flies to a point and holds there.
 
-Home is the scenario's origin (the frame relative altitudes count from); a return to launch
-goes to where the flight started (the check's start). The wind is the scenario's unless one
-is given. A fixed-wing cannot
-take off from the ground in the simulator: it starts in the air at the takeoff altitude, as
-in ``uavtp fly``. The vehicle disarms by itself after landing (PX4's COM_DISARM_LAND).
+Home is where the vehicle arms, or where DO_SET_HOME puts it (:mod:`sim.px4.home`): the frame
+relative altitudes count from and where a return to launch goes. The wind is the scenario's
+unless one is given. A fixed-wing cannot take off from the ground in the simulator: it
+starts in the air at the takeoff altitude, as in ``uavtp fly``. The vehicle disarms by
+itself after landing (PX4's COM_DISARM_LAND).
 Each in-flight monitor breach is a STATUSTEXT warning; the report of the last mission flown
 is :meth:`Autopilot.report`.
 
@@ -49,6 +49,7 @@ from pymavlink.dialects.v20 import common as mavlink
 from flight import mission as fm
 from flight import px4_params
 from flight.feasibility import StartState, validator
+from flight.home import home_at, launch_xy
 from flight.mission_protocol import MissionServer, mavutil, statustext_msgs
 from flight.sequence import Sequencer
 from planner.scenario import Scenario
@@ -57,6 +58,7 @@ from sim.fixed_wing import AIRSPEED_MAX, AIRSPEED_MIN
 from sim.flight import Flight, FlightReport, make_vehicle, standing_height, start_pose
 from sim.monitor import CRASH_KINDS
 from sim.px4 import inflight
+from sim.px4.home import VehicleHome
 from sim.vehicle import GeoFrame, State, Vec3, terrain_of
 
 # PX4 custom modes (PX4 src/modules/commander/px4_custom_mode.h, named by pymavlink's mavutil):
@@ -110,10 +112,9 @@ class Autopilot:
         self.wind = wind if wind is not None else scenario.mission.wind
         self.clock = clock
         w = scenario.world
-        o = w.origin
-        self.home = (o.lat, o.lon, o.alt)
-        self.geo = GeoFrame(o)
-        self._validator = validator(self.home, scenario, self.kind, stored=self._mission,
+        self.homes = VehicleHome(scenario)  # home: where the vehicle arms (sim.px4.home)
+        self.geo = GeoFrame(w.origin)
+        self._validator = validator(self._home_for, scenario, self.kind, stored=self._mission,
                                     wind=self.wind.speed, params=self.params)
         self._upload_at = 0  # where a mission uploaded in flight goes on
         self.server = MissionServer(self._validate, on_change=self._lists_changed)
@@ -130,7 +131,7 @@ class Autopilot:
         self.mission_state = mavlink.MISSION_STATE_NO_MISSION
         self.crashed: str | None = None
         self.flights = 0  # missions flown to the end (or the crash)
-        self.launch: Vec3 = (0.0, 0.0, 0.0)  # where the vehicle last took off: RTL goes there
+        self.launch: Vec3 = (0.0, 0.0, 0.0)  # home (ENU) when it armed or was set: RTL goes there
         self._report: FlightReport | None = None
         self._wall0 = 0.0
         self._t_max = math.inf
@@ -140,6 +141,11 @@ class Autopilot:
         self.parked = self._parked_state(sx, sy, 0.0)
 
     # -- what telemetry shows -----------------------------------------------------------
+    @property
+    def home(self) -> tuple[float, float, float]:
+        """Home (lat, lon, alt AMSL): HOME_POSITION, and what relative altitudes count from."""
+        return self.homes.position((self.parked.x, self.parked.y))
+
     @property
     def state(self) -> State:
         return self.flight.state if self.flight is not None else self.parked
@@ -214,6 +220,9 @@ class Autopilot:
         if self.armed:
             return mavlink.MAV_RESULT_ACCEPTED, ""
         self.armed = True  # PX4 arms without a mission: it stands in HOLD until told to fly
+        s = self.state
+        self.homes.arm(home_at(self.scenario.world, s.x, s.y))  # PX4 sets home at arming
+        self.launch = self._home_enu()
         self._text("Armed", mavlink.MAV_SEVERITY_INFO)
         if self.mode == "AUTO.MISSION" and self.items:
             return self._fly_mission()
@@ -351,6 +360,21 @@ class Autopilot:
         self._set_current(seq)
         return mavlink.MAV_RESULT_ACCEPTED, ""
 
+    def set_home(self, here: bool, lat: float = math.nan, lon: float = math.nan,
+                 alt: float = math.nan) -> tuple[int, str]:
+        """MAV_CMD_DO_SET_HOME: where the vehicle is (``here``), else at lat, lon, alt AMSL."""
+        if here:
+            s = self.state
+            at = home_at(self.scenario.world, s.x, s.y) if self.on_ground else \
+                (s.lat, s.lon, s.alt)
+            self.homes.set_here(at, self.armed)
+        else:
+            ok, why = self.homes.set(lat, lon, alt)
+            if not ok:
+                return mavlink.MAV_RESULT_DENIED, why
+        self.launch = self._home_enu()
+        return mavlink.MAV_RESULT_ACCEPTED, ""
+
     # -- mission protocol ---------------------------------------------------------------
     def handle_mission(self, msg, wall: float) -> list:
         """A mission-protocol message (upload, download, clear, set current)."""
@@ -422,7 +446,8 @@ class Autopilot:
             else:
                 self._hold()
         if self.flight is None and items:  # stand where the new mission starts
-            (x, y, _), hdg = start_pose(self._mission(), self.geo, self.kind)
+            _, hdg = start_pose(self._mission(), self.geo, self.kind)
+            x, y = launch_xy(items, self.scenario.world, (self.parked.x, self.parked.y))
             self.parked = self._parked_state(x, y, hdg)
 
     # -- checks in flight -----------------------------------------------------------------
@@ -450,8 +475,17 @@ class Autopilot:
     # -- flights ------------------------------------------------------------------------
     def _mission(self) -> fm.Mission:
         s = self.server
-        return fm.Mission(self.home, s.items(fm.MISSION), s.items(fm.FENCE), s.items(fm.RALLY),
+        items = s.items(fm.MISSION)
+        return fm.Mission(self._home_for(items), items, s.items(fm.FENCE), s.items(fm.RALLY),
                           vehicle=self.kind)
+
+    def _home_for(self, items: tuple[fm.MissionItem, ...]) -> tuple[float, float, float]:
+        """The home ``items`` are checked and flown against (:meth:`VehicleHome.for_flight`)."""
+        s = self.state
+        return self.homes.for_flight(items, (s.x, s.y), self.on_ground)
+
+    def _home_enu(self) -> Vec3:
+        return self.geo.enu(*self.home)
 
     def _fly_mission(self) -> tuple[int, str]:
         """Start the mission (from the ground) or resume it at the current item (in the air,
@@ -477,7 +511,7 @@ class Autopilot:
         if airborne:
             f = Flight(self._mission(), self.scenario, self.kind, self.wind,
                        vehicle=self.vehicle, reset=False, home=self.launch, start_index=seq,
-                       params=dict(self.params))
+                       params=dict(self.params), vehicle_home=self.home)
         else:
             f = self._new_flight(self._mission())
             if seq:
@@ -497,7 +531,8 @@ class Autopilot:
     def _new_flight(self, mission: fm.Mission) -> Flight:
         """A flight from the ground: a fresh simulation at the mission's start (home)."""
         f = Flight(mission, self.scenario, self.kind, self.wind, vehicle=self.vehicle,
-                   params=dict(self.params))
+                   params=dict(self.params), vehicle_home=mission.home)
+        self.homes.arm(mission.home)  # the flight starts (arms) where the mission starts
         self.launch = f.home
         self.crashed = None
         return f
@@ -509,7 +544,8 @@ class Autopilot:
             f = self._new_flight(m)
         else:
             f = Flight(m, self.scenario, self.kind, self.wind, vehicle=self.vehicle,
-                       reset=False, home=self.launch, params=dict(self.params))
+                       reset=False, home=self.launch, params=dict(self.params),
+                       vehicle_home=self.home)
         self._pause_mission()
         self._switch(f, activity)
 
@@ -542,6 +578,7 @@ class Autopilot:
         f = self.flight
         if f is not None:
             self.parked = replace(f.state, armed=False, t=self.t)
+        self.homes.disarm()
         if self.mission_flight is not None:  # flown to its end, or left for good
             self._finish_mission(timed_out=False)
         self.flight = None

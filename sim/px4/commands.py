@@ -67,6 +67,7 @@ class Commands:
                 lambda c: self._send(PROTOCOL_VERSION),
             mavlink.MAV_CMD_MISSION_START: self._mission_start,
             mavlink.MAV_CMD_DO_SET_MISSION_CURRENT: self._set_current,
+            mavlink.MAV_CMD_DO_SET_HOME: self._set_home,
         }
 
     def handle(self, msg) -> list:
@@ -165,6 +166,11 @@ class Commands:
         if not math.isfinite(seq) or seq < 0:
             return mavlink.MAV_RESULT_ACCEPTED, "", []  # -1: unchanged
         return (*self.ap.set_current(int(seq)), [])
+
+    def _set_home(self, c: Command):
+        if c.params[0] == 1.0:  # param1 = 1: the current position
+            return (*self.ap.set_home(True), [])
+        return (*self.ap.set_home(False, c.lat, c.lon, self._amsl(c)), [])
 
     def _amsl(self, c: Command) -> float:
         """The command's altitude as AMSL metres (NaN when not given)."""

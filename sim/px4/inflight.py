@@ -39,7 +39,8 @@ def problem(mission: fm.Mission, scenario: Scenario, kind: str, wind: float,
     (its message names the item and the reason), or "" when the flight would be clean.
     ``params``: the vehicle's PX4 parameters (default: PX4's defaults)."""
     try:
-        report = check(mission, scenario, kind, wind=wind, start=start, params=params)
+        report = check(mission, scenario, kind, wind=wind, start=start, params=params,
+                       home=mission.home)  # the vehicle's, as it is
     except (UserError, ValueError) as e:
         return str(e)
     errors = report.errors

@@ -110,7 +110,7 @@ def test_relative_altitudes_are_taken_against_the_vehicle_s_home_not_the_plan_s(
     altitude 0; against a scenario whose home is 488 m up, their 20 m items were read as
     -468 m. The vehicle's home decides, as in PX4; the plan's home is a warning."""
     scn = paper_3d()
-    m = read_plan(ROOT / "tests" / "data" / "tlog" / "paper_3d.plan")
+    m = from_plan(plan_scenario(scn, "astar"), scn)
     assert all(f.code != "home" for f in check(m, scn).findings)  # our plan: the same home
     lat, lon, _ = m.home
     for home in ((lat, lon, 0.0), (lat + 0.001, lon, 600.0)):
@@ -119,7 +119,8 @@ def test_relative_altitudes_are_taken_against_the_vehicle_s_home_not_the_plan_s(
         first = r.findings[0]
         assert (first.item, first.severity, first.code) == (-1, "warning", "home")
         assert "as PX4 does" in first.message
-    assert "488 m below" in check(replace(m, home=(lat, lon, 0.0)), scn).findings[0].message
+    # the vehicle's home: the takeoff point on a hill 8.4 m above the 488 m origin
+    assert "496 m below" in check(replace(m, home=(lat, lon, 0.0)), scn).findings[0].message
     assert "111 m from" in check(replace(m, home=(lat + 0.001, lon, 600.0)), scn
                                  ).findings[0].message
     # without a scenario the plan's home is the only one there is

@@ -28,20 +28,25 @@ def test_items_from_a_known_3d_path(scn3):
     assert [it.seq for it in m.items] == list(range(9))
     assert [it.current for it in m.items] == [1, 0, 0, 0, 0, 0, 0, 0, 0]
     assert [it.frame for it in m.items] == [3, 2, 3, 3, 3, 3, 3, 3, 3]  # QGC's frame
-    assert [it.z for it in m.items] == [20.0, 0.0, 20.0, 80.0, 80.0, 120.0, 120.0, 20.0, 0.0]
+    # heights above home, where the vehicle arms: the takeoff point, on a hill 8.4 m up
+    hz = m.home[2] - scn3.world.origin.alt
+    assert hz == pytest.approx(8.421, abs=1e-3)
+    assert [it.z for it in m.items] == pytest.approx(
+        [20.0 - hz, 0.0] + [p[2] - hz for p in PAPER_3D_PATH] + [0.0], abs=1e-9)
     assert (m.items[0].x, m.items[0].y) == (m.items[2].x, m.items[2].y)
     speed = m.items[1]
     assert speed.params == (1.0, 10.0, -1.0, 0.0)  # ground speed 10 m/s, throttle unchanged
     assert all(it.param2 == 2.0 for it in m.items if it.command == 16)  # NAV_ACC_RAD, MC
     assert all(math.isnan(it.param4) for it in m.items if it.command in (16, 21, 22))
-    assert m.home == (47.397742, 8.545594, 488.0)
+    # home is the launch point, 300 m north of the world's origin (the lattice's corner)
+    assert m.home == pytest.approx((m.items[0].lat, m.items[0].lon, 488.0 + hz), abs=1e-7)
     assert m.vehicle == "multirotor" and m.cruise_speed == 10.0
 
 
 def test_degE7_back_to_enu_within_a_centimetre(scn3):
     m = from_plan(known_result(PAPER_3D_PATH), scn3)
     pos = [it for it in m.items if it.command == 16]
-    lla = np.array([[it.lat, it.lon, scn3.world.origin.alt + it.z] for it in pos])
+    lla = np.array([[it.lat, it.lon, m.home[2] + it.z] for it in pos])  # relative to home
     back = scn3.world.from_geodetic(lla)
     err = np.linalg.norm(back - np.array(PAPER_3D_PATH, dtype=float), axis=1)
     assert err.max() < 0.01
@@ -90,7 +95,9 @@ def test_no_path_and_bad_end(scn3):
     with pytest.raises(MissionBuildError, match="end must be one of land, rtl, loiter"):
         from_plan(known_result(PAPER_3D_PATH), scn3, end="hover")
     loiter = from_plan(known_result(PAPER_3D_PATH), scn3, end="loiter").items[-1]
-    assert loiter.command == fm.NAV_LOITER_UNLIM and loiter.z == PAPER_3D_PATH[-1][2]
+    home_z = from_plan(known_result(PAPER_3D_PATH), scn3).home[2] - scn3.world.origin.alt
+    assert loiter.command == fm.NAV_LOITER_UNLIM
+    assert loiter.z == pytest.approx(PAPER_3D_PATH[-1][2] - home_z, abs=1e-9)
 
 
 def test_geofence_from_the_world(scn3):

@@ -51,11 +51,16 @@ def test_written_json_is_qgc_shaped(tmp_path, m3):
     assert (d["fileType"], d["version"], d["mission"]["version"], d["geoFence"]["version"],
             d["rallyPoints"]["version"]) == ("Plan", 1, 2, 2, 2)
     assert d["mission"]["firmwareType"] == 12 and d["mission"]["vehicleType"] == 2
-    assert d["mission"]["plannedHomePosition"] == [47.397742, 8.545594, 488.0]
+    # home at the launch point (the takeoff, 300 m north of the origin, on a hill 8.4 m up),
+    # not the world's origin: QGC draws no leg from home to the takeoff
+    home = d["mission"]["plannedHomePosition"]
+    assert home == pytest.approx([47.4004402, 8.545594, 496.421], abs=1e-3)
     first = d["mission"]["items"][0]
-    assert first["params"] == [0.0, 0.0, 0.0, None, 47.4004402, 8.545594, 20.0]
-    assert (first["AltitudeMode"], first["Altitude"], first["AMSLAltAboveTerrain"]) == \
-        (1, 20.0, None)
+    up = 20.0 - (home[2] - 488.0)  # 20 m above the origin is 11.58 m above home
+    assert first["params"][:6] == [0.0, 0.0, 0.0, None, 47.4004402, 8.545594]
+    assert first["params"][6] == pytest.approx(up, abs=1e-9)
+    assert (first["AltitudeMode"], first["AMSLAltAboveTerrain"]) == (1, None)
+    assert first["Altitude"] == pytest.approx(up, abs=1e-9)
     assert d["mission"]["items"][3]["AltitudeMode"] == 2  # AMSL item
     assert "AltitudeMode" not in d["mission"]["items"][1]  # DO_CHANGE_SPEED
     assert d["mission"]["items"][1]["params"] == [1.0, 10.0, -1.0, 0.0, 0, 0, 0.0]

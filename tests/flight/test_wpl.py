@@ -55,7 +55,10 @@ def test_positions_are_in_the_frame_qgc_reads_as_relative(tmp_path, m3):
     assert rows[0][1:4] == ["1", "0", "16"]  # QGC's home row: current, frame GLOBAL, waypoint
     position = [r for r in rows[1:] if r[3] in ("16", "21", "22")]
     assert len(position) == 8 and all(r[2] == "3" for r in position)
-    assert [float(r[10]) for r in position if r[3] == "16"] == [p[2] for p in PAPER_3D_PATH]
+    hz = m3.home[2] - 488.0  # home: the launch point, on a hill
+    assert [float(r[10]) for r in position if r[3] == "16"] == \
+        pytest.approx([p[2] - hz for p in PAPER_3D_PATH], abs=1e-9)
+    assert [float(v) for v in rows[0][8:11]] == pytest.approx(list(m3.home), abs=1e-7)
 
 
 def test_file_saved_by_mavwp_reads_back(tmp_path, m3):

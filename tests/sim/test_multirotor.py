@@ -9,7 +9,7 @@ import pytest
 
 from sim.flight import fly
 from sim.monitor import BAND, VE, VN, X, Y, Z, track_errors
-from sim.multirotor import CG_ON_GROUND, Multirotor
+from sim.multirotor import Multirotor
 from sim.vehicle import LOITER, TAKEOFF, Limits, Setpoint
 from tests.sim.helpers import mission, scenario
 
@@ -65,7 +65,7 @@ def test_four_waypoints_at_8_mps(four_waypoints):
     # lands within 0.5 m of the goal, standing on its gear
     gx, gy, _ = WAYPOINTS[-1]
     assert math.hypot(r.final[0] - gx, r.final[1] - gy) <= 0.5
-    assert r.final[2] == pytest.approx(CG_ON_GROUND, abs=0.05)
+    assert r.final[2] == pytest.approx(0.0, abs=0.05)  # its reference point: the gear's foot
     # a 150 m leg at 8 m/s takes ~19 s plus braking, not much more
     t = dict(r.reached)
     assert 18.75 < t[2] - t[1] < 22.0

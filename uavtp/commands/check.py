@@ -4,7 +4,9 @@ Checks what PX4's feasibility checker refuses (commands, frames, a takeoff or la
 MIS_TKO_LAND_REQ requires, landing last, geofence, waypoint distances, fixed-wing landing
 slope; with the PX4 parameters of --params FILE, else PX4's defaults) and, with --scenario,
 what the scenario forbids (d_min along every leg, the altitude band, v_max, fixed-wing turns
-and climbs). Exit status 1 when the mission is not feasible. Reads .plan and QGC WPL 110 files.
+and climbs); without one, an open world around the plan's home that covers its items
+(flight/open_world.py). Exit status 1 when the mission is not feasible. Reads .plan and QGC
+WPL 110 files.
 """
 
 from __future__ import annotations
@@ -17,7 +19,8 @@ from planner.scenario import VehicleKind
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("mission", metavar="MISSION.plan", help="QGroundControl .plan (or WPL) file")
     p.add_argument("--scenario", metavar="SCENARIO",
-                   help="scenario file (TOML) to check obstacles, band and speed against")
+                   help="scenario file (TOML) to check obstacles, band and speed against "
+                        "(default: an open world around the plan's home)")
     p.add_argument("--vehicle", choices=tuple(VehicleKind),
                    help="vehicle type (default: the scenario's, else the file's)")
     p.add_argument("--bank", type=float, default=30.0, metavar="DEG",
@@ -41,17 +44,21 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"--bank must be between 0 and 90 degrees, got {args.bank:g}")
     params = read_params(args.params) if args.params else None
     mission = read_mission(args.mission)
-    scenario = None
     if args.scenario:
         from planner.scenario import load_scenario
 
         scenario = load_scenario(args.scenario)
+    else:
+        from flight.open_world import open_scenario
+
+        scenario = open_scenario(mission, args.vehicle, args.mission)
     report = check(mission, scenario, args.vehicle, bank_deg=args.bank,
                    params=params.values if params is not None else None)
     if args.json:
         write_json(report.to_json(), args.json)
     if args.json != "-":
-        against = f" against {args.scenario}" if args.scenario else ""
+        against = f" against {args.scenario}" if args.scenario else \
+            " in an open world around its home"
         print(f"{args.mission}: {len(mission.items)} mission items, {len(mission.fence)} fence "
               f"items, {len(mission.rally)} rally points ({report.vehicle}){against}")
         for note in mission.meta.get("notes", []):

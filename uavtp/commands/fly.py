@@ -24,8 +24,9 @@ LINKS = ("mavsdk", "pymavlink", "none")
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("mission", metavar="MISSION.plan", help="QGroundControl .plan (or WPL) file")
-    p.add_argument("--scenario", metavar="SCENARIO", required=True,
-                   help="scenario file (TOML): the world and constraints to fly against")
+    p.add_argument("--scenario", metavar="SCENARIO",
+                   help="scenario file (TOML): the world and constraints to fly against "
+                        "(default: an open world around the plan's home)")
     p.add_argument("--vehicle", choices=tuple(VehicleKind),
                    help="vehicle (default: the scenario's)")
     p.add_argument("--link", choices=LINKS, default="mavsdk",
@@ -58,8 +59,13 @@ def run(args: argparse.Namespace) -> int:
             output_path(target)
     wind = Wind.parse(args.wind, args.seed) if args.wind else None
     start = parse_start_time(args.start_time)
-    scenario = load_scenario(args.scenario)
     mission = read_mission(args.mission)
+    if args.scenario:
+        scenario = load_scenario(args.scenario)
+    else:
+        from flight.open_world import open_scenario
+
+        scenario = open_scenario(mission, args.vehicle, args.mission)
     vehicle = args.vehicle or scenario.mission.vehicle
     if args.link == "none":
         with ProgressBar("flying", enabled=not args.quiet) as bar:
@@ -98,7 +104,8 @@ def run(args: argparse.Namespace) -> int:
 def _summary(args: argparse.Namespace, r) -> None:
     verdict = ("crashed: " + (r.crash_reason or "") if r.crashed
                else "completed" if r.completed else "NOT completed")
-    print(f"{args.mission}: {r.vehicle} over {args.scenario}, link {r.link}: {verdict}")
+    where = args.scenario or "an open world around its home"
+    print(f"{args.mission}: {r.vehicle} over {where}, link {r.link}: {verdict}")
     print(f"  items {r.items_reached}/{r.items_total}, {r.sim_time_s:.1f} s simulated in "
           f"{r.wall_time_s:.2f} s ({r.speedup:.0f}x real time)")
     clear = "-" if r.min_clearance_m is None else f"{r.min_clearance_m:.2f} m"

@@ -25,7 +25,9 @@ from planner.scenario import VehicleKind
 def add_arguments(p: argparse.ArgumentParser) -> None:
     from sim.px4.endpoint import DEFAULT_LISTEN
 
-    p.add_argument("scenario", metavar="SCENARIO", help="scenario file (TOML)")
+    p.add_argument("scenario", metavar="SCENARIO",
+                   help="scenario file (TOML), or a .plan / WPL file: an open world around "
+                        "its home that covers its items")
     p.add_argument("--listen", default=DEFAULT_LISTEN, metavar="udpin:HOST:PORT",
                    help=f"udpin:HOST:PORT waits for ground stations (default {DEFAULT_LISTEN}, "
                         "loopback only); udpout:HOST:PORT sends to one (QGroundControl: "
@@ -51,7 +53,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from flight.link import mavsdk_url
     from flight.params_file import read_params
-    from planner.scenario import load_scenario
     from sim.flight import Wind
     from sim.px4.clock import parse_start_time
     from sim.px4.endpoint import Endpoint, parse_key, parse_listen, parse_speedup
@@ -65,7 +66,7 @@ def run(args: argparse.Namespace) -> int:
     if args.tlog:
         output_path(args.tlog)
     params = read_params(args.params) if args.params else None
-    scenario = load_scenario(args.scenario)
+    scenario = _scenario(args.scenario, args.vehicle)
     ep = Endpoint(scenario, listen=args.listen, vehicle=args.vehicle, speedup=speedup,
                   tlog=args.tlog, signing_key=key, wind=wind, start_time=start,
                   params=params.values if params is not None else None)
@@ -97,3 +98,16 @@ def run(args: argparse.Namespace) -> int:
           f"vehicles, {refused} refused unsigned; {ap.flights} mission"
           f"{'s' * (ap.flights != 1)} flown", file=sys.stderr)
     return 0
+
+
+def _scenario(path: str, vehicle: str | None):
+    """The scenario file, or the open world around a plan file's home (a TOML scenario is
+    told from a plan by its name's ending)."""
+    from planner.scenario import load_scenario
+
+    if path.lower().endswith(".toml"):
+        return load_scenario(path)
+    from flight.open_world import open_scenario
+    from flight.plan_file import read_mission
+
+    return open_scenario(read_mission(path), vehicle, path)
