@@ -314,7 +314,9 @@ def from_plan(result, scenario, *, end: str | None = None) -> Mission:
 
     lla = world.to_geodetic(wp)
     home = home_at(world, float(wp[0, 0]), float(wp[0, 1]))  # where the vehicle arms
-    rel_z = wp[:, 2] - (home[2] - world.origin.alt)  # heights above home
+    # heights above home, as the wire carries them (MISSION_ITEM_INT z is a float32): the
+    # vehicle flies what a file or an upload gives it, the same either way
+    rel_z = (wp[:, 2] - (home[2] - world.origin.alt)).astype(np.float32).astype(float)
     x = np.rint(lla[:, 0] * 1e7).astype(np.int64)
     y = np.rint(lla[:, 1] * 1e7).astype(np.int64)
     acc = ACCEPTANCE_RADIUS[m.vehicle]

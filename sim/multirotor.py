@@ -56,6 +56,7 @@ class Multirotor(JsbsimVehicle):
     # gains (per second), after PX4's MPC_* defaults tuned to this airframe
     KP_XY = 0.95  # position -> velocity
     KP_Z = 1.0
+    ACC_Z_BRAKE, KP_Z_NEAR = 1.0, 2.5  # vertical approach to a takeoff or hold altitude
     KV_XY, KI_XY, KD_XY = 1.8, 0.4, 0.2  # velocity -> acceleration
     KV_Z, KI_Z = 4.0, 2.0
     KP_ATT = 4.0  # attitude -> body rate
@@ -192,14 +193,14 @@ class Multirotor(JsbsimVehicle):
                 self._takeoff_xy = (x, y)
             hx, hy = self._takeoff_xy
             vsx, vsy = self.KP_XY * (hx - x), self.KP_XY * (hy - y)
-            vsz = clip(self.KP_Z * (tz - z), -lim.sink, sp.speed or lim.takeoff_speed)
+            vsz = clip(self._approach(tz - z), -lim.sink, sp.speed or lim.takeoff_speed)
         elif mode == LAND:
             vsx, vsy, vsz = self._land(x, y, z, tx, ty)
         elif mode == GOTO:
             vsx, vsy, vsz = self._leg(sp, x, y, z, vx, vy, vz)
         else:  # LOITER: hold the target
             vsx, vsy = self.KP_XY * (tx - x), self.KP_XY * (ty - y)
-            vsz = self.KP_Z * (tz - z)
+            vsz = self._approach(tz - z)
         # speed limits: horizontal v_max, climb and sink rates
         vh = math.hypot(vsx, vsy)
         vcap = min(lim.v_max, sp.speed or lim.cruise) if mode == GOTO else lim.v_max
@@ -207,6 +208,13 @@ class Multirotor(JsbsimVehicle):
             vsx, vsy = vsx * vcap / vh, vsy * vcap / vh
         vsz = clip(vsz, -lim.sink, lim.climb)
         self._velocity(vsx, vsy, vsz, vx, vy, vz)
+
+    def _approach(self, dz: float) -> float:
+        """The vertical speed toward a height ``dz`` metres away: braking at ACC_Z_BRAKE
+        (PX4's trajectory brakes for its target rather than creeping up on it), then
+        KP_Z_NEAR per metre for the last centimetres."""
+        v = min(math.sqrt(2.0 * self.ACC_Z_BRAKE * abs(dz)), self.KP_Z_NEAR * abs(dz))
+        return math.copysign(v, dz)
 
     def _leg_geometry(self, sp: Setpoint) -> tuple:
         """What stays fixed along a leg: its start, unit direction, length, the fastest speed

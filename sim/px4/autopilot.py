@@ -275,7 +275,8 @@ class Autopilot:
         m = self.scenario.mission
         z = alt_amsl - self.home[2] if math.isfinite(alt_amsl) else \
             self.params["MIS_TAKEOFF_ALT"]  # PX4's takeoff altitude when none is given
-        z = min(max(z, m.h_min), m.h_max)
+        hz = self.home[2] - self.geo.origin.alt  # the band is in the world's frame
+        z = min(max(z, m.h_min - hz), m.h_max - hz)
         s = self.state
         item = inflight.item(self.geo, fm.NAV_TAKEOFF, s.x, s.y, z)
         self.mode = "AUTO.TAKEOFF"

@@ -98,10 +98,11 @@ def doctored() -> list[Doctored]:
     add("leg through an exclusion polygon",
         _fence(m, _polygon(scn, [(300, 120), (330, 120), (330, 160), (300, 160)], False)),
         wps[4], "exclusion polygon")
+    # the takeoff is where the vehicle arms: home, outside the fence (PX4 refuses that)
     add("takeoff outside the inclusion polygon",
         replace(m, fence=resequence(_polygon(scn, [(-2, -2), (482, -2), (482, 320),
                                                     (60, 320)], True), fm.FENCE)),
-        0, "outside every inclusion zone")
+        -1, "home is outside every inclusion zone")
     hx, hy, _ = GeoFrame(scn.world.origin).enu(*m.home)
     add("home under an exclusion circle",
         _fence(m, [_circle(scn, hx + 10.0, hy, 20.0, inclusion=False)]), -1, "home is inside")

@@ -23,7 +23,8 @@ def plans(tmp_path_factory):
     good = from_plan(plan_scenario(scn, "astar"), scn)  # planned with the margin
     write_plan(good, d / "good.plan")
     items = list(good.items)
-    items[4] = replace(items[4], z=230.0)  # above h_max = 200
+    # 230 m above the origin, above h_max = 200 (home, the takeoff point, is 8.4 m up a hill)
+    items[4] = replace(items[4], z=230.0 - (good.home[2] - scn.world.origin.alt))
     items[1] = replace(items[1], param2=14.0)  # faster than v_max = 12
     write_plan(replace(good, items=tuple(items)), d / "bad.plan")
     return d

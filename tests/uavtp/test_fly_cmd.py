@@ -9,9 +9,11 @@ from pathlib import Path
 import pytest
 from pymavlink import mavutil
 
+from flight import mission as fm
 from flight.plan_file import write_plan
 from planner.scenario import load_scenario
-from tests.sim.helpers import mission
+from sim.vehicle import GeoFrame
+from tests.sim.helpers import item, mission
 from uavtp.cli import main
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -161,8 +163,24 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys):
     assert "does not exist" in capsys.readouterr().err
 
 
-def test_fly_needs_a_scenario(tmp_path, capsys):
-    plan, _ = _files(tmp_path, CLEAR)
-    with pytest.raises(SystemExit) as e:
-        main(["fly", plan])
-    assert e.value.code == 2
+def test_fly_without_a_scenario_flies_in_an_open_world_around_the_plan_s_home(tmp_path,
+                                                                           capsys):
+    """Before, --scenario was required (exit 2). Now the open world around the plan's home
+    (flight/open_world.py) covers items 150 m west and south of home."""
+    s = tmp_path / "s.toml"
+    s.write_text(SCENARIO)
+    scn = load_scenario(s)
+    geo = GeoFrame(scn.world.origin)
+    home = (geo.origin.lat, geo.origin.lon, geo.origin.alt)
+    items = [item(geo, 0, fm.NAV_TAKEOFF, (0.0, 0.0, 15.0), current=1),
+             item(geo, 1, fm.NAV_WAYPOINT, (-150.0, 0.0, 15.0), param2=2.0),
+             item(geo, 2, fm.NAV_WAYPOINT, (-150.0, -150.0, 20.0), param2=2.0),
+             fm.MissionItem(3, fm.FRAME_MISSION, fm.NAV_RETURN_TO_LAUNCH)]
+    plan = tmp_path / "sw.plan"
+    write_plan(fm.Mission(home, tuple(items)), plan)
+    js = tmp_path / "r.json"
+    assert main(["fly", str(plan), "--link", "none", "--json", str(js), "--quiet"]) == 0
+    r = json.loads(js.read_text())
+    assert r["completed"] and r["violations"] == [] and r["items_reached"] == 4
+    # RTL climbs to RTL_RETURN_ALT (60 m) above home: the flight reached it
+    assert r["max_altitude_m"] == pytest.approx(60.0, abs=1.0)

@@ -57,8 +57,9 @@ def test_mismatch_after_upload_exits_1(plan, capsys, client):
                    "--timeout", "5"])
     err = capsys.readouterr().err
     assert rc == 1 and err.count("\n") == 1
+    # the takeoff's height above home (the launch point, on a hill): 11.579 m
     assert err == ("uavtp upload: the vehicle's copy differs from the upload: "
-                   "mission item 0: z 20 -> 21\n")
+                   "mission item 0: z 11.579 -> 12.579\n")
 
 
 @pytest.mark.parametrize("client", CLIENTS)
