@@ -128,9 +128,15 @@ def test_requested_messages_and_intervals(ep, gcs):
     ack = gcs.command(mav.MAV_CMD_REQUEST_MESSAGE, float(mav.MAVLINK_MSG_ID_HOME_POSITION))
     assert ack.result == mav.MAV_RESULT_ACCEPTED
     home = gcs.wait("HOME_POSITION")
+    # home: where the vehicle stands (the scenario's start until a mission moves it), not the
+    # world's origin
+    lat, lon, alt = ep.autopilot.home
     o = ep.autopilot.scenario.world.origin
+    assert (lat, lon) != (o.lat, o.lon)
     assert (home.latitude, home.longitude, home.altitude) == \
-        (round(o.lat * 1e7), round(o.lon * 1e7), round(o.alt * 1000))
+        (round(lat * 1e7), round(lon * 1e7), round(alt * 1000))
+    s = ep.autopilot.state
+    assert (lat, lon, alt) == pytest.approx((s.lat, s.lon, s.alt), abs=1e-6)
     assert gcs.command(mav.MAV_CMD_REQUEST_MESSAGE, 12345.0).result == mav.MAV_RESULT_DENIED
     # GLOBAL_POSITION_INT off, then at 2 Hz of simulated time (idle: real time)
     gid = float(mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT)

@@ -83,13 +83,16 @@ def test_mavsdk_mission_plugin_without_a_takeoff_item_flies(scn):
     assert report.completed and not report.violations
     assert report.items_reached == report.items_total == len(cmds)
     s = report.samples
-    # PX4 climbs where it stands first (to the first item's 20 m; MIS_TAKEOFF_ALT is 2.5 m)
+    # PX4 climbs where it stands first (the scenario's start, home: the mission has no
+    # takeoff point to stand at; to the first item's 20 m; MIS_TAKEOFF_ALT is 2.5 m)
+    sx, sy = scn.mission.start[:2]
     low = s[s[:, Z] < 19.0]
     low = low[low[:, T] < s[np.argmax(s[:, Z] >= 19.0), T]]
-    assert len(low) > 20 and np.hypot(low[:, X], low[:, Y]).max() < 1.0
-    # then flies the waypoints at their altitudes, and returns (RTL after the mission)
+    assert len(low) > 20 and np.hypot(low[:, X] - sx, low[:, Y] - sy).max() < 1.0
+    # then flies the waypoints at their altitudes, and returns home (RTL after the mission)
     assert s[:, Z].max() == pytest.approx(60.0, abs=1.0)  # RTL_RETURN_ALT
-    assert math.hypot(*report.final[:2]) < 2.0 and report.final[2] < 0.5
+    assert math.hypot(report.final[0] - sx, report.final[1] - sy) < 1.0
+    assert report.final[2] < 0.1
 
 
 def test_mis_tko_land_req_set_by_a_ground_station_refuses_the_same_upload(scn):
@@ -117,5 +120,6 @@ def test_the_climb_goes_to_mis_takeoff_alt_when_the_first_item_is_lower(scn):
     r = f.report()
     s = r.samples
     top = s[np.argmax(s[:, Z])]
-    assert top[Z] == pytest.approx(12.0, abs=0.9) and math.hypot(top[X], top[Y]) < 1.0
+    sx, sy = scn.mission.start[:2]  # where the vehicle stands: home
+    assert top[Z] == pytest.approx(12.0, abs=0.9) and math.hypot(top[X] - sx, top[Y] - sy) < 1.0
     assert r.completed and fly(m, scn).max_altitude_m < 7.0  # PX4's default 2.5 m: no climb

@@ -105,3 +105,21 @@ def test_real_process_prints_no_traceback(tmp_path):
     assert r.returncode == 2 and r.stdout == ""
     assert r.stderr.splitlines() == [f"uavtp check: {p}: not valid JSON: NaN is not a JSON "
                                      "value (QGroundControl writes null)"]
+
+
+def test_a_plan_without_a_scenario_is_checked_in_an_open_world_around_its_home(tmp_path,
+                                                                             capsys):
+    """Before, a plan without --scenario was checked with no world at all; now in the open
+    world around its home (flight/open_world.py), which its items west and south of home fit
+    in, and whose ground is home's: 20 m above home is 20 m up."""
+    from tests.flight.test_open_world import south_west
+
+    p = tmp_path / "sw.plan"
+    write_plan(south_west(), p)
+    js = tmp_path / "r.json"
+    assert main(["check", str(p), "--json", str(js)]) == 0
+    out = capsys.readouterr().out
+    assert "in an open world around its home" in out
+    assert out.splitlines()[-1] == "feasible (0 errors, 0 warnings)"
+    # the predicted flight: out to the waypoint 509 m away and back, at most v_max 12 m/s
+    assert json.loads(js.read_text())["flight_time_s"] > 2 * 509.0 / 12.0
