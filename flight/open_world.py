@@ -61,7 +61,7 @@ def open_scenario(mission: Mission, vehicle: str | None = None,
     lo = np.floor(lo / res) * res  # home on a lattice node
     n = np.ceil((hi - lo) / res).astype(int) + 1
     nz = int(math.ceil(top / res)) + 1
-    corner = at_home.to_geodetic(np.array([[lo[0], lo[1], 0.0]]))[0]
+    corner = _corner(at_home, lo)
     start = [float(-lo[0]), float(-lo[1]), res]
     data = {
         "world": {"origin": {"lat": float(corner[0]), "lon": float(corner[1]),
@@ -72,6 +72,23 @@ def open_scenario(mission: Mission, vehicle: str | None = None,
                     "cruise_speed": min(cruise, v_max), "margin": 0.0},
     }
     return parse_scenario(data, f"{source} (open world around its home)")
+
+
+def _corner(at_home: World, lo: np.ndarray) -> np.ndarray:
+    """The geodetic corner of a world whose frame puts home at ``-lo`` (the tangent planes at
+    home and at the corner differ by centimetres a kilometre out: corrected until home is on
+    its node within a millimetre)."""
+    home = at_home.origin
+    aim = np.array([lo[0], lo[1], 0.0])
+    for _ in range(4):
+        corner = at_home.to_geodetic(aim[None])[0]
+        there = World(np.zeros((1, 1), dtype=bool), 1.0, Origin(*corner))
+        got = there.from_geodetic(np.array([[home.lat, home.lon, home.alt]]))[0]
+        err = got[:2] + lo
+        if np.all(np.abs(err) < 1e-4):
+            break
+        aim[:2] += err
+    return corner
 
 
 def _speeds(kind: str) -> tuple[float, float]:

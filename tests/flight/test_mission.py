@@ -29,10 +29,11 @@ def test_items_from_a_known_3d_path(scn3):
     assert [it.current for it in m.items] == [1, 0, 0, 0, 0, 0, 0, 0, 0]
     assert [it.frame for it in m.items] == [3, 2, 3, 3, 3, 3, 3, 3, 3]  # QGC's frame
     # heights above home, where the vehicle arms: the takeoff point, on a hill 8.4 m up
+    # (float32, as MISSION_ITEM_INT carries them)
     hz = m.home[2] - scn3.world.origin.alt
     assert hz == pytest.approx(8.421, abs=1e-3)
     assert [it.z for it in m.items] == pytest.approx(
-        [20.0 - hz, 0.0] + [p[2] - hz for p in PAPER_3D_PATH] + [0.0], abs=1e-6)
+        [20.0 - hz, 0.0] + [p[2] - hz for p in PAPER_3D_PATH] + [0.0], abs=1e-5)
     assert (m.items[0].x, m.items[0].y) == (m.items[2].x, m.items[2].y)
     speed = m.items[1]
     assert speed.params == (1.0, 10.0, -1.0, 0.0)  # ground speed 10 m/s, throttle unchanged
@@ -97,7 +98,7 @@ def test_no_path_and_bad_end(scn3):
     loiter = from_plan(known_result(PAPER_3D_PATH), scn3, end="loiter").items[-1]
     home_z = from_plan(known_result(PAPER_3D_PATH), scn3).home[2] - scn3.world.origin.alt
     assert loiter.command == fm.NAV_LOITER_UNLIM
-    assert loiter.z == pytest.approx(PAPER_3D_PATH[-1][2] - home_z, abs=1e-6)
+    assert loiter.z == pytest.approx(PAPER_3D_PATH[-1][2] - home_z, abs=1e-5)
 
 
 def test_geofence_from_the_world(scn3):

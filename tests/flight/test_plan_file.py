@@ -58,9 +58,9 @@ def test_written_json_is_qgc_shaped(tmp_path, m3):
     first = d["mission"]["items"][0]
     up = 20.0 - (home[2] - 488.0)  # 20 m above the origin is 11.58 m above home
     assert first["params"][:6] == [0.0, 0.0, 0.0, None, 47.4004402, 8.545594]
-    assert first["params"][6] == pytest.approx(up, abs=1e-6)
+    assert first["params"][6] == pytest.approx(up, abs=1e-5)
     assert (first["AltitudeMode"], first["AMSLAltAboveTerrain"]) == (1, None)
-    assert first["Altitude"] == pytest.approx(up, abs=1e-6)
+    assert first["Altitude"] == pytest.approx(up, abs=1e-5)
     assert d["mission"]["items"][3]["AltitudeMode"] == 2  # AMSL item
     assert "AltitudeMode" not in d["mission"]["items"][1]  # DO_CHANGE_SPEED
     assert d["mission"]["items"][1]["params"] == [1.0, 10.0, -1.0, 0.0, 0, 0, 0.0]

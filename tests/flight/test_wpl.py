@@ -57,7 +57,7 @@ def test_positions_are_in_the_frame_qgc_reads_as_relative(tmp_path, m3):
     assert len(position) == 8 and all(r[2] == "3" for r in position)
     hz = m3.home[2] - 488.0  # home: the launch point, on a hill
     assert [float(r[10]) for r in position if r[3] == "16"] == \
-        pytest.approx([p[2] - hz for p in PAPER_3D_PATH], abs=1e-6)
+        pytest.approx([p[2] - hz for p in PAPER_3D_PATH], abs=1e-5)
     assert [float(v) for v in rows[0][8:11]] == pytest.approx(list(m3.home), abs=1e-7)
 
 

@@ -109,3 +109,39 @@ def test_a_port_in_use_is_one_line_and_exit_2(capsys):
 def test_missing_scenario_is_exit_2(capsys, tmp_path):
     assert main(["serve", str(tmp_path / "none.toml")]) == 2
     assert "none.toml" in capsys.readouterr().err
+
+
+def test_serve_of_a_plan_puts_the_vehicle_at_its_home_in_an_open_world(tmp_path):
+    """`uavtp serve MISSION.plan` (no scenario): the vehicle stands at the plan's home in the
+    open world around it, and a mission 490 m west of home uploads there (a world whose origin
+    had to be home could not hold it west and south of home)."""
+    from flight.plan_file import write_plan
+    from tests.flight.test_open_world import HOME, south_west
+
+    plan = tmp_path / "sw.plan"
+    m = south_west()
+    write_plan(m, plan)
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    proc = subprocess.Popen([sys.executable, "-m", "uavtp", "serve", str(plan), "--listen",
+                             "udpin:127.0.0.1:0", "--speedup", "max"],
+                            stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
+                            cwd=tmp_path, env=env)
+    try:
+        banner = _first_line(proc)
+        assert f"uavtp serve: {plan}: PX4 multirotor" in banner
+        url = banner.split("connect with ")[1].split(" (MAVSDK: ")[0]
+        conn, target = connect(url, timeout_s=10)
+        try:
+            conn.mav.command_long_send(1, 1, mavutil.mavlink.MAV_CMD_REQUEST_MESSAGE, 0,
+                                       mavutil.mavlink.MAVLINK_MSG_ID_HOME_POSITION,
+                                       0, 0, 0, 0, 0, 0)
+            home = conn.recv_match(type="HOME_POSITION", blocking=True, timeout=10)
+            assert home is not None
+            assert (home.latitude, home.longitude, home.altitude) == \
+                (round(HOME[0] * 1e7), round(HOME[1] * 1e7), round(HOME[2] * 1000))
+            MissionClient(conn, target).upload(m.items)  # raises when refused
+        finally:
+            conn.close()
+    finally:
+        proc.send_signal(signal.SIGINT)
+        proc.wait(timeout=30)
