@@ -21,7 +21,7 @@ list). The vehicle is flown by :class:`sim.flight.Flight`:
   and rally points (and a fence with the stored mission).
 * AUTO.TAKEOFF / NAV_TAKEOFF climbs where the vehicle stands, then holds (AUTO.LOITER).
 * AUTO.LOITER holds (a multirotor hovers, a fixed-wing circles); AUTO.LAND lands where the
-  vehicle is; AUTO.RTL returns to where it took off (and lands, multirotor); DO_REPOSITION
+  vehicle is; AUTO.RTL returns home (and lands, multirotor); DO_REPOSITION
   flies to a point and holds there.
 
 Home is where the vehicle arms, or where DO_SET_HOME puts it (:mod:`sim.px4.home`): the frame
