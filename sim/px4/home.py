@@ -7,6 +7,10 @@ simulator starts it there). MAV_CMD_DO_SET_HOME with param1 = 1 sets it where th
 now; with a position, there, and such a manual home is kept through arming until the next
 DO_SET_HOME, as PX4 keeps it. Relative altitudes, the takeoff altitude, RTL_RETURN_ALT and the
 return to launch count from home; HOME_POSITION reports it.
+
+The local NED frame (LOCAL_POSITION_NED, ODOMETRY, HOME_POSITION's x/y/z) has its origin
+where the vehicle stood when it started, as PX4's estimator takes its first position for it
+(GPS_GLOBAL_ORIGIN reports it): the scenario's start, not the world's origin.
 """
 
 from __future__ import annotations
@@ -15,9 +19,11 @@ import math
 
 import numpy as np
 
-from flight.home import Home, home_at, vehicle_home
+from flight.home import Home, home_at, scenario_start, vehicle_home
 from flight.mission import MissionItem
 from planner.scenario import Scenario
+from planner.world import Origin
+from sim.vehicle import GeoFrame
 
 
 class VehicleHome:
@@ -27,6 +33,13 @@ class VehicleHome:
         self.scenario = scenario
         self._armed: Home | None = None  # set when the vehicle armed or a flight started
         self._manual: Home | None = None  # set by DO_SET_HOME with a position
+        self.local_origin = home_at(scenario.world, *scenario_start(scenario))
+        self._local = GeoFrame(Origin(*self.local_origin))
+
+    def local_ned(self, lat: float, lon: float, alt: float) -> tuple[float, float, float]:
+        """A position in the local NED frame (metres north, east, down of its origin)."""
+        e, n, u = self._local.enu(lat, lon, alt)
+        return n, e, -u
 
     @property
     def manual(self) -> bool:

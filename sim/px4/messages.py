@@ -116,13 +116,14 @@ def altitude(us: int, s: State, home_alt: float,
         us, s.alt, s.alt, s.alt - origin_alt, s.alt - home_alt, s.h_agl, math.nan)
 
 
-def odometry(us: int, s: State) -> mavlink.MAVLink_odometry_message:
-    """ODOMETRY as PX4 sends it: position in the local NED frame, velocity in body FRD, no
-    covariances (NaN in their first element, as MAVLink says for unknown)."""
+def odometry(us: int, s: State, ned: tuple[float, float, float]
+             ) -> mavlink.MAVLink_odometry_message:
+    """ODOMETRY as PX4 sends it: position ``ned`` in the local NED frame, velocity in body
+    FRD, no covariances (NaN in their first element, as MAVLink says for unknown)."""
     vx, vy, vz = _ned_to_body(s, s.vn, s.ve, -s.vu)
     unknown = [math.nan] + [0.0] * 20
     return mavlink.MAVLink_odometry_message(
-        us, mavlink.MAV_FRAME_LOCAL_NED, mavlink.MAV_FRAME_BODY_FRD, s.y, s.x, -s.z,
+        us, mavlink.MAV_FRAME_LOCAL_NED, mavlink.MAV_FRAME_BODY_FRD, *ned,
         quaternion(s.roll, s.pitch, wrap_pi(s.yaw)), vx, vy, vz, 0.0, 0.0, 0.0, unknown,
         list(unknown), reset_counter=0, estimator_type=mavlink.MAV_ESTIMATOR_TYPE_GPS_INS,
         quality=100)

@@ -132,7 +132,9 @@ class Telemetry:
             M.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN: self._origin,
             M.MAVLINK_MSG_ID_HIL_STATE_QUATERNION:
                 lambda: msgs.hil_state_quaternion(self._us(), self.ap.state),
-            M.MAVLINK_MSG_ID_ODOMETRY: lambda: msgs.odometry(self._us(), self.ap.state),
+            M.MAVLINK_MSG_ID_ODOMETRY: lambda: msgs.odometry(
+                self._us(), self.ap.state, self.ap.homes.local_ned(
+                    self.ap.state.lat, self.ap.state.lon, self.ap.state.alt)),
             M.MAVLINK_MSG_ID_SYSTEM_TIME:
                 lambda: msgs.system_time(unix_us(self.start_time, self.ap.t), self._ms()),
             PROTOCOL_VERSION: msgs.ProtocolVersion,
@@ -229,8 +231,9 @@ class Telemetry:
 
     def _local_position(self):
         s = self.ap.state
-        return mavlink.MAVLink_local_position_ned_message(self._ms(), s.y, s.x, -s.z, s.vn,
-                                                          s.ve, -s.vu)
+        n, e, d = self.ap.homes.local_ned(s.lat, s.lon, s.alt)  # from where it started
+        return mavlink.MAVLink_local_position_ned_message(self._ms(), n, e, d, s.vn, s.ve,
+                                                          -s.vu)
 
     def _attitude(self):
         s = self.ap.state
@@ -252,11 +255,11 @@ class Telemetry:
 
     def _altitude(self):
         ap = self.ap
-        return msgs.altitude(self._us(), ap.state, ap.home[2], ap.geo.origin.alt)
+        return msgs.altitude(self._us(), ap.state, ap.home[2], ap.homes.local_origin[2])
 
     def _origin(self):
-        o = self.ap.geo.origin
-        return msgs.gps_global_origin(o.lat, o.lon, o.alt, self._us())
+        lat, lon, alt = self.ap.homes.local_origin  # the local NED frame's origin
+        return msgs.gps_global_origin(lat, lon, alt, self._us())
 
     def _extended_sys_state(self):
         return mavlink.MAVLink_extended_sys_state_message(mavlink.MAV_VTOL_STATE_UNDEFINED,
@@ -264,9 +267,9 @@ class Telemetry:
 
     def _home_position(self):
         lat, lon, alt = self.ap.home
-        e, n, u = self.ap.geo.enu(lat, lon, alt)  # home in the local NED frame
+        n, e, d = self.ap.homes.local_ned(lat, lon, alt)  # home in the local NED frame
         return mavlink.MAVLink_home_position_message(e7(lat), e7(lon), msgs.mm(alt),
-                                                     n, e, -u, [1.0, 0.0, 0.0, 0.0], 0.0,
+                                                     n, e, d, [1.0, 0.0, 0.0, 0.0], 0.0,
                                                      0.0, 0.0, self._us())
 
     def _mission_current(self):

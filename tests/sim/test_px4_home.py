@@ -68,8 +68,9 @@ def test_mavsdk_home_is_where_the_vehicle_arms_on_raised_ground(scn):
                 await first(tel.subscribe_armed(), lambda a: a)
                 home = await first(tel.subscribe_home())
                 pos = await first(tel.subscribe_position())
-                return home, pos
-            home, pos = link._run(go())
+                ned = await first(tel.subscribe_position_velocity_ned())
+                return home, pos, ned
+            home, pos, ned = link._run(go())
         finally:
             link.close()
     assert home.latitude_deg == pytest.approx(lat, abs=1e-7)
@@ -78,6 +79,10 @@ def test_mavsdk_home_is_where_the_vehicle_arms_on_raised_ground(scn):
     assert home.absolute_altitude_m == pytest.approx(488.0 + z0, abs=0.01)
     # standing, the vehicle is at home: 0 m above it
     assert pos.relative_altitude_m == pytest.approx(0.0, abs=0.05)
+    # and at the local NED frame's origin, where it started (PX4's estimator origin), not
+    # 300 m east and 5.8 m up of the world's origin (PX4's tests take home as that origin)
+    p = ned.position
+    assert (p.north_m, p.east_m, p.down_m) == pytest.approx((0.0, 0.0, 0.0), abs=0.05)
 
 
 def _frame3_mission(scn) -> tuple[fm.MissionItem, ...]:

@@ -89,16 +89,21 @@ def test_mavsdk_reads_a_healthy_armable_px4_on_the_ground():
         100.0, abs=1.0)
     # the vehicle's clock: the start time plus the simulated time
     assert unix_us / 1e6 == pytest.approx(START + t_sim, abs=1.0)
-    assert origin.latitude_deg == pytest.approx(o.lat, abs=1e-7)
-    assert origin.longitude_deg == pytest.approx(o.lon, abs=1e-7)
-    assert origin.altitude_m == pytest.approx(o.alt, abs=1e-3)
+    # the local NED frame's origin: where the vehicle stood when it started (the scenario's
+    # start, 20 m east and north of the world's origin), as PX4's estimator takes it
+    assert (origin.latitude_deg, origin.longitude_deg) != pytest.approx((o.lat, o.lon),
+                                                                         abs=1e-5)
+    assert origin.latitude_deg == pytest.approx(ap.home[0], abs=1e-7)
+    assert origin.longitude_deg == pytest.approx(ap.home[1], abs=1e-7)
+    assert origin.altitude_m == pytest.approx(ap.home[2], abs=1e-3)
     assert (version.flight_sw_major, version.flight_sw_minor) == (1, 15)
     # the parked vehicle: ALTITUDE and ODOMETRY (local NED) agree with its state
     st = ap.state
     assert alt.altitude_amsl_m == pytest.approx(st.alt, abs=0.01)
     assert alt.altitude_relative_m == pytest.approx(st.alt - ap.home[2], abs=0.01)
-    assert odo.position_body.x_m == pytest.approx(st.y, abs=0.01)  # north
-    assert odo.position_body.y_m == pytest.approx(st.x, abs=0.01)  # east
+    sx, sy = scn.mission.start[:2]  # standing where it started: the local frame's origin
+    assert odo.position_body.x_m == pytest.approx(st.y - sy, abs=0.01)  # north
+    assert odo.position_body.y_m == pytest.approx(st.x - sx, abs=0.01)  # east
     assert odo.position_body.z_m == pytest.approx(-st.z, abs=0.01)  # down
     assert truth.latitude_deg == pytest.approx(st.lat, abs=1e-7)
     assert truth.longitude_deg == pytest.approx(st.lon, abs=1e-7)
