@@ -11,6 +11,7 @@ the ground's altitude there. A scenario's world origin is only the frame's refer
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Iterable
 from typing import TYPE_CHECKING
 
@@ -45,13 +46,18 @@ def home_at(world: World, x: float, y: float) -> Home:
 
 def launch_xy(items: Iterable[MissionItem], world: World,
               standing: tuple[float, float]) -> tuple[float, float]:
-    """Where a mission flown from the ground starts: its first takeoff item with a position,
-    else ``standing`` (ENU x, y), where the vehicle is."""
+    """Where a mission flown from the ground starts: its first takeoff item with a position
+    inside the world, else ``standing`` (ENU x, y), where the vehicle is (it cannot stand
+    outside the world: the check then finds the takeoff out of reach, MIS_DIST_1WP)."""
     take = next((it for it in sorted(items, key=lambda i: i.seq)
                  if it.command == mavlink.MAV_CMD_NAV_TAKEOFF and (it.x or it.y)), None)
     if take is None:
         return standing
-    x, y, _ = world.from_geodetic(np.array([[take.lat, take.lon, world.origin.alt]]))[0]
+    with np.errstate(all="ignore"):
+        x, y, _ = world.from_geodetic(np.array([[take.lat, take.lon, world.origin.alt]]))[0]
+    if not (math.isfinite(x) and math.isfinite(y)) or \
+            not world.in_bounds(np.array([x, y, 0.0][:world.ndim]))[0]:
+        return standing
     return float(x), float(y)
 
 

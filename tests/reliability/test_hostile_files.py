@@ -236,8 +236,13 @@ def test_a_home_beyond_mis_dist_1wp_from_the_first_waypoint_is_an_error(tmp_path
     assert not r.feasible
     [f] = [f for f in r.errors if f.code == "first-waypoint-distance"]
     assert "first waypoint is 59" in f.message and "(MIS_DIST_1WP)" in f.message
+    # `uavtp check` alone flies it in the open world around the plan's home, where the vehicle
+    # arms at the takeoff point (issue 16): the plan's home is then only a drawing, and the
+    # check says how far it is from the vehicle's
     p = uavtp("check", far)
-    assert p.returncode == 1 and "error   first-waypoint-distance" in p.stdout
+    assert p.returncode == 0 and "first-waypoint-distance" not in p.stdout
+    assert "warning home                     the plan's home (plannedHomePosition) is 59930 m " \
+        "from the vehicle's" in p.stdout
 
 
 @pytest.mark.parametrize("lat", ["90", "-90", "89.999"])
