@@ -40,6 +40,10 @@ RATE_PER_UNIT = 0.75  # rad/s of body rate per unit of the model's stick inputs
 HOVER_THROTTLE = 0.417  # collective that holds 1 g, measured on the model
 THRUST_EXPONENT = 0.6  # collective ~ hover * (thrust / weight) ** 0.6, measured on the model
 CG_ON_GROUND = 0.155  # height of the centre of gravity when standing on the gear, metres
+# The vehicle's position (State z, alt, h_agl; the outer loops') is its reference point at the
+# foot of the gear, CG_ON_GROUND below the centre of gravity: standing, it is the ground, as
+# PX4's estimate is where the vehicle stands, so home (where it arms) is the ground under it
+# and a takeoff to 10 m above home ends 10 m above the ground it started from.
 
 
 class Multirotor(JsbsimVehicle):
@@ -52,6 +56,7 @@ class Multirotor(JsbsimVehicle):
     # gains (per second), after PX4's MPC_* defaults tuned to this airframe
     KP_XY = 0.95  # position -> velocity
     KP_Z = 1.0
+    ACC_Z_BRAKE, KP_Z_NEAR = 1.0, 2.5  # vertical approach to a takeoff or hold altitude
     KV_XY, KI_XY, KD_XY = 1.8, 0.4, 0.2  # velocity -> acceleration
     KV_Z, KI_Z = 4.0, 2.0
     KP_ATT = 4.0  # attitude -> body rate
@@ -108,6 +113,17 @@ class Multirotor(JsbsimVehicle):
         return self.read()
 
     # -- interface -------------------------------------------------------------------------
+    def read(self) -> State:
+        s = super().read()  # the centre of gravity's; the reference point is below it
+        s.alt -= CG_ON_GROUND
+        s.z -= CG_ON_GROUND
+        s.h_agl -= CG_ON_GROUND
+        return s
+
+    def _position(self) -> Vec3:
+        x, y, z = super()._position()
+        return x, y, z - CG_ON_GROUND
+
     def command(self, setpoint: Setpoint) -> None:
         old = self._setpoint
         self._setpoint = setpoint
@@ -130,13 +146,13 @@ class Multirotor(JsbsimVehicle):
         return not self._armed and self.state.on_ground
 
     def _contact(self, s: State) -> str | None:
-        if s.on_ground or s.h_agl < CG_ON_GROUND + 0.05:
+        if s.on_ground or s.h_agl < 0.05:
             v = math.sqrt(s.ve * s.ve + s.vn * s.vn + s.vu * s.vu)
             if v > 2.0:
                 return f"hit the ground at {v:.1f} m/s"
             if self._airborne and self._setpoint.mode in (GOTO, LOITER):
                 return f"flew into the ground at {v:.1f} m/s"
-        elif s.h_agl > CG_ON_GROUND + 0.5:
+        elif s.h_agl > 0.5:
             self._airborne = True
         return None
 
@@ -177,14 +193,14 @@ class Multirotor(JsbsimVehicle):
                 self._takeoff_xy = (x, y)
             hx, hy = self._takeoff_xy
             vsx, vsy = self.KP_XY * (hx - x), self.KP_XY * (hy - y)
-            vsz = clip(self.KP_Z * (tz - z), -lim.sink, sp.speed or lim.takeoff_speed)
+            vsz = clip(self._approach(tz - z), -lim.sink, sp.speed or lim.takeoff_speed)
         elif mode == LAND:
             vsx, vsy, vsz = self._land(x, y, z, tx, ty)
         elif mode == GOTO:
             vsx, vsy, vsz = self._leg(sp, x, y, z, vx, vy, vz)
         else:  # LOITER: hold the target
             vsx, vsy = self.KP_XY * (tx - x), self.KP_XY * (ty - y)
-            vsz = self.KP_Z * (tz - z)
+            vsz = self._approach(tz - z)
         # speed limits: horizontal v_max, climb and sink rates
         vh = math.hypot(vsx, vsy)
         vcap = min(lim.v_max, sp.speed or lim.cruise) if mode == GOTO else lim.v_max
@@ -192,6 +208,13 @@ class Multirotor(JsbsimVehicle):
             vsx, vsy = vsx * vcap / vh, vsy * vcap / vh
         vsz = clip(vsz, -lim.sink, lim.climb)
         self._velocity(vsx, vsy, vsz, vx, vy, vz)
+
+    def _approach(self, dz: float) -> float:
+        """The vertical speed toward a height ``dz`` metres away: braking at ACC_Z_BRAKE
+        (PX4's trajectory brakes for its target rather than creeping up on it), then
+        KP_Z_NEAR per metre for the last centimetres."""
+        v = min(math.sqrt(2.0 * self.ACC_Z_BRAKE * abs(dz)), self.KP_Z_NEAR * abs(dz))
+        return math.copysign(v, dz)
 
     def _leg_geometry(self, sp: Setpoint) -> tuple:
         """What stays fixed along a leg: its start, unit direction, length, the fastest speed

@@ -74,6 +74,7 @@ class Commands:
             mavlink.MAV_CMD_DO_SET_MISSION_CURRENT: self._set_current,
             mavlink.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN: self._reboot,
             mavlink.MAV_CMD_DO_SET_ACTUATOR: self._set_actuator,
+            mavlink.MAV_CMD_DO_SET_HOME: self._set_home,
         }
 
     def handle(self, msg) -> list:
@@ -202,6 +203,11 @@ class Commands:
             values = actuators.decode(c.params, *c.xy)
         why = self.ap.actuators.apply(values, c.alt)
         return (mavlink.MAV_RESULT_DENIED if why else mavlink.MAV_RESULT_ACCEPTED), why, []
+
+    def _set_home(self, c: Command):
+        if c.params[0] == 1.0:  # param1 = 1: the current position
+            return (*self.ap.set_home(True), [])
+        return (*self.ap.set_home(False, c.lat, c.lon, self._amsl(c)), [])
 
     def _amsl(self, c: Command) -> float:
         """The command's altitude as AMSL metres (NaN when not given)."""
