@@ -599,12 +599,12 @@ class Autopilot:
         f = self.flight
         if f is not None:
             self.parked = replace(f.state, armed=False, t=self.t)
-        self.homes.disarm()
         if self.mission_flight is not None:  # flown to its end, or left for good
             self._finish_mission(timed_out=False)
         self.flight = None
         self.activity = "parked"
         self.armed = False
+        self.homes.disarm()  # after the state says disarmed: home follows the vehicle from now
         self._text("Disarmed", mavlink.MAV_SEVERITY_INFO)
 
     def _finish_mission(self, timed_out: bool) -> None:

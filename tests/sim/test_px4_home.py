@@ -15,6 +15,7 @@ from pymavlink import mavutil
 
 from flight import link as fl
 from flight import mission as fm
+from sim.monitor import X, Y, Z
 from sim.px4.endpoint import Endpoint
 from sim.vehicle import GeoFrame
 from tests.sim.helpers import item, scenario
@@ -121,18 +122,23 @@ def test_a_frame_3_mission_flies_above_home_and_returns_to_it(scn):
                 s = ap.state
                 if ap.activity == "mission":
                     zs.append((s.x, s.y, s.z))
-                    homes.append(ap.home)
+                    if ap.armed:  # disarmed after the landing, home follows the vehicle again
+                        homes.append(ap.home)
                     flown = True
                 if flown and not ap.armed:
                     break
                 time.sleep(0.01)
             final = ap.state
+            report = ap.report()
         finally:
             link.close()
     z0 = ground(*START)
-    p = np.array(zs)
-    top = int(np.argmax(p[:, 2]))
-    assert homes[0] == homes[top]  # set where it armed, kept in flight
+    assert report is not None and report.completed
+    # the flight's own samples (20 Hz simulated time): polling from here at --speedup max
+    # sees too few of them on a loaded machine to find the vehicle within 1 m of a point
+    p = report.samples[:, [X, Y, Z]]
+    assert len(zs) and len(p) > 100
+    assert len(set(homes)) == 1  # set where it armed, kept in flight
     home = homes[0]
     assert home[2] == pytest.approx(488.0 + z0, abs=0.01)
     # at waypoint 1 (on the ridge's top, 12 m up) the vehicle is 15 m above home, not above
