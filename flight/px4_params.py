@@ -76,6 +76,23 @@ _TABLE: dict[str, Param] = {
     "COM_ARM_WO_GPS": _i(1, 0, 1, "arming without GPS (1: allowed)"),
     "COM_RCL_EXCEPT": _i(0, 0, 31, "modes where RC loss is ignored (bitmask)"),
     "PWM_MAIN_FUNC5": _i(0, 0, 2000, "output function of main PWM 5 (0: disabled)"),
+    # the externally steered modes (sim.px4.modes, sim.px4.pilot, sim.px4.follow)
+    "COM_RC_LOSS_T": _r(0.5, 0.0, 35.0, "s: manual control (RC) counts lost after this"),
+    "NAV_RCL_ACT": _i(2, 0, 6, "RC loss action (0 none, 1 hold, 2 return, 3 land)"),
+    "COM_OF_LOSS_T": _r(1.0, 0.0, 60.0, "s: offboard setpoints count lost after this"),
+    "COM_OBL_RC_ACT": _i(0, 0, 7, "offboard loss action (0 position, 1 altitude, "
+                         "2 stabilized, 3 return, 4 land, 5 hold)"),
+    "MPC_VEL_MANUAL": _r(10.0, 1.0, 20.0, "m/s: position mode, full stick"),
+    "MPC_MAN_TILT_MAX": _r(35.0, 1.0, 90.0, "deg: altitude / stabilized mode, full stick"),
+    "MPC_MAN_Y_MAX": _r(150.0, 0.0, 400.0, "deg/s: yaw rate, full stick"),
+    "MPC_HOLD_DZ": _r(0.1, 0.0, 1.0, "stick deadzone"),
+    "MPC_THR_HOVER": _r(0.5, 0.1, 0.8, "thrust that hovers (scales offboard and stick thrust)"),
+    "FLW_TGT_HT": _r(8.0, 8.0, 1000.0, "m above home: follow-target height"),
+    "FLW_TGT_DST": _r(8.0, 1.0, 1000.0, "m: follow-target distance"),
+    "FLW_TGT_FA": _r(180.0, -180.0, 180.0, "deg: follow angle from the target's course"),
+    "FLW_TGT_RS": _r(0.1, 0.0, 1.0, "follow-target filter (lower: more responsive)"),
+    "FLW_TGT_ALT_M": _i(0, 0, 2, "follow-target altitude mode (0: constant above home)"),
+    "FLW_TGT_MAX_VEL": _r(5.0, 0.0, 20.0, "m/s: orbit speed around the target"),
 }
 _VEHICLE = {
     VehicleKind.MULTIROTOR: {"NAV_ACC_RAD": 2.0},

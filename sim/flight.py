@@ -261,6 +261,15 @@ class Flight:
         self.done = False
         self.state = self.vehicle.read()
 
+    def take_over(self, guidance) -> None:
+        """Fly ``guidance`` (e.g. :class:`sim.steered.SteeredGuidance`: sticks, an offboard
+        computer) from now on instead of the mission's; the vehicle is commanded at once."""
+        self.guidance = guidance
+        self._sp = guidance.update(self.state)
+        self.vehicle.command(self._sp)
+        self._end_t = None
+        self.done = False
+
     def _cycle(self, s: State) -> None:
         v, g, mon = self.vehicle, self.guidance, self.monitor
         self.state = s

@@ -21,11 +21,13 @@ from planner.world import Origin
 from sim.fdm import FT
 from sim.jsbsim_vehicle import JsbsimVehicle
 from sim.vehicle import (
+    ATTITUDE,
     GOTO,
     IDLE,
     LAND,
     LOITER,
     TAKEOFF,
+    TRACK,
     G,
     Limits,
     Setpoint,
@@ -118,7 +120,9 @@ class Multirotor(JsbsimVehicle):
         if setpoint.mode == GOTO:
             self._legc = self._leg_geometry(setpoint)
             self._v_ramp = None
-        if setpoint.mode in (TAKEOFF, GOTO, LOITER, LAND) and not self._armed:
+        steered = (TRACK, ATTITUDE)  # steered from outside: motors start once, stop on touchdown
+        if setpoint.mode in (TAKEOFF, GOTO, LOITER, LAND, *steered) and not self._armed and \
+                not (setpoint.mode in steered and old.mode in steered):
             self._armed = True
             self._ivz = 0.0
 
@@ -172,7 +176,14 @@ class Multirotor(JsbsimVehicle):
         vx, vy, vz = self._ve() * FT, self._vn() * FT, -self._vd() * FT
         mode = sp.mode
         tx, ty, tz = sp.target
-        if mode == TAKEOFF:
+        if mode == ATTITUDE:
+            self._attitude(sp, z, vz)
+            return
+        if mode == TRACK:
+            vsx, vsy, vsz = self._track(sp, x, y, z)
+            if self._stays_down(vsz):
+                return
+        elif mode == TAKEOFF:
             if self._takeoff_xy is None:
                 self._takeoff_xy = (x, y)
             hx, hy = self._takeoff_xy
@@ -325,6 +336,74 @@ class Multirotor(JsbsimVehicle):
         # yaw: face along the horizontal velocity setpoint when moving
         if math.hypot(vsx, vsy) > 1.0 and self._setpoint.mode == GOTO:
             self._yaw_sp = math.atan2(vsx, vsy)
+        elif self._setpoint.mode == TRACK and math.isfinite(self._setpoint.yaw):
+            self._yaw_sp = self._setpoint.yaw
+        self._yaw()
+
+    # -- externally steered: PX4's trajectory and attitude setpoints -------------------------
+    def _track(self, sp: Setpoint, x: float, y: float, z: float) -> tuple[float, float, float]:
+        """Velocity setpoint of a TRACK setpoint: each finite target axis held by the position
+        loop, plus the finite velocity components fed forward."""
+        out = []
+        for p, t, v, k in zip((x, y, z), sp.target, sp.velocity,
+                              (self.KP_XY, self.KP_XY, self.KP_Z), strict=True):
+            out.append((k * (t - p) if math.isfinite(t) else 0.0) +
+                       (v if math.isfinite(v) else 0.0))
+        return out[0], out[1], out[2]
+
+    def _stays_down(self, vsz: float) -> bool:
+        """On the ground and not asked to climb: motors at idle (before the first liftoff,
+        armed) or off (a touchdown: PX4's land detector, then the vehicle disarms)."""
+        if self._wow() < 0.5 or vsz > 0.2:
+            return False
+        if self._airborne:
+            self._touch_down()
+        self._collective = 0.0
+        self._roll_sp = self._pitch_sp = 0.0
+        self._ivx = self._ivy = self._ivz = 0.0
+        self._thr(0.0)
+        return True
+
+    def _touch_down(self) -> None:
+        self._armed = False
+        self._airborne = False
+        self._collective = 0.0
+        self._thr(0.0)
+        self.state.armed = False
+
+    def _attitude(self, sp: Setpoint, z: float, vz: float) -> None:
+        """Roll and pitch as given, yaw held, and the collective from ``thrust`` (thrust /
+        weight) or, without one, from the climb-rate loop on TRACK's z."""
+        lim = self.limits
+        tmax = self._tilt_max
+        roll, pitch = clip(sp.attitude[0], -tmax, tmax), clip(sp.attitude[1], -tmax, tmax)
+        tilt = max(math.cos(roll) * math.cos(pitch), 0.3)
+        if math.isfinite(sp.thrust):
+            ratio = max(sp.thrust, 0.0)
+            down = ratio < 1.0
+        else:
+            tz, vff = sp.target[2], sp.velocity[2]
+            vsz = (self.KP_Z * (tz - z) if math.isfinite(tz) else 0.0) + \
+                (vff if math.isfinite(vff) else 0.0)
+            vsz = clip(vsz, -lim.sink, lim.climb)
+            down = vsz <= 0.2
+            h = self.dt * self.outer_every
+            evz = vsz - vz
+            self._ivz = clip(self._ivz + self.KI_Z * evz * h, -4.0, 4.0)
+            az = clip(self.KV_Z * evz + self._ivz, -0.7 * G, 1.5 * G)
+            ratio = (G + az) / (G * tilt)
+        if self._wow() > 0.5 and down:  # resting on the gear, or touching down
+            if self._airborne:
+                self._touch_down()
+            self._roll_sp = self._pitch_sp = 0.0
+            self._ivz = 0.0
+            self._thr(0.0)
+            return
+        self._roll_sp, self._pitch_sp = roll, pitch
+        self._collective = clip(HOVER_THROTTLE * ratio ** THRUST_EXPONENT, 0.0, 1.0)
+        self._thr(self._collective)
+        if math.isfinite(sp.yaw):
+            self._yaw_sp = sp.yaw
         self._yaw()
 
     def _yaw(self) -> None:

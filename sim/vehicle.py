@@ -31,7 +31,10 @@ GOTO = "goto"  # fly the leg previous -> target (a fixed-wing: and on, or onto t
 LOITER = "loiter"  # hold at target (multirotor) or circle it clockwise at ``radius``
 # (fixed-wing: joining the circle on its tangent from ``previous`` when given)
 LAND = "land"  # multirotor: go above target, descend, touch down; fixed-wing: approach and land
-MODES = (IDLE, TAKEOFF, GOTO, LOITER, LAND)
+# externally steered (a pilot's sticks, an offboard computer, a followed target; multirotor):
+TRACK = "track"  # PX4's trajectory setpoint: each finite target axis held, plus ``velocity``
+ATTITUDE = "attitude"  # tilt ``attitude`` and ``thrust``, or a climb rate / height as TRACK's z
+MODES = (IDLE, TAKEOFF, GOTO, LOITER, LAND, TRACK, ATTITUDE)
 
 G = 9.80665
 
@@ -50,6 +53,11 @@ class Setpoint:
     # fixed-wing: LOITER's circle; GOTO's turn onto the leg to ``next`` (0: none, fly on)
     radius: float = 0.0
     accept: float = 0.0  # the guidance moves on within this distance of target (corner speed)
+    # TRACK / ATTITUDE: NaN components of target and velocity are not controlled
+    velocity: Vec3 = (math.nan, math.nan, math.nan)  # ENU m/s, fed forward
+    yaw: float = math.nan  # heading to hold, radians (NaN: keep the present one)
+    attitude: tuple[float, float] = (0.0, 0.0)  # ATTITUDE: roll, pitch, radians
+    thrust: float = math.nan  # ATTITUDE: thrust / weight (NaN: from the climb rate)
 
 
 @dataclass(frozen=True)

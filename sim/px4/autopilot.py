@@ -56,17 +56,20 @@ from planner.wind import Wind
 from sim.fixed_wing import AIRSPEED_MAX, AIRSPEED_MIN
 from sim.flight import Flight, FlightReport, make_vehicle, standing_height, start_pose
 from sim.monitor import CRASH_KINDS
-from sim.px4 import inflight
+from sim.px4 import inflight, modes
+from sim.px4.setpoints import Inputs
 from sim.vehicle import GeoFrame, State, Vec3, terrain_of
 
 # PX4 custom modes (PX4 src/modules/commander/px4_custom_mode.h, named by pymavlink's mavutil):
-# custom_mode = main << 16 | sub << 24; every simulated mode is a sub mode of AUTO
+# custom_mode = main << 16 | sub << 24; the AUTO sub modes, and the steered modes of
+# sim.px4.modes (main modes, and AUTO.FOLLOW_TARGET)
 AUTO_SUB = {"AUTO.TAKEOFF": mavutil.PX4_CUSTOM_SUB_MODE_AUTO_TAKEOFF,
             "AUTO.LOITER": mavutil.PX4_CUSTOM_SUB_MODE_AUTO_LOITER,
             "AUTO.MISSION": mavutil.PX4_CUSTOM_SUB_MODE_AUTO_MISSION,
             "AUTO.RTL": mavutil.PX4_CUSTOM_SUB_MODE_AUTO_RTL,
-            "AUTO.LAND": mavutil.PX4_CUSTOM_SUB_MODE_AUTO_LAND}
-SIMULATED_MODES = tuple(AUTO_SUB)
+            "AUTO.LAND": mavutil.PX4_CUSTOM_SUB_MODE_AUTO_LAND,
+            modes.FOLLOW: mavutil.PX4_CUSTOM_SUB_MODE_AUTO_FOLLOW_TARGET}
+SIMULATED_MODES = (*AUTO_SUB, *modes.MAIN)
 # MISSION_CURRENT.mission_mode (common.xml, which has no enum for it)
 MISSION_MODE_UNKNOWN, IN_MISSION_MODE, MISSION_SUSPENDED = 0, 1, 2
 
@@ -78,13 +81,15 @@ KEEP_ROWS = 12_000
 
 def custom_mode(name: str) -> int:
     """PX4's custom_mode word of a mode name (``AUTO.MISSION`` -> 0x04040000)."""
+    if name in modes.MAIN:
+        return modes.MAIN[name] << 16
     return mavutil.PX4_CUSTOM_MAIN_MODE_AUTO << 16 | AUTO_SUB[name] << 24
 
 
 def mode_name(main: int, sub: int) -> str | None:
     """The mode name of PX4 main and sub modes, or None for one not simulated."""
     if main != mavutil.PX4_CUSTOM_MAIN_MODE_AUTO:
-        return None
+        return next((k for k, v in modes.MAIN.items() if v == main and sub == 0), None)
     return next((k for k, v in AUTO_SUB.items() if v == sub), None)
 
 
@@ -138,6 +143,8 @@ class Autopilot:
         self._text_id = 0
         sx, sy = scenario.mission.start[0], scenario.mission.start[1]
         self.parked = self._parked_state(sx, sy, 0.0)
+        self.inputs = Inputs(self.geo, self.home[2])  # sticks, offboard setpoints, a target
+        self.steering = modes.Steering(self)
 
     # -- what telemetry shows -----------------------------------------------------------
     @property
@@ -219,6 +226,8 @@ class Autopilot:
             return self._fly_mission()
         if self.mode == "AUTO.TAKEOFF":
             return self.takeoff()
+        if self.mode in modes.STEERED:
+            return self.steering.start()
         return mavlink.MAV_RESULT_ACCEPTED, ""
 
     def disarm(self) -> tuple[int, str]:
@@ -230,6 +239,8 @@ class Autopilot:
         return mavlink.MAV_RESULT_ACCEPTED, ""
 
     def set_mode(self, name: str) -> tuple[int, str]:
+        if name in modes.STEERED:
+            return self.steering.enter(name)
         if name not in AUTO_SUB:
             return (mavlink.MAV_RESULT_DENIED,
                     f"mode {name} is not simulated (modes: {', '.join(SIMULATED_MODES)})")
@@ -513,6 +524,18 @@ class Autopilot:
         self._pause_mission()
         self._switch(f, activity)
 
+    def fly_steered(self, guidance) -> None:
+        """Fly ``guidance`` (:mod:`sim.px4.modes`) from here: from the ground a fresh flight
+        where the vehicle stands."""
+        s, m = self.state, self.scenario.mission
+        if self.flight is None:
+            z = min(max(self.params["MIS_TAKEOFF_ALT"], m.h_min), m.h_max)
+            self._start([inflight.item(self.geo, fm.NAV_TAKEOFF, s.x, s.y, z)], "steered")
+        else:
+            self._start([inflight.item(self.geo, fm.NAV_LOITER_UNLIM, s.x, s.y, s.z)],
+                        "steered")
+        self.flight.take_over(guidance)
+
     def _hold(self) -> None:
         s = self.state
         self._start([inflight.item(self.geo, fm.NAV_LOITER_UNLIM, s.x, s.y, s.z)], "hold")
@@ -565,6 +588,8 @@ class Autopilot:
         if f.crash_reason is not None:
             self.crashed = f.crash_reason
             self._park()
+            return
+        if self.steering.watch():  # a lost stick or offboard stream failed over
             return
         mission = self.activity == "mission"
         if mission and f.state.t > self._t_max:

@@ -76,6 +76,7 @@ from sim.px4.clock import unix_us
 from sim.px4.commands import Commands
 from sim.px4.intake import Intake
 from sim.px4.params import Parameters
+from sim.px4.setpoints import MESSAGES as STEERING
 from sim.px4.signing import OK, UNSIGNED, SignatureCheck, signing_timestamp
 from sim.px4.streams import Telemetry
 
@@ -431,6 +432,9 @@ class Endpoint:
                 self.stats["wrong_target"] += 1
         elif name == "TIMESYNC":
             out = self.telemetry.timesync(m)
+        elif name in STEERING:  # sticks, offboard setpoints, a followed target (no answer)
+            ap = self.autopilot
+            ap.inputs.take(m, ap.t, ap.state)
         if out:
             if name not in UNRANKED:
                 self._heard(addr, wall, signed, served=True)

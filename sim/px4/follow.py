@@ -1,0 +1,144 @@
+"""PX4's follow-target mode (AUTO.FOLLOW_TARGET, after FlightTaskAutoFollowTarget and its
+target estimator) as a setpoint law for :class:`sim.steered.SteeredGuidance`.
+
+* The target: each FOLLOW_TARGET report (:mod:`sim.px4.setpoints`) corrects a constant-velocity
+  estimate (an alpha-beta filter whose gain is 1 - FLW_TGT_RS: a lower FLW_TGT_RS follows the
+  reports more closely, and their noise with them); a reported velocity is blended in as it
+  comes. A velocity alone cannot place a target: until a position arrives the vehicle holds.
+  Reports older than ``TARGET_TIMEOUT_S`` are a lost target: the vehicle holds.
+* Where to be: FLW_TGT_DST from the target at the orbit angle, FLW_TGT_HT above home
+  (FLW_TGT_ALT_M 0, the mode simulated), facing the target. The orbit angle turns toward the
+  target's course (known once it moves faster than ``COURSE_MIN_MPS``; north before) plus
+  FLW_TGT_FA, clockwise from the course, at most FLW_TGT_MAX_VEL / FLW_TGT_DST rad/s, the
+  shorter way round (clockwise when both are as short). The vehicle first gets to the height,
+  then follows with the target's velocity and the orbit's fed forward.
+* Sticks, when a pilot sends them, adjust the follow height (throttle, 1.5 m/s), distance
+  (pitch, 2 m/s) and angle (roll, clockwise, 1.5 rad/s at most FLW_TGT_MAX_VEL / distance),
+  each only while the vehicle keeps up with the setting (within half a second of it), as PX4
+  does. A parameter set in flight replaces the present setting.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+
+from sim.px4.pilot import shaped
+from sim.px4.setpoints import Inputs
+from sim.vehicle import TRACK, Setpoint, State, Vec3
+
+TARGET_TIMEOUT_S = 3.0
+COURSE_MIN_MPS = 0.3  # the target's course is tracked above this speed
+ALT_FIRST_M = 3.0  # farther than this from the follow height: get to it first
+HEIGHT_RATE, DISTANCE_RATE, ANGLE_RATE = 1.5, 2.0, 1.5  # full-stick adjustments
+KEEP_UP_S = 0.5  # adjust only while the vehicle is within this much of the setting
+ORBIT_GAIN = 2.0  # 1/s: how the orbit angle closes on its goal below the rate limit
+HEIGHT_RANGE, DISTANCE_RANGE = (1.0, 150.0), (1.0, 100.0)
+
+
+class FollowTarget:
+    """The follow-target setpoint law (see the module docstring); ``home_z`` is home's height
+    in the ENU frame (what FLW_TGT_HT counts from)."""
+
+    def __init__(self, inputs: Inputs, params: Mapping[str, float], home_z: float,
+                 s: State) -> None:
+        self.inputs, self.params, self.home_z = inputs, params, home_z
+        self._settings = self._from_params()
+        self.angle, self.distance, self.height = self._settings
+        self.orbit = 0.0  # radians clockwise from north, target -> vehicle
+        self.course = 0.0
+        self._pos: Vec3 | None = None  # the target's estimate at _t_est
+        self._vel: Vec3 = (0.0, 0.0, 0.0)
+        self._t_est = -math.inf
+        self._seq = inputs.target_seq
+        self._t = s.t
+        self._hold = (s.x, s.y, s.z)
+        self._yaw = s.yaw
+
+    def _from_params(self) -> tuple[float, float, float]:
+        p = self.params
+        return math.radians(p["FLW_TGT_FA"]), p["FLW_TGT_DST"], p["FLW_TGT_HT"]
+
+    # -- the target ------------------------------------------------------------------------------
+    def _estimate(self, t: float) -> tuple[Vec3, Vec3] | None:
+        inp = self.inputs
+        if inp.target_seq != self._seq and inp.target is not None:
+            self._seq = inp.target_seq
+            self._correct(inp.target.t, inp.target.position, inp.target.velocity)
+        if self._pos is None or inp.age("target", t) > TARGET_TIMEOUT_S:
+            return None
+        dt = t - self._t_est
+        p, v = self._pos, self._vel
+        return (p[0] + v[0] * dt, p[1] + v[1] * dt, p[2] + v[2] * dt), v
+
+    def _correct(self, t: float, pos: Vec3 | None, vel: Vec3 | None) -> None:
+        a = 1.0 - min(max(self.params["FLW_TGT_RS"], 0.0), 0.95)
+        if self._pos is None:
+            if pos is not None:
+                self._pos, self._vel, self._t_est = pos, vel or (0.0, 0.0, 0.0), t
+            return
+        dt = max(t - self._t_est, 1e-3)
+        pred = tuple(p + v * dt for p, v in zip(self._pos, self._vel, strict=True))
+        vel_est = list(self._vel)
+        if pos is not None:
+            b = a * a / (2.0 - a)
+            res = [m - q for m, q in zip(pos, pred, strict=True)]
+            pred = tuple(q + a * r for q, r in zip(pred, res, strict=True))
+            vel_est = [v + b * r / dt for v, r in zip(vel_est, res, strict=True)]
+        if vel is not None:
+            vel_est = [v + a * (m - v) for v, m in zip(vel_est, vel, strict=True)]
+        self._pos, self._vel, self._t_est = pred, (vel_est[0], vel_est[1], vel_est[2]), t
+
+    # -- the law -----------------------------------------------------------------------------------
+    def __call__(self, s: State) -> Setpoint:
+        dt = max(0.0, s.t - self._t)
+        self._t = s.t
+        settings = self._from_params()
+        if settings != self._settings:  # a parameter set in flight: the new setting
+            self._settings = settings
+            self.angle, self.distance, self.height = settings
+        est = self._estimate(s.t)
+        if est is None:
+            return Setpoint(TRACK, self._hold, velocity=(0.0, 0.0, 0.0), yaw=self._yaw)
+        (tx, ty, _), (tve, tvn, _) = est
+        dx, dy = s.x - tx, s.y - ty
+        rates = self._sticks(s, dx, dy, dt)
+        if math.hypot(tve, tvn) >= COURSE_MIN_MPS:
+            self.course = math.atan2(tve, tvn)
+        limit = self.params["FLW_TGT_MAX_VEL"] / max(self.distance, 0.1)
+        err = math.remainder(self.course + self.angle - self.orbit, 2.0 * math.pi)
+        w = max(-limit, min(limit, ORBIT_GAIN * err))
+        self.orbit += w * dt
+        se, cn = math.sin(self.orbit), math.cos(self.orbit)
+        z = self.home_z + self.height
+        if math.hypot(dx, dy) > 1.0:
+            self._yaw = math.atan2(-dx, -dy)
+        self._hold = (s.x, s.y, z)
+        if abs(z - s.z) > ALT_FIRST_M:  # the height first
+            return Setpoint(TRACK, (math.nan, math.nan, z), velocity=(0.0, 0.0, math.nan),
+                            yaw=self._yaw)
+        d, d_rate, h_rate = self.distance, rates[0], rates[1]
+        ve = tve + d * w * cn + d_rate * se
+        vn = tvn - d * w * se + d_rate * cn
+        return Setpoint(TRACK, (tx + d * se, ty + d * cn, z), velocity=(ve, vn, h_rate),
+                        yaw=self._yaw)
+
+    def _sticks(self, s: State, dx: float, dy: float, dt: float) -> tuple[float, float]:
+        """Apply the pilot's adjustments (when sticks are fresh); (distance, height) rates."""
+        k = self.inputs.sticks
+        if k is None or self.inputs.age("sticks", s.t) > self.params["COM_RC_LOSS_T"]:
+            return 0.0, 0.0
+        dz = self.params["MPC_HOLD_DZ"]
+        h_rate = d_rate = 0.0
+        if abs(self.home_z + self.height - s.z) < HEIGHT_RATE * KEEP_UP_S:
+            h_rate = HEIGHT_RATE * shaped(2.0 * k.throttle - 1.0, dz)
+            self.height = min(max(self.height + h_rate * dt, HEIGHT_RANGE[0]), HEIGHT_RANGE[1])
+        if abs(math.hypot(dx, dy) - self.distance) < DISTANCE_RATE * KEEP_UP_S:
+            d_rate = DISTANCE_RATE * shaped(k.pitch, dz)
+            self.distance = min(max(self.distance + d_rate * dt, DISTANCE_RANGE[0]),
+                                DISTANCE_RANGE[1])
+        measured = math.atan2(dx, dy)
+        if abs(math.remainder(measured - self.orbit, 2.0 * math.pi)) < ANGLE_RATE * KEEP_UP_S:
+            top = min(ANGLE_RATE, self.params["FLW_TGT_MAX_VEL"] / max(self.distance, 0.1))
+            self.angle = math.remainder(self.angle + top * shaped(k.roll, dz) * dt, 2.0 * math.pi)
+        return d_rate, h_rate
