@@ -565,6 +565,8 @@ class Autopilot:
         f = self.flight
         if f is not None:
             self.parked = replace(f.state, armed=False, t=self.t)
+            if f.state.on_ground:  # motors off on the gear: it comes to rest, level
+                self.parked = replace(self.parked, ve=0.0, vn=0.0, vu=0.0, roll=0.0, pitch=0.0)
         if self.mission_flight is not None:  # flown to its end, or left for good
             self._finish_mission(timed_out=False)
         self.flight = None
