@@ -60,6 +60,7 @@ class Multirotor(JsbsimVehicle):
     KP_YAW = 1.5
     K_TRACK = 1.2  # cross-track error -> velocity toward the line
     ACC_BRAKE = 2.5  # m/s^2 used to plan braking at the end of a leg
+    TRACK_BRAKE = 1.2  # m/s^2 planned to stop at a steered (offboard) position setpoint
     ACC_GAIN = 3.0  # m/s^2 along a leg at most (PX4's MPC_ACC_HOR)
     LAT_JUMP = 1.5  # m/s of sideways velocity allowed at a corner
     YAW_RATE = 1.0  # rad/s
@@ -313,7 +314,9 @@ class Multirotor(JsbsimVehicle):
         sat = ah > a_max
         if sat:
             ax, ay = ax * a_max / ah, ay * a_max / ah
-        else:  # integrate only while unsaturated (anti-windup)
+        elif self._setpoint.mode != TRACK or evx * evx + evy * evy < 1.0:
+            # integrate only while unsaturated (anti-windup); a steered jump of the setpoint
+            # (a far offboard target) is no steady error to integrate either
             self._ivx = clip(self._ivx + self.KI_XY * evx * h, -2.0, 2.0)
             self._ivy = clip(self._ivy + self.KI_XY * evy * h, -2.0, 2.0)
         self._ivz = clip(self._ivz + self.KI_Z * evz * h, -4.0, 4.0)
@@ -343,13 +346,17 @@ class Multirotor(JsbsimVehicle):
     # -- externally steered: PX4's trajectory and attitude setpoints -------------------------
     def _track(self, sp: Setpoint, x: float, y: float, z: float) -> tuple[float, float, float]:
         """Velocity setpoint of a TRACK setpoint: each finite target axis held by the position
-        loop, plus the finite velocity components fed forward."""
-        out = []
-        for p, t, v, k in zip((x, y, z), sp.target, sp.velocity,
-                              (self.KP_XY, self.KP_XY, self.KP_Z), strict=True):
-            out.append((k * (t - p) if math.isfinite(t) else 0.0) +
-                       (v if math.isfinite(v) else 0.0))
-        return out[0], out[1], out[2]
+        loop, toward a far target no faster than it can brake for (no overshoot), plus the
+        finite velocity components fed forward."""
+        tx, ty, tz = sp.target
+        ex = tx - x if math.isfinite(tx) else 0.0
+        ey = ty - y if math.isfinite(ty) else 0.0
+        ez = tz - z if math.isfinite(tz) else 0.0
+        d = math.hypot(ex, ey)
+        k = min(self.KP_XY, math.sqrt(2.0 * self.TRACK_BRAKE / d)) if d > 1e-9 else self.KP_XY
+        kz = min(self.KP_Z, math.sqrt(2.0 * self.TRACK_BRAKE / abs(ez))) if ez else self.KP_Z
+        fx, fy, fz = (v if math.isfinite(v) else 0.0 for v in sp.velocity)
+        return k * ex + fx, k * ey + fy, kz * ez + fz
 
     def _stays_down(self, vsz: float) -> bool:
         """On the ground and not asked to climb: motors at idle (before the first liftoff,

@@ -4,13 +4,15 @@ target estimator) as a setpoint law for :class:`sim.steered.SteeredGuidance`.
 * The target: each FOLLOW_TARGET report (:mod:`sim.px4.setpoints`) corrects a constant-velocity
   estimate (an alpha-beta filter whose gain is 1 - FLW_TGT_RS: a lower FLW_TGT_RS follows the
   reports more closely, and their noise with them); a reported velocity is blended in as it
-  comes. A velocity alone cannot place a target: until a position arrives the vehicle holds.
-  Reports older than ``TARGET_TIMEOUT_S`` are a lost target: the vehicle holds.
+  comes. What is followed is that estimate through PX4's second-order filter (1 rad/s,
+  damping 0.7). A velocity alone cannot place a target: until a position arrives the vehicle
+  holds. Reports older than ``TARGET_TIMEOUT_S`` are a lost target: the vehicle holds.
 * Where to be: FLW_TGT_DST from the target at the orbit angle, FLW_TGT_HT above home
   (FLW_TGT_ALT_M 0, the mode simulated), facing the target. The orbit angle turns toward the
   target's course (known once it moves faster than ``COURSE_MIN_MPS``; north before) plus
-  FLW_TGT_FA, clockwise from the course, at most FLW_TGT_MAX_VEL / FLW_TGT_DST rad/s, the
-  shorter way round (clockwise when both are as short). The vehicle first gets to the height,
+  FLW_TGT_FA, clockwise from the course, at most FLW_TGT_MAX_VEL / FLW_TGT_DST rad/s and
+  ``ORBIT_ACCEL`` / FLW_TGT_DST rad/s^2, the shorter way round (clockwise when both are as
+  short). The vehicle first gets to the height,
   then follows with the target's velocity and the orbit's fed forward.
 * Sticks, when a pilot sends them, adjust the follow height (throttle, 1.5 m/s), distance
   (pitch, 2 m/s) and angle (roll, clockwise, 1.5 rad/s at most FLW_TGT_MAX_VEL / distance),
@@ -27,12 +29,13 @@ from sim.px4.pilot import shaped
 from sim.px4.setpoints import Inputs
 from sim.vehicle import TRACK, Setpoint, State, Vec3
 
-TARGET_TIMEOUT_S = 3.0
-COURSE_MIN_MPS = 0.3  # the target's course is tracked above this speed
+TARGET_TIMEOUT_S = 1.5
+COURSE_MIN_MPS = 1.0  # the target's course is tracked above this speed (filtered and not)
+FILTER_W, FILTER_DAMPING = 1.0, 0.7071  # rad/s, the second-order filter of the target
+ORBIT_ACCEL = 2.0  # m/s^2 along the orbit
 ALT_FIRST_M = 3.0  # farther than this from the follow height: get to it first
 HEIGHT_RATE, DISTANCE_RATE, ANGLE_RATE = 1.5, 2.0, 1.5  # full-stick adjustments
 KEEP_UP_S = 0.5  # adjust only while the vehicle is within this much of the setting
-ORBIT_GAIN = 2.0  # 1/s: how the orbit angle closes on its goal below the rate limit
 HEIGHT_RANGE, DISTANCE_RANGE = (1.0, 150.0), (1.0, 100.0)
 
 
@@ -50,6 +53,8 @@ class FollowTarget:
         self._pos: Vec3 | None = None  # the target's estimate at _t_est
         self._vel: Vec3 = (0.0, 0.0, 0.0)
         self._t_est = -math.inf
+        self._filtered: tuple[list[float], list[float]] | None = None  # position, velocity
+        self._rate = 0.0  # of the orbit angle, rad/s
         self._seq = inputs.target_seq
         self._t = s.t
         self._hold = (s.x, s.y, s.z)
@@ -99,16 +104,14 @@ class FollowTarget:
             self.angle, self.distance, self.height = settings
         est = self._estimate(s.t)
         if est is None:
+            self._filtered = None
             return Setpoint(TRACK, self._hold, velocity=(0.0, 0.0, 0.0), yaw=self._yaw)
-        (tx, ty, _), (tve, tvn, _) = est
+        (tx, ty, _), (tve, tvn, _) = self._filter(est, dt)
         dx, dy = s.x - tx, s.y - ty
         rates = self._sticks(s, dx, dy, dt)
-        if math.hypot(tve, tvn) >= COURSE_MIN_MPS:
+        if min(math.hypot(tve, tvn), math.hypot(est[1][0], est[1][1])) >= COURSE_MIN_MPS:
             self.course = math.atan2(tve, tvn)
-        limit = self.params["FLW_TGT_MAX_VEL"] / max(self.distance, 0.1)
-        err = math.remainder(self.course + self.angle - self.orbit, 2.0 * math.pi)
-        w = max(-limit, min(limit, ORBIT_GAIN * err))
-        self.orbit += w * dt
+        w = self._turn_orbit(dt)
         se, cn = math.sin(self.orbit), math.cos(self.orbit)
         z = self.home_z + self.height
         if math.hypot(dx, dy) > 1.0:
@@ -122,6 +125,32 @@ class FollowTarget:
         vn = tvn - d * w * se + d_rate * cn
         return Setpoint(TRACK, (tx + d * se, ty + d * cn, z), velocity=(ve, vn, h_rate),
                         yaw=self._yaw)
+
+    def _filter(self, est: tuple[Vec3, Vec3], dt: float) -> tuple[Vec3, Vec3]:
+        """PX4's second-order filter of the target's position and velocity."""
+        if self._filtered is None:
+            self._filtered = (list(est[0]), list(est[1]))
+        else:
+            p, v = self._filtered
+            w2, c = FILTER_W * FILTER_W, 2.0 * FILTER_DAMPING * FILTER_W
+            for i in range(3):
+                a = w2 * (est[0][i] - p[i]) + c * (est[1][i] - v[i])
+                v[i] += a * dt
+                p[i] += v[i] * dt
+        p, v = self._filtered
+        return (p[0], p[1], p[2]), (v[0], v[1], v[2])
+
+    def _turn_orbit(self, dt: float) -> float:
+        """Turn the orbit angle toward the course plus the follow angle, rate and acceleration
+        limited (it brakes in time); its rate, rad/s."""
+        d = max(self.distance, 0.1)
+        top, acc = self.params["FLW_TGT_MAX_VEL"] / d, ORBIT_ACCEL / d
+        err = math.remainder(self.course + self.angle - self.orbit, 2.0 * math.pi)
+        want = math.copysign(min(top, math.sqrt(2.0 * acc * abs(err))), err)
+        step = acc * dt
+        self._rate = min(max(want, self._rate - step), self._rate + step)
+        self.orbit += self._rate * dt
+        return self._rate
 
     def _sticks(self, s: State, dx: float, dy: float, dt: float) -> tuple[float, float]:
         """Apply the pilot's adjustments (when sticks are fresh); (distance, height) rates."""
