@@ -261,10 +261,13 @@ class Flight:
         self.done = False
         self.state = self.vehicle.read()
 
-    def take_over(self, guidance) -> None:
+    def take_over(self, guidance, rate_hz: float | None = None) -> None:
         """Fly ``guidance`` (e.g. :class:`sim.steered.SteeredGuidance`: sticks, an offboard
-        computer) from now on instead of the mission's; the vehicle is commanded at once."""
+        computer) from now on instead of the mission's, at ``rate_hz`` (default: as before);
+        the vehicle is commanded at once."""
         self.guidance = guidance
+        if rate_hz is not None:
+            self.every = max(1, int(round(1.0 / (rate_hz * self.vehicle.dt))))
         self._sp = guidance.update(self.state)
         self.vehicle.command(self._sp)
         self._end_t = None

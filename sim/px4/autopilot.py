@@ -534,7 +534,7 @@ class Autopilot:
         else:
             self._start([inflight.item(self.geo, fm.NAV_LOITER_UNLIM, s.x, s.y, s.z)],
                         "steered")
-        self.flight.take_over(guidance)
+        self.flight.take_over(guidance, modes.STEER_HZ)
 
     def _hold(self) -> None:
         s = self.state

@@ -4,9 +4,10 @@ target estimator) as a setpoint law for :class:`sim.steered.SteeredGuidance`.
 * The target: each FOLLOW_TARGET report (:mod:`sim.px4.setpoints`) corrects a constant-velocity
   estimate (an alpha-beta filter whose gain is 1 - FLW_TGT_RS: a lower FLW_TGT_RS follows the
   reports more closely, and their noise with them); a reported velocity is blended in as it
-  comes. What is followed is that estimate through PX4's second-order filter (1 rad/s,
-  damping 0.7). A velocity alone cannot place a target: until a position arrives the vehicle
-  holds. Reports older than ``TARGET_TIMEOUT_S`` are a lost target: the vehicle holds.
+  comes (a report repeated unchanged is not fused again). What is followed is that estimate
+  through PX4's second-order filter (1 rad/s, damping 0.7). A velocity alone cannot place a
+  target: until a position arrives the vehicle holds. Reports older than ``TARGET_TIMEOUT_S``
+  are a lost target: the vehicle holds.
 * Where to be: FLW_TGT_DST from the target at the orbit angle, FLW_TGT_HT above home
   (FLW_TGT_ALT_M 0, the mode simulated), facing the target. The orbit angle turns toward the
   target's course (known once it moves faster than ``COURSE_MIN_MPS``; north before) plus
@@ -33,6 +34,7 @@ TARGET_TIMEOUT_S = 1.5
 COURSE_MIN_MPS = 1.0  # the target's course is tracked above this speed (filtered and not)
 FILTER_W, FILTER_DAMPING = 1.0, 0.7071  # rad/s, the second-order filter of the target
 ORBIT_ACCEL = 2.0  # m/s^2 along the orbit
+FUSE_EVERY_S = (0.5, 0.1)  # PX4's estimator: position, velocity fusions at most this often
 ALT_FIRST_M = 3.0  # farther than this from the follow height: get to it first
 HEIGHT_RATE, DISTANCE_RATE, ANGLE_RATE = 1.5, 2.0, 1.5  # full-stick adjustments
 KEEP_UP_S = 0.5  # adjust only while the vehicle is within this much of the setting
@@ -55,6 +57,7 @@ class FollowTarget:
         self._t_est = -math.inf
         self._filtered: tuple[list[float], list[float]] | None = None  # position, velocity
         self._rate = 0.0  # of the orbit angle, rad/s
+        self._last_meas: list = [(None, -math.inf), (None, -math.inf)]  # position, velocity
         self._seq = inputs.target_seq
         self._t = s.t
         self._hold = (s.x, s.y, s.z)
@@ -69,12 +72,23 @@ class FollowTarget:
         inp = self.inputs
         if inp.target_seq != self._seq and inp.target is not None:
             self._seq = inp.target_seq
-            self._correct(inp.target.t, inp.target.position, inp.target.velocity)
+            r = inp.target
+            self._correct(r.t, self._fusable(r.t, r.position, 0), self._fusable(r.t, r.velocity, 1))
         if self._pos is None or inp.age("target", t) > TARGET_TIMEOUT_S:
             return None
         dt = t - self._t_est
         p, v = self._pos, self._vel
         return (p[0] + v[0] * dt, p[1] + v[1] * dt, p[2] + v[2] * dt), v
+
+    def _fusable(self, t: float, meas: Vec3 | None, kind: int) -> Vec3 | None:
+        """``meas`` when PX4's estimator fuses it: a new value (MAVSDK repeats the last report),
+        at most every ``FUSE_EVERY_S`` (a repeat once twice that has passed)."""
+        last, at = self._last_meas[kind]
+        if meas is None or (meas == last and t - at <= 2 * FUSE_EVERY_S[kind]) or \
+                t - at < FUSE_EVERY_S[kind]:
+            return None
+        self._last_meas[kind] = (meas, t)
+        return meas
 
     def _correct(self, t: float, pos: Vec3 | None, vel: Vec3 | None) -> None:
         a = 1.0 - min(max(self.params["FLW_TGT_RS"], 0.0), 0.95)

@@ -47,6 +47,9 @@ OBL_ACTION = {0: "POSCTL", 1: "ALTCTL", 2: "STABILIZED", 3: "AUTO.RTL", 4: "AUTO
 RCL_ACTION = {1: "AUTO.LOITER", 2: "AUTO.RTL", 3: "AUTO.LAND"}
 STICK_FALLBACK = {"POSCTL": "ALTCTL", "ALTCTL": "STABILIZED", "STABILIZED": "AUTO.RTL"}
 OK = mavlink.MAV_RESULT_ACCEPTED
+# cycles of a steered flight (the multirotor's own loops keep their rates): the clock and the
+# telemetry stamps advance in steps finer than the 50 Hz clients pace their inputs on
+STEER_HZ = 120.0
 
 
 class Steering:

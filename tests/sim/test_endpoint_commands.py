@@ -112,8 +112,10 @@ def test_unknown_and_refused_commands(ep, gcs):
     assert ack.result == mav.MAV_RESULT_UNSUPPORTED
     ack = gcs.command(mav.MAV_CMD_DO_SET_MODE, 1.0, 4.0, 4.0)
     assert ack.result == mav.MAV_RESULT_DENIED  # mission mode without a mission
-    ack = gcs.command(mav.MAV_CMD_DO_SET_MODE, 1.0, 3.0, 0.0)  # POSCTL: not simulated
-    assert ack.result == mav.MAV_RESULT_DENIED and "3.0 is not simulated" in gcs.texts.texts[-1]
+    ack = gcs.command(mav.MAV_CMD_DO_SET_MODE, 1.0, 5.0, 0.0)  # ACRO: not simulated
+    assert ack.result == mav.MAV_RESULT_DENIED and "5.0 is not simulated" in gcs.texts.texts[-1]
+    ack = gcs.command(mav.MAV_CMD_DO_SET_MODE, 1.0, 3.0, 0.0)  # POSCTL wants sticks (PX4)
+    assert ack.result == mav.MAV_RESULT_DENIED and "no manual control" in gcs.texts.texts[-1]
     ack = gcs.command(mav.MAV_CMD_NAV_TAKEOFF)
     assert ack.result == mav.MAV_RESULT_DENIED  # disarmed
     assert ep.autopilot.armed is False
