@@ -143,7 +143,7 @@ class Autopilot:
         self._text_id = 0
         sx, sy = scenario.mission.start[0], scenario.mission.start[1]
         self.parked = self._parked_state(sx, sy, 0.0)
-        self.inputs = Inputs(self.geo, self.home[2])  # sticks, offboard setpoints, a target
+        self.inputs = Inputs(self.geo, lambda: self.home[2])  # sticks, offboard, a target
         self.steering = modes.Steering(self)
 
     # -- what telemetry shows -----------------------------------------------------------

@@ -15,6 +15,7 @@ ignored. :mod:`sim.px4.modes` decides whether what is held is fresh enough to fl
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import common as mavlink
@@ -86,9 +87,9 @@ class TargetReport:
 class Inputs:
     """The latest of each input (None until one arrives), see the module docstring."""
 
-    def __init__(self, geo: GeoFrame, home_alt: float, system: int = 1) -> None:
+    def __init__(self, geo: GeoFrame, home_alt: Callable[[], float], system: int = 1) -> None:
         self.geo = geo
-        self.home_alt = home_alt  # AMSL, what relative altitudes count from
+        self.home_alt = home_alt  # home's AMSL altitude now: what relative altitudes count from
         self.system = system
         self.sticks: Sticks | None = None
         self.offboard: Trajectory | AttitudeTarget | None = None
@@ -149,7 +150,7 @@ class Inputs:
         if not mask & (_POS[0] | _POS[1]):
             x, y, _ = self.geo.enu(msg.lat_int / 1e7, msg.lon_int / 1e7, o.alt)
         if not mask & _POS[2]:
-            base = self.home_alt if frame in _RELATIVE_FRAMES else 0.0
+            base = self.home_alt() if frame in _RELATIVE_FRAMES else 0.0
             z = float(msg.alt) + base - o.alt
         vn, ve, vd = _masked((msg.vx, msg.vy, msg.vz), mask, _VEL)
         return _trajectory(msg, t, (x, y, z), (ve, vn, -vd), mask)

@@ -299,3 +299,62 @@ def test_a_fixed_wing_is_denied_the_steered_modes(scn):
         assert ep.autopilot.mode != "POSCTL"
     assert result == "COMMAND_DENIED"
     assert why[0] == mavlink.MAV_RESULT_DENIED and "multirotor only" in why[1]
+
+
+def test_setpoint_messages_are_read_as_px4_reads_them(scn):
+    """What each steering message means (sim.px4.setpoints): frames, type_mask, MAVSDK's
+    FOLLOW_TARGET without a position, sticks; read from pymavlink's own encodings."""
+    from sim.px4.setpoints import Inputs
+    from sim.vehicle import GeoFrame, State
+
+    o = scn.world.origin
+    geo = GeoFrame(o)
+    inp = Inputs(geo, lambda: o.alt + 5.0)  # home 5 m above the world's origin
+    here = State(x=10.0, y=20.0, z=3.0, yaw=math.pi / 2)  # heading east
+    mav = mavlink.MAVLink(None, 255, 190)
+
+    def take(msg):
+        inp.take(mav.decode(bytearray(msg.pack(mav))), 7.0, here)
+
+    m = mavlink
+    accel = (m.POSITION_TARGET_TYPEMASK_AX_IGNORE | m.POSITION_TARGET_TYPEMASK_AY_IGNORE
+             | m.POSITION_TARGET_TYPEMASK_AZ_IGNORE | m.POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE)
+    pos_only = accel | (m.POSITION_TARGET_TYPEMASK_VX_IGNORE | m.POSITION_TARGET_TYPEMASK_VY_IGNORE
+                        | m.POSITION_TARGET_TYPEMASK_VZ_IGNORE)  # yaw kept
+    take(mavlink.MAVLink_set_position_target_local_ned_message(
+        0, 1, 1, mavlink.MAV_FRAME_LOCAL_NED, pos_only, 4.0, 6.0, -2.0, 0, 0, 0, 0, 0, 0,
+        math.pi, 0))
+    sp = inp.offboard
+    assert sp.position == pytest.approx((6.0, 4.0, 2.0)) and sp.yaw == pytest.approx(math.pi)
+    assert all(math.isnan(v) for v in sp.velocity) and math.isnan(sp.yaw_rate)
+    vel_only = accel | (m.POSITION_TARGET_TYPEMASK_X_IGNORE | m.POSITION_TARGET_TYPEMASK_Y_IGNORE
+                        | m.POSITION_TARGET_TYPEMASK_Z_IGNORE
+                        | m.POSITION_TARGET_TYPEMASK_YAW_IGNORE)
+    take(mavlink.MAVLink_set_position_target_local_ned_message(
+        0, 1, 1, mavlink.MAV_FRAME_BODY_NED, vel_only, 0, 0, 0, 2.0, 1.0, -0.5, 0, 0, 0, 0, 0))
+    sp = inp.offboard  # body forward 2, right 1 while heading east: east 2, south 1, up 0.5
+    assert sp.velocity == pytest.approx((2.0, -1.0, 0.5), abs=1e-9)
+    assert all(math.isnan(v) for v in sp.position)
+    lat, lon, _ = geo.geodetic(30.0, 40.0, 0.0)
+    take(mavlink.MAVLink_set_position_target_global_int_message(
+        0, 1, 1, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, pos_only, round(lat * 1e7),
+        round(lon * 1e7), 10.0, 0, 0, 0, 0, 0, 0, 0.0, 0))
+    assert inp.offboard.position == pytest.approx((30.0, 40.0, 15.0), abs=0.02)  # from home
+    take(mavlink.MAVLink_set_attitude_target_message(
+        0, 1, 1, m.ATTITUDE_TARGET_TYPEMASK_BODY_ROLL_RATE_IGNORE
+        | m.ATTITUDE_TARGET_TYPEMASK_BODY_PITCH_RATE_IGNORE
+        | m.ATTITUDE_TARGET_TYPEMASK_BODY_YAW_RATE_IGNORE,
+        [math.cos(0.1), 0.0, math.sin(0.1), 0.0], 0, 0, 0, 0.7))
+    att = inp.offboard
+    assert (att.roll, att.pitch, att.thrust) == pytest.approx((0.0, 0.2, 0.7))
+    int32_nan = -2**31  # MAVSDK's follow_me: a NaN latitude as an int32, POS bit set
+    take(mavlink.MAVLink_follow_target_message(0, 1, int32_nan, int32_nan, math.nan,
+                                               [2.0, 1.0, 0.5], [0.0] * 3, [1.0, 0, 0, 0],
+                                               [0.0] * 3, [0.0] * 3, 0))
+    assert inp.target.position is None and inp.target.velocity == (1.0, 2.0, -0.5)
+    take(mavlink.MAVLink_manual_control_message(1, 500, -250, 1000, 0, 0))
+    k = inp.sticks
+    assert (k.pitch, k.roll, k.throttle, k.yaw, k.t) == (0.5, -0.25, 1.0, 0.0, 7.0)
+    take(mavlink.MAVLink_manual_control_message(2, 500, 0, 500, 0, 0))  # another vehicle's
+    assert inp.sticks is k and inp.ignored == 1
+    assert inp.age("sticks", 7.5) == 0.5 and inp.age("target", 7.0) == 0.0
