@@ -2,9 +2,9 @@
 target estimator) as a setpoint law for :class:`sim.steered.SteeredGuidance`.
 
 * The target: each FOLLOW_TARGET report (:mod:`sim.px4.setpoints`) corrects a constant-velocity
-  estimate (an alpha-beta filter whose gain is 1 - FLW_TGT_RS: a lower FLW_TGT_RS follows the
-  reports more closely, and their noise with them); a reported velocity is blended in as it
-  comes (a report repeated unchanged is not fused again). What is followed is that estimate
+  estimate (PX4's alpha-beta gains from FLW_TGT_RS: a lower FLW_TGT_RS follows the reports
+  more closely, and their noise with them); a reported velocity is blended in as it comes
+  (a report repeated unchanged is not fused again). What is followed is that estimate
   through PX4's second-order filter (1 rad/s, damping 0.7). A velocity alone cannot place a
   target: until a position arrives the vehicle holds. Reports older than ``TARGET_TIMEOUT_S``
   are a lost target: the vehicle holds.
@@ -54,7 +54,7 @@ class FollowTarget:
         self.course = 0.0
         self._pos: Vec3 | None = None  # the target's estimate at _t_est
         self._vel: Vec3 = (0.0, 0.0, 0.0)
-        self._t_est = -math.inf
+        self._t_est = self._t_pos = -math.inf  # the estimate's time, the last position fused
         self._filtered: tuple[list[float], list[float]] | None = None  # position, velocity
         self._rate = 0.0  # of the orbit angle, rad/s
         self._last_meas: list = [(None, -math.inf), (None, -math.inf)]  # position, velocity
@@ -91,22 +91,32 @@ class FollowTarget:
         return meas
 
     def _correct(self, t: float, pos: Vec3 | None, vel: Vec3 | None) -> None:
-        a = 1.0 - min(max(self.params["FLW_TGT_RS"], 0.0), 0.95)
+        """Fuse a report: PX4's estimator gains from FLW_TGT_RS (position 1 - RS, the
+        velocity from the position innovation over the time since the last position fusion,
+        a reported velocity slightly less than the position)."""
+        if pos is None and vel is None:
+            return
         if self._pos is None:
             if pos is not None:
-                self._pos, self._vel, self._t_est = pos, vel or (0.0, 0.0, 0.0), t
+                self._pos, self._vel = pos, vel or (0.0, 0.0, 0.0)
+                self._t_est = self._t_pos = t
             return
-        dt = max(t - self._t_est, 1e-3)
-        pred = tuple(p + v * dt for p, v in zip(self._pos, self._vel, strict=True))
-        vel_est = list(self._vel)
+        beta = min(max(self.params["FLW_TGT_RS"], 0.1), 1.0) ** (1.0 / 3.0)
+        dt = t - self._t_est
+        p = [q + v * dt for q, v in zip(self._pos, self._vel, strict=True)]
+        v = list(self._vel)
         if pos is not None:
-            b = a * a / (2.0 - a)
-            res = [m - q for m, q in zip(pos, pred, strict=True)]
-            pred = tuple(q + a * r for q, r in zip(pred, res, strict=True))
-            vel_est = [v + b * r / dt for v, r in zip(vel_est, res, strict=True)]
+            g, h = 1.0 - beta ** 3, 1.5 * (1.0 - beta) ** 2 * (1.0 + beta)
+            since = min(max(t - self._t_pos, 1e-3), 20.0)
+            for i in range(3):
+                r = pos[i] - p[i]
+                p[i] += g * r
+                v[i] += h * r / since
+            self._t_pos = t
         if vel is not None:
-            vel_est = [v + a * (m - v) for v, m in zip(vel_est, vel, strict=True)]
-        self._pos, self._vel, self._t_est = pred, (vel_est[0], vel_est[1], vel_est[2]), t
+            g = 1.0 - (0.9 * beta) ** 2
+            v = [c + g * (m - c) for c, m in zip(v, vel, strict=True)]
+        self._pos, self._vel, self._t_est = (p[0], p[1], p[2]), (v[0], v[1], v[2]), t
 
     # -- the law -----------------------------------------------------------------------------------
     def __call__(self, s: State) -> Setpoint:
