@@ -11,7 +11,8 @@ target estimator) as a setpoint law for :class:`sim.steered.SteeredGuidance`.
 * Where to be: FLW_TGT_DST from the target at the orbit angle, FLW_TGT_HT above home
   (FLW_TGT_ALT_M 0, the mode simulated), facing the target. The orbit angle turns toward the
   target's course (known once it moves faster than ``COURSE_MIN_MPS``; north before) plus
-  FLW_TGT_FA, clockwise from the course, at most FLW_TGT_MAX_VEL / FLW_TGT_DST rad/s and
+  FLW_TGT_FA, clockwise from the course, at most FLW_TGT_MAX_VEL / FLW_TGT_DST rad/s (and no
+  faster than the simulated airframe can turn on the circle, ``ORBIT_CENTRIPETAL``) and
   ``ORBIT_ACCEL`` / FLW_TGT_DST rad/s^2, the shorter way round (clockwise when both are as
   short). The vehicle first gets to the height,
   then follows with the target's velocity and the orbit's fed forward.
@@ -34,6 +35,9 @@ TARGET_TIMEOUT_S = 1.5
 COURSE_MIN_MPS = 1.0  # the target's course is tracked above this speed (filtered and not)
 FILTER_W, FILTER_DAMPING = 1.0, 0.7071  # rad/s, the second-order filter of the target
 ORBIT_ACCEL = 2.0  # m/s^2 along the orbit
+# m/s^2 toward the target the orbit may ask for: PX4's airframes tilt 45 degrees, the simulated
+# F450 30 (5.7 m/s^2 in all); half of that is left for the target's own motion
+ORBIT_CENTRIPETAL = 2.8
 FUSE_EVERY_S = (0.5, 0.1)  # PX4's estimator: position, velocity fusions at most this often
 ALT_FIRST_M = 3.0  # farther than this from the follow height: get to it first
 HEIGHT_RATE, DISTANCE_RATE, ANGLE_RATE = 1.5, 2.0, 1.5  # full-stick adjustments
@@ -168,7 +172,8 @@ class FollowTarget:
         """Turn the orbit angle toward the course plus the follow angle, rate and acceleration
         limited (it brakes in time); its rate, rad/s."""
         d = max(self.distance, 0.1)
-        top, acc = self.params["FLW_TGT_MAX_VEL"] / d, ORBIT_ACCEL / d
+        top = min(self.params["FLW_TGT_MAX_VEL"] / d, math.sqrt(ORBIT_CENTRIPETAL / d))
+        acc = ORBIT_ACCEL / d
         err = math.remainder(self.course + self.angle - self.orbit, 2.0 * math.pi)
         want = math.copysign(min(top, math.sqrt(2.0 * acc * abs(err))), err)
         step = acc * dt
