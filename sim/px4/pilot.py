@@ -5,7 +5,8 @@
 * POSCTL: the pitch and roll sticks ask for a horizontal velocity in the heading's frame
   (full stick MPC_VEL_MANUAL); centred, the vehicle brakes and holds where it stopped. The
   throttle stick asks for a climb (full up MPC_Z_VEL_MAX_UP) or a descent (full down
-  MPC_Z_VEL_MAX_DN); centred, the altitude is held. The yaw stick turns (full MPC_MAN_Y_MAX).
+  MPC_Z_VEL_MAX_DN, slowing to MPC_LAND_SPEED near the ground as PX4 does); centred, the
+  altitude is held. The yaw stick turns (full MPC_MAN_Y_MAX).
   Sticks inside MPC_HOLD_DZ count as centred; outside it they are shaped by PX4's expo.
 * ALTCTL: the throttle and yaw sticks as in POSCTL; pitch and roll tilt the vehicle (full
   stick MPC_MAN_TILT_MAX) and nothing holds its position.
@@ -29,6 +30,8 @@ from sim.vehicle import ATTITUDE, TRACK, Setpoint, State, wrap_pi
 
 EXPO = 0.6  # PX4's MPC_XY_MAN_EXPO / MPC_Z_MAN_EXPO / MPC_YAW_EXPO defaults
 BRAKED_MPS = 0.5  # ground speed under which a centred stick holds the position
+LAND_ALT1, LAND_ALT2 = 10.0, 5.0  # PX4's MPC_LAND_ALT1 / _ALT2 defaults: the descent slows
+# from MPC_Z_VEL_MAX_DN to MPC_LAND_SPEED between these heights above the ground
 
 
 def shaped(v: float, deadzone: float, expo: float = EXPO) -> float:
@@ -102,7 +105,11 @@ class Pilot:
         v = shaped(2.0 * k.throttle - 1.0, p["MPC_HOLD_DZ"])
         if v:
             self._hold_z = None
-            return math.nan, v * (p["MPC_Z_VEL_MAX_UP"] if v > 0 else p["MPC_Z_VEL_MAX_DN"])
+            if v > 0:
+                return math.nan, v * p["MPC_Z_VEL_MAX_UP"]
+            f = min(max((s.h_agl - LAND_ALT2) / (LAND_ALT1 - LAND_ALT2), 0.0), 1.0)
+            down = p["MPC_LAND_SPEED"] + f * (p["MPC_Z_VEL_MAX_DN"] - p["MPC_LAND_SPEED"])
+            return math.nan, v * down
         if self._hold_z is None or s.on_ground:
             self._hold_z = s.z
         return self._hold_z, 0.0
