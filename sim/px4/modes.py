@@ -102,7 +102,7 @@ class Steering:
         for what in ("sticks", "offboard"):
             if what in self._lost and self.fresh(what):
                 self._lost.discard(what)
-        if not ap.armed or ap.on_ground:
+        if not ap.armed or ap.state.on_ground or ap.vehicle.landed:  # touching down counts
             return False
         if ap.mode == "OFFBOARD" and not self.fresh("offboard") and "offboard" not in self._lost:
             self._lost.add("offboard")
