@@ -104,8 +104,15 @@ def test_mavproxy_fetches_sets_lists_arms_flies_and_reads_the_fence(served):
         while ep.params.values["NAV_ACC_RAD"] != 3.0 and time.monotonic() < end:
             time.sleep(0.05)
         assert ep.params.values["NAV_ACC_RAD"] == 3.0  # the vehicle's own, the check's too
-        mp.send("param show NAV_ACC_RAD")
-        mp.wait(r"NAV_ACC_RAD\s+3\.0")  # MAVProxy holds the value the vehicle echoed
+        for _ in range(int(DEADLINE_S / 2)):  # the echo may reach MAVProxy after the vehicle
+            mp.send("param show NAV_ACC_RAD")  # took the value: ask until MAVProxy holds it
+            try:
+                mp.wait(r"NAV_ACC_RAD\s+3\.0", timeout=2.0)
+                break
+            except AssertionError:
+                continue
+        else:
+            raise AssertionError("MAVProxy never showed NAV_ACC_RAD 3.0")
         # our .waypoints through MAVProxy: it uploads QGC's home row as item 0, so the
         # takeoff is no longer the first position item, which PX4 refuses (FeasibilityChecker:
         # "takeoff not first waypoint item"); the vehicle keeps what it had (nothing)
