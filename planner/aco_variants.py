@@ -8,9 +8,13 @@ The loop every variant runs (:func:`planner.colony.run_colony`) asks its paramet
 ``field()``, ``improved_field``  the potential field in the heuristic (None: none)
 ``delta(it)``                    Eq. (17)'s weight of the field at iteration ``it``
 ``initial_trails(query)``        the pheromone every node starts with, and its bounds
+``choice_rule()``                ACS's q0 (0: Eq. 1's roulette only)
+``local_update(trails, rnd)``    ACS's local update of the nodes the ants entered
 ``evaporation(it)``              rho at iteration ``it`` (Eq. 2; Eq. 7 for ``aco-improved``)
 ``rebound(trails, query, ...)``  Eq. (4)'s bounds after a new best path
 ``deposit(trails, rnd)``         who deposits how much (Eq. 2)
+``should_restart(since)``       MMAS's restart: the trails start again (stagnation)
+``cost_weights()``               the cost the colony minimises (:mod:`planner.flight_cost`)
 ``extra_stats()``                what the variant adds to ``Search.stats``
 =============================== ==============================================================
 
@@ -36,11 +40,14 @@ from planner.aco import (
     regulation_factor,
 )
 from planner.api import register
+from planner.costs import CostWeights
 from planner.errors import check_option
 from planner.lattice import Lattice
 from planner.result import Search
 
 HEURISTICS = ("detour", "paper")
+BASE_HEURISTICS = ("distance", "goal")  # Eq. 1's 1/d_ij; the peer's 1/d(j, goal)
+MERGES = ("none", "exact")
 
 
 # -- what the rules read ----------------------------------------------------------------------
@@ -96,6 +103,11 @@ class Trails(Protocol):
     def deposit_all(self, paths: np.ndarray, plen: np.ndarray,
                     amounts: np.ndarray) -> None: ...
 
+    def local_update(self, paths: np.ndarray, plen: np.ndarray, xi: float,
+                     tau0: float) -> None: ...
+
+    def reset(self) -> None: ...
+
 
 # -- the variants -----------------------------------------------------------------------------
 @dataclass(frozen=True)
@@ -105,11 +117,15 @@ class AntSystem:
 
     ``tau0`` initial pheromone; ``Q`` deposit constant in metres (None: the straight-line
     start-goal distance); ``step_cap`` moves per ant (0: automatic, see :mod:`planner.aco`);
-    ``erase`` detour erasure and ``shortcut`` / ``shortcut_window`` the local shortcut pass
-    of each iteration's best path (see :mod:`planner.aco`); ``threads`` ants walk on this
-    many cores (0 = all; the answer is the same). One by default: the walk is one parallel
-    region per iteration, and on a machine shared with other busy processes each region waits
-    for a descheduled worker, which measured several times slower than one thread.
+    ``heuristic`` "distance" (Eq. 1's 1/d_ij) or "goal" (1/d(j, goal), python-motion-
+    planning's); ``merge`` "exact" joins the walks of each iteration by an exact shortest-path
+    search (Blum's construct-merge-solve, not ant colony optimisation; "none" by default);
+    ``loops`` loop elimination of each ant's walk; ``shortcut`` / ``shortcut_window`` the
+    local shortcut pass of each iteration's best path; ``q0`` ACS's pseudo-random proportional
+    rule and ``xi`` its local update; ``restart`` MMAS's restart after that many iterations
+    without a better path (0: never); ``cost`` "length" or "flight" with the weights
+    ``w_turn``, ``w_climb``, ``w_descent``, ``w_clear`` (:mod:`planner.flight_cost`);
+    ``threads`` ants walk on this many cores (0 = all; the answer is the same).
     """
 
     ants: int = 80
@@ -120,9 +136,19 @@ class AntSystem:
     tau0: float = 1.0
     Q: float | None = None
     step_cap: int = 0
-    erase: bool = False
+    heuristic: str = "distance"
+    merge: str = "none"
+    loops: bool = False
     shortcut: bool = False
     shortcut_window: int = 16
+    q0: float = 0.0
+    xi: float = 0.0
+    restart: int = 0
+    cost: str = "length"
+    w_turn: float = CostWeights.w_turn
+    w_climb: float = CostWeights.w_climb
+    w_descent: float = CostWeights.w_descent
+    w_clear: float = CostWeights.w_clear
     threads: int = 1
 
     improved_field: ClassVar[bool] = False  # with a field(): Eq. (14)'s, else Eq. (10)'s
@@ -144,11 +170,43 @@ class AntSystem:
         check_option(self.shortcut_window >= 2, "shortcut_window",
                      f"must be >= 2 (got {self.shortcut_window})")
         check_option(self.threads >= 0, "threads", f"must be >= 0 (got {self.threads})")
+        check_option(self.merge in MERGES, "merge",
+                     f"must be one of {', '.join(MERGES)} (got {self.merge!r})")
+        check_option(0 <= self.q0 <= 1, "q0", f"must be in [0, 1] (got {self.q0})")
+        check_option(0 <= self.xi <= 1, "xi", f"must be in [0, 1] (got {self.xi})")
+        check_option(self.restart >= 0, "restart", f"must be >= 0 (got {self.restart})")
+        self.cost_weights()
+        self._check_heuristic(BASE_HEURISTICS)
+
+    def _check_heuristic(self, allowed: tuple[str, ...]) -> None:
+        check_option(self.heuristic in allowed, "heuristic",
+                     f"must be one of {', '.join(allowed)} (got {self.heuristic!r})")
 
     # -- the rules (see the module) -----------------------------------------------------------
     def heuristic_form(self) -> tuple[str, float, float, float]:
-        """(form, a, b, eps): Eq. (1)'s eta = 1/d_ij; Eq. (6)'s weights unused."""
+        """(form, a, b, eps): Eq. (1)'s eta = 1/d_ij, or the peer's 1/d(j, goal) (Eq. 6's
+        form with a = 1, b = 0)."""
+        if self.heuristic == "goal":
+            return "paper", 1.0, 0.0, 0.0
         return "distance", 0.0, 0.0, 0.0
+
+    def cost_weights(self) -> CostWeights:
+        return CostWeights(self.cost, self.w_turn, self.w_climb, self.w_descent, self.w_clear)
+
+    def choice_rule(self) -> float:
+        """ACS's q0: the share of steps that take the best candidate outright."""
+        return self.q0
+
+    def local_update(self, trails: Trails, r: Round) -> None:
+        """ACS's local update on every node the iteration's ants entered, toward the lower
+        bound (ACS's tau0 is the level of an unvisited edge; decisions D5)."""
+        if self.xi > 0:
+            trails.local_update(r.paths, r.plen, self.xi, trails.tau_min)
+
+    def should_restart(self, since_best: int) -> bool:
+        """MMAS's restart: the trails start again after ``restart`` iterations without a
+        better path (the best-so-far path is kept)."""
+        return self.restart > 0 and since_best >= self.restart
 
     def prune_factor(self) -> float:
         return math.inf
@@ -243,11 +301,15 @@ class ImprovedACO(AntSystem):
     tau_min: float | None = None
     tau_max: float = 2.0
     p_best: float = 0.05
-    heuristic: str = "detour"
+    heuristic: str = "paper"
     eps: float = 0.2
-    prune: float = 1.05
-    erase: bool = True
+    prune: float = math.inf
+    loops: bool = True
     shortcut: bool = True
+    q0: float = 0.5
+    xi: float = 0.1
+    restart: int = 100
+    threads: int = 0
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -260,10 +322,11 @@ class ImprovedACO(AntSystem):
                                            or 0 < self.tau_min < self.tau_max), "tau_min", "",
                      f"need 0 < tau_min < tau_max (got {self.tau_min}, {self.tau_max})")
         check_option(0 < self.p_best < 1, "p_best", f"must be in (0, 1) (got {self.p_best})")
-        check_option(self.heuristic in HEURISTICS, "heuristic",
-                     f"must be one of {', '.join(HEURISTICS)} (got {self.heuristic!r})")
         check_option(self.eps > 0, "eps", f"must be > 0 (got {self.eps})")
         check_option(self.prune >= 1, "prune", f"must be >= 1 (got {self.prune})")
+
+    def _check_heuristic(self, allowed: tuple[str, ...]) -> None:
+        super()._check_heuristic(HEURISTICS)
 
     def heuristic_form(self) -> tuple[str, float, float, float]:
         return self.heuristic, self.a, self.b, self.eps

@@ -21,9 +21,15 @@ from __future__ import annotations
 import numpy as np
 from numba import get_thread_id, njit, prange
 
-# float parameters of a step, packed so that the kernels keep a short signature
-FP_A, FP_B, FP_EPS, FP_BETA, FP_DELTA, FP_SCALE, FP_FLOOR, FP_BOUND = range(8)
-N_FP = 8
+from planner.flight_cost import walk_cost
+from planner.path_repair import erase_loops, move_of
+
+# float parameters of a step, packed so that the kernels keep a short signature: Eq. (6)'s
+# a, b, eps, beta, delta (Eq. 17), the pheromone's scale and floor, the prune bound, ACS's q0,
+# loop elimination per ant (0 / 1) and the flight cost (0 / 1)
+(FP_A, FP_B, FP_EPS, FP_BETA, FP_DELTA, FP_SCALE, FP_FLOOR, FP_BOUND, FP_Q0, FP_LOOPS,
+ FP_COST) = range(11)
+N_FP = 11
 H_INV_D, H_PAPER, H_DETOUR = 0, 1, 2  # heuristic: 1/d_ij (Eq. 1), Eq. 6, detour form
 # the heuristic forms of :meth:`planner.aco_variants.AntSystem.heuristic_form`
 HEURISTIC_MODES = {"distance": H_INV_D, "paper": H_PAPER, "detour": H_DETOUR}
@@ -127,7 +133,7 @@ def roulette(w, n, total, u):
 
 @njit(cache=True)
 def step_weights(cur, prev, goal_dist, stamp, sv, mask, strides, mlen, tau_x, stab, lut,
-                 codes, hmode, gmode, fp, cand, cmove, w):
+                 codes, hmode, gmode, fp, cand, cmove, w, mcl, expo, cw):
     """Eqs. (1)/(18) numerators [tau_j]^alpha [eta]^beta of the moves open to an ant at ``cur``.
 
     ``prev`` is the move that led to ``cur`` (-1 at the start: no turn). A move is open when
@@ -141,6 +147,11 @@ def step_weights(cur, prev, goal_dist, stamp, sv, mask, strides, mlen, tau_x, st
     = c**x for x = F cos phi rounded to the nearest table point
     (``planner.aco.force_codes``). (Computing x here from the field instead measured a third
     slower even when unused: it costs the loop its optimisation.)
+
+    Under the flight cost the distance term of Eq. (6) / the detour also holds the step's
+    turn, climb and exposure (:func:`planner.flight_cost.step_cost`, written out here with
+    the weights ``cw`` and the per-move climb cost ``mcl``; all 0 for the length), so eta
+    prefers the cheap step, not only the short one.
     """
     n_moves = strides.shape[0]
     bits = mask[cur]
@@ -148,6 +159,7 @@ def step_weights(cur, prev, goal_dist, stamp, sv, mask, strides, mlen, tau_x, st
     delta, scale, floor = fp[FP_DELTA], fp[FP_SCALE], fp[FP_FLOOR]
     d_cur = goal_dist[cur]
     row = prev if prev >= 0 else n_moves  # the last row of ``stab`` is 0: no turn yet
+    clear = cw[3] > 0.0
     n = 0
     total = 0.0
     for m in range(n_moves):
@@ -160,12 +172,17 @@ def step_weights(cur, prev, goal_dist, stamp, sv, mask, strides, mlen, tau_x, st
         t = tau_x[ju] * scale
         if t < floor:
             t = floor
+        # inline, not a call: a call here (even one never taken) costs the loop a third
+        extra = cw[0] * stab[row, m] + mcl[m]
+        if clear:
+            extra += cw[3] * expo[ju] * mlen[m]
         if hmode == H_INV_D:
-            h = heuristic_distance(mlen[m])
+            h = heuristic_distance(mlen[m] + extra)
         elif hmode == H_PAPER:
-            h = heuristic_paper(goal_dist[ju], stab[row, m], a, b)
+            h = heuristic_paper(goal_dist[ju] + extra, stab[row, m], a, b)
         else:
-            h = heuristic_detour(mlen[m], goal_dist[ju], d_cur, stab[row, m], a, b, eps)
+            h = heuristic_detour(mlen[m] + extra, goal_dist[ju], d_cur, stab[row, m], a, b,
+                                 eps)
         if gmode == G_CODES:
             h *= force_factor(lut[codes[np.uint64(cur * n_moves + m)]], delta)
         wt = choice_weight(t, h, beta)
@@ -178,22 +195,31 @@ def step_weights(cur, prev, goal_dist, stamp, sv, mask, strides, mlen, tau_x, st
 
 
 @njit(cache=True)
-def _move_of(strides, step):
-    """The move whose flat offset is ``step``."""
-    for m in range(strides.shape[0]):
-        if strides[m] == step:
-            return m
-    return -1
+def choose(w, n, total, u, q0):
+    """ACS's pseudo-random proportional rule (Dorigo and Gambardella 1997): with probability
+    ``q0`` the candidate of the largest weight, otherwise the roulette of Eqs. (1)/(18). One
+    uniform ``u`` decides both: below q0 it picks the best, above it is rescaled to [0, 1)
+    for the roulette (uniform again, given u >= q0)."""
+    if u < q0:
+        best = 0
+        for c in range(1, n):
+            if w[c] > w[best]:
+                best = c
+        return best
+    return roulette(w, n, total, (u - q0) / (1.0 - q0))
 
 
 @njit(cache=True)
-def _walk_one(k, it, seed, start, goal, cap, stamp, mask, strides, mlen, tau_x, goal_dist,
-              stab, lut, codes, hmode, gmode, fp, paths, plen, lengths, counters):
-    """One ant from ``start``: roulette steps, backtracking out of dead ends, at most ``cap``
-    steps (moves and backtracks) and a path that fits its row of ``paths``. The ant is
-    dropped once its length plus ``goal_dist`` (a lower bound of the rest) exceeds
-    ``fp[FP_BOUND]``. Writes its path, length (spacings, inf if not reached) and counters
-    [steps, backtracks, outcome]."""
+def _walk_one(k, it, seed, start, goal, cap, stamp, where, mask, strides, mlen, tau_x,
+              goal_dist, stab, lut, codes, hmode, gmode, fp, paths, plen, lengths, counters,
+              mcl, expo, cw):
+    """One ant from ``start``: steps by :func:`choose`, backtracking out of dead ends, at most
+    ``cap`` steps (moves and backtracks) and a path that fits its row of ``paths``. The ant is
+    dropped once its length plus ``goal_dist`` (a lower bound of the rest, and of the rest's
+    flight cost) exceeds ``fp[FP_BOUND]``. An ant that arrives erases its loops
+    (:func:`planner.path_repair.erase_loops`, when ``fp[FP_LOOPS]``; kept only if it lowers
+    the cost). Writes its path, cost (spacings: the length, or the flight cost; inf if not
+    reached) and counters [steps, backtracks, outcome]."""
     n_moves = strides.shape[0]
     cand = np.empty(n_moves, dtype=np.int64)
     cmove = np.empty(n_moves, dtype=np.int64)
@@ -209,7 +235,7 @@ def _walk_one(k, it, seed, start, goal, cap, stamp, mask, strides, mlen, tau_x, 
     back = 0
     outcome = CAPPED
     length = 0.0
-    bound = fp[FP_BOUND]
+    bound, q0 = fp[FP_BOUND], fp[FP_Q0]
     while True:
         if cur == goal:
             outcome = REACHED
@@ -217,7 +243,8 @@ def _walk_one(k, it, seed, start, goal, cap, stamp, mask, strides, mlen, tau_x, 
         if steps >= cap or depth + 1 >= paths.shape[1]:
             break
         n, total = step_weights(cur, prev, goal_dist, stamp, sv, mask, strides, mlen, tau_x,
-                                stab, lut, codes, hmode, gmode, fp, cand, cmove, w)
+                                stab, lut, codes, hmode, gmode, fp, cand, cmove, w, mcl, expo,
+                                cw)
         steps += 1
         if n == 0:
             # dead end: step back; the dead node stays tabu so it is never entered again
@@ -227,11 +254,11 @@ def _walk_one(k, it, seed, start, goal, cap, stamp, mask, strides, mlen, tau_x, 
             length -= mlen[prev]
             depth -= 1
             cur = paths[k, depth]
-            prev = _move_of(strides, cur - paths[k, depth - 1]) if depth > 0 else -1
+            prev = move_of(strides, cur - paths[k, depth - 1]) if depth > 0 else -1
             back += 1
             continue
         state, u = _uniform(state)
-        q = roulette(w, n, total, u)
+        q = choose(w, n, total, u, q0)
         depth += 1
         cur = cand[q]
         prev = cmove[q]
@@ -241,45 +268,84 @@ def _walk_one(k, it, seed, start, goal, cap, stamp, mask, strides, mlen, tau_x, 
         if length + goal_dist[cur] > bound:
             outcome = PRUNED
             break
-    plen[k] = depth + 1
     counters[k, 0] = steps
     counters[k, 1] = back
     counters[k, 2] = outcome
-    # summed afresh when it arrived: backtracking added and took away
-    lengths[k] = _walk_length(paths[k], depth, strides, mlen) if outcome == REACHED else np.inf
-
-
-@njit(cache=True)
-def _walk_length(row, depth, strides, mlen):
-    """The length (spacings) of the walk ``row[0 .. depth]``."""
-    length = 0.0
-    for d in range(1, depth + 1):
-        length += mlen[_move_of(strides, row[d] - row[d - 1])]
-    return length
+    plen[k] = depth + 1
+    lengths[k] = np.inf
+    if outcome == REACHED:
+        # the cost summed afresh: backtracking added and took away
+        row = paths[k]
+        cost = walk_cost(row, depth + 1, strides, mlen, stab, mcl, expo, cw)
+        if fp[FP_LOOPS] > 0.0:
+            keep = row[:depth + 1].copy()
+            n_new = erase_loops(row, depth + 1, stamp, -sv, where, mask, strides)
+            erased = walk_cost(row, n_new, strides, mlen, stab, mcl, expo, cw)
+            if erased < cost - 1e-12:
+                plen[k], cost = n_new, erased
+            else:
+                row[:depth + 1] = keep
+        lengths[k] = cost
 
 
 @njit(cache=True, parallel=True)
-def walk_colony(it, seed, start, goal, cap, stamps, mask, strides, mlen, tau_x, goal_dist,
-                stab, lut, codes, hmode, gmode, fp, paths, plen, lengths, counters):
+def walk_colony(it, seed, start, goal, cap, stamps, wheres, mask, strides, mlen, tau_x,
+                goal_dist, stab, lut, codes, hmode, gmode, fp, paths, plen, lengths, counters,
+                mcl, expo, cw):
     """Every ant of one iteration; ant k writes row k of ``paths`` (its nodes), ``plen``,
-    ``lengths`` and ``counters``. ``stamps`` holds one tabu array per worker thread (row),
-    reused across ants through distinct stamp values. Call it with a small parallel chunk
-    size so that a worker slowed by other processes does not hold up the iteration."""
+    ``lengths`` and ``counters``. ``stamps`` and ``wheres`` hold one tabu array and one
+    index array per worker thread (row), reused across ants through distinct stamp values.
+    Call it with a small parallel chunk size so that a worker slowed by other processes does
+    not hold up the iteration."""
     for k in prange(paths.shape[0]):
-        _walk_one(k, it, seed, start, goal, cap, stamps[get_thread_id()], mask, strides,
-                  mlen, tau_x, goal_dist, stab, lut, codes, hmode, gmode, fp, paths, plen,
-                  lengths, counters)
+        t = get_thread_id()
+        _walk_one(k, it, seed, start, goal, cap, stamps[t], wheres[t], mask, strides, mlen,
+                  tau_x, goal_dist, stab, lut, codes, hmode, gmode, fp, paths, plen, lengths,
+                  counters, mcl, expo, cw)
 
 
 @njit(cache=True)
-def walk_colony_serial(it, seed, start, goal, cap, stamps, mask, strides, mlen, tau_x,
+def walk_colony_serial(it, seed, start, goal, cap, stamps, wheres, mask, strides, mlen, tau_x,
                        goal_dist, stab, lut, codes, hmode, gmode, fp, paths, plen, lengths,
-                       counters):
+                       counters, mcl, expo, cw):
     """:func:`walk_colony` on one thread (same results: each ant has its own stream)."""
     for k in range(paths.shape[0]):
-        _walk_one(k, it, seed, start, goal, cap, stamps[0], mask, strides, mlen, tau_x,
-                  goal_dist, stab, lut, codes, hmode, gmode, fp, paths, plen, lengths,
-                  counters)
+        _walk_one(k, it, seed, start, goal, cap, stamps[0], wheres[0], mask, strides, mlen,
+                  tau_x, goal_dist, stab, lut, codes, hmode, gmode, fp, paths, plen, lengths,
+                  counters, mcl, expo, cw)
+
+
+@njit(cache=True)
+def local_update(tau_x, scale, floor, alpha, tau_min, tau_max, paths, plen, xi, tau0, visits):
+    """ACS's local update, tau <- (1 - xi) tau + xi tau0, once for every entry of a node in
+    the iteration's walks (each walk's first ``plen`` nodes): c entries make
+    tau <- (1 - xi)^c tau + (1 - (1 - xi)^c) tau0, one power per distinct node, clamped by
+    Eq. (4). Applied after the walks, not during them: ants walking at once must not see
+    each other's updates, or the answer would depend on the thread count (decisions D5).
+    ``visits`` is an int32 scratch array over all nodes, 0 on entry and on return."""
+    inv = 1.0 / alpha
+    touched = np.empty(plen.sum(), dtype=np.int64)
+    n = 0
+    for k in range(paths.shape[0]):
+        for t in range(1, plen[k]):
+            j = paths[k, t]
+            if visits[j] == 0:
+                touched[n] = j
+                n += 1
+            visits[j] += 1
+    for r in range(n):
+        j = touched[r]
+        keep = (1.0 - xi) ** visits[j]
+        visits[j] = 0
+        v = tau_x[j] * scale
+        if v < floor:
+            v = floor
+        tau = keep * v ** inv + (1.0 - keep) * tau0
+        if tau > tau_max:
+            tau = tau_max
+        elif tau < tau_min:
+            tau = tau_min
+        tau_x[j] = tau ** alpha / scale
 
 
 @njit(cache=True)

@@ -38,6 +38,7 @@ ALGORITHM_MODULES: dict[str, str] = {
     "apf-aco": "planner.aco_variants",
     "apf": "planner.apf",
     "dijkstra": "planner.dijkstra",
+    "dijkstra-flight": "planner.flight_cost",
     "astar": "planner.astar",
     "jps": "planner.jps",
     "theta": "planner.theta",
@@ -170,6 +171,7 @@ def plan(world: World, start: tuple[int, ...], goal: tuple[int, ...],
     t_search = time.perf_counter() - t0
     result = finish(lattice, algorithm, seed, search)
     result.time_s = time.perf_counter() - t0
+    result.cost = path_cost(lattice, start, goal, params, result)
     result.stats = {"search_s": t_search, **result.stats}
     return result
 
@@ -203,6 +205,20 @@ def finish(lattice: Lattice, algorithm: str, seed: int, search: Search) -> PlanR
         cells=len(grid), turns=metrics.turns(pts), unsafe_points=unsafe,
         converged_iteration=search.converged_iteration, history=list(search.history),
         peak_rss_mb=rss, message=search.message, stats=dict(search.stats))
+
+
+def path_cost(lattice: Lattice, start: tuple[int, ...], goal: tuple[int, ...], params: Any,
+              result: PlanResult) -> dict[str, Any]:
+    """The plan JSON's ``cost``: the cost the algorithm minimised (its ``cost_weights()``, the
+    length for the others) with its terms (:class:`planner.flight_cost.CostModel`)."""
+    weights = params.cost_weights() if hasattr(params, "cost_weights") else None
+    if not result.found or weights is None or not weights.flight:
+        return {"kind": "length", "total_m": float(result.length_m)}
+    from planner.flight_cost import CostModel
+
+    field = params.field() if hasattr(params, "field") else None
+    d_se = float(np.linalg.norm(np.subtract(goal, start)))
+    return CostModel(lattice, goal, weights, field, d_se).report(result.grid_path)
 
 
 def _node(world: World, node: Any, name: str) -> tuple[int, ...]:

@@ -1,5 +1,6 @@
-"""The loop every ant colony of :mod:`planner.aco_variants` runs: walk, improve the
-iteration's best path, evaporate, bound, deposit, adapt the step cap.
+"""The loop every ant colony of :mod:`planner.aco_variants` runs: walk, update locally,
+improve the iteration's best path, evaporate, bound, deposit, restart on stagnation, adapt
+the step cap.
 
 The variant's parameters decide everything in which the colonies differ (their rules, listed
 in :mod:`planner.aco_variants`); the decisions shared by all are in :mod:`planner.aco`.
@@ -16,8 +17,9 @@ import numpy as np
 
 from planner import ants
 from planner import apf as apf_mod
-from planner.aco import force_codes, force_lut, turn_table
+from planner.aco import force_codes, force_lut
 from planner.aco_variants import AntSystem, Query, Round
+from planner.flight_cost import CostModel, walk_cost
 from planner.lattice import Lattice
 from planner.path_repair import free_length, join_walks, shortcut
 from planner.pheromone import Pheromone
@@ -36,17 +38,25 @@ def run_colony(lattice: Lattice, start: tuple[int, ...], goal: tuple[int, ...], 
                       converged_iteration=1)
     c = Colony(lattice, start, goal, seed, p)
     history: list[float] = []
+    since_best = 0
     with _numba_threads(c.threads):
         for it in range(p.iterations):
             c.walk(it)
             path, length = c.iteration_best()
             new_best = c.offer(path, length)
+            r = Round(it, c.paths, c.plen, c.lengths, path, length, c.best_path, c.best_len,
+                      c.query.Q)
+            p.local_update(c.trails, r)
             # Eq. 2 (evaporation, deposit) and Eq. 4 (bounds), by the variant's rules
             c.trails.evaporate(p.evaporation(it))
             if new_best:
                 p.rebound(c.trails, c.query, c.best_len, len(c.best_path))
-            p.deposit(c.trails, Round(it, c.paths, c.plen, c.lengths, path, length,
-                                      c.best_path, c.best_len, c.query.Q))
+            p.deposit(c.trails, r)
+            since_best = 0 if new_best else since_best + 1
+            if p.should_restart(since_best):
+                c.trails.reset()
+                c.totals["restarts"] += 1
+                since_best = 0
             c.adapt_cap()
             history.append(c.best_len * lattice.world.resolution)
             if progress:
@@ -87,14 +97,18 @@ class Colony:
         self.mlen = np.linalg.norm(lattice.offsets, axis=1)  # spacings
         self.cstrides = np.array([int(np.prod(lattice.shape[i + 1:]))
                                   for i in range(lattice.ndim)], dtype=np.int64)
+        self.cost = CostModel(lattice, goal, p.cost_weights(), p.field(), d_se)
         self._heuristic(goal)
         self._field(goal, d_se)
         tau, tau_min, tau_max = p.initial_trails(self.query)
         self.trails = Pheromone(tau, p.alpha, tau_min, tau_max)
         del tau
+        if p.restart:
+            self.trails.keep_initial()
         self._buffers(free)
         self.best_len, self.best_path, self.best_raw = math.inf, None, math.inf
-        self.totals = {"ant_steps": 0, "backtracks": 0, **{k: 0 for k in OUTCOMES}}
+        self.totals = {"ant_steps": 0, "backtracks": 0, "restarts": 0,
+                       **{k: 0 for k in OUTCOMES}}
         self.memo = None  # the last shortcut pass: (in, out, length)
         self.walk_s = 0.0
 
@@ -107,11 +121,14 @@ class Colony:
         self.hmode = ants.HEURISTIC_MODES[form]
         self.goal_dist = np.ascontiguousarray(
             apf_mod.goal_distance(self.lattice.shape, goal).ravel(), dtype=np.float32)
-        self.stab = turn_table(self.lattice.offsets)
+        self.stab = self.cost.stab
         self.prune = p.prune_factor()
         self.fp = np.zeros(ants.N_FP)
         self.fp[ants.FP_A], self.fp[ants.FP_B], self.fp[ants.FP_EPS] = a, b, eps
         self.fp[ants.FP_BETA] = p.beta
+        self.fp[ants.FP_Q0] = p.choice_rule()
+        self.fp[ants.FP_LOOPS] = 1.0 if p.loops else 0.0
+        self.fp[ants.FP_COST] = 1.0 if self.cost.weights.flight else 0.0
 
     def _field(self, goal: tuple[int, ...], d_se: float) -> None:
         """The force factor's table and per-(node, move) codes (Eqs. 15-16), if any."""
@@ -141,7 +158,8 @@ class Colony:
         self.counters = np.zeros((p.ants, 3), dtype=np.int64)
         self.threads = _threads(p.threads)
         self.stamps = np.zeros((self.threads, n_nodes), dtype=np.int32)
-        self.local_id = np.full(n_nodes if p.erase else 1, -1, dtype=np.int32)
+        self.wheres = np.zeros((self.threads, n_nodes if p.loops else 1), dtype=np.int32)
+        self.local_id = np.full(n_nodes if p.merge == "exact" else 1, -1, dtype=np.int32)
 
     def _row(self, cap: int) -> int:
         return min(cap, self.n_trav, self.row_max) + 1  # a walk holds distinct nodes
@@ -157,10 +175,11 @@ class Colony:
                                                                    tau.floor)
         fp[ants.FP_BOUND] = self.prune * self.best_len
         t0 = time.perf_counter()
-        args = (it, self.seed64, self.s_flat, self.g_flat, self.cap, self.stamps, self.mask,
-                self.strides, self.mlen, tau.x, self.goal_dist, self.stab, self.lut,
+        cm = self.cost
+        args = (it, self.seed64, self.s_flat, self.g_flat, self.cap, self.stamps, self.wheres,
+                self.mask, self.strides, self.mlen, tau.x, self.goal_dist, self.stab, self.lut,
                 self.codes, self.hmode, self.gmode, fp, self.paths, self.plen, self.lengths,
-                self.counters)
+                self.counters, cm.mcl, cm.expo, cm.w)
         if self.threads == 1:
             ants.walk_colony_serial(*args)
         else:
@@ -174,36 +193,51 @@ class Colony:
             self.totals[name] += int((outcome == code).sum())
 
     def iteration_best(self) -> tuple[np.ndarray | None, float]:
-        """The iteration's best walk (flat nodes, length), after ``erase`` and ``shortcut``."""
+        """The iteration's best walk (flat nodes, cost), after ``merge`` and ``shortcut``."""
         p, paths, plen = self.p, self.paths, self.plen
         k = int(np.argmin(self.lengths))
         length = float(self.lengths[k])
         path = paths[k, :plen[k]].copy() if math.isfinite(length) else None
         if path is not None:
             self.best_raw = min(self.best_raw, length)
-        if p.erase:
-            # every walk of this iteration, arrived or not, and the best-so-far path
-            extra = np.array([self.g_flat], dtype=np.int32)
-            if self.best_path is not None:
-                extra = np.concatenate([self.best_path, extra])
-            joined = join_walks(paths, plen, extra, self.mask, self.strides, self.mlen,
-                                self.local_id)
-            path = joined if len(joined) else None
-        if path is not None and (p.erase or p.shortcut):
+        if p.merge == "exact":
+            path, length = self._merge(path, length)
+        if path is not None and p.shortcut:
             if self.memo is None or not np.array_equal(self.memo[0], path):
-                self.memo = (path, *self._shortcut(path))
+                self.memo = (path, *self._shortcut(path, length))
             path, length = self.memo[1], self.memo[2]
         return path, length
 
-    def _shortcut(self, flat_path: np.ndarray) -> tuple[np.ndarray, float]:
-        """A path after the shortcut pass (when on) and its length. The pass is skipped for a
-        path that does not beat the best by recombination alone: the best-so-far had the
-        pass already, and ties gain nothing from it."""
-        p = self.p
+    def _merge(self, path: np.ndarray | None, cost: float) -> tuple[np.ndarray | None, float]:
+        """CMSA's merge: the shortest chain through the nodes of every walk of this iteration
+        (arrived or not) and of the best-so-far path; under the flight cost, kept only when
+        it costs less than the iteration's best walk."""
+        extra = np.array([self.g_flat], dtype=np.int32)
+        if self.best_path is not None:
+            extra = np.concatenate([self.best_path, extra])
+        joined = join_walks(self.paths, self.plen, extra, self.mask, self.strides, self.mlen,
+                            self.local_id)
+        if not len(joined):
+            return path, cost
+        c = self.path_cost(joined)
+        return (joined, c) if path is None or c < cost else (path, cost)
+
+    def path_cost(self, flat_path: np.ndarray) -> float:
+        """The cost (spacings) the colony minimises of a path of flat nodes."""
+        cm = self.cost
+        row = np.ascontiguousarray(flat_path, dtype=np.int64)
+        return float(walk_cost(row, len(row), self.strides, self.mlen, cm.stab, cm.mcl,
+                               cm.expo, cm.w))
+
+    def _shortcut(self, flat_path: np.ndarray, cost: float) -> tuple[np.ndarray, float]:
+        """A path after the shortcut pass and its cost, the pass kept only when it lowers the
+        cost (it always shortens; under the flight cost a straight chain may turn more).
+        Every iteration's best gets it: a raw walk rarely beats a best path that had it."""
         out = np.ascontiguousarray(self.lattice.unflat(flat_path).astype(np.int64))
-        if p.shortcut and (not p.erase or _length(out) < self.best_len - 1e-9):
-            out = shortcut(out, self.mask, self.cstrides, p.shortcut_window, 50)
-        return (out @ self.cstrides).astype(np.int32), _length(out)
+        out = shortcut(out, self.mask, self.cstrides, self.p.shortcut_window, 50)
+        flat = (out @ self.cstrides).astype(np.int32)
+        c = self.path_cost(flat)
+        return (flat, c) if c < cost else (flat_path, cost)
 
     def offer(self, path: np.ndarray | None, length: float) -> bool:
         """Whether ``path`` is a new best (and keep it if so)."""
@@ -231,8 +265,12 @@ class Colony:
     def result(self, history: list[float]) -> Search:
         p, res = self.p, self.lattice.world.resolution
         stats = {**self.totals, "step_cap": int(self.cap), "threads": self.threads,
-                 "walk_s": round(self.walk_s, 6), "colony_length_m": self.best_raw * res,
-                 "erase": bool(p.erase), "shortcut": bool(p.shortcut), **p.extra_stats()}
+                 "walk_s": round(self.walk_s, 6),
+                 # None when no ant arrived (the merge alone found the path)
+                 "colony_length_m": (self.best_raw * res if math.isfinite(self.best_raw)
+                                     else None),
+                 "merge": p.merge, "loops": bool(p.loops), "shortcut": bool(p.shortcut),
+                 "q0": p.q0, "cost": self.cost.weights.cost, **p.extra_stats()}
         if self.best_path is None:
             return Search(history=history, stats=stats,
                           message=f"no path: no ant reached the goal in {p.iterations} "
@@ -242,6 +280,3 @@ class Colony:
         return Search(path=self.lattice.unflat(self.best_path), history=history,
                       converged_iteration=conv, stats=stats)
 
-
-def _length(nodes: np.ndarray) -> float:
-    return float(np.linalg.norm(np.diff(nodes, axis=0), axis=1).sum())

@@ -257,3 +257,41 @@ def shortcut(path, mask, cstrides, window, max_passes):
         if not changed:
             break
     return cur
+
+
+# -- one ant's loops ---------------------------------------------------------------------------
+@njit(cache=True)
+def move_of(strides, step):
+    """The move whose flat offset is ``step``."""
+    for m in range(strides.shape[0]):
+        if strides[m] == step:
+            return m
+    return -1
+
+
+@njit(cache=True)
+def erase_loops(row, n, stamp, mark, where, mask, strides):
+    """Loop elimination of one walk ``row[0 .. n-1]`` (flat nodes), in place: from each kept
+    node, jump to the latest node of the walk one legal move away. The walk's nodes are
+    marked ``stamp[node] == mark`` with ``where[node]`` their index (the caller's scratch
+    arrays, shared with the tabu list: ``mark`` is a value no tabu stamp takes). Returns the
+    new node count; the result is a subsequence of the walk, so never longer."""
+    for t in range(n):
+        stamp[row[t]] = mark
+        where[row[t]] = t
+    i = 0
+    o = 1
+    while i < n - 1:
+        best = i + 1
+        u = row[i]
+        bits = mask[u]
+        for m in range(strides.shape[0]):
+            if (bits >> np.uint32(m)) & np.uint32(1) == 0:
+                continue
+            v = u + strides[m]
+            if stamp[v] == mark and where[v] > best:
+                best = where[v]
+        row[o] = row[best]
+        o += 1
+        i = best
+    return o

@@ -25,6 +25,8 @@ class Pheromone:
         self.x = clamp(tau, tau_min, tau_max) ** alpha
         self.scale = 1.0
         self.inert = alpha == 0  # tau^0 = 1: pheromone cannot change any choice
+        self.initial: np.ndarray | None = None  # kept by keep_initial() for restarts
+        self.visits: np.ndarray | None = None  # the local update's scratch counts
 
     @property
     def floor(self) -> float:
@@ -57,6 +59,27 @@ class Pheromone:
             return
         ants.deposit(self.x, self.scale, self.floor, self.alpha, self.tau_min, self.tau_max,
                      nodes, float(amount))
+
+    def keep_initial(self) -> None:
+        """Remember the initial trails, for :meth:`reset`."""
+        self.initial = self.values()
+
+    def reset(self) -> None:
+        """The initial trails again, within the current bounds (MMAS's restart)."""
+        if self.inert or self.initial is None:
+            return
+        self.x = clamp(self.initial, self.tau_min, self.tau_max) ** self.alpha
+        self.scale = 1.0
+
+    def local_update(self, paths: np.ndarray, plen: np.ndarray, xi: float,
+                     tau0: float) -> None:
+        """ACS's local update toward ``tau0`` on the walks' nodes (decisions D5)."""
+        if self.inert:
+            return
+        if self.visits is None:
+            self.visits = np.zeros(len(self.x), dtype=np.int32)
+        ants.local_update(self.x, self.scale, self.floor, self.alpha, self.tau_min,
+                          self.tau_max, paths, plen, float(xi), float(tau0), self.visits)
 
     def deposit_all(self, paths: np.ndarray, plen: np.ndarray, amounts: np.ndarray) -> None:
         if self.inert:

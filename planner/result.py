@@ -47,6 +47,7 @@ class PlanResult:
     peak_rss_mb: float = 0.0
     message: str = ""
     stats: dict[str, Any] = field(default_factory=dict)
+    cost: dict[str, Any] = field(default_factory=dict)  # kind, total_m and its terms
 
     def to_json(self) -> dict[str, Any]:
         """A JSON-ready dict; lengths not yet found in ``history`` become ``null``."""
@@ -66,6 +67,7 @@ class PlanResult:
             "time_s": round(float(self.time_s), 6),
             "peak_rss_mb": round(float(self.peak_rss_mb), 3),
             "message": self.message,
+            "cost": {k: _jsonable(v) for k, v in self.cost.items()},
             "stats": {k: _jsonable(v) for k, v in self.stats.items()},
         }
 

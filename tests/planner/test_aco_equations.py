@@ -164,7 +164,8 @@ def test_step_weights_are_eq18_numerators():
         n, total = ants.step_weights(cur, prev, gd, stamp, 9, lat.move_mask.ravel(),
                                      lat.strides.astype(np.int64), np.linalg.norm(offsets, axis=1),
                                      tau ** alpha, stab, lut, codes, hmode, ants.G_CODES, fp,
-                                     cand, cm, w)
+                                     cand, cm, w, np.zeros(8), np.zeros(1, dtype=np.float32),
+                                     np.zeros(4))
         assert n == 7 and tabu not in cand[:n]
         for q in range(n):
             m, j = cm[q], cand[q]
@@ -206,3 +207,59 @@ def test_parameters_are_checked():
         plan(world, (0, 0), (3, 3), "aco", k_add=1.0)
     p = ACOAPF()
     assert (p.ants, p.iterations, p.alpha, p.beta, p.rho) == (80, 400, 1.5, 2.0, 0.5)
+
+
+def test_flight_cost_enters_eta_as_the_steps_turn_climb_and_exposure():
+    """Under the flight cost the paper's eta is 1 / (a (d_je + extra) + b s), extra = w_turn s
+    + the move's climb cost + w_clear e(j) d_ij (planner.flight_cost.step_cost)."""
+    from planner.flight_cost import step_cost
+    from planner.lattice import Constraints, Lattice
+
+    lat = Lattice(World(np.zeros((3, 3, 3), dtype=bool), 1.0), Constraints())
+    offsets = lat.offsets
+    mlen = np.linalg.norm(offsets, axis=1)
+    stab = A.turn_table(offsets)
+    cur = lat.flat((1, 1, 1))
+    gd = np.array([math.dist(lat.unflat(i), (2, 2, 2)) for i in range(27)], dtype=np.float32)
+    expo = np.linspace(0.0, 1.0, 27).astype(np.float32)
+    cw = np.array([2.0, 1.0, 0.5, 3.0])  # w_turn, w_climb, w_descent, w_clear
+    mcl = np.where(offsets[:, 2] > 0, 1.0 * offsets[:, 2], -0.5 * offsets[:, 2]).astype(float)
+    fp = np.zeros(ants.N_FP)
+    fp[[ants.FP_A, ants.FP_B, ants.FP_BETA]] = [0.6, 0.4, 1.0]
+    fp[ants.FP_SCALE] = 1.0
+    stamp = np.zeros(27, dtype=np.int32)
+    cand, cm, w = np.zeros(26, dtype=np.int64), np.zeros(26, dtype=np.int64), np.zeros(26)
+    prev = 25  # arrived by (1, 1, 1)
+    n, _ = ants.step_weights(cur, prev, gd, stamp, 9, lat.move_mask.ravel(),
+                             lat.strides.astype(np.int64), mlen, np.ones(27), stab,
+                             np.ones(2), np.zeros(1, dtype=np.uint8), ants.H_PAPER,
+                             ants.G_NONE, fp, cand, cm, w, mcl, expo, cw)
+    assert n == 26
+    for q in range(n):
+        m, j = cm[q], cand[q]
+        s = A.direction_factor(offsets[prev], offsets[m])
+        dz = offsets[m][2]
+        extra = 2.0 * s + (1.0 * dz if dz > 0 else -0.5 * dz) + 3.0 * expo[j] * mlen[m]
+        assert step_cost(prev, m, j, mlen, stab, mcl, expo, cw) == pytest.approx(extra)
+        assert w[q] == pytest.approx(1 / (0.6 * (gd[j] + extra) + 0.4 * s), rel=1e-6)
+
+
+def test_acs_rule_takes_the_best_below_q0_and_the_roulette_above():
+    w = np.array([1.0, 5.0, 2.0, 2.0])
+    for u in (0.0, 0.3, 0.699):
+        assert ants.choose(w, 4, 10.0, u, 0.7) == 1
+    # above q0, u is rescaled to (u - q0) / (1 - q0) for Eq. 1's roulette
+    for u in np.linspace(0.7, 0.999, 50):
+        assert ants.choose(w, 4, 10.0, u, 0.7) == ants.roulette(w, 4, 10.0, (u - 0.7) / 0.3)
+    assert ants.choose(w, 4, 10.0, 0.05, 0.0) == 0  # q0 = 0: the roulette alone
+
+
+def test_acs_local_update_counts_every_entry():
+    # alpha = 1, scale = 1: tau <- (1 - xi)^c tau + (1 - (1 - xi)^c) tau0 for c entries
+    x = np.array([1.0, 2.0, 0.5, 1.5])
+    paths = np.array([[0, 1, 2], [0, 1, 3]], dtype=np.int32)
+    visits = np.zeros(4, dtype=np.int32)
+    ants.local_update(x, 1.0, 0.1, 1.0, 0.1, 2.0, paths, np.array([3, 2]), 0.2, 0.1, visits)
+    # node 0 is each walk's start (not entered); node 1 twice, 2 once, 3 not (plen 2)
+    np.testing.assert_allclose(x, [1.0, 0.64 * 2.0 + 0.36 * 0.1, 0.8 * 0.5 + 0.2 * 0.1, 1.5])
+    assert not visits.any()

@@ -11,7 +11,7 @@ import pytest
 from planner import plan, plan_scenario
 from planner.dijkstra import distances
 from planner.lattice import Constraints, Lattice
-from planner.path_repair import join_walks, shortcut
+from planner.path_repair import erase_loops, join_walks, shortcut
 from planner.pheromone import Pheromone
 from planner.scenario import load_scenario
 from planner.world import World
@@ -119,7 +119,7 @@ def test_backtracking_out_of_dead_ends_is_counted():
     for x in range(2, 22, 2):
         occ[x, 1:6] = True
     w = World(occupied=occ, resolution=1.0, altitude=20.0)
-    r = plan(w, (1, 0), (11, 11), "aco-improved", erase=False, shortcut=False, **QUICK)
+    r = plan(w, (1, 0), (11, 11), "aco-improved", loops=False, shortcut=False, **QUICK)
     assert r.found
     s = r.stats
     assert s["backtracks"] > 0
@@ -140,18 +140,46 @@ def test_history_and_convergence_bookkeeping():
     assert r.to_json()["history"][0] == pytest.approx(h[0])
 
 
-def test_paper_heuristic_erasure_and_shortcut_are_switchable():
+def test_merge_loops_and_shortcut_are_switchable():
     scn = load_scenario("missions/maze_100.toml")
     lat = Lattice(scn.world, scn.constraints)
-    raw = plan_scenario(scn, "aco-apf", heuristic="paper", erase=False, shortcut=False,
-                        iterations=8)
+    raw = plan_scenario(scn, "aco-apf", loops=False, shortcut=False, iterations=8)
     legal(raw, lat)
     s = raw.stats
-    assert (s["heuristic"], s["erase"], s["shortcut"]) == ("paper", False, False)
+    assert (s["heuristic"], s["merge"], s["loops"], s["shortcut"]) == ("paper", "none",
+                                                                      False, False)
     assert raw.length_m == pytest.approx(s["colony_length_m"])
-    erased = plan_scenario(scn, "aco-apf", heuristic="paper", shortcut=False, iterations=8)
-    legal(erased, lat)
-    assert erased.length_m < erased.stats["colony_length_m"]  # tabu walks snake and loop
+    merged = plan_scenario(scn, "aco-apf", merge="exact", shortcut=False, iterations=8)
+    legal(merged, lat)
+    assert merged.length_m < merged.stats["colony_length_m"]  # the merge joins the walks
+    with pytest.raises(Exception, match="merge"):
+        plan_scenario(scn, "aco-apf", merge="cmsa")
+
+
+def test_the_default_colony_learns_on_maze_100():
+    """The colony's own walks give the answer (no merge): optimal on maze_100, found after
+    iteration 1, the convergence curve descending."""
+    scn = load_scenario("missions/maze_100.toml")
+    lat = Lattice(scn.world, scn.constraints)
+    r = plan_scenario(scn, "aco-apf", seed=1)
+    legal(r, lat)
+    assert r.stats["merge"] == "none"
+    assert r.length_m <= 1.02 * optimum(lat, scn.start_node, scn.goal_node)
+    finite = [h for h in r.history if math.isfinite(h)]
+    assert r.converged_iteration > 1 and finite[0] > finite[-1]
+
+
+def test_loop_elimination_cuts_a_walk_to_its_neighbour_jumps():
+    # a 5 x 5 room: 0,0 -> 1,0 -> 2,0 -> 2,1 -> 1,1 -> 1,2 -> 2,2: (1,0) sees (1,1) and
+    # (2,1); (0,0) sees (1,1) diagonally, (1,1) sees (2,2)
+    w = World(occupied=np.zeros((5, 5), dtype=bool), resolution=1.0, altitude=20.0)
+    lat = Lattice(w, Constraints())
+    walk = [(0, 0), (1, 0), (2, 0), (2, 1), (1, 1), (1, 2), (2, 2)]
+    row = np.array([lat.flat(n) for n in walk], dtype=np.int32)
+    stamp, where = np.zeros(25, dtype=np.int32), np.zeros(25, dtype=np.int32)
+    n = erase_loops(row, len(row), stamp, -3, where, lat.move_mask.ravel(),
+                    lat.strides.astype(np.int64))
+    assert [tuple(v) for v in lat.unflat(row[:n])] == [(0, 0), (1, 1), (2, 2)]
 
 
 def test_shortcut_pass_never_lengthens_and_stays_legal():

@@ -141,10 +141,11 @@ def test_bad_scenario_gives_one_line_naming_the_key(tmp_path, capsys, edit, key,
 
 
 def test_planner_options_are_those_of_the_named_algorithm(tmp_path):
-    text = GOOD.replace("ants = 80", "ants = 12\nalpha = 2\nheuristic = 'paper'\nerase = false")
+    text = GOOD.replace("ants = 80", "ants = 12\nalpha = 2\nheuristic = 'paper'\n"
+                                     "merge = 'exact'\ncost = 'flight'")
     s = load_scenario(write(tmp_path, text))
     assert s.planner.options == {"ants": 12, "alpha": 2.0, "heuristic": "paper",
-                                 "erase": False}
+                                 "merge": "exact", "cost": "flight"}
     # a whole number for a real option reads as a float, as alpha and beta always did
     assert type(s.planner.options["alpha"]) is float and type(s.planner.options["ants"]) is int
     assert s.planner.as_options() == s.planner.options
