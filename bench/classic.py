@@ -10,6 +10,11 @@ the path length, its turning points (interior nodes where the direction changes;
 waypoint path's beside them), unsafe points and the planning time (``plan()``'s wall time,
 kernels loaded). A* and JPS are deterministic: their n runs differ only in time. The figure
 draws each planner's shortest path.
+
+Beside our ``rrt`` and ``rrt-star``: OMPL 2.0.1's RRT, RRTConnect, RRT*, Informed RRT* and
+BIT* (:mod:`bench.ompl_peer`, the ``ompl`` extra) on the same room, the same clearance rule
+and, per seed, the time our ``rrt-star`` took: length, success rate and unsafe points side by
+side. Without OMPL installed the bench says so and measures ours alone.
 """
 
 from __future__ import annotations
@@ -17,14 +22,20 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from bench.report import Column, markdown
+from bench import ompl_peer
+from bench.report import Column, Counter, markdown, row
 from bench.simple import best_paths_figure, notes, path_rows
 from bench.variants import ACO_APF, LEGEND
 
 NAME = "classic"
 TITLE = "Fig. 11: RRT, A*, JPS and ACO-APF in a 5 m x 5 m room (ros_5m)"
 SCENARIO = "ros_5m"
-KEYS = ("rrt", "astar", "jps", *ACO_APF)
+KEYS = ("rrt", "rrt-star", "astar", "jps", *ACO_APF)
+SAMPLING = ("rrt", "rrt-star")
+SAMPLING_COLUMNS = (Column("length_m", "length m", ".2f", paper=False),
+                    Column("found", "success", ".2f", paper=False),
+                    Column("unsafe_points", "unsafe points", ".2f", paper=False),
+                    Column("time_s", "time s", ".3f", paper=False))
 
 COLUMNS = (Column("length_m", "length m", ".2f"),
            Column("turns", "turning points", ".1f"),
@@ -39,15 +50,46 @@ PAPER = {"rrt": {"length_m": 7.8, "turns": 10, "time_s": 1.34},
 
 
 def measure(runs: int, quick: bool, progress=None) -> dict[str, Any]:
-    return path_rows(SCENARIO, KEYS, runs, quick, progress, COLUMNS, PAPER)
+    res = path_rows(SCENARIO, KEYS, runs, quick, progress, COLUMNS, PAPER)
+    missing = ompl_peer.available()
+    res["ompl_missing"] = missing
+    ours = {r["key"]: r for r in res["rows"] if r["key"] in SAMPLING}
+    budgets = [run["time_s"] for run in ours["rrt-star"]["runs"]]
+    side = [row(k, r["label"], [{**run, "found": 1.0 if run["found"] else 0.0}
+                                for run in r["runs"]], SAMPLING_COLUMNS)
+            for k, r in ours.items()]
+    if missing is None:
+        counter = Counter(len(ompl_peer.PLANNERS) * len(budgets), progress)
+        for key in ompl_peer.PLANNERS:
+            out = []
+            for seed, budget in enumerate(budgets, start=1):
+                r = ompl_peer.run(SCENARIO, key, seed, budget)
+                r.pop("points", None)
+                r["found"] = 1.0 if r["found"] else 0.0
+                out.append(r)
+                counter.step()
+            side.append(row(key, ompl_peer.LABELS[key], out, SAMPLING_COLUMNS))
+    res["sampling_rows"] = side
+    res["sampling_columns"] = [c.key for c in SAMPLING_COLUMNS]
+    return res
 
 
 def render(res: dict) -> str:
-    return "\n".join([
-        markdown(res["rows"], COLUMNS), "", *notes(res),
-        "A*, JPS and Dijkstra find the lattice optimum, so no lattice planner can be shorter; "
-        "RRT's path is continuous (not on the lattice). The paper's times are for planners "
-        "inside ROS on its PC, ours for plan() alone.", LEGEND])
+    lines = [markdown(res["rows"], COLUMNS), "", *notes(res),
+             "A*, JPS and Dijkstra find the lattice optimum, so no lattice planner can be "
+             "shorter; RRT's path is continuous (not on the lattice). The paper's times are "
+             "for planners inside ROS on its PC, ours for plan() alone.", LEGEND, "",
+             "### OMPL 2.0.1 beside our sampling planners (same room, clearance rule and time "
+             "budgets)", ""]
+    if res.get("ompl_missing"):
+        lines += [f"OMPL is not installed ({res['ompl_missing']}): `pip install -e "
+                  "'.[ompl]'`. Only our rows are measured.", ""]
+    lines += [markdown(res.get("sampling_rows", []), SAMPLING_COLUMNS, paper=False), "",
+              "Each OMPL run's budget is our rrt-star's wall time for the same seed; RRT and "
+              "RRTConnect stop at their first solution. success = share of runs with a path; "
+              "length over the successful runs; unsafe points checked exactly on OMPL's path "
+              "(its motion check is discrete, every quarter spacing)."]
+    return "\n".join(lines)
 
 
 def plot(res: dict, path: Path) -> None:

@@ -64,6 +64,14 @@ def warm(name: str, key: str) -> None:
     plan_scenario(load(name), v.algorithm, seed=0, **opts)
 
 
+def warm_algorithm(name: str, algorithm: str, options: dict) -> None:
+    """A tiny plan of ``algorithm`` with ``options`` on the scenario (kernels loaded)."""
+    from planner import plan_scenario
+
+    opts = {**options, **_options(algorithm, {}, {"ants": 2, "iterations": 1})}
+    plan_scenario(load(name), algorithm, seed=0, **opts)
+
+
 def run_once(name: str, key: str, seed: int, budget: dict | None = None,
              history: bool = False, paths: bool = False) -> dict[str, Any]:
     """One plan of variant ``key`` on scenario ``name``: the metrics every table draws on."""

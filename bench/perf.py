@@ -13,7 +13,8 @@ library timed against ours on the same maps with the same ant and iteration budg
    ring of border cells, so our node (i, j) is its (i + 1, j + 1); both forbid cutting a
    blocked corner, so the graphs are the same). Its random numbers come from Python's
    ``random``, seeded with the run's seed. Beside it our ``aco`` (Dorigo's ant system, as the
-   peer) with the peer's alpha, beta and rho, and our ACO-APF, with the same ants and
+   peer) with the peer's alpha, beta, rho *and heuristic* 1/d(j, goal) (``heuristic="goal"``),
+   our ACO-APF colony and its blind-walk ablation (alpha = beta = 0), with the same ants and
    iterations: 80 x 400 on maze_30 and maze_100, 80 x 40 on maze_500 (the peer needs ~1 s per
    iteration there only to evaporate its edge dictionary). An ant step is one move decision
    (the peer: one neighbour expansion, counted by wrapping its ``getNeighbor`` and leaving out
@@ -46,8 +47,9 @@ PLANNER_CAP = 5
 PEER_PARAMS = {"alpha": 1.0, "beta": 5.0, "rho": 0.1}
 BUDGETS = {"maze_30": (80, 400), "maze_100": (80, 400), "maze_500": (80, 40)}
 QUICK_BUDGETS = {"maze_30": (10, 5)}
-PLANNER_VARIANTS = ("aco-apf", "no-shortcut", "raw", "paper-eta")
-QUICK_PLANNER = (["maze_30"], ["aco-apf", "raw"])
+PLANNER_VARIANTS = ("aco-apf", "1-thread", "merge", "blind", "blind-merge")
+QUICK_PLANNER = (["maze_30"], ["aco-apf", "blind"])
+CURVES = ("aco-apf", "merge", "blind")  # the convergence figure's variants
 
 COLUMNS = (Column("time_s", "time s", ".3f", paper=False),
            Column("ant_steps", "ant steps", ".4g", paper=False),
@@ -57,7 +59,7 @@ COLUMNS = (Column("time_s", "time s", ".3f", paper=False),
            Column("found", "found", ".2f", paper=False))
 PLANNER_COLUMNS = (Column("time_s", "time s", ".3f"),
                    Column("peak_rss_mb", "peak MB", ".0f", paper=False),
-                   Column("msteps_per_s", "Msteps/s walking", ".3g", paper=False),
+                   Column("msteps_per_s", "Msteps/s per core", ".3g", paper=False),
                    Column("fitness", "fitness", ".4f", paper=False),
                    Column("converged_iteration", "best at iteration", ".1f", paper=False),
                    Column("x_dijkstra", "x Dijkstra time", ".3g", paper=False))
@@ -134,19 +136,17 @@ def _peer_rows(runs: int, quick: bool, counter: Counter, missing: str | None) ->
     rows = []
     for name, (ants, its) in budgets.items():
         group = f"{name} ({ants} x {its})"
-        ours_aco = {"rows": [], "options": PEER_PARAMS}
-        bm.warm(name, "aco")
-        bm.warm(name, "aco-apf")
+        for key in ("aco-peer", "aco-apf", "aco-apf-blind"):
+            bm.warm(name, key)
         peer = []
         if missing is None:
             for seed in range(1, min(runs, PEER_CAP) + 1):
                 peer.append(peer_run(name, ants, its, seed))
                 counter.step()
-        aco = [ours_run(name, "aco", ants, its, s, ours_aco["options"])
-               for s in range(1, runs + 1)]
-        counter.step(runs)
-        apf = [ours_run(name, "aco-apf", ants, its, s) for s in range(1, runs + 1)]
-        counter.step(runs)
+        ours = {}
+        for key in ("aco-peer", "aco-apf", "aco-apf-blind"):
+            ours[key] = [ours_run(name, key, ants, its, s) for s in range(1, runs + 1)]
+            counter.step(runs)
         ref = _mean([r["us_per_step"] for r in peer])
 
         def ratio(r, ref=ref):
@@ -156,10 +156,10 @@ def _peer_rows(runs: int, quick: bool, counter: Counter, missing: str | None) ->
         if missing is None:
             rows.append(row("peer", "python-motion-planning ACO", peer, COLUMNS, group=group,
                             values=getters, scenario=name))
-        rows.append(row("aco", "ours: aco (peer's alpha, beta, rho)", aco, COLUMNS,
-                        group=group, values=getters, scenario=name))
-        rows.append(row("aco-apf", f"ours: {get('aco-apf').label}", apf, COLUMNS, group=group,
-                        values=getters, scenario=name))
+        for key, out in ours.items():
+            rows.append(row(key, get(key).label if key == "aco-peer"
+                            else f"ours: {get(key).label}", out, COLUMNS, group=group,
+                            values=getters, scenario=name))
     return rows
 
 
@@ -195,8 +195,8 @@ def _planner_rows(res: dict) -> list[dict]:
     for name, e in res["maps"].items():
         for v, d in e["variants"].items():
             runs = [{"seed": r["seed"], "time_s": r["wall_s"], "peak_rss_mb": d["peak_rss_mb"],
-                     "msteps_per_s": (r["ant_steps"] / r["walk_s"] / 1e6 if r["walk_s"]
-                                      else None),
+                     "msteps_per_s": (r["ant_steps"] / (r["walk_s"] * r.get("threads", 1))
+                                      / 1e6 if r["walk_s"] else None),
                      "fitness": 1.0 / r["ratio"] if r["ratio"] else None,
                      "converged_iteration": r["converged_iteration"],
                      "x_dijkstra": r["wall_s"] / e["dijkstra_s"]} for r in d["runs"]]
@@ -205,15 +205,28 @@ def _planner_rows(res: dict) -> list[dict]:
                 paper = {"time_s": perf_planner.PAPER_TIME_S[name]}
             rows.append(row(v, v, runs, PLANNER_COLUMNS, paper=paper, group=name,
                             dijkstra_s=e["dijkstra_s"], optimum_m=e["optimum_m"],
-                            peak_rss_all_mb=d["peak_rss_all_mb"]))
+                            peak_rss_all_mb=d["peak_rss_all_mb"],
+                            curve=_mean_curve([r.get("curve") or [] for r in d["runs"]]),
+                            speedup=perf_planner.speedup(e) if v == "aco-apf" else None))
     return rows
+
+
+def _mean_curve(curves: list[list[float | None]]) -> list[float | None]:
+    """Per iteration, the mean best-so-far / optimum over the seeds (None until every seed
+    has a path, so the curve never rises)."""
+    n = max((len(c) for c in curves), default=0)
+    out: list[float | None] = []
+    for i in range(n):
+        xs = [c[i] if i < len(c) else None for c in curves]
+        out.append(sum(xs) / len(xs) if all(x is not None for x in xs) else None)
+    return out
 
 
 def measure(runs: int, quick: bool, progress=None) -> dict[str, Any]:
     missing = peer_available()
     budgets = QUICK_BUDGETS if quick else BUDGETS
     n_peer = 0 if missing else min(runs, PEER_CAP)
-    counter = Counter(len(budgets) * (n_peer + 2 * runs) + 1, progress)
+    counter = Counter(len(budgets) * (n_peer + 3 * runs) + 1, progress)
     if quick:
         maps, variants = QUICK_PLANNER
     else:
@@ -226,6 +239,7 @@ def measure(runs: int, quick: bool, progress=None) -> dict[str, Any]:
             "planner_columns": [c.key for c in PLANNER_COLUMNS],
             "planner_rows": _planner_rows(planner), "planner_seeds": seeds,
             "compile": planner["compile"], "peer": PEER, "peer_missing": missing,
+            "verdict": perf_planner.verdict(planner),
             "peer_runs": n_peer, "peer_params": PEER_PARAMS,
             "budgets": {k: list(v) for k, v in budgets.items()}}
 
@@ -239,10 +253,16 @@ def render(res: dict) -> str:
                   f"{c['warm_s']:.2f} s (tiny plans in fresh interpreters; the runs start "
                   "warm)", ""]
     lines += [markdown(res["planner_rows"], PLANNER_COLUMNS, first="variant", group="map"), "",
-              "Variants of bench/perf_planner.py: aco-apf = defaults; no-shortcut = "
-              "recombination only; raw = neither post-step; paper-eta = Eq. 6 literally with "
-              "both post-steps. fitness = optimum / length; peak MB after the first seed in a "
-              "fresh interpreter; paper = Table 4's time of the proposed model.", "",
+              "Variants of bench/perf_planner.py: aco-apf = the defaults (the colony alone, "
+              "both cores); 1-thread = the same on one core; merge = merge=\"exact\" "
+              "(construct-merge-solve); blind = alpha = beta = 0; blind-merge = both. "
+              "fitness = optimum / length; peak MB after the first seed in a fresh "
+              "interpreter; Msteps/s per core = ant steps / (walk time x threads); paper = "
+              "Table 4's time of the proposed model.", "",
+              *[f"{r['group']}: the second core walks {r['speedup']:.2f}x faster "
+                "(1-thread walk time / default's, same seeds)"
+                for r in res["planner_rows"] if r.get("speedup")],
+              res.get("verdict", ""), "",
               f"### {res['peer']} against ours, same maps and budgets", ""]
     if res["peer_missing"]:
         lines += [f"The peer is not installed ({res['peer_missing']}): install it with "
@@ -257,7 +277,9 @@ def render(res: dict) -> str:
 
 
 def plot(res: dict, path: Path) -> None:
-    """Microseconds per ant step on each map: the peer and ours (log scale)."""
+    """Left: microseconds per ant step on each map, the peer and ours (log scale). Right: the
+    convergence curves of the runs (mean best-so-far / optimum per iteration) of the colony,
+    the exact merge and the blind walks on every map."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -268,7 +290,7 @@ def plot(res: dict, path: Path) -> None:
     keys = list(dict.fromkeys(r["key"] for r in res["rows"]))
     labels = {r["key"]: r["label"] for r in res["rows"]}
     by = {(r["group"], r["key"]): r for r in res["rows"]}
-    fig, ax = plt.subplots(figsize=(9, 4.8))
+    fig, (ax, cx) = plt.subplots(1, 2, figsize=(15, 5))
     width = 0.8 / len(keys)
     x = np.arange(len(groups))
     for i, k in enumerate(keys):
@@ -276,12 +298,25 @@ def plot(res: dict, path: Path) -> None:
              for g in groups]
         ax.bar(x + (i - (len(keys) - 1) / 2) * width,
                [np.nan if v is None else v for v in m], width, label=labels[k])
-    ax.set_xticks(x, groups)
+    ax.set_xticks(x, groups, fontsize=8)
     ax.set_yscale("log")
     ax.set_ylabel("microseconds per ant step (whole plan)")
     ax.grid(alpha=0.3, axis="y")
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=7)
     ax.set_title("ACO speed per ant step: python-motion-planning and ours")
+    styles = {"aco-apf": "-", "merge": "--", "blind": ":"}
+    for r in res["planner_rows"]:
+        if r["key"] not in CURVES or not r.get("curve"):
+            continue
+        y = np.array([np.nan if v is None else v for v in r["curve"]], dtype=float)
+        cx.plot(np.arange(1, len(y) + 1), y, styles[r["key"]], lw=1.2,
+                label=f"{r['group']} {r['key']}")
+    cx.set_xscale("log")
+    cx.set_xlabel("iteration")
+    cx.set_ylabel("best so far / optimum (mean over seeds)")
+    cx.grid(alpha=0.3)
+    cx.legend(fontsize=6, ncol=2)
+    cx.set_title("Convergence of the real runs (colony, exact merge, blind walks)")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

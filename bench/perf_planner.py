@@ -1,12 +1,14 @@
-"""Speed and quality of the ACO-APF planner on the paper's maps (issue 3's Performance).
+"""Speed and quality of the ACO-APF planner on the paper's maps (issues 3 and 17).
 
     python -m bench.perf_planner [--seeds N] [--maps maze_30,...] [--variants ...] [--json FILE]
 
-For maze_30, maze_100, maze_500 and paper_3d with the paper's 80 ants x 400 iterations:
-wall time of ``plan()``, peak RSS, ant steps per second (moves and backtracks over the walk
-time) and length / Dijkstra optimum, each the mean over the seeds. Dijkstra (scipy's
-csgraph) is the baseline measured in the same run: its time on each map is printed beside
-ours, and its length is the optimum.
+For maze_30, maze_100, maze_500, paper_3d and city_3d with the paper's 80 ants x 400
+iterations: wall time of ``plan()``, peak RSS, ant steps per second per core (moves and
+backtracks over the walk time and the threads), length / Dijkstra optimum, the iteration of
+the final best and the convergence curve, each over the seeds. Dijkstra (numba, the
+lattice optimum) is the baseline measured in the same run: its time on each map is printed
+beside ours, and its length is the optimum. ``1-thread`` is the default on one core, so the
+speed-up from the second core is a ratio of two rows of the same run.
 
 Every (map, variant) runs in a fresh interpreter; the peak RSS is the interpreter's after
 its first seed (one planning run, including the interpreter, numpy, scipy and numba's
@@ -15,10 +17,11 @@ allocator does not give all memory back between runs). numba's compile time is m
 separately: once with an empty cache directory (a cold compile of every kernel) and once
 with the warm cache every later run uses; the runs themselves always start warm.
 
-Variants: ``aco-apf`` (the defaults: detour heuristic, detour erasure and shortcut pass of
-each iteration's best path, one thread), ``no-shortcut`` (erasure only), ``raw`` (neither:
-the colony alone), ``paper-eta`` (Eq. 6 literally), ``2-threads``. Targets on a 2-core machine:
-maze_500 <= 2 s and <= 200 MB, maze_100 <= 0.3 s, mean length / optimum <= 1.03.
+Variants: ``aco-apf`` (the defaults, the colony alone), ``1-thread`` (the same on one core),
+``merge`` (``merge="exact"``: construct-merge-solve), ``blind`` (alpha = beta = 0) and
+``blind-merge``. Targets (issue 17, 2 cores): maze_500 <= 2 s, maze_100 <= 0.3 s, paper_3d
+<= 0.2 s, city_3d <= 5 s and <= 600 MB; mean length / optimum <= 1.01 on maze_500 and <= 1.02
+elsewhere; the best found after iteration 1 on the mazes.
 """
 
 from __future__ import annotations
@@ -34,16 +37,18 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-MAPS = ("maze_30", "maze_100", "maze_500", "paper_3d")
+MAPS = ("maze_30", "maze_100", "maze_500", "paper_3d", "city_3d")
 VARIANTS = {
     "aco-apf": {},
-    "no-shortcut": {"shortcut": False},
-    "raw": {"shortcut": False, "erase": False},
-    "paper-eta": {"heuristic": "paper"},
-    "2-threads": {"threads": 2},
+    "1-thread": {"threads": 1},
+    "merge": {"merge": "exact"},
+    "blind": {"alpha": 0.0, "beta": 0.0},
+    "blind-merge": {"alpha": 0.0, "beta": 0.0, "merge": "exact"},
 }
-TARGETS = {"maze_500": (2.0, 200.0), "maze_100": (0.3, None)}
-RATIO_TARGET = 1.03
+# (seconds, MB, length / optimum) of the defaults per map
+TARGETS = {"maze_500": (2.0, None, 1.01), "maze_100": (0.3, None, 1.02),
+           "paper_3d": (0.2, None, 1.02), "city_3d": (5.0, 600.0, 1.02),
+           "maze_30": (None, None, 1.02)}
 PAPER_TIME_S = {"maze_30": 4.85, "maze_100": 9.40, "maze_500": 20.38}
 
 
@@ -63,9 +68,13 @@ def _child(name: str, options: dict, seeds: list[int], optimum: float) -> dict:
         st = r.stats
         runs.append({"seed": seed, "wall_s": wall, "found": r.found,
                      "ratio": r.length_m / optimum if r.found else None,
-                     "colony_ratio": (st["colony_length_m"] / optimum if r.found else None),
+                     "colony_ratio": (st["colony_length_m"] / optimum
+                                      if st.get("colony_length_m") is not None else None),
                      "ant_steps": st.get("ant_steps", 0), "walk_s": st.get("walk_s", 0.0),
+                     "threads": st.get("threads", 1), "restarts": st.get("restarts", 0),
                      "converged_iteration": r.converged_iteration,
+                     "curve": [h / optimum if h is not None and h < 1e300 else None
+                               for h in r.history],
                      "unsafe_points": r.unsafe_points})
         if first_rss is None:
             first_rss = peak_rss_mb()
@@ -131,38 +140,57 @@ def _mean(xs: list[float]) -> float:
     return statistics.fmean(xs) if xs else float("nan")
 
 
+def summary(d: dict) -> dict:
+    """The means of one (map, variant): wall s, length / optimum, steps/s per core, ..."""
+    runs = d["runs"]
+    ratios = [r["ratio"] for r in runs if r["ratio"] is not None]
+    walk = sum(r["walk_s"] * r.get("threads", 1) for r in runs)
+    return {"wall_s": _mean([r["wall_s"] for r in runs]), "ratio": _mean(ratios),
+            "ratio_max": max(ratios, default=float("nan")),
+            "steps_per_core_s": sum(r["ant_steps"] for r in runs) / max(1e-9, walk),
+            "conv": _mean([r["converged_iteration"] for r in runs]),
+            "found": sum(r["found"] for r in runs), "n": len(runs),
+            "threads": runs[0].get("threads", 1) if runs else 1}
+
+
 def table(res: dict) -> str:
     c = res["compile"]
     lines = [f"numba: cold compile {c['cold_s']:.1f} s, warm cache load {c['warm_s']:.2f} s "
              "(tiny plans, fresh interpreters; the runs below start warm)", "",
              f"{'map':<9} {'variant':<12} {'wall s':>7} {'(sd)':>6} {'RSS MB':>7} {'(all)':>5} "
-             f"{'Msteps/s':>8} {'len/opt':>8} {'(max)':>6} {'colony':>7} {'conv':>5} "
+             f"{'Msteps/s/core':>13} {'len/opt':>8} {'(max)':>6} {'conv':>5} "
              f"{'found':>5} {'vs dijkstra':>11}"]
     for name, e in res["maps"].items():
         for v, d in e["variants"].items():
-            runs = d["runs"]
-            wall = [r["wall_s"] for r in runs]
-            ratios = [r["ratio"] for r in runs if r["ratio"] is not None]
-            colony = [r["colony_ratio"] for r in runs if r["colony_ratio"] is not None]
-            rate = sum(r["ant_steps"] for r in runs) / max(1e-9, sum(r["walk_s"] for r in runs))
+            m = summary(d)
+            wall = [r["wall_s"] for r in d["runs"]]
             sd = statistics.stdev(wall) if len(wall) > 1 else 0.0
-            found = sum(r["found"] for r in runs)
-            conv = _mean([r["converged_iteration"] for r in runs])
             lines.append(
-                f"{name:<9} {v:<12} {_mean(wall):7.2f} {sd:6.2f} {d['peak_rss_mb']:7.0f} "
-                f"{d['peak_rss_all_mb']:5.0f} "
-                f"{rate / 1e6:8.1f} {_mean(ratios):8.4f} {max(ratios, default=float('nan')):6.3f} "
-                f"{_mean(colony):7.3f} {conv:5.0f} {found:>2}/{len(runs):<2} "
-                f"{_mean(wall) / e['dijkstra_s']:10.0f}x")
+                f"{name:<9} {v:<12} {m['wall_s']:7.2f} {sd:6.2f} {d['peak_rss_mb']:7.0f} "
+                f"{d['peak_rss_all_mb']:5.0f} {m['steps_per_core_s'] / 1e6:13.2f} "
+                f"{m['ratio']:8.4f} {m['ratio_max']:6.3f} {m['conv']:5.0f} "
+                f"{m['found']:>2}/{m['n']:<2} {m['wall_s'] / e['dijkstra_s']:10.0f}x")
         lines.append(f"{'':<9} {'dijkstra':<12} {e['dijkstra_s']:7.3f} {'':>6} {'':>7} {'':>5} "
-                     f"{'':>8} {1.0:8.4f}   (optimum {e['optimum_m']:.1f} m"
+                     f"{'':>13} {1.0:8.4f}   (optimum {e['optimum_m']:.1f} m"
                      + (f"; the paper's ACO-APF took {PAPER_TIME_S[name]:.2f} s"
                         if name in PAPER_TIME_S else "") + ")")
-    lines.append("")
-    lines.append("colony = the colony's best before the shortcut pass; conv = mean iteration "
-                 "of the final best; Msteps/s = ant moves + backtracks per second of walking.")
-    lines.append(verdict(res))
+        su = speedup(e)
+        if su:
+            lines.append(f"{'':<9} second core: {su:.2f}x faster walking (1-thread walk time "
+                         "/ default walk time, same seeds)")
+    lines += ["", "conv = mean iteration of the final best; Msteps/s/core = ant moves + "
+              "backtracks per second of walking per thread.", verdict(res)]
     return "\n".join(lines)
+
+
+def speedup(e: dict) -> float | None:
+    """Walk time on one thread over the default's (both cores), same seeds and map."""
+    one, two = e["variants"].get("1-thread"), e["variants"].get("aco-apf")
+    if not one or not two:
+        return None
+    t1 = sum(r["walk_s"] for r in one["runs"])
+    t2 = sum(r["walk_s"] for r in two["runs"])
+    return t1 / t2 if t2 > 0 else None
 
 
 def verdict(res: dict) -> str:
@@ -171,17 +199,19 @@ def verdict(res: dict) -> str:
         d = e["variants"].get("aco-apf")
         if not d:
             continue
-        wall = _mean([r["wall_s"] for r in d["runs"]])
-        ratio = _mean([r["ratio"] for r in d["runs"] if r["ratio"] is not None])
-        t_max, rss_max = TARGETS.get(name, (None, None))
+        m = summary(d)
+        t_max, rss_max, r_max = TARGETS.get(name, (None, None, 1.02))
         if t_max is not None:
-            notes.append(f"{name} {wall:.2f} s (target {t_max:g}: "
-                         f"{'met' if wall <= t_max else 'MISSED'})")
+            notes.append(f"{name} {m['wall_s']:.2f} s (target {t_max:g}: "
+                         f"{'met' if m['wall_s'] <= t_max else 'MISSED'})")
         if rss_max is not None:
             notes.append(f"{name} {d['peak_rss_mb']:.0f} MB (target {rss_max:g}: "
                          f"{'met' if d['peak_rss_mb'] <= rss_max else 'MISSED'})")
-        notes.append(f"{name} len/opt {ratio:.4f} (target {RATIO_TARGET}: "
-                     f"{'met' if ratio <= RATIO_TARGET else 'MISSED'})")
+        notes.append(f"{name} len/opt {m['ratio']:.4f} (target {r_max}: "
+                     f"{'met' if m['ratio'] <= r_max else 'MISSED'})")
+        if name.startswith("maze"):
+            notes.append(f"{name} best at iteration {m['conv']:.0f} (target > 1: "
+                         f"{'met' if m['conv'] > 1 else 'MISSED'})")
     return "targets (aco-apf defaults): " + "; ".join(notes)
 
 

@@ -27,6 +27,7 @@ BENCHES: dict[str, str] = {
     "complex": "bench.complex",          # Fig. 10
     "classic": "bench.classic",          # Fig. 11 (the ROS test)
     "perf": "bench.perf",                # planner speed, and a peer's ACO
+    "flight": "bench.flight",            # the flight cost: exact reference, A*, the field
 }
 DEFAULT_RUNS = 20
 

@@ -14,9 +14,9 @@ final best was first reached, the fitness, the planning time and the peak memory
   own process, :func:`bench.measure.in_child`): the interpreter with numpy, scipy and numba
   is ~170 MB before any world, so ``plan MB`` also gives the growth during the run.
 
-Runs: seed r for run r. maze_500 takes 30-110 s per run for every colony but ACO-APF with
-our additions (~2 s), so those cells use n = min(--runs, SLOW_CAP = 5) seeds; the table gives
-the n behind every mean. The paper's Optimized APF-ACO and Improved APF-ACO are not
+Runs: seed r for run r. maze_500 takes 30-110 s per run for the baselines, the paper's
+ACO-APF and the blind walks, so those cells use n = min(--runs, SLOW_CAP = 5) seeds; the
+table gives the n behind every mean. The paper's Optimized APF-ACO and Improved APF-ACO are not
 implemented here; their reported numbers are listed under the table.
 """
 
@@ -36,7 +36,8 @@ QUICK_MAPS = {"maze_30": "30x30"}
 ROWS = ("mmas", "eaco", "aco", "apf-aco", *ACO_APF)
 QUICK_BUDGET = {"ants": 10, "iterations": 20}
 SLOW_CAP = 5
-SLOW = {("maze_500", k) for k in ROWS if k != "aco-apf"}
+FAST = ("aco-apf", "aco-apf-merge", "aco-apf-blind-merge")  # seconds on maze_500, not minutes
+SLOW = {("maze_500", k) for k in ROWS if k not in FAST}
 
 # (iterations, fitness, time s, memory MB) per scale
 PAPER_ROWS = {

@@ -1,15 +1,19 @@
 """The planners the paper benchmarks compare, by key: algorithm name plus options.
 
-ACO-APF is shown three ways in every table (``planner/aco.py`` documents each switch):
+ACO-APF is shown five ways in every colony table (``planner/aco_variants.py`` documents each
+switch):
 
-* ``aco-apf-paper`` ("ACO-APF as published"): the paper's description taken literally, Eq. (6)
-  heuristic 1/(a d_je + b s) (``heuristic="paper"``), no pruning of hopeless ants, no path
-  recombination (``erase``), no shortcut pass;
-* ``aco-apf-raw`` ("ACO-APF raw colony"): the colony without the two post-steps on each
-  iteration's best path (``erase=False, shortcut=False``) but with our detour heuristic
-  (docs/decisions.md P12) and the pruning of ants that can no longer come near the best;
-* ``aco-apf`` ("ACO-APF + ours"): the planner's defaults, i.e. the raw colony plus path
-  recombination and the shortcut pass.
+* ``aco-apf-paper`` ("ACO-APF as published"): the paper's description taken literally: Eq.
+  (6) heuristic, Eq. (1)'s roulette, no pruning, no loop elimination, no shortcut pass;
+* ``aco-apf`` ("ACO-APF colony"): the planner's defaults, an ant colony whose own walks give
+  the answer (ACS's q0 rule and local update, loop elimination per ant, the shortcut pass,
+  MMAS-style restarts: decisions D5);
+* ``aco-apf-merge`` ("ACO-APF + exact merge"): the defaults plus ``merge="exact"``, each
+  iteration's walks joined by an exact shortest-path search (Blum's construct-merge-solve);
+* ``aco-apf-blind`` ("blind walks"): the defaults with alpha = beta = 0, no pheromone, no
+  heuristic, no field: what the walks and their repairs do alone;
+* ``aco-apf-blind-merge`` ("blind walks + exact merge"): the same with the merge, which shows
+  the merge, not the colony, doing the work.
 
 The baselines (``aco``, ``mmas``, ``eaco``, ``apf-aco``) run with their defaults (the post-steps
 off) and every colony uses the scenario's [planner] values: 80 ants, 400 iterations,
@@ -36,8 +40,10 @@ class Variant:
                 for k, v in self.options.items()}
 
 
-PAPER = {"heuristic": "paper", "erase": False, "shortcut": False, "prune": math.inf}
-RAW = {"erase": False, "shortcut": False}
+PAPER = {"heuristic": "paper", "merge": "none", "loops": False, "shortcut": False,
+         "prune": math.inf, "q0": 0.0, "xi": 0.0, "restart": 0}
+MERGE = {"merge": "exact"}
+BLIND = {"alpha": 0.0, "beta": 0.0}
 
 VARIANTS: dict[str, Variant] = {v.key: v for v in (
     Variant("aco", "aco", "ACO (ant system)"),
@@ -45,20 +51,29 @@ VARIANTS: dict[str, Variant] = {v.key: v for v in (
     Variant("eaco", "eaco", "EACO (elitist)"),
     Variant("apf-aco", "apf-aco", "APF-ACO"),
     Variant("aco-apf-paper", "aco-apf", "ACO-APF as published", PAPER),
-    Variant("aco-apf-raw", "aco-apf", "ACO-APF raw colony", RAW),
-    Variant("aco-apf", "aco-apf", "ACO-APF + ours"),
+    Variant("aco-apf", "aco-apf", "ACO-APF colony (default)"),
+    Variant("aco-apf-merge", "aco-apf", "ACO-APF + exact merge (CMSA)", MERGE),
+    Variant("aco-apf-blind", "aco-apf", "blind walks (alpha = beta = 0)", BLIND),
+    Variant("aco-apf-blind-merge", "aco-apf", "blind walks + exact merge", {**BLIND, **MERGE}),
+    Variant("aco-peer", "aco", "ours: aco with the peer's heuristic 1/d(j, goal)",
+            {"heuristic": "goal", "alpha": 1.0, "beta": 5.0, "rho": 0.1}),
+    Variant("rrt-star", "rrt-star", "RRT*"),
+    Variant("dijkstra-flight", "dijkstra-flight", "Dijkstra over (node, move): flight optimum"),
     Variant("astar", "astar", "A*"),
     Variant("jps", "jps", "JPS"),
     Variant("rrt", "rrt", "RRT"),
     Variant("dijkstra", "dijkstra", "Dijkstra"),
 )}
 
-ACO_APF = ("aco-apf-paper", "aco-apf-raw", "aco-apf")
+ACO_APF = ("aco-apf-paper", "aco-apf", "aco-apf-merge", "aco-apf-blind", "aco-apf-blind-merge")
 
-LEGEND = ("ACO-APF as published = Eq. 6 heuristic literally, no pruning, no recombination, "
-          "no shortcut; raw colony = our detour heuristic and pruning, no recombination or "
-          "shortcut; + ours = the planner's defaults (raw colony + path recombination + "
-          "shortcut pass). Baselines run with the post-steps off.")
+LEGEND = ("ACO-APF as published = Eq. 6 heuristic and Eq. 1's roulette literally, no pruning, "
+          "no loop elimination, no shortcut; colony (default) = the planner's defaults, the "
+          "colony's own walks (ACS q0 rule and local update, loop elimination per ant, "
+          "shortcut pass, restarts); + exact merge = merge=\"exact\", each iteration's walks "
+          "joined by an exact shortest-path search (construct-merge-solve, not ACO); blind "
+          "walks = alpha = beta = 0 (no pheromone, heuristic or field), alone and with the "
+          "merge. Baselines run with the post-steps off.")
 
 
 def get(key: str) -> Variant:

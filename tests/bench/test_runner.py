@@ -54,13 +54,22 @@ def test_seeds_are_one_to_n(results):
                 assert r["seeds"] == [1, 2], (name, r["label"])
 
 
+CONTINUOUS = ("rrt", "rrt-star")  # off the lattice: RRT* may beat the lattice optimum
+
+
 def test_no_path_is_shorter_than_dijkstra(results):
     for name in ("scales", "simple", "complex", "classic"):
         for r in results[name]["rows"]:
             found = [run for run in r["runs"] if run["found"]]
             assert found, (name, r["label"])  # else the row checks nothing
             for run in r["runs"]:
-                if run["found"]:
+                if run["found"] and r["key"] in CONTINUOUS:
+                    # never shorter than the straight line (the lattice optimum's bound)
+                    ends = results[name]["optimum_path"]
+                    straight = math.dist(ends[0], ends[-1])
+                    assert 0 < run["fitness"] <= results[name]["optimum_m"] / straight + 1e-9, \
+                        (name, r["label"])
+                elif run["found"]:
                     assert 0 < run["fitness"] <= 1 + 1e-9, (name, r["label"])
                 else:
                     assert run["fitness"] is None, (name, r["label"])
@@ -80,8 +89,9 @@ def test_path_tables_reference_rows(results):
 
 def test_simple_has_a_convergence_curve_per_colony(results):
     res = results["simple"]
-    assert set(res["mean_history"]) == {"aco", "mmas", "aco-apf-paper", "aco-apf-raw",
-                                        "aco-apf"}
+    assert set(res["mean_history"]) == {"aco", "mmas", "aco-apf-paper", "aco-apf",
+                                        "aco-apf-merge", "aco-apf-blind",
+                                        "aco-apf-blind-merge"}
     for h in res["mean_history"].values():
         xs = [v for v in h if v is not None]
         assert len(h) == 20 and all(a >= b - 1e-9 for a, b in zip(xs, xs[1:], strict=False))
@@ -161,7 +171,7 @@ def test_perf_without_the_peer_measures_ours_and_says_so(monkeypatch):
     why = perf.peer_available()
     assert why and "python_motion_planning" in why
     rows = perf._peer_rows(1, True, Counter(1, None), why)
-    assert [r["key"] for r in rows] == ["aco", "aco-apf"]
+    assert [r["key"] for r in rows] == ["aco-peer", "aco-apf", "aco-apf-blind"]
     assert all(r["values"]["ratio"]["mean"] is None for r in rows)
     text = perf.render({"compile": None, "planner_rows": [], "planner_seeds": [1],
                         "peer": perf.PEER, "peer_missing": why, "rows": rows})
