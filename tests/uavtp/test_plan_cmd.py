@@ -106,15 +106,19 @@ def test_a_bad_planner_option_in_the_file_is_one_line_exit_2(tmp_path, capsys):
 
 def test_another_algorithm_keeps_only_the_file_options_it_has(tmp_path):
     from planner import plan_scenario
+    from planner.api import get_algorithm, make_params, option_names
 
     scn = tmp_path / "open.toml"
     scn.write_text(WALLED.replace("min = [40, -10]", "min = [40, 20]").replace(
-        "iterations = 5", "iterations = 3\nants = 6\nheuristic = 'paper'"))
+        "iterations = 5", "iterations = 3\nants = 6\neps = 0.3"))
     s = load_scenario(scn)
-    r = plan_scenario(s, "aco", seed=2)  # aco has no heuristic: the file's is left out
+    assert "eps" not in option_names("aco")
+    r = plan_scenario(s, "aco", seed=2)  # aco has no eps: the file's is left out
     assert r.found and len(r.history) == 3 and "heuristic" not in r.stats
     assert r.stats["reached"] + r.stats["capped"] + r.stats["exhausted"] <= 6 * 3
-    assert plan_scenario(s).stats["heuristic"] == "paper"  # the file's own algorithm has it
+    _, cls = get_algorithm(s.planner.algorithm)  # the file's own algorithm has it
+    assert make_params(cls, s.planner.as_options(), s.planner.algorithm).eps == 0.3
+    assert plan_scenario(s).found
     assert plan_scenario(s, "astar").found  # and no option at all
 
 
