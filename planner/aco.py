@@ -44,11 +44,14 @@ each testable through the functions below:
   (:func:`min_pheromone`). The bound only rises as the best path shortens.
 * Eq. (5): theta is the turning angle between the previous move and the next one (0 going
   straight), so s = 1 - cos(theta) penalises turns; at the start there is no turn (s = 0).
-* Eq. (6) with a + b = 1 (a = 0.6 on distance, b = 0.4 on direction). Taken literally
-  (``heuristic="paper"``) it is nearly flat far from the goal: 1/(a d_je + b s) barely changes
-  between neighbours when d_je is hundreds of spacings (decisions P12). The default
+* Eq. (6) with a + b = 1 (a = 0.6 on distance, b = 0.4 on direction), the default
+  (``heuristic="paper"``). Taken alone with Eq. 1's roulette it is nearly flat far from the
+  goal: 1/(a d_je + b s) barely changes between neighbours when d_je is hundreds of spacings
+  (decisions P12), so the default colony adds ACS's pseudo-random proportional rule (below).
   ``heuristic="detour"`` measures each step by its detour d_ij + d_je - d_ie (0 for a step
-  straight toward the goal): eta = 1 / (eps + a detour + b s), eps = 0.2.
+  straight toward the goal): eta = 1 / (eps + a detour + b s), eps = 0.2. ``aco`` takes
+  Eq. 1's 1/d_ij (``heuristic="distance"``) or python-motion-planning's 1/d(j, goal)
+  (``"goal"``, Eq. 6's form with a = 1, b = 0).
 * Eq. (7): R = r sqrt(2 pi) sigma makes the Gaussian's peak r at N_c = N_max / 2; r is the
   Table's ``rho`` (0.5), and rho' is clipped to [rho_min, rho_max] = [0.05, 0.9]
   (decisions P7). N_c counts iterations from 0.
@@ -74,20 +77,31 @@ each testable through the functions below:
   (2 M nodes for the colony in all, unless the first cap needs more), which bounds the memory
   on huge worlds. Ants that do not reach the goal deposit nothing. Counted in
   ``Search.stats``.
-* ``aco-improved`` / ``aco-apf`` drop an ant as soon as its length so far plus its straight
-  distance to the goal exceeds ``prune`` (1.05) x the best-so-far length: it could no longer
-  come near the best, and only the best paths deposit. Counted as ``pruned``.
-* Each iteration's best path is improved before it deposits and competes for the
-  best-so-far, in two switchable steps, on by default for ``aco-improved`` and ``aco-apf``
-  and off for the baselines. ``erase``: loop elimination, generalised to the colony: the
-  shortest chain of legal moves from the start to the goal through the nodes of every walk
-  of the iteration (those that arrived and those dropped on the way) and of the best-so-far
-  path (:func:`planner.path_repair.join_walks`). A tabu walk fills open space with snakes and
-  loops, and dropped ants have explored side routes: this joins the good pieces, and the
-  result can only be a chain the ants walked. ``shortcut`` (decisions P14): sub-paths of up
-  to ``shortcut_window`` moves become shorter straight chains of legal moves
-  (:func:`planner.path_repair.shortcut`). ``colony_length_m`` in the stats is the best single
-  walk, before either step.
+* ``prune``: an ant is dropped as soon as its length so far plus its straight distance to
+  the goal exceeds ``prune`` x the best-so-far length (off by default: ``inf``; with the
+  greedy detour heuristic the old 1.05 stalled the colony, decisions P12). Counted as
+  ``pruned``.
+* The default colony of ``aco-improved`` / ``aco-apf`` (decisions D5): ACS's rule, with
+  probability ``q0`` (0.5) the candidate of the largest Eq. 1/18 weight, otherwise the
+  roulette (:func:`planner.ants.choose`); ACS's local update toward tau_min on every node the
+  iteration's ants entered, after the walks so that the thread count cannot change the answer
+  (``xi`` = 0.1); MMAS's restart of the trails after ``restart`` (100) iterations without a
+  better path; the ants on all cores (``threads`` = 0). The baselines keep Eq. 1's roulette
+  (q0 = 0), no local update and no restart.
+* The answer is the colony's own best walk, improved per path by two switchable steps, on by
+  default for ``aco-improved`` and ``aco-apf`` and off for the baselines. ``loops``: each
+  arriving ant's walk loses its loops (:func:`planner.path_repair.erase_loops`: from each
+  kept node, to the walk's latest node one legal move away; kept when it lowers the cost).
+  ``shortcut`` (decisions P14): sub-paths of up to ``shortcut_window`` moves of each
+  iteration's best become shorter straight chains of legal moves
+  (:func:`planner.path_repair.shortcut`). ``merge="exact"`` (off by default) replaces the
+  iteration's best by the shortest chain of legal moves through the nodes of every walk of
+  the iteration and of the best-so-far path (:func:`planner.path_repair.join_walks`): Blum's
+  construct-merge-solve (CMSA), not ant colony optimisation, since on a lattice the union of
+  80 walks usually holds the optimum whatever the ants learnt. ``colony_length_m`` in the
+  stats is the best single walk (after ``loops``), before the shortcut or the merge.
+* ``cost="flight"`` (decisions D6, :mod:`planner.flight_cost`): the colony minimises length
+  + turns + climb + exposure instead of the length; the same terms enter Eq. 6's distance.
 """
 
 from __future__ import annotations

@@ -84,7 +84,7 @@ class Round:
     paths: np.ndarray  # every ant's walk: row k, the first plen[k] entries
     plen: np.ndarray
     lengths: np.ndarray  # inf for an ant that did not arrive
-    path: np.ndarray | None  # the iteration's best after erase / shortcut
+    path: np.ndarray | None  # the iteration's best after loops / merge / shortcut
     length: float
     best_path: np.ndarray | None  # the best so far, this iteration's included
     best_len: float
@@ -288,10 +288,11 @@ class ImprovedACO(AntSystem):
     """``aco-improved`` (Sec. 3.1). ``rho`` is Eq. (7)'s peak r; ``rho_min``/``rho_max`` its
     clip; ``a``/``b`` Eq. (6)'s weights (a + b = 1); ``M`` Eq. (3) (None: d(s, e) in
     spacings); ``tau0`` Eq. (3)'s tau0'; ``tau_min``/``tau_max`` Eq. (4) (``tau_min`` None:
-    the MAX-MIN rule with ``p_best``, see :mod:`planner.aco`); ``heuristic`` "detour"
-    (default) or "paper" (Eq. 6 literally); ``eps`` the detour form's floor; ``prune`` drops
-    an ant beyond that multiple of the best length; ``erase`` / ``shortcut`` improve each
-    iteration's best path (see :mod:`planner.aco`)."""
+    the MAX-MIN rule with ``p_best``, see :mod:`planner.aco`); ``heuristic`` "paper"
+    (default, Eq. 6) or "detour"; ``eps`` the detour form's floor; ``prune`` drops an ant
+    beyond that multiple of the best length (inf: never). The defaults make it an ant colony
+    whose own walks give the answer (decisions D5): ACS's ``q0`` and ``xi``, ``loops``,
+    ``shortcut``, ``restart``, all cores (see :mod:`planner.aco`)."""
 
     rho_min: float = 0.05
     rho_max: float = 0.9

@@ -57,6 +57,19 @@ def test_plan_json_to_stdout_is_only_the_spec_object(capsys):
     assert 1 <= out["converged_iteration"] <= 20
 
 
+def test_the_flight_cost_from_the_file_is_in_the_json_and_the_summary(tmp_path, capsys):
+    scn = tmp_path / "flight.toml"
+    scn.write_text(WALLED.replace("min = [40, -10]", "min = [40, 20]").replace(
+        "iterations = 5", "iterations = 5\ncost = 'flight'"))
+    js = tmp_path / "out.json"
+    assert main(["plan", str(scn), "--json", str(js), "--quiet"]) == 0
+    c = json.loads(js.read_text())["cost"]
+    assert c["kind"] == "flight" and c["length_m"] > 0
+    assert c["total_m"] == pytest.approx(c["length_m"] + c["turn_m"] + c["climb_m"]
+                                         + c["clearance_m"])
+    assert f"flight cost {c['total_m']:.1f} m" in capsys.readouterr().out
+
+
 def test_file_defaults_and_overrides(tmp_path, capsys):
     out = tmp_path / "r.json"
     assert main(["plan", MAZE, "-a", "mmas", "--ants", "7", "--iterations", "3",

@@ -143,6 +143,11 @@ def summary(result, scenario) -> list[str]:
              f"{r.unsafe_points} unsafe points",
              f"  {len(r.waypoints)} waypoints after line-of-sight pruning, "
              f"{r.waypoint_length_m:.1f} m"]
+    c = r.cost
+    if c.get("kind") == "flight":
+        lines.append(f"  flight cost {c['total_m']:.1f} m: length {c['length_m']:.1f}, turns "
+                     f"{c['turn_m']:.1f}, climb {c['climb_m']:.1f}, clearance "
+                     f"{c['clearance_m']:.1f}")
     if r.history:
         first = next((i for i, h in enumerate(r.history, 1) if math.isfinite(h)), None)
         lines.append(f"  {len(r.history)} iterations: first path at iteration {first}, best "
