@@ -13,12 +13,14 @@ import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+import pymap3d
 from pymavlink.dialects.v20 import common as mavlink
 
 from flight import px4_params
 from flight.errors import MissionBuildError
-from flight.geofence import Zone, world_zones
+from flight.geofence import Zone, self_intersecting, world_zones
 from planner.scenario import VehicleKind
+from planner.shaping import turn_radius
 
 # MAVLink numbers by their pymavlink names (MAV_MISSION_TYPE, MAV_FRAME, MAV_CMD)
 MISSION = mavlink.MAV_MISSION_TYPE_MISSION
@@ -273,12 +275,12 @@ def from_plan(result, scenario, *, end: str | None = None) -> Mission:
     NAV_ACC_RAD for the vehicle, in param2; waypoint ``i`` is item ``i + 2``), then NAV_LAND
     at the goal (``end="land"``), NAV_RETURN_TO_LAUNCH (``end="rtl"``) or NAV_LOITER_UNLIM at
     the goal (``end="loiter"``); by default :data:`DEFAULT_END` for the vehicle. Positions are
-    GLOBAL_RELATIVE_ALT_INT, converted through the world's origin, which is also home; a 2-D
-    scenario flies at ``scenario.mission.altitude``. An altitude outside [h_min, h_max] is an
-    error, never clamped. The geofence comes from the world (:func:`world_fence`), its
-    inclusion polygon being the world's bounds grown by the acceptance radius (waypoints may
-    lie on the edge); ``meta["fence_notes"]`` names obstacles left unfenced because the path
-    flies over them.
+    GLOBAL_RELATIVE_ALT (frame 3, as QGroundControl writes them), converted through the
+    world's origin, which is also home; a 2-D scenario flies at ``scenario.mission.altitude``.
+    An altitude outside [h_min, h_max] is an error, never clamped. The geofence comes from the
+    world (:func:`world_fence`), its inclusion polygon being the world's bounds grown by the
+    acceptance radius (waypoints may lie on the edge); ``meta["fence_notes"]`` names obstacles
+    left unfenced because the path flies over them.
     """
     m, world = scenario.mission, scenario.world
     src = getattr(scenario, "source", "<scenario>")
@@ -313,7 +315,7 @@ def from_plan(result, scenario, *, end: str | None = None) -> Mission:
     y = np.rint(lla[:, 1] * 1e7).astype(np.int64)
     acc = ACCEPTANCE_RADIUS[m.vehicle]
     nan = math.nan
-    rel = FRAME_GLOBAL_RELATIVE_ALT_INT
+    rel = FRAME_GLOBAL_RELATIVE_ALT  # as QGroundControl writes them (WPL reads only it as relative)
     items = [MissionItem(0, rel, NAV_TAKEOFF, param1=TAKEOFF_PITCH_DEG[m.vehicle], param4=nan,
                          x=int(x[0]), y=int(y[0]), z=float(wp[0, 2])),
              MissionItem(0, FRAME_MISSION, DO_CHANGE_SPEED, param1=float(SPEED_TYPE_GROUND),
@@ -325,7 +327,7 @@ def from_plan(result, scenario, *, end: str | None = None) -> Mission:
         items.append(MissionItem(0, rel, NAV_LAND, param4=nan, x=int(x[-1]), y=int(y[-1]),
                                  z=0.0))
     elif end == "loiter":
-        items.append(MissionItem(0, rel, NAV_LOITER_UNLIM, param3=acc, param4=nan,
+        items.append(MissionItem(0, rel, NAV_LOITER_UNLIM, param3=loiter_radius(m), param4=nan,
                                  x=int(x[-1]), y=int(y[-1]), z=float(wp[-1, 2])))
     else:
         items.append(MissionItem(0, FRAME_MISSION, NAV_RETURN_TO_LAUNCH))
@@ -335,6 +337,36 @@ def from_plan(result, scenario, *, end: str | None = None) -> Mission:
                    fence=fence, cruise_speed=float(m.cruise_speed), vehicle=m.vehicle,
                    meta={"source": src, "algorithm": result.algorithm, "end": end,
                          "waypoints_enu": wp.tolist(), "fence_notes": notes})
+
+
+def at_vehicle_home(mission: Mission, home: tuple[float, float, float]
+                    ) -> tuple[Mission, str | None]:
+    """``mission`` as a vehicle whose home is ``home`` (lat, lon, alt AMSL) flies it, and a note
+    when the plan's own home was elsewhere (None within a metre).
+
+    PX4 takes relative altitudes and the return to launch against the home it set when it
+    armed; a ``.plan``'s plannedHomePosition is only where QGroundControl drew it (PX4's own
+    test missions put it at altitude 0), so against a scenario the vehicle's home decides.
+    """
+    if all(abs(a - b) < 1e-9 for a, b in zip(mission.home, home, strict=True)):
+        return mission, None
+    e, n, u = pymap3d.geodetic2enu(mission.home[0], mission.home[1], mission.home[2], *home)
+    if math.hypot(e, n) < 1.0 and abs(u) < 1.0:
+        return replace(mission, home=home), None
+    return replace(mission, home=home), (
+        f"the plan's home (plannedHomePosition) is {math.hypot(e, n):.0f} m from the vehicle's "
+        f"and {abs(u):.0f} m {'above' if u > 0 else 'below'} it: relative altitudes and the "
+        "return are taken against the vehicle's home, as PX4 does")
+
+
+def loiter_radius(m) -> float:
+    """The radius a planned mission's final loiter gets: NAV_LOITER_RAD, or a fixed-wing's
+    turn radius at cruise speed (30 deg bank) when that is larger; 0 for a multicopter, which
+    holds position."""
+    if m.vehicle != VehicleKind.FIXED_WING:
+        return 0.0
+    return max(px4_params.defaults(m.vehicle)["NAV_LOITER_RAD"],
+               math.ceil(turn_radius(m.cruise_speed, 30.0)))
 
 
 def world_fence(world, track: np.ndarray, margin: float
@@ -382,13 +414,17 @@ def fence_zones(items: tuple[MissionItem, ...], to_enu) -> list:
     position in ``items``)."""
     zones, i = [], 0
     polygon_cmds = (NAV_FENCE_POLYGON_VERTEX_INCLUSION, NAV_FENCE_POLYGON_VERTEX_EXCLUSION)
+    if not items:
+        return zones
+    with np.errstate(all="ignore"):  # one conversion for every vertex (fences can be long)
+        enu = to_enu(np.array([[it.lat, it.lon, 0.0] for it in items]))
     while i < len(items):
         it = items[i]
         if it.command in (NAV_FENCE_CIRCLE_INCLUSION, NAV_FENCE_CIRCLE_EXCLUSION):
             if not (math.isfinite(it.param1) and it.param1 > 0):
                 raise ValueError(f"fence item {i}: circle radius must be > 0, "
                                  f"got {it.param1:g}")
-            c = to_enu(np.array([[it.lat, it.lon, 0.0]]))[0]
+            c = enu[i]
             zones.append(Zone(it.command == NAV_FENCE_CIRCLE_INCLUSION,
                               center=(float(c[0]), float(c[1])), radius=float(it.param1),
                               first_item=i))
@@ -404,10 +440,13 @@ def fence_zones(items: tuple[MissionItem, ...], to_enu) -> list:
                                      for g in group):
                 raise ValueError(f"fence item {i}: polygon of {n} vertices is not "
                                  f"followed by {n - 1} more vertices of the same kind")
-            ll = np.array([[g.lat, g.lon, 0.0] for g in group])
-            xy = to_enu(ll)[:, :2]
-            zones.append(Zone(it.command == NAV_FENCE_POLYGON_VERTEX_INCLUSION,
-                              tuple((float(a), float(b)) for a, b in xy), first_item=i))
+            xy = enu[i:i + n, :2]
+            vertices = tuple((float(a), float(b)) for a, b in xy)
+            if self_intersecting(vertices):
+                raise ValueError(f"fence item {i}: the polygon's edges cross each other (a "
+                                 "self-intersecting polygon has no inside PX4 can use)")
+            zones.append(Zone(it.command == NAV_FENCE_POLYGON_VERTEX_INCLUSION, vertices,
+                              first_item=i))
             i += n
         else:
             raise ValueError(f"fence item {i}: command {it.command} is not a fence "

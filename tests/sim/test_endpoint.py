@@ -64,7 +64,8 @@ def stored(ep) -> fm.Mission:
 def test_a_planned_mission_flies_through_the_endpoint(paper, client, tmp_path):
     scn, m, ref = paper
     tlog = tmp_path / "f.tlog"
-    with Endpoint(scn, tlog=tlog) as ep:
+    start = 1_790_000_000.0  # 2026-09-21T13:33:20Z
+    with Endpoint(scn, tlog=tlog, start_time=start) as ep:
         run = fly_mission(ep.url, m, client, flight_timeout_s=60)
         # what the vehicle stored is what was sent: mission, fence and rally
         assert fl.verify(m, stored(ep)) == []
@@ -78,24 +79,30 @@ def test_a_planned_mission_flies_through_the_endpoint(paper, client, tmp_path):
     # lockstep: the same flight, bit for bit, as --link none
     assert np.array_equal(report.samples, ref.samples)
     assert report.sim_time_s == ref.sim_time_s
-    # the tlog: every message in and out, readable by pymavlink, in simulated time
+    # the tlog: every message in and out as sent, readable by pymavlink, stamped with the
+    # start time plus simulated time
     log = mavutil.mavlink_connection(str(tlog))
-    kinds, reached, t_prev, ok = {}, [], 0.0, True
+    kinds, reached, t_prev, ok, seqs = {}, [], start, True, []
     while (msg := log.recv_match()) is not None:
         key = (msg.get_srcSystem(), msg.get_type())
         kinds[key] = kinds.get(key, 0) + 1
         ok = ok and msg._timestamp >= t_prev - 1e-6
         t_prev = msg._timestamp
+        if msg.get_srcSystem() == 1:
+            seqs.append(msg.get_seq())
         if msg.get_type() == "MISSION_ITEM_REACHED":
             reached.append(msg.seq)
     assert ok and reached == list(range(9))
+    # the vehicle's own sequence numbers, none skipped: what went out is what is logged
+    assert len(seqs) > 1000 and all((b - a) % 256 == 1 for a, b in zip(seqs[:-1], seqs[1:],
+                                                                        strict=True))
     gcs = {s for s, name in kinds if name == "COMMAND_LONG"}
     assert len(gcs) == 1 and gcs != {1}
     g = gcs.pop()  # MAVSDK is system 245, our client 255
     assert kinds[(g, "MISSION_COUNT")] >= 3 and kinds[(g, "MISSION_ITEM_INT")] >= 9 + 2
     assert kinds[(1, "MISSION_REQUEST_INT")] >= 9 and kinds[(1, "COMMAND_ACK")] >= 2
     # telemetry at its nominal 10 Hz of simulated time, whatever the speed-up
-    assert kinds[(1, "GLOBAL_POSITION_INT")] == pytest.approx(10 * t_prev, rel=0.05)
+    assert kinds[(1, "GLOBAL_POSITION_INT")] == pytest.approx(10 * (t_prev - start), rel=0.05)
     for name in ("HEARTBEAT", "LOCAL_POSITION_NED", "ATTITUDE", "VFR_HUD", "SYS_STATUS",
                  "EXTENDED_SYS_STATE", "HOME_POSITION", "MISSION_CURRENT", "STATUSTEXT"):
         assert kinds.get((1, name), 0) > 0, name
@@ -163,8 +170,9 @@ def test_uploads_survive_ten_percent_loss_each_way(client):
 
 
 def test_a_geofence_breach_in_flight_is_a_warning_and_a_violation():
-    """The mission is feasible, the exclusion fence uploaded after it is not respected: the
-    monitor sees the breach, the ground station gets a STATUSTEXT warning."""
+    """A fence the mission breaks, stored past the upload check (which would refuse the pair:
+    here the check is bypassed, what is tested is the monitor in flight): the monitor sees
+    the breach, the ground station gets a STATUSTEXT warning."""
     scn = scenario()
     m = mission(scn, [(20.0, 20.0, 20.0), (200.0, 20.0, 20.0), (200.0, 200.0, 25.0)])
     geo = GeoFrame(scn.world.origin)
@@ -176,7 +184,12 @@ def test_a_geofence_breach_in_flight_is_a_warning_and_a_violation():
                                     autocontinue=0, param1=4.0, x=round(lat * 1e7),
                                     y=round(lon * 1e7), mission_type=fm.FENCE))
     m = replace(m, fence=fm.resequence(fence, fm.FENCE))
-    report, run = fly_through_endpoint(m, scn, "pymavlink")
+    assert validator(m.home, scn, stored=lambda: fm.Mission(m.home, m.items))(
+        fm.FENCE, m.fence)[0] == mavutil.mavlink.MAV_MISSION_DENIED
+    with Endpoint(scn) as ep:
+        ep.autopilot._validator = lambda mission_type, items: (0, "")
+        run = fly_mission(ep.url, m, "pymavlink", flight_timeout_s=60)
+        report = ep.autopilot.report("pymavlink")
     kinds = [v["kind"] for v in report.violations]
     assert kinds == ["geofence"] and "inside the exclusion polygon" in \
         report.violations[0]["detail"]

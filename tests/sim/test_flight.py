@@ -7,6 +7,7 @@ import json
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -109,6 +110,41 @@ def test_flying_into_an_obstacle_is_a_collision():
     assert 50.0 - 1.0 <= x_crash <= 50.0 + 1.0
 
 
+def test_flying_into_a_hill_is_a_collision_with_it_not_a_ground_contact_beside_a_clearance():
+    """JSBSim's terrain is the hills' surface, so the vehicle's model feels the slope first
+    ("hit the ground"); the report names the hill, and its clearance is 0, not the grid's
+    distance (metres) to the hill's nearest node, nor an altitude above home that contradicts
+    a contact with the ground (issue 15, point 12)."""
+    scn = scenario(obstacles=[{"kind": "hill", "name": "knoll", "center": [70, 20],
+                               "height": 50, "sigma": 15}], d_min=0.0)
+    # down onto the hill's gentle flank (3.3 m high at x = 35), to a waypoint 1 m above home
+    r = fly(mission(scn, [(20.0, 20.0, 15.0), (35.0, 20.0, 1.0), (90.0, 80.0, 20.0)]), scn)
+    assert r.crashed and not r.completed
+    assert r.crash_reason.startswith("collided with obstacle #1 (hill, knoll) at ")
+    assert "ground" in r.crash_reason  # what the vehicle's model felt, kept
+    assert r.violations[-1]["kind"] == "collision" and r.min_clearance_m == 0.0
+    x, y, z = r.samples[-1, 1:4]
+    ground = 50.0 * np.exp(-((x - 70.0) ** 2 + (y - 20.0) ** 2) / (2 * 15.0 ** 2))
+    assert 1.0 < ground and abs(z - ground) < 1.0  # on the slope, above the plain
+
+
+def test_a_plan_whose_home_is_at_sea_level_flies_from_the_vehicle_s_home():
+    """A .plan's plannedHomePosition at altitude 0 (as PX4's test missions have it): the
+    vehicle takes its items' relative altitudes against its own home, as PX4 does (before,
+    the takeoff aimed 468 m below the ground and the vehicle hit the hill it stood on)."""
+    from dataclasses import replace
+
+    from flight.plan_file import read_plan
+    from planner.scenario import load_scenario
+
+    root = Path(__file__).resolve().parents[2]
+    scn = load_scenario(root / "missions" / "paper_3d.toml")
+    m = read_plan(root / "tests" / "data" / "tlog" / "paper_3d.plan")
+    r = fly(replace(m, home=(m.home[0], m.home[1], 0.0)), scn)
+    assert r.completed and not r.crashed and r.violations == []
+    assert r.items_reached == r.items_total == 8 and r.min_altitude_m > 19.0
+
+
 def test_leaving_the_world_is_a_crash():
     scn = scenario()
     r = fly(mission(scn, [(20.0, 20.0, 15.0), (20.0, 200.0, 15.0), (20.0, 420.0, 15.0)],
@@ -121,15 +157,15 @@ def test_leaving_the_world_is_a_crash():
 
 def test_speed_above_v_max_is_a_violation_but_not_a_crash():
     scn = scenario(v_max=6.0, cruise_speed=5.0)
-    m = mission(scn, SHORT, speed=5.0)
-    # hand the vehicle a higher limit than the scenario allows: the monitor must notice
+    m = mission(scn, SHORT, speed=9.0)
+    # hand the vehicle a higher limit than the scenario allows (its guidance caps the
+    # DO_CHANGE_SPEED at the vehicle's 9 m/s): the monitor must notice
     from sim.flight import Flight
     from sim.multirotor import Multirotor
     from sim.vehicle import Limits
 
     v = Multirotor(scn.world.origin, Limits(v_max=9.0, cruise=9.0))
-    f = Flight(fm.Mission(m.home, tuple(i for i in m.items if i.command != fm.DO_CHANGE_SPEED)),
-               scn, vehicle=v)
+    f = Flight(m, scn, vehicle=v)
     while not f.done and f.state.t < 200:
         f.tick()
     r = f.report()

@@ -57,7 +57,7 @@ def test_multirotor_through_the_endpoint_replays_as_it_flew(mc):
     fly = _fly_report("paper_3d_mavsdk")
     # the numbers of the flight, from 10 Hz fixes instead of the monitor's 20 Hz samples
     assert r.sim_time_s == pytest.approx(fly["sim_time_s"], abs=0.1)
-    assert r.min_clearance_m == pytest.approx(11.3336, abs=1e-3)
+    assert r.min_clearance_m == pytest.approx(11.3274, abs=1e-3)
     assert r.min_clearance_m == pytest.approx(fly["min_clearance_m"], abs=0.05)
     assert r.max_ground_speed_mps == pytest.approx(fly["max_ground_speed_mps"], abs=0.01)
     assert r.max_ground_speed_mps < 12.0
@@ -77,7 +77,7 @@ def test_multirotor_legs(mc):
     assert np.array(targets) == pytest.approx(np.array(
         [[0, 300, 20], [80, 200, 100], [240, 140, 100], [380, 160, 100], [480, 140, 20]]),
         abs=0.01)
-    assert sum(leg["samples"] for leg in legs) >= 1390  # 140 s at 10 Hz
+    assert sum(leg["samples"] for leg in legs) >= 1370  # 137 s at 10 Hz
     for leg in legs[2:6]:
         assert leg["track_rms_m"] < 0.3 and leg["flown_m"] == pytest.approx(
             leg["planned_m"], rel=0.02)
@@ -130,14 +130,14 @@ def test_fixed_wing_without_the_endpoint(fw):
     assert r.max_ground_speed_mps == pytest.approx(fly["max_ground_speed_mps"], abs=0.01)
     assert r.track_rms_m == pytest.approx(fly["track_rms_m"], abs=0.05)
     assert r.track_max_m == pytest.approx(fly["track_max_m"], abs=0.1)
-    # the nearest occupied nodes are the hangar's ground row (y = 1300, z = 0, x = 1400,
-    # 1500, 1600): flying east along y ~ 1000 about 120 m up, the clearance is smallest
-    # abeam a node, hypot(1300 - y, z) with y and z of the flown path at that x
+    # the nearest occupied nodes are the hangar's ground row (y = 900, z = 0, x = 1000,
+    # 1100, 1200): flying east along y ~ 600 about 120 m up, the clearance is smallest
+    # abeam a node, hypot(900 - y, z) with y and z of the flown path at that x
     s = r.samples
-    leg1 = s[(s[:, X] > 1300) & (s[:, X] < 1700)]
-    xn = np.array([1400.0, 1500.0, 1600.0])
+    leg1 = s[(s[:, X] > 900) & (s[:, X] < 1300)]
+    xn = np.array([1000.0, 1100.0, 1200.0])
     y, z = np.interp(xn, leg1[:, X], leg1[:, Y]), np.interp(xn, leg1[:, X], leg1[:, Z])
-    hand = float(np.min(np.hypot(1300.0 - y, z)))
+    hand = float(np.min(np.hypot(900.0 - y, z)))
     assert r.min_clearance_m == pytest.approx(hand, abs=0.05)
     assert 322.0 < r.min_clearance_m < 324.0
     assert [leg["command"] for leg in rep.legs] == ["takeoff", "waypoint", "waypoint",
