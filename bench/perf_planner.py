@@ -72,6 +72,8 @@ def _child(name: str, options: dict, seeds: list[int], optimum: float) -> dict:
                                       if st.get("colony_length_m") is not None else None),
                      "ant_steps": st.get("ant_steps", 0), "walk_s": st.get("walk_s", 0.0),
                      "threads": st.get("threads", 1), "restarts": st.get("restarts", 0),
+                     "walk_parallel_s": st.get("walk_parallel_s", 0.0),
+                     "parallel_iterations": st.get("parallel_iterations", 0),
                      "converged_iteration": r.converged_iteration,
                      "curve": [h / optimum if h is not None and h < 1e300 else None
                                for h in r.history],
@@ -144,7 +146,9 @@ def summary(d: dict) -> dict:
     """The means of one (map, variant): wall s, length / optimum, steps/s per core, ..."""
     runs = d["runs"]
     ratios = [r["ratio"] for r in runs if r["ratio"] is not None]
-    walk = sum(r["walk_s"] * r.get("threads", 1) for r in runs)
+    # core-seconds of walking: the serial iterations on one core, the parallel ones on all
+    walk = sum(r["walk_s"] + r.get("walk_parallel_s", 0.0) * (r.get("threads", 1) - 1)
+               for r in runs)
     return {"wall_s": _mean([r["wall_s"] for r in runs]), "ratio": _mean(ratios),
             "ratio_max": max(ratios, default=float("nan")),
             "steps_per_core_s": sum(r["ant_steps"] for r in runs) / max(1e-9, walk),
@@ -176,8 +180,12 @@ def table(res: dict) -> str:
                         if name in PAPER_TIME_S else "") + ")")
         su = speedup(e)
         if su:
+            runs = e["variants"]["aco-apf"]["runs"]
+            share = sum(r.get("parallel_iterations", 0) for r in runs) / max(
+                1, sum(len(r["curve"]) for r in runs))
             lines.append(f"{'':<9} second core: {su:.2f}x faster walking (1-thread walk time "
-                         "/ default walk time, same seeds)")
+                         f"/ default walk time, same seeds); {100 * share:.0f} % of the "
+                         "default's iterations walked on both cores (planner.cores)")
     lines += ["", "conv = mean iteration of the final best; Msteps/s/core = ant moves + "
               "backtracks per second of walking per thread.", verdict(res)]
     return "\n".join(lines)

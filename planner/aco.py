@@ -86,7 +86,8 @@ each testable through the functions below:
   roulette (:func:`planner.ants.choose`); ACS's local update toward tau_min on every node the
   iteration's ants entered, after the walks so that the thread count cannot change the answer
   (``xi`` = 0.1); MMAS's restart of the trails after ``restart`` (100) iterations without a
-  better path; the ants on all cores (``threads`` = 0). The baselines keep Eq. 1's roulette
+  better path; the ants on all cores (``threads`` = 0) in the iterations where that has
+  walked faster than one core (:mod:`planner.cores`). The baselines keep Eq. 1's roulette
   (q0 = 0), no local update and no restart.
 * The answer is the colony's own best walk, improved per path by two switchable steps, on by
   default for ``aco-improved`` and ``aco-apf`` and off for the baselines. ``loops``: each

@@ -19,6 +19,7 @@ from planner import ants
 from planner import apf as apf_mod
 from planner.aco import force_codes, force_lut
 from planner.aco_variants import AntSystem, Query, Round
+from planner.cores import CoreChooser
 from planner.flight_cost import CostModel, walk_cost
 from planner.lattice import Lattice
 from planner.path_repair import free_length, join_walks, shortcut
@@ -157,6 +158,7 @@ class Colony:
         self.lengths = np.zeros(p.ants)
         self.counters = np.zeros((p.ants, 3), dtype=np.int64)
         self.threads = _threads(p.threads)
+        self.cores = CoreChooser(self.threads)
         self.stamps = np.zeros((self.threads, n_nodes), dtype=np.int32)
         self.wheres = np.zeros((self.threads, n_nodes if p.loops else 1), dtype=np.int32)
         self.local_id = np.full(n_nodes if p.merge == "exact" else 1, -1, dtype=np.int32)
@@ -180,13 +182,17 @@ class Colony:
                 self.mask, self.strides, self.mlen, tau.x, self.goal_dist, self.stab, self.lut,
                 self.codes, self.hmode, self.gmode, fp, self.paths, self.plen, self.lengths,
                 self.counters, cm.mcl, cm.expo, cm.w)
-        if self.threads == 1:
-            ants.walk_colony_serial(*args)
-        else:
+        parallel = self.cores.parallel()
+        if parallel:
             with numba.parallel_chunksize(1):
                 ants.walk_colony(*args)
-        self.walk_s += time.perf_counter() - t0
-        self.totals["ant_steps"] += int(self.counters[:, 0].sum())
+        else:
+            ants.walk_colony_serial(*args)
+        dt = time.perf_counter() - t0
+        self.walk_s += dt
+        steps = int(self.counters[:, 0].sum())
+        self.cores.record(parallel, dt, steps)
+        self.totals["ant_steps"] += steps
         self.totals["backtracks"] += int(self.counters[:, 1].sum())
         outcome = self.counters[:, 2]
         for name, code in OUTCOMES.items():
@@ -265,6 +271,8 @@ class Colony:
     def result(self, history: list[float]) -> Search:
         p, res = self.p, self.lattice.world.resolution
         stats = {**self.totals, "step_cap": int(self.cap), "threads": self.threads,
+                 "parallel_iterations": self.cores.used[True],
+                 "walk_parallel_s": round(self.cores.seconds[True], 6),
                  "walk_s": round(self.walk_s, 6),
                  # None when no ant arrived (the merge alone found the path)
                  "colony_length_m": (self.best_raw * res if math.isfinite(self.best_raw)

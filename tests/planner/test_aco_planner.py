@@ -89,6 +89,8 @@ def test_threads_do_not_change_the_answer():
     np.testing.assert_array_equal(one.grid_path, two.grid_path)
     assert one.history == two.history
     assert one.stats["ant_steps"] == two.stats["ant_steps"]
+    # the chooser walked some iterations on both cores (it tries each mode at least once)
+    assert one.stats["parallel_iterations"] == 0 and two.stats["parallel_iterations"] >= 1
 
 
 def test_disconnected_goal_is_reported_without_searching():
