@@ -313,6 +313,7 @@ class ImprovedACO(AntSystem):
     prune: float = math.inf
     loops: bool = True
     shortcut: bool = True
+    shortcut_window: int = 48  # 16 left maze_500 at 1.05 x the optimum, 48 at 1.01-1.03
     q0: float = 0.5
     xi: float = 0.1
     restart: int = 100
