@@ -218,8 +218,9 @@ def verdict(res: dict) -> str:
         notes.append(f"{name} len/opt {m['ratio']:.4f} (target {r_max}: "
                      f"{'met' if m['ratio'] <= r_max else 'MISSED'})")
         if name.startswith("maze"):
-            notes.append(f"{name} best at iteration {m['conv']:.0f} (target > 1: "
-                         f"{'met' if m['conv'] > 1 else 'MISSED'})")
+            late = sum(r["converged_iteration"] > 1 for r in d["runs"])
+            notes.append(f"{name} best after iteration 1 in {late} of {len(d['runs'])} seeds "
+                         f"(target: all; {'met' if late == len(d['runs']) else 'MISSED'})")
     return "targets (aco-apf defaults): " + "; ".join(notes)
 
 
