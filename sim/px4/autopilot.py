@@ -147,7 +147,8 @@ class Autopilot:
         self._text_id = 0
         sx, sy = scenario.mission.start[0], scenario.mission.start[1]
         self.parked = self._parked_state(sx, sy, 0.0)
-        self.inputs = Inputs(self.geo, lambda: self.home[2])  # sticks, offboard, a target
+        self.inputs = Inputs(self.geo, lambda: self.home[2],  # sticks, offboard, a target
+                             local_origin=self.geo.enu(*self.homes.local_origin))
         self.steering = modes.Steering(self)
 
     # -- what telemetry shows -----------------------------------------------------------

@@ -3,7 +3,7 @@ keeps it: the latest sticks (MANUAL_CONTROL), the latest offboard setpoint
 (SET_POSITION_TARGET_LOCAL_NED / _GLOBAL_INT, SET_ATTITUDE_TARGET) and the followed target's
 reports (FOLLOW_TARGET), each stamped with the simulated time it arrived, in the scenario's ENU
 frame (x east, y north, z metres above the world origin; the local NED frame of
-LOCAL_POSITION_NED is that frame turned).
+LOCAL_POSITION_NED is that frame turned, its origin where the vehicle started).
 
 What a message leaves out stays out: a position target's ignored axes (``type_mask``) are
 NaN, a FOLLOW_TARGET without a usable position (MAVSDK marks a NaN latitude as a position,
@@ -87,9 +87,14 @@ class TargetReport:
 class Inputs:
     """The latest of each input (None until one arrives), see the module docstring."""
 
-    def __init__(self, geo: GeoFrame, home_alt: Callable[[], float], system: int = 1) -> None:
+    def __init__(self, geo: GeoFrame, home_alt: Callable[[], float], system: int = 1,
+                 local_origin: Vec3 = (0.0, 0.0, 0.0)) -> None:
         self.geo = geo
         self.home_alt = home_alt  # home's AMSL altitude now: what relative altitudes count from
+        # the local NED frame's origin (where the vehicle started, as LOCAL_POSITION_NED
+        # counts) in the world's ENU frame; the two frames' axes differ by the Earth's
+        # curvature between the origins, under 1 mm over a 5 m setpoint 1 km away
+        self.local_origin = local_origin
         self.system = system
         self.sticks: Sticks | None = None
         self.offboard: Trajectory | AttitudeTarget | None = None
@@ -138,6 +143,9 @@ class Inputs:
         pos = (e, n, -d)
         if frame in _OFFSET_FRAMES:
             pos = (pos[0] + s.x, pos[1] + s.y, pos[2] + s.z)
+        else:  # MAV_FRAME_LOCAL_NED: from where the vehicle started
+            o = self.local_origin
+            pos = (pos[0] + o[0], pos[1] + o[1], pos[2] + o[2])
         return _trajectory(msg, t, pos, (ve, vn, -vd), mask)
 
     def _global(self, msg, t: float, s: State) -> Trajectory | None:

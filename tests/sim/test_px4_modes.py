@@ -60,9 +60,9 @@ def test_offboard_position_setpoints_are_reached_and_a_velocity_setpoint_lands(s
         async def body(system):
             off, tel = OffboardAsync(system), TelemetryAsync(system)
             seen = []
-            # local NED = the world's frame turned: north = y, east = x, down = -z
-            for n, e, d, yaw in ((START[1], START[0], -3.0, 0.0),
-                                 (START[1] + 4.0, START[0] + 6.0, -5.0, 90.0)):
+            # local NED counts from where the vehicle started (START, on flat ground at 0),
+            # as PX4's estimator does: north = y - START[1], east = x - START[0], down = -z
+            for n, e, d, yaw in ((0.0, 0.0, -3.0, 0.0), (4.0, 6.0, -5.0, 90.0)):
                 await off.set_position_ned(PositionNedYaw(n, e, d, yaw))
                 if not seen:
                     await off.start()
@@ -70,7 +70,8 @@ def test_offboard_position_setpoints_are_reached_and_a_velocity_setpoint_lands(s
 
                 def there(n=n, e=e, d=d):  # and settled
                     s = ap.state
-                    return math.dist((s.y, s.x, -s.z), (n, e, d)) < 0.3 and \
+                    off_start = (s.y - START[1], s.x - START[0], -s.z)
+                    return math.dist(off_start, (n, e, d)) < 0.3 and \
                         math.hypot(s.ground_speed, s.vu) < 0.2
 
                 await _until(there, 40, f"offboard setpoint {(n, e, d)}")
@@ -236,7 +237,7 @@ def test_offboard_loss_fails_over_per_com_obl_rc_act(scn):
                         | mavlink.POSITION_TARGET_TYPEMASK_YAW_IGNORE
                         | mavlink.POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE)
                 gcs.mav.set_position_target_local_ned_send(
-                    0, 1, 1, mavlink.MAV_FRAME_LOCAL_NED, mask, START[1], START[0], -6.0,
+                    0, 1, 1, mavlink.MAV_FRAME_LOCAL_NED, mask, 0.0, 0.0, -6.0,
                     0, 0, 0, 0, 0, 0, 0, 0)
 
             deadline = time.monotonic() + 10
