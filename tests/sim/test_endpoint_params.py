@@ -15,7 +15,7 @@ from flight import mission as fm
 from flight import px4_params
 from flight.link import mavsdk_connect, quiet_mavsdk_logs
 from flight.mission_protocol import MissionClient, connect, mav
-from sim.monitor import T, X, Y
+from sim.monitor import T, X, Y, Z
 from sim.px4 import ftp
 from sim.px4.endpoint import HEARTBEAT_HZ, Endpoint
 from tests.sim.helpers import mission, scenario
@@ -261,6 +261,9 @@ def _takeoff_then(ep, end: str, ActionAsync, TelemetryAsync) -> None:  # noqa: N
         a, tel = ActionAsync(system), TelemetryAsync(system)
 
         async def alt():  # NaN until MAVSDK has a position
+            f = ap.flight  # the flight's own 20 Hz samples see the top of the RTL's climb,
+            if f is not None and f.monitor.n:  # which a poll on a loaded machine may miss
+                peak[0] = max(peak[0], float(f.monitor.samples[:f.monitor.n, Z].max()))
             return (await tel.position()).relative_altitude_m
 
         await a.set_takeoff_altitude(15.0)  # MIS_TAKEOFF_ALT
@@ -275,13 +278,16 @@ def _takeoff_then(ep, end: str, ActionAsync, TelemetryAsync) -> None:  # noqa: N
         down = await _until(lambda v: not ap.armed and v[-1] < 0.5, 60, alt)
         return climb, held, down
 
+    peak = [-math.inf]  # the highest point flown, m above the world's origin
+    ground = ap.home[2] - ap.geo.origin.alt
     climb, held, down = asyncio.run(_with_mavsdk(ep.url, body))
     assert ap.params["MIS_TAKEOFF_ALT"] == 15.0 and ap.params["RTL_RETURN_ALT"] == 30.0
     assert held == pytest.approx(15.0, abs=0.8)  # NAV_MC_ALT_RAD
     climb, down = [v for v in climb if math.isfinite(v)], [v for v in down if math.isfinite(v)]
     assert max(climb) == pytest.approx(15.0, abs=0.8)
     if end == "rtl":  # climbs to the return altitude first, then lands at the launch point
-        assert max(down) == pytest.approx(30.0, abs=0.8)
+        assert peak[0] - ground == pytest.approx(30.0, abs=0.8)
+        assert max(down) > 15.8  # and telemetry shows a climb above the hold
     else:
-        assert max(down) < 15.8
+        assert peak[0] - ground < 15.8
     assert not ap.armed and ap.state.h_agl < 0.5 and down[-1] < 0.5
