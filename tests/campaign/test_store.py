@@ -7,6 +7,8 @@ from __future__ import annotations
 import csv
 import json
 import signal
+import subprocess
+import time
 
 import pytest
 
@@ -88,8 +90,16 @@ def test_ctrl_c_keeps_the_finished_cells_and_the_rerun_runs_only_the_rest(tmp_pa
     try:
         wait_for(lambda: len(stored(out)) >= 1, 300,
                  "a first cell stored", p)
-        p.send_signal(signum)
-        _, err = p.communicate(timeout=120)
+        err = ""
+        deadline = time.monotonic() + 120
+        while p.poll() is None and time.monotonic() < deadline:
+            # again every 20 s, as a user presses Ctrl-C again: one signal that lands while
+            # the cell runs in native code can be taken late (it failed once in 3 CI runs)
+            p.send_signal(signum)
+            try:
+                _, err = p.communicate(timeout=20)
+            except subprocess.TimeoutExpired:
+                continue
     finally:
         if p.poll() is None:
             p.kill()
