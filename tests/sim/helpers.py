@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from flight import mission as fm
+from flight.link import mavsdk_connect, quiet_mavsdk_logs
 from planner.scenario import Scenario, parse_scenario
 from sim.vehicle import GeoFrame
 
@@ -43,3 +44,15 @@ def mission(scn: Scenario, waypoints: list[tuple[float, float, float]], *, speed
         items.append(fm.MissionItem(len(items), fm.FRAME_MISSION, fm.NAV_RETURN_TO_LAUNCH))
     o = scn.world.origin
     return fm.Mission(home=(o.lat, o.lon, o.alt), items=tuple(items), vehicle=vehicle)
+
+
+async def with_mavsdk(url: str, body):
+    """``await body(system)`` with a MAVSDK 4 System connected to ``url``, torn down after."""
+    quiet_mavsdk_logs()
+    sdk, system, bridge = await mavsdk_connect(url)
+    try:
+        return await body(system)
+    finally:
+        if bridge is not None:
+            bridge.close()
+        sdk.destroy()

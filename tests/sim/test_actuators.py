@@ -12,25 +12,15 @@ import time
 import pytest
 
 from flight import mission as fm
-from flight.link import mavsdk_connect, quiet_mavsdk_logs
 from flight.mission_protocol import connect, mav
 from sim.multirotor import HOVER_THROTTLE
 from sim.px4.endpoint import Endpoint
 from sim.vehicle import GeoFrame
 from tests.sim.helpers import scenario
+from tests.sim.helpers import with_mavsdk as _session
 
 INT32_MAX = 2**31 - 1
 
-
-async def _session(url: str, body):
-    quiet_mavsdk_logs()
-    sdk, system, bridge = await mavsdk_connect(url)
-    try:
-        return await body(system)
-    finally:
-        if bridge is not None:
-            bridge.close()
-        sdk.destroy()
 
 
 async def _outputs_until(tel, cond, timeout: float = 20.0) -> list[float]:

@@ -13,12 +13,12 @@ import pytest
 
 from flight import mission as fm
 from flight import px4_params
-from flight.link import mavsdk_connect, quiet_mavsdk_logs
 from flight.mission_protocol import MissionClient, connect, mav
 from sim.monitor import T, X, Y, Z
 from sim.px4 import ftp
 from sim.px4.endpoint import HEARTBEAT_HZ, Endpoint
 from tests.sim.helpers import mission, scenario
+from tests.sim.helpers import with_mavsdk as _with_mavsdk
 
 NAMES = px4_params.names()
 
@@ -155,16 +155,6 @@ def test_ftp_requests_are_answered_at_once(conn):
     p = _ftp(conn, 200, 12)
     assert p[3] == mav.MAV_FTP_OPCODE_NAK and p[ftp.HEADER.size] == mav.MAV_FTP_ERR_UNKNOWNCOMMAND
 
-
-async def _with_mavsdk(url: str, body):
-    quiet_mavsdk_logs()
-    sdk, system, bridge = await mavsdk_connect(url)
-    try:
-        return await body(system)
-    finally:
-        if bridge is not None:
-            bridge.close()
-        sdk.destroy()
 
 
 def test_mavsdk_param_plugin_gets_sets_and_lists(ep):

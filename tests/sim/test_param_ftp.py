@@ -12,9 +12,9 @@ from pathlib import Path
 import pytest
 
 from flight import px4_params
-from flight.link import mavsdk_connect, quiet_mavsdk_logs
 from sim.px4.endpoint import Endpoint
 from tests.sim.helpers import scenario
+from tests.sim.helpers import with_mavsdk as _session
 
 
 @pytest.fixture
@@ -45,16 +45,6 @@ def _decode(data: bytes) -> tuple[int, int, int, dict[str, tuple[int, bytes, byt
     assert len(out) == num
     return magic, num, total, out
 
-
-async def _session(url: str, body):
-    quiet_mavsdk_logs()
-    sdk, system, bridge = await mavsdk_connect(url)
-    try:
-        return await body(system)
-    finally:
-        if bridge is not None:
-            bridge.close()
-        sdk.destroy()
 
 
 def test_download_matches_the_parameter_list(ep, tmp_path: Path):

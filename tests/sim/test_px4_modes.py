@@ -19,9 +19,9 @@ import pytest
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as mavlink
 
-from flight.link import mavsdk_connect, quiet_mavsdk_logs
 from sim.px4.endpoint import Endpoint
 from tests.sim.helpers import scenario
+from tests.sim.helpers import with_mavsdk as _with_mavsdk
 
 START = (20.0, 20.0)  # the helpers' scenario: the vehicle stands here, 300 m x 300 m world
 
@@ -30,16 +30,6 @@ START = (20.0, 20.0)  # the helpers' scenario: the vehicle stands here, 300 m x 
 def scn():
     return scenario(h_min=1.0)
 
-
-async def _with_mavsdk(url: str, body):
-    quiet_mavsdk_logs()
-    sdk, system, bridge = await mavsdk_connect(url)
-    try:
-        return await body(system)
-    finally:
-        if bridge is not None:
-            bridge.close()
-        sdk.destroy()
 
 
 async def _until(cond, timeout_s: float, what: str) -> None:

@@ -13,11 +13,11 @@ import pytest
 from flight import mission as fm
 from flight import px4_params
 from flight.feasibility import check
-from flight.link import mavsdk_connect, quiet_mavsdk_logs
 from flight.rtl_destination import destination
 from sim.px4.endpoint import Endpoint
 from sim.vehicle import GeoFrame
 from tests.sim.helpers import item, mission, scenario
+from tests.sim.helpers import with_mavsdk as _session
 
 HOME = (0.0, 0.0, 0.0)
 
@@ -66,16 +66,6 @@ def test_the_check_predicts_the_return_to_the_rally_point():
     assert math.hypot(*[p for p in home.pieces if p.kind == "return"][-1].points[-1][:2]
                       - [0.0, 300.0]) < 0.5
 
-
-async def _session(url: str, body):
-    quiet_mavsdk_logs()
-    sdk, system, bridge = await mavsdk_connect(url)
-    try:
-        return await body(system)
-    finally:
-        if bridge is not None:
-            bridge.close()
-        sdk.destroy()
 
 
 def _rally_item(geo: GeoFrame, seq: int, x: float, y: float):
