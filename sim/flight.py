@@ -32,7 +32,9 @@ from sim import nominal
 from sim.fixed_wing import FixedWing, fixed_wing_limits, loiter_radius
 from sim.guidance import MissionGuidance, item_position
 from sim.monitor import NCOL, Monitor, fences_from_items
+from sim.moving_watch import MovingWatch
 from sim.multirotor import Multirotor
+from sim.traffic import Traffic
 from sim.vehicle import GeoFrame, Limits, Setpoint, State, Vec3, Vehicle, heading_deg, terrain_of
 
 LINGER_S = 3.0  # seconds flown after the last item when the mission ends in the air
@@ -80,11 +82,13 @@ class FlightReport:
     samples: np.ndarray = field(default_factory=lambda: np.zeros((0, NCOL)))  # monitor columns
     planned: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # ENU polyline
     final: tuple[float, float, float] = (0.0, 0.0, 0.0)  # ENU position at the end
+    min_moving_clearance_m: float | None = None  # to the moving obstacles (None: none)
+    replans: list[dict] = field(default_factory=list)  # sim.companion's, in order
 
     JSON_FIELDS = ("vehicle", "link", "completed", "crashed", "items_reached", "items_total",
                    "sim_time_s", "wall_time_s", "speedup", "min_clearance_m", "max_altitude_m",
                    "min_altitude_m", "max_ground_speed_mps", "track_rms_m", "track_max_m",
-                   "violations")
+                   "violations", "min_moving_clearance_m", "replans")
 
     def to_json(self) -> dict:
         return {k: getattr(self, k) for k in self.JSON_FIELDS}
@@ -211,12 +215,7 @@ class Flight:
                 (s.x, s.y, s.z), self.home, start_index, sequencer, s.ground_speed),
                 params=params)
         s = v.read()
-        self.guidance = MissionGuidance(
-            mission.items, self.geo, kind, v.limits, home=self.home, home_alt=mission.home[2],
-            start_index=start_index, sequencer=sequencer.copy() if sequencer else None,
-            start=self.nominal.start, position=nominal.item_position(world, mission.home[2]),
-            params=params, climb_to=self.nominal.climb,
-            rally=nominal.rally_points(mission, nominal.item_position(world, mission.home[2])))
+        self.guidance = self._guidance(mission, start_index, sequencer)
         self.planned = self.nominal.polyline
         self.monitor = Monitor(world, scenario.constraints, self.planned,
                                fences_from_items(mission.fence, self.geo),
@@ -231,7 +230,59 @@ class Flight:
         self.state: State = s
         self.done = False
         self.crash_reason: str | None = None
+        # moving obstacles (sim.moving_watch): a flight from the ground starts the obstacles'
+        # clock (it arms); one going on in the air is given its predecessor's (take_traffic)
+        self.moving: MovingWatch | None = None
+        if reset and getattr(scenario, "moving", ()):
+            self.moving = MovingWatch(Traffic(scenario.moving, self.geo,
+                                              scenario.mission.sensor_range),
+                                      scenario.constraints.d_min)
+        self.companion = None  # stepped every cycle (sim.companion.Companion.step)
+        self.holding = False  # a hold commanded in place of the mission (hold_here)
+        self._earlier: list[tuple[int, float]] = []  # items reached by replaced missions
         self._cycle(s)
+
+    def _guidance(self, mission: fm.Mission, start_index: int,
+                  sequencer: Sequencer | None) -> MissionGuidance:
+        position = nominal.item_position(self.scenario.world, mission.home[2])
+        return MissionGuidance(
+            mission.items, self.geo, self.kind, self.vehicle.limits, home=self.home,
+            home_alt=mission.home[2], start_index=start_index,
+            sequencer=sequencer.copy() if sequencer else None, start=self.nominal.start,
+            position=position, params=self.params, climb_to=self.nominal.climb,
+            rally=nominal.rally_points(mission, position))
+
+    def take_traffic(self, other: Flight) -> None:
+        """Go on with ``other``'s moving-obstacle watch, companion and replans (a flight that
+        takes over in the air: the obstacles' clock runs on)."""
+        if self.moving is None:
+            self.moving = other.moving
+        if self.companion is None:
+            self.companion = other.companion
+
+    def replace_mission(self, mission: fm.Mission, seq: int) -> None:
+        """Fly ``mission`` from item ``seq`` from where the vehicle is (a mission replaced in
+        flight, PX4's way: no restart); the items reached so far stay in the report."""
+        mission, _ = fm.at_vehicle_home(mission, self.mission.home)
+        if not self.holding:
+            self._earlier.extend(self.guidance.reached)
+        self.holding = False
+        self.mission = mission
+        s = self.vehicle.read()  # a new list: the old one's jump counters mean nothing to it
+        self.nominal = nominal.nominal(mission, self.scenario, self.kind, start=StartState(
+            (s.x, s.y, s.z), self.home, seq, None, s.ground_speed), params=self.params)
+        self.guidance = self._guidance(mission, seq, None)
+        self.planned = self.nominal.polyline
+        self.monitor.add_pieces(self.nominal.prediction.pieces)
+        self._sp = None
+        self._end_t = None
+        self.done = False
+
+    def hold_here(self, mission: fm.Mission) -> None:
+        """Hold where ``mission`` (a takeoff here, then a waypoint here) says, until a new
+        mission replaces it (DO_REPOSITION to the present position, flown straight)."""
+        self.replace_mission(mission, 1)
+        self.holding = True
 
     def tick(self) -> State:
         """Advance one control cycle; returns the vehicle state (``done`` says when to stop)."""
@@ -299,19 +350,33 @@ class Flight:
         air = not s.on_ground
         mon.sample(s.t, s.x, s.y, s.z, s.ve, s.vn, s.vu, s.roll, s.pitch, s.yaw,
                    air and g.band, air and g.tracked)
+        if self.moving is not None:
+            self.moving.sample(s.t, s.x, s.y, s.z)
         self._count += 1
         if self._count % FLUSH_EVERY == 0:
             mon.flush()
             if mon.crash is not None:
                 self._crashed(mon.crash[1])
                 return
-        if g.finished:
+            if self._moving_crash():
+                return
+        if self.companion is not None:
+            self.companion.step(self)
+        if g.finished and not self.holding:
             if v.landed:
                 self.done = True
             elif self._end_t is None:
                 self._end_t = s.t + LINGER_S
             elif s.t >= self._end_t:
                 self.done = True
+
+    def _moving_crash(self) -> bool:
+        hit = self.moving.flush() if self.moving is not None else None
+        if hit is None:
+            return False
+        self.monitor.crash_now(hit[0] - self.moving.t_offset, hit[1], "collision")
+        self._crashed(hit[1])
+        return True
 
     def _crashed(self, reason: str) -> None:
         self.crash_reason = reason
@@ -332,8 +397,12 @@ class Flight:
     def report(self, link: str = "none", wall_time: float = 0.0,
                timed_out: bool = False) -> FlightReport:
         mon, g = self.monitor, self.guidance
+        if self.crash_reason is None:
+            self._moving_crash()
         summ = mon.summary()
         violations = list(mon.violations)
+        if self.moving is not None:  # in time order; a moving obstacle's crash is the monitor's
+            violations = sorted(violations + self.moving.violations, key=lambda v: v["t"])
         t = float(self.state.t)
         if timed_out and self.crash_reason is None:
             violations.append({"t": round(t, 6), "kind": "timeout",
@@ -342,7 +411,7 @@ class Flight:
                                          "reached)"})
         crashed = self.crash_reason is not None
         last = mon.samples[-1] if mon.n else None
-        reached = list(g.reached)
+        reached = self._earlier + ([] if self.holding else list(g.reached))
         if mon.crash is not None and last is not None:  # the flight ended at the impact
             t = float(last[0])
             final = (float(last[1]), float(last[2]), float(last[3]))
@@ -350,30 +419,40 @@ class Flight:
             reached = [r for r in reached if r[1] <= t]
         else:
             final = (self.state.x, self.state.y, self.state.z)
+        earlier = len({s for s, _ in self._earlier})
         return FlightReport(
-            vehicle=self.kind, link=link, completed=bool(g.finished and not crashed),
-            crashed=crashed, items_reached=len({s for s, _ in reached}),
-            items_total=g.items_total, sim_time_s=round(t, 6),
+            vehicle=self.kind, link=link,
+            completed=bool(g.finished and not crashed and not self.holding),
+            crashed=crashed, items_reached=earlier + len({s for s, _ in reached[len(
+                self._earlier):]}), items_total=earlier + g.items_total, sim_time_s=round(t, 6),
             wall_time_s=round(wall_time, 6),
             speedup=round(t / wall_time, 3) if wall_time > 0 else 0.0,
             violations=violations, crash_reason=self.crash_reason,
             reached=reached, samples=mon.samples.copy(), planned=self.planned.copy(),
-            final=final, **summ)
+            final=final, min_moving_clearance_m=(self.moving.min_clearance_m
+                                                 if self.moving is not None else None),
+            replans=list(self.companion.replans) if self.companion is not None else [],
+            **summ)
 
 
 def fly(mission: fm.Mission, scenario: Scenario, vehicle: str | None = None,
         wind: Wind | None = None, *, link: str = "none", max_time: float | None = None,
-        rate_hz: float | None = None, progress: Callable[[int, int], None] | None = None
-        ) -> FlightReport:
+        rate_hz: float | None = None, progress: Callable[[int, int], None] | None = None,
+        replan: str | None = None, latency: float | None = None) -> FlightReport:
     """Fly ``mission`` in the scenario's world straight in JSBSim; the report of docs/formats.md §3.
 
     ``vehicle`` defaults to the scenario's; ``max_time`` (simulated seconds) defaults to a
-    generous bound from the mission's length.
+    generous bound from the mission's length. ``replan`` (default: the scenario's
+    ``[mission] replan``) is the companion's planner, or "none"; ``latency`` the seconds a
+    re-plan takes to act (default: the planner's wall time, :mod:`sim.companion`).
     """
     if link != "none":
         raise UserError(f"--link {link}: only 'none' flies without the endpoint here")
     wall0 = time.perf_counter()
     f = Flight(mission, scenario, vehicle, wind, rate_hz=rate_hz)
+    from sim.companion_flight import companion_for
+
+    f.companion = companion_for(scenario, replan, latency)
     t_max = max_time if max_time is not None else f.estimate_duration()
     total = int(math.ceil(t_max))
     tick = f.tick

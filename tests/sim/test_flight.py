@@ -22,7 +22,7 @@ SHORT = [(20.0, 20.0, 15.0), (90.0, 20.0, 15.0), (90.0, 80.0, 20.0)]
 REPORT_KEYS = ["vehicle", "link", "completed", "crashed", "items_reached", "items_total",
              "sim_time_s", "wall_time_s", "speedup", "min_clearance_m", "max_altitude_m",
              "min_altitude_m", "max_ground_speed_mps", "track_rms_m", "track_max_m",
-             "violations"]
+             "violations", "min_moving_clearance_m", "replans"]  # issue 18 added the last two
 
 
 def _timeless(r: FlightReport) -> dict:

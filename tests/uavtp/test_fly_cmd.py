@@ -20,7 +20,7 @@ ROOT = Path(__file__).resolve().parents[2]
 REPORT_KEYS = ["vehicle", "link", "completed", "crashed", "items_reached", "items_total",
              "sim_time_s", "wall_time_s", "speedup", "min_clearance_m", "max_altitude_m",
              "min_altitude_m", "max_ground_speed_mps", "track_rms_m", "track_max_m",
-             "violations"]
+             "violations", "min_moving_clearance_m", "replans"]  # issue 18 added the last two
 
 SCENARIO = """
 [world]
