@@ -218,8 +218,9 @@ class Companion:
 
     def _plan(self, t: float, here: tuple[float, float, float], seen: list[Seen],
               home_alt: float) -> tuple[tuple[fm.MissionItem, ...], str]:
-        from planner.api import plan
         from planner.moving import swept_occupancy, with_occupied
+
+        from planner.api import plan
 
         sc, m = self.scenario, self.scenario.mission
         w = sc.world

@@ -46,7 +46,7 @@ class MovingWatch:
 
     def sample(self, t: float, x: float, y: float, z: float) -> None:
         if self.crash is None:
-            self._rows.append((t + self.t_offset, x, y, z))
+            self._rows.append((t, x, y, z))
 
     def flush(self) -> tuple[float, str] | None:
         """Check the samples since the last flush; the crash (obstacle time, reason) if the
@@ -55,6 +55,7 @@ class MovingWatch:
             self._rows.clear()
             return None
         rows = np.array(self._rows, dtype=float)
+        rows[:, 0] += self.t_offset  # set by then: the endpoint dates a flight after its start
         self._rows.clear()
         had = self._last is not None
         if had:

@@ -110,6 +110,14 @@ class Traffic:
         return out
 
 
+def traffic_of(scenario, geo: GeoFrame) -> Traffic | None:
+    """The scenario's moving obstacles as :class:`Traffic`, or None when it has none."""
+    moving = getattr(scenario, "moving", ())
+    if not moving:
+        return None
+    return Traffic(moving, geo, scenario.mission.sensor_range)
+
+
 def _start(ob) -> tuple[float, float, float]:
     p = np.asarray(ob.path, dtype=float)
     z = float(p[0, 2]) if p.shape[1] == 3 else reference_height(ob)

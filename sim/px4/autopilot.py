@@ -62,6 +62,7 @@ from sim.px4 import inflight, modes
 from sim.px4.actuators import Actuators
 from sim.px4.home import VehicleHome
 from sim.px4.setpoints import Inputs
+from sim.traffic import traffic_of
 from sim.vehicle import GeoFrame, State, Vec3, terrain_of
 
 # PX4 custom modes (PX4 src/modules/commander/px4_custom_mode.h, named by pymavlink's mavutil):
@@ -150,6 +151,9 @@ class Autopilot:
         self.inputs = Inputs(self.geo, lambda: self.home[2],  # sticks, offboard, a target
                              local_origin=self.geo.enu(*self.homes.local_origin))
         self.steering = modes.Steering(self)
+        self.armed_at = 0.0  # the moving obstacles' time 0 (sim.traffic): the last arming
+        self.traffic = traffic_of(scenario, self.geo)  # None without moving obstacles
+        self.companion = None  # the onboard re-planner (sim.px4.onboard), stepped by flights
 
     # -- what telemetry shows -----------------------------------------------------------
     @property
@@ -231,6 +235,7 @@ class Autopilot:
         if self.armed:
             return mavlink.MAV_RESULT_ACCEPTED, ""
         self.armed = True  # PX4 arms without a mission: it stands in HOLD until told to fly
+        self.armed_at = self.t
         s = self.state
         self.homes.arm(home_at(self.scenario.world, s.x, s.y))  # PX4 sets home at arming
         self.launch = self._home_enu()
@@ -463,9 +468,13 @@ class Autopilot:
         self.mission_state = (mavlink.MISSION_STATE_NOT_STARTED if items
                               else mavlink.MISSION_STATE_NO_MISSION)
         flying = self.activity == "mission"
-        self.mission_flight = None
+        kept, self.mission_flight = self.mission_flight, None
         if self.flight is not None and not self.on_ground and items:
             self.server.current = self._upload_at
+            if kept is not None:  # the same flight goes on with the new list (its report too)
+                kept.replace_mission(self._mission(), self._upload_at)
+                self.mission_flight = kept
+                self._t_max = max(self._t_max, kept.state.t + kept.estimate_duration())
             if flying:  # PX4: the new mission goes on at its current item, from here
                 self._text(f"mission changed: going on at item {self._upload_at}",
                            mavlink.MAV_SEVERITY_INFO)
@@ -568,6 +577,9 @@ class Autopilot:
         self.homes.arm(mission.home)  # the flight starts (arms) where the mission starts
         self.launch = f.home
         self.crashed = None
+        if f.moving is not None:  # the obstacles' clock started at the arming
+            f.moving.t_offset = self.t - self.armed_at
+        f.companion = self.companion
         return f
 
     def _start(self, items: list[fm.MissionItem], activity: str) -> None:
@@ -599,6 +611,8 @@ class Autopilot:
         self._start([inflight.item(self.geo, fm.NAV_LOITER_UNLIM, s.x, s.y, s.z)], "hold")
 
     def _switch(self, f: Flight, activity: str) -> None:
+        if self.flight is not None and self.flight is not f:
+            f.take_traffic(self.flight)  # in the air: the same obstacles, the same companion
         f.monitor.bound(KEEP_ROWS)
         self.flight = f
         self.activity = activity

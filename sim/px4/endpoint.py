@@ -69,7 +69,7 @@ from planner.errors import UserError
 from planner.files import Recording
 from planner.scenario import Scenario
 from sim.flight import Wind
-from sim.px4 import ftp
+from sim.px4 import ftp, onboard
 from sim.px4.autopilot import Autopilot
 from sim.px4.clients import CLIENT_TIMEOUT_S, MAX_CLIENTS, ClientTable
 from sim.px4.clock import unix_us
@@ -143,7 +143,7 @@ class Endpoint:
                  vehicle: str | None = None, speedup: float = math.inf,
                  tlog: str | Path | None = None, signing_key: bytes | None = None,
                  wind: Wind | None = None, start_time: float | None = None,
-                 params: Mapping[str, float] | None = None) -> None:
+                 params: Mapping[str, float] | None = None, replan: str | None = None) -> None:
         kind, host, port = parse_listen(listen)
         self.speedup = parse_speedup(speedup) if isinstance(speedup, str) else float(speedup)
         if not self.speedup > 0:
@@ -151,6 +151,9 @@ class Endpoint:
         self.params = Parameters(vehicle or scenario.mission.vehicle, params)
         self.ftp = ftp.FtpServer(SYSTEM, self.params)
         self.autopilot = Autopilot(scenario, vehicle, wind, params=self.params.values)
+        # the companion re-planner (sim.px4.onboard): moving obstacles and replan != "none"
+        self.onboard = onboard.onboard_for(self.autopilot, scenario, replan)
+        self.autopilot.companion = self.onboard
         self.telemetry = Telemetry(self.autopilot, log=tlog is not None)
         self.commands = Commands(self.autopilot, self.telemetry)
         self.autopilot.server.check_budget_s = CHECK_BUDGET_S  # checks in a worker thread
@@ -280,6 +283,8 @@ class Endpoint:
             last = wall
             self._receive(wall)
             self._timers(wall)
+            if self.onboard is not None:
+                onboard.pump(self, wall)
             if ap.simulating:
                 self._simulate(wall)
             else:
@@ -308,8 +313,14 @@ class Endpoint:
         end = wall + SLICE_S
         target = self._target(wall)
         pace = self._pace
+        if self.onboard is not None:  # the companion's planner or upload holds the clock
+            target = min(target, self.onboard.limit(wall))
+            if ap.t >= target:
+                time.sleep(0.001)
         while ap.simulating and ap.t < target:
             ap.step()
+            if self.onboard is not None and self.onboard.busy:
+                break
             now = time.monotonic()
             if ap.outbox:
                 self._send_outbox()
@@ -459,7 +470,9 @@ class Endpoint:
                 mav.signing.timestamp = max(mav.signing.timestamp, signing_timestamp())
             buf = m.pack(mav)
             mav.seq = (mav.seq + 1) % 256
-            if self.kind == "udpout":
+            if to == onboard.ADDRESS:
+                self.onboard.receive(buf)
+            elif self.kind == "udpout":
                 self._sendto(buf, None)
             elif to is not None:
                 self._sendto(buf, to)

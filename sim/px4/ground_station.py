@@ -267,14 +267,16 @@ def fly_through_endpoint(mission: fm.Mission, scenario: Scenario, client: str = 
                          vehicle: str | None = None, wind: Wind | None = None,
                          tlog: str | None = None, speedup: float = math.inf,
                          progress: Callable[[int, int], None] | None = None,
-                         start_time: float | None = None) -> tuple[FlightReport, GcsRun]:
+                         start_time: float | None = None, replan: str | None = None
+                         ) -> tuple[FlightReport, GcsRun]:
     """Fly ``mission`` in ``scenario`` through an in-process endpoint with ``client``; the
     endpoint's report (docs/formats.md §3, ``link`` = the client) and the ground station's
-    view. ``start_time`` (seconds since the epoch, default now) starts the vehicle's clock."""
+    view. ``start_time`` (seconds since the epoch, default now) starts the vehicle's clock;
+    ``replan`` is the companion's re-planner (default: the scenario's, :mod:`sim.px4.onboard`)."""
     from sim.px4.endpoint import Endpoint
 
     ep = Endpoint(scenario, vehicle=vehicle, speedup=speedup, tlog=tlog, wind=wind,
-                  start_time=start_time)
+                  start_time=start_time, replan=replan)
     ap = ep.autopilot
     mission = replace(mission, vehicle=ap.kind)
     wall_s = 60.0 + sim_time_bound(mission, scenario) / min(speedup, 20.0)

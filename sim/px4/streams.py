@@ -55,6 +55,9 @@ STREAM_HZ = {  # nominal rates, Hz; 0: only when asked for
     M.MAVLINK_MSG_ID_ACTUATOR_OUTPUT_STATUS: 0.0,
 }
 LOG_ONLY = {M.MAVLINK_MSG_ID_HEARTBEAT}  # streamed only with a tlog
+# traffic: one ADSB_VEHICLE per moving obstacle each period (sim.traffic), as PX4 forwards
+# its transponder's reports; only in a scenario with moving obstacles
+ADSB_HZ = 2.0
 PROTOCOL_VERSION = msgs.ProtocolVersion.id  # not in pymavlink's dialects (messages.py)
 CAPABILITIES = (mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT
                 | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_INT
@@ -113,6 +116,8 @@ class Telemetry:
         self.flight_info = FlightInfo(autopilot)
         self._drawn_to = autopilot.t  # simulated time the battery has been drawn to
         self.streams = [Stream(i, hz) for i, hz in STREAM_HZ.items()]
+        if autopilot.traffic is not None:
+            self.streams.append(Stream(M.MAVLINK_MSG_ID_ADSB_VEHICLE, ADSB_HZ))
         self._next = 0.0  # earliest next_t of any stream
         self._build = {
             mavlink.MAVLINK_MSG_ID_HEARTBEAT: self.heartbeat,
@@ -142,6 +147,7 @@ class Telemetry:
             M.MAVLINK_MSG_ID_FLIGHT_INFORMATION: self.flight_info.message,
             M.MAVLINK_MSG_ID_ACTUATOR_OUTPUT_STATUS: lambda: self.ap.actuators.status(
                 self._us(), self.ap.armed, getattr(self.ap.vehicle, "throttle", 0.0)),
+            M.MAVLINK_MSG_ID_ADSB_VEHICLE: self._traffic,
         }
 
     # -- scheduling ---------------------------------------------------------------------
@@ -161,7 +167,8 @@ class Telemetry:
                 # with a tlog every due message goes out (see the module docstring)
                 if self.log or (st.wire and wall - st.last_wall >= 0.9 * st.interval):
                     st.last_wall = wall
-                    out.append(self._build[st.msg_id]())
+                    m = self._build[st.msg_id]()
+                    out.extend(m) if isinstance(m, list) else out.append(m)
             nxt = min(nxt, st.next_t)
         self._next = nxt
         return out
@@ -190,10 +197,11 @@ class Telemetry:
     def message(self, msg_id: int):
         """One message of ``msg_id`` now (REQUEST_MESSAGE), or None when not produced."""
         fn = self._build.get(msg_id)
-        if fn is None:
+        if fn is None or (msg_id == M.MAVLINK_MSG_ID_ADSB_VEHICLE and self.ap.traffic is None):
             return None
         self._observe()
-        return fn()
+        m = fn()
+        return (m[0] if m else None) if isinstance(m, list) else m
 
     def timesync(self, msg) -> list:
         """The answer to a TIMESYNC (PX4's: its boot clock in nanoseconds)."""
@@ -224,6 +232,13 @@ class Telemetry:
 
     def _us(self) -> int:
         return int(self.ap.t * 1e6)
+
+    def _traffic(self) -> list:
+        """ADSB_VEHICLE of every moving obstacle at the obstacles' time (since arming; where
+        they stand at time 0 before the first arming)."""
+        ap = self.ap
+        return ap.traffic.adsb(max(ap.t - ap.armed_at, 0.0) if ap.armed_at or ap.armed
+                               else 0.0)
 
     def heartbeat(self):
         ap = self.ap
