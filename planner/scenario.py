@@ -20,10 +20,12 @@ from typing import Any
 import numpy as np
 
 from planner import files, local_frame, movingai, tracking
-from planner.api import get_algorithm, make_params, option_kinds
+from planner.api import algorithms, get_algorithm, make_params, option_kinds
 from planner.errors import BadOption, PlanningError, ScenarioError
 from planner.lattice import Constraints
+from planner.moving import MovingObstacle
 from planner.obstacles import KINDS, Box, Cylinder, Hill, Obstacle, Polygon, Sphere
+from planner.scenario_moving import check_start, parse_moving
 from planner.wind import CALM, Wind
 from planner.world import BYTES_PER_NODE, Origin, World, rasterise
 
@@ -64,6 +66,8 @@ class Mission:
     margin: float | None = None  # m added to d_min for planning; None: the vehicle's default
     wind: Wind = CALM  # the wind the mission is checked for and flown in
     max_duration: float = 3600.0  # s: the longest flight the check accepts
+    sensor_range: float = 60.0  # m: moving (and unknown) obstacles are seen within it
+    replan: str = "none"  # the planner used in flight (an algorithm of planner.api) or "none"
 
     @property
     def constraints(self) -> Constraints:
@@ -106,6 +110,7 @@ class Scenario:
     world: World
     mission: Mission
     planner: PlannerDefaults
+    moving: tuple[MovingObstacle, ...] = ()  # [[moving]] tables, in file order
 
     @property
     def constraints(self) -> Constraints:
@@ -263,7 +268,7 @@ def parse_scenario(data: dict, source: str = "<scenario>", base_dir: Path | None
                    ) -> Scenario:
     """Validate a parsed TOML document and build its world."""
     rd = _Reader(source)
-    rd.no_unknown(data, "", {"world", "obstacle", "mission", "planner"})
+    rd.no_unknown(data, "", {"world", "obstacle", "moving", "mission", "planner"})
     w = rd.table(data, "world", required=True)
     rd.no_unknown(w, "world", {"origin", "size", "resolution", "map"})
 
@@ -320,7 +325,8 @@ def parse_scenario(data: dict, source: str = "<scenario>", base_dir: Path | None
     # mission (altitude is needed to rasterise a 2-D world)
     m = rd.table(data, "mission", required=True)
     rd.no_unknown(m, "mission", {"start", "goal", "h_min", "h_max", "v_max", "d_min", "vehicle",
-                                 "cruise_speed", "altitude", "margin", "wind", "max_duration"})
+                                 "cruise_speed", "altitude", "margin", "wind", "max_duration",
+                                 "sensor_range", "replan"})
     mission = _mission(rd, m, ndim)
     _check_frame(rd, origin, "origin" in w, size, resolution, mission)
 
@@ -329,6 +335,7 @@ def parse_scenario(data: dict, source: str = "<scenario>", base_dir: Path | None
     if not isinstance(obs_raw, list):
         raise rd.fail("obstacle", "must be an array of tables ([[obstacle]])")
     obstacles = tuple(_obstacle(rd, t, n, ndim) for n, t in enumerate(obs_raw, start=1))
+    moving = parse_moving(rd, data.get("moving", []), ndim, _obstacle, MAX_SPEED)
 
     # planner
     p = rd.table(data, "planner")
@@ -340,7 +347,9 @@ def parse_scenario(data: dict, source: str = "<scenario>", base_dir: Path | None
     world = World(occupied, resolution, origin, obstacles, mission.altitude, map_name, map_occ)
     _check_endpoint(rd, world, mission, "start")
     _check_endpoint(rd, world, mission, "goal")
-    return Scenario(source, world, mission, planner)
+    check_start(source, moving, world.xyz(np.array([_node(world, mission.start)]))[0],
+                mission.d_min)
+    return Scenario(source, world, mission, planner, moving)
 
 
 def _check_map_file(rd: _Reader, path: Path) -> None:
@@ -415,8 +424,10 @@ def _mission(rd: _Reader, m: dict, ndim: int) -> Mission:
         except ValueError as e:
             raise rd.fail("mission.wind", str(e)) from None
     max_duration = rd.number(m, "max_duration", "mission", 3600.0, lo=0, lo_open=True)
+    sensor_range = rd.number(m, "sensor_range", "mission", 60.0, lo=0, lo_open=True)
+    replan = rd.string(m, "replan", "mission", "none", ("none", *algorithms()))
     out = Mission(start, goal, h_min, h_max, v_max, d_min, vehicle, cruise, altitude, margin,
-                  wind, max_duration)
+                  wind, max_duration, sensor_range, replan)
     if margin is None:  # the default comes from the measured envelope: it must cover this
         try:
             _ = out.margin_m
@@ -435,8 +446,11 @@ _OBSTACLE_KEYS = {
 }
 
 
-def _obstacle(rd: _Reader, t: Any, n: int, ndim: int) -> Obstacle:
-    key = f"obstacle #{n}"
+def _obstacle(rd: _Reader, t: Any, n: int, ndim: int, table: str = "obstacle",
+              extra: frozenset[str] = frozenset()) -> Obstacle:
+    """The shape of an ``[[obstacle]]`` (or, with ``table`` and its ``extra`` keys, of a
+    ``[[moving]]``) table."""
+    key = f"{table} #{n}"
     if not isinstance(t, dict):
         raise rd.fail(key, f"must be a table, got {_tname(t)}")
     kind = t.get("kind")
@@ -448,7 +462,7 @@ def _obstacle(rd: _Reader, t: Any, n: int, ndim: int) -> Obstacle:
         raise rd.fail(f"{key}.kind", f"unknown obstacle kind {kind!r} "
                       f"(expected one of: {', '.join(KINDS)})")
     pre = f"{key} ({kind})"
-    rd.no_unknown(t, pre, _OBSTACLE_KEYS[kind] | {"kind", "name"})
+    rd.no_unknown(t, pre, _OBSTACLE_KEYS[kind] | {"kind", "name"} | extra)
     name = rd.string(t, "name", pre, "")
     dims = (2, 3) if ndim == 2 else (3,)
 
