@@ -23,6 +23,10 @@ def plan_scenario(scenario: Scenario, algorithm: str | None = None, seed: int | 
     (:attr:`Mission.flight_constraints`), so that the mission made of it flies clean; without
     it, d_min alone (the paper's problem, as ``uavtp bench`` poses it).
 
+    ``known = true`` moving obstacles are avoided where they will be when the vehicle passes
+    (:func:`planner.spacetime.plan_in_time`); ``known = false`` ones are not the planner's
+    to know (the vehicle sees them in flight).
+
     The file's options apply where the chosen algorithm has such an option (``ants`` means
     nothing to Dijkstra, so ``algorithm="dijkstra"`` drops it); options given here must all
     be valid for it.
@@ -33,10 +37,17 @@ def plan_scenario(scenario: Scenario, algorithm: str | None = None, seed: int | 
     opts = {**{k: v for k, v in d.as_options().items() if k in accepted}, **options}
     if margin:
         _ends_keep_the_margin(scenario)
+    constraints = scenario.mission.flight_constraints if margin else scenario.constraints
+    seed = d.seed if seed is None else seed
+    known = [m for m in scenario.moving if m.known]
+    if known:  # avoided at the times the vehicle passes them (planner.spacetime)
+        from planner.spacetime import plan_in_time, scenario_timing
+
+        return plan_in_time(scenario.world, scenario.start_node, scenario.goal_node, algorithm,
+                            known, scenario_timing(scenario), constraints=constraints,
+                            seed=seed, progress=progress, **opts)
     return plan(scenario.world, scenario.start_node, scenario.goal_node,
-                algorithm, constraints=(scenario.mission.flight_constraints if margin
-                                        else scenario.constraints),
-                seed=d.seed if seed is None else seed, progress=progress, **opts)
+                algorithm, constraints=constraints, seed=seed, progress=progress, **opts)
 
 
 def _ends_keep_the_margin(scenario: Scenario) -> None:
