@@ -40,6 +40,7 @@ Each decision is recorded in :attr:`Companion.replans`: ``t`` (s since arming), 
 from __future__ import annotations
 
 import math
+import re
 import time
 from dataclasses import dataclass, replace
 
@@ -56,6 +57,25 @@ HORIZON_S = 30.0  # how far ahead tracks are predicted and the route is timed
 RETRY_S = 2.0  # seconds between two tries while holding
 MIN_GAP_S = 2.0  # seconds between two replans (a new route is not re-planned at once)
 ROUTE_STEP_M = 1.0  # spacing of the timed route's points
+
+
+_TEXT = re.compile(r"^replan at (?P<t>[-\d.]+) s: (?P<action>mission|hold), (?P<items>\d+) items, "
+                   r"planner (?P<wall>[\d.]+) s: (?P<reason>.*)$", re.S)
+
+
+def replan_text(r: dict) -> str:
+    """The STATUSTEXT the companion sends for a replan record (the tlog keeps it)."""
+    return (f"replan at {r['t']:.3f} s: {r['action']}, {r['items']} items, planner "
+            f"{r['planner_time_s']:.6f} s: {r['reason']}")
+
+
+def parse_replan_text(text: str) -> dict | None:
+    """A replan record from :func:`replan_text`'s text (None for any other text)."""
+    m = _TEXT.match(text)
+    if m is None:
+        return None
+    return {"t": float(m["t"]), "reason": m["reason"], "planner_time_s": float(m["wall"]),
+            "items": int(m["items"]), "action": m["action"]}
 
 
 @dataclass(frozen=True)
@@ -218,9 +238,8 @@ class Companion:
 
     def _plan(self, t: float, here: tuple[float, float, float], seen: list[Seen],
               home_alt: float) -> tuple[tuple[fm.MissionItem, ...], str]:
-        from planner.moving import swept_occupancy, with_occupied
-
         from planner.api import plan
+        from planner.moving import swept_occupancy, with_occupied
 
         sc, m = self.scenario, self.scenario.mission
         w = sc.world

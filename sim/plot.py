@@ -24,12 +24,14 @@ def _pyplot():
 def flight_figure(world: World, samples: np.ndarray, planned: np.ndarray, path: str | Path, *,
                   h_min: float | None = None, h_max: float | None = None,
                   v_max: float | None = None, violations: list[dict] | None = None,
-                  title: str = "", view: str = "top") -> Path:
+                  title: str = "", view: str = "top", moving: tuple = ()) -> Path:
     """Draw the world with the planned (dashed) and flown paths, and beside it the altitude
     and ground-speed profiles with the scenario's limits; violations are red marks.
 
     A 3-D world is seen from above (``view="top"``, obstacle tops coloured by height) or in
-    perspective (``view="3d"``, obstacles as voxels, paths at their altitude)."""
+    perspective (``view="3d"``, obstacles as voxels, paths at their altitude). ``moving`` obstacles
+    (:class:`planner.moving.MovingObstacle`) are drawn as their tracks over the flight's time
+    (dotted, a dot where each was at the flight's end)."""
     plt = _pyplot()
     fig = plt.figure(figsize=(13, 6.5))
     grid = fig.add_gridspec(2, 2, width_ratios=(1.1, 1.0))
@@ -37,6 +39,9 @@ def flight_figure(world: World, samples: np.ndarray, planned: np.ndarray, path: 
     three = world.ndim == 3 and view == "3d"
     ax = fig.add_subplot(grid[:, 0], projection="3d" if three else None)
     _paths(ax, world, s, np.asarray(planned, dtype=float).reshape(-1, 3), three)
+    if moving and len(s):
+        _tracks(ax, moving, float(s[0, T]), float(s[-1, T]), 3 if three else 2)
+        ax.legend(loc="upper left", fontsize=8)
     ax.set_title(title or "flight")
     alt = fig.add_subplot(grid[0, 1])
     spd = fig.add_subplot(grid[1, 1], sharex=alt)
@@ -46,6 +51,17 @@ def flight_figure(world: World, samples: np.ndarray, planned: np.ndarray, path: 
     write_figure(fig, out, dpi=110)  # atomically, as every output
     plt.close(fig)
     return out
+
+
+def _tracks(ax, moving: tuple, t0: float, t1: float, nd: int) -> None:
+    """Each moving obstacle's reference point from ``t0`` to ``t1`` (seconds since arming)."""
+    t = np.linspace(t0, max(t1, t0 + 1e-3), 400)
+    for k, ob in enumerate(moving, start=1):
+        p = np.asarray(ob.position(t), dtype=float).reshape(-1, 3)
+        label = ob.name or f"moving #{k}"
+        ax.plot(*p[:, :nd].T, linestyle=":", linewidth=1.4, color="tab:purple", zorder=12,
+                label=f"{label} (track)")
+        ax.plot(*p[-1:, :nd].T, marker="o", color="tab:purple", zorder=13)
 
 
 def _paths(ax, world: World, s: np.ndarray, p: np.ndarray, three: bool) -> None:

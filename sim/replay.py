@@ -37,6 +37,7 @@ from flight.home import vehicle_home
 from planner.errors import UserError
 from planner.scenario import Scenario, VehicleKind
 from sim import replay_items as ri
+from sim import replay_moving as rm
 from sim.flight import FlightReport
 from sim.guidance import ALT_ACCEPT
 from sim.monitor import (
@@ -112,12 +113,19 @@ def replay(log: Tlog | str | Path, scenario: Scenario, mission: fm.Mission | Non
     # starting in the air at its first item) may be logged up to a period before it
     events = [(max(t - t_arm, 0.0), s - offset)
               for t, s in _events(log, t_arm - HEARTBEAT_PERIOD_S, t_stop, notes)]
+    replans = rm.replans_of(log)
+    t_replan = rm.first_replan(replans)
+    if replans:  # items and track: the uploaded mission's, up to the first replan
+        notes.append(f"re-planned in flight {len(replans)} time(s) from t = {t_replan:.1f} s: "
+                     "items and track checked against the uploaded mission up to then")
+        events = [e for e in events if e[0] < t_replan]
     rows, t_crash, why = _flight(log, scenario, t_arm, t_stop)
     at, seq_violations = ri.match(visits, items, events)
     cur = ri.flown_for(visits, at, rows[:, T])
     rows[:, BAND], rows[:, TRACK] = ri.band_and_track(visits, cur, rows, nom.home, kind)
     n = len(visits)
     rows, leg = continuous(world, rows, np.where(cur < n, cur, -1), scenario.constraints.d_min)
+    rm.after_replan(rows, log, t_arm, replans)
 
     pieces = [replace(p, seq=visits[p.seq].seq if p.seq < n else nom.seqs[p.seq])
               for p in nom.prediction.pieces]
@@ -126,9 +134,26 @@ def replay(log: Tlog | str | Path, scenario: Scenario, mission: fm.Mission | Non
                   pieces=pieces, vehicle=kind, wind=scenario.mission.wind.speed)
     mon.extend(rows)
     mon.flush()
+    watch = rm.watch_rows(scenario, rows)
+    if watch is not None and watch.crash is not None and mon.crash is None:
+        mon.crash_now(watch.crash[0], watch.crash[1], "collision")
     if mon.crash is None and t_crash is not None:
         mon.crash_now(t_crash, why, _crash_kind(why))
     report, at, t_end = _report(mon, kind, visits, at, seq_violations, nom, offset, wall0)
+    if watch is not None:
+        report.violations = sorted(report.violations + [
+            v for v in watch.violations if mon.crash is None or v["t"] <= mon.crash[0]],
+            key=lambda v: v["t"])
+        report.min_moving_clearance_m = watch.min_clearance_m
+        if report.crash_reason and "moving obstacle" in report.crash_reason:
+            report.min_moving_clearance_m = 0.0
+    report.replans = replans
+    if replans:
+        reached, count = rm.reached_by_mission(log, t_arm, t_stop, replans)
+        report.reached = [(s + offset, round(t, 6)) for s, t in reached]
+        report.items_reached = count
+        report.completed = not report.crashed and rm.completed_in_log(log, t_arm, t_stop)
+        report.items_total = count if report.completed else max(count, report.items_total)
     table = ri.legs(world, nom, items, report.samples, leg[:len(report.samples)], at, t_end)
     for row in table:
         row["item"] += offset

@@ -24,22 +24,28 @@ import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
 from flight import mission as fm
+from flight.mission_wire import statustext_msgs
 from planner.files import write_bytes
 from planner.world import World
+from sim.companion import replan_text
 from sim.monitor import CRASH_KINDS, PITCH, ROLL, VE, VN, VU, YAW, T, X, Z
 from sim.px4 import messages as msgs
 from sim.px4.autopilot import IN_MISSION_MODE, custom_mode
 from sim.px4.battery import Battery
 from sim.px4.clock import unix_us
 from sim.px4.health import sensor_words
-from sim.px4.streams import attitude, global_position_int, heading_cdeg
+from sim.px4.streams import ADSB_HZ, attitude, global_position_int, heading_cdeg
+from sim.traffic import Traffic
 from sim.vehicle import GeoFrame, State
+
+ONBOARD = mavlink.MAV_COMP_ID_ONBOARD_COMPUTER  # the companion's component (sim.px4.onboard)
 
 
 def tlog_frames(report, world: World, mission: fm.Mission, rate_hz: float = 10.0,
-                start_time: float = 0.0) -> list[tuple[int, bytes]]:
+                start_time: float = 0.0, moving: tuple = ()) -> list[tuple[int, bytes]]:
     """(time in microseconds since the epoch, MAVLink 2 frame) pairs of the flight, in time
-    order, numbered as sent."""
+    order, numbered as sent; with ``moving`` obstacles an ADSB_VEHICLE of each at
+    :data:`sim.px4.streams.ADSB_HZ` (t = 0 is the arming, the first sample)."""
     mav = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
     geo = GeoFrame(world.origin)
     s = np.asarray(report.samples)
@@ -101,6 +107,11 @@ def tlog_frames(report, world: World, mission: fm.Mission, rate_hz: float = 10.0
             if int(round(next_status)) % 2 == 0:
                 put(tt, battery.battery_status())
             next_status += 1.0
+    if moving:
+        traffic = Traffic(moving, geo, math.inf)
+        for tt in np.arange(0.0, t_end + 1e-9, 1.0 / ADSB_HZ):
+            for m in traffic.adsb(float(tt)):
+                put(float(tt), m)
     total = len(mission.items)
     active, complete = mavlink.MISSION_STATE_ACTIVE, mavlink.MISSION_STATE_COMPLETE
     first = min((it.seq for it in mission.items), default=0)
@@ -116,11 +127,18 @@ def tlog_frames(report, world: World, mission: fm.Mission, rate_hz: float = 10.0
             else mavlink.MAV_SEVERITY_WARNING
         text = f"{v['kind']}: {v['detail']}"[:50].encode()
         put(float(v["t"]), mav.statustext_encode(sev, text))
+    onboard = mavlink.MAVLink(None, srcSystem=1, srcComponent=ONBOARD)
+    for k, r in enumerate(getattr(report, "replans", ()), start=1):  # the companion's words
+        for m in statustext_msgs(replan_text(r), mavlink.MAV_SEVERITY_INFO, k):
+            put(float(r["t"]), (m, onboard))
     out.sort(key=lambda p: p[0])  # stable: at one instant, in the order put
     frames = []
     for t, msg in out:
-        frames.append((unix_us(start_time, t), msg.pack(mav)))
-        mav.seq = (mav.seq + 1) % 256  # pack() numbers a frame; sending would count it
+        packer = mav
+        if isinstance(msg, tuple):
+            msg, packer = msg
+        frames.append((unix_us(start_time, t), msg.pack(packer)))
+        packer.seq = (packer.seq + 1) % 256  # pack() numbers a frame; sending would count it
     return frames
 
 
@@ -136,9 +154,9 @@ def _state(row: np.ndarray, lat: float, lon: float, alt: float, z0: float) -> St
 
 
 def write_tlog(path: str | Path, report, world: World, mission: fm.Mission,
-               rate_hz: float = 10.0, start_time: float = 0.0) -> Path:
+               rate_hz: float = 10.0, start_time: float = 0.0, moving: tuple = ()) -> Path:
     """Write the flight's telemetry to ``path`` in pymavlink's tlog format."""
-    frames = tlog_frames(report, world, mission, rate_hz, start_time)
+    frames = tlog_frames(report, world, mission, rate_hz, start_time, moving)
     data = b"".join(struct.pack(">Q", t) + f for t, f in frames)
     p = Path(path)
     write_bytes(p, data)  # atomically; a failure is a one-line UserError naming the file

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from collections import Counter
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -20,6 +20,7 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from flight import mission as fm
 from flight.mission_protocol import item_from_msg, mavutil
+from flight.mission_wire import StatusTexts
 from planner import files
 from planner.errors import UserError
 from planner.scenario import VehicleKind
@@ -29,6 +30,7 @@ MULTIROTOR_TYPES = frozenset({mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_TYPE_COAXI
                               mavlink.MAV_TYPE_OCTOROTOR, mavlink.MAV_TYPE_TRICOPTER,
                               mavlink.MAV_TYPE_DODECAROTOR})
 FIXED_WING_TYPES = frozenset({mavlink.MAV_TYPE_FIXED_WING})
+ONBOARD = mavlink.MAV_COMP_ID_ONBOARD_COMPUTER  # a companion computer's component id
 HDG_UNKNOWN = 65535  # GLOBAL_POSITION_INT.hdg when not known (UINT16_MAX, common.xml)
 POS_COLS = 8  # t, lat, lon, alt (AMSL m), vn, ve, vd (m/s), heading (deg, NaN unknown)
 
@@ -51,6 +53,10 @@ class Tlog:
     lists: dict[int, tuple[fm.MissionItem, ...]]  # mission type -> last complete transfer
     messages: int = 0
     bad_bytes: int = 0
+    # the vehicle's companion computer (MAV_COMP_ID_ONBOARD_COMPUTER): its whole STATUSTEXTs
+    # (t, text) and ADSB_VEHICLE traffic (t, icao, lat, lon, alt AMSL m)
+    companion: list[tuple[float, str]] = field(default_factory=list)
+    traffic: list[tuple[float, int, float, float, float]] = field(default_factory=list)
 
     @property
     def mission(self) -> fm.Mission | None:
@@ -186,12 +192,27 @@ class _Seen:
                       "MISSION_CURRENT": self._current, "STATUSTEXT": self._text,
                       "HOME_POSITION": self._home, "MISSION_COUNT": self._count,
                       "MISSION_CLEAR_ALL": self._clear, "MISSION_ITEM_INT": self._item,
-                      "MISSION_ITEM": self._item}
+                      "MISSION_ITEM": self._item, "ADSB_VEHICLE": self._adsb}
+        self.onboard: list[tuple[int, float, str]] = []
+        self.adsb: list[tuple] = []
+        self._chunks = StatusTexts()
 
     def add(self, m, name: str) -> None:
         fn = self._read.get(name)
-        if fn is not None:
-            fn(m, float(m._timestamp), (m.get_srcSystem(), m.get_srcComponent()))
+        if fn is None:
+            return
+        src = (m.get_srcSystem(), m.get_srcComponent())
+        if src[1] == ONBOARD:  # the companion's: its words and its uploads are not the GCS's
+            if name == "STATUSTEXT":
+                text = self._chunks.add(m)
+                if text is not None:
+                    self.onboard.append((src[0], float(m._timestamp), text))
+            return
+        fn(m, float(m._timestamp), src)
+
+    def _adsb(self, m, t: float, src: tuple[int, int]) -> None:
+        self.adsb.append((src[0], t, int(m.ICAO_address), m.lat / 1e7, m.lon / 1e7,
+                          m.altitude / 1000.0))
 
     def _position(self, m, t: float, src: tuple[int, int]) -> None:
         if m.lat == 0 and m.lon == 0:  # no fix yet (ArduPilot sends zeros)
@@ -252,7 +273,9 @@ class _Seen:
             current=[(t, s, st) for sid, t, s, st in self.current if sid == sysid],
             texts=[(t, sev, x) for sid, t, sev, x in self.texts if sid == sysid],
             home=self.homes.get(sysid), lists=self.xfer.for_system(sysid), messages=messages,
-            bad_bytes=bad_bytes)
+            bad_bytes=bad_bytes,
+            companion=[(t, x) for sid, t, x in self.onboard if sid == sysid],
+            traffic=[r[1:] for r in self.adsb if r[0] == sysid])
 
 
 def _airframe(beats: list[tuple]) -> str | None:

@@ -15,7 +15,8 @@ mission and command handling (and into the tlog, both ways):
   MISSION_ACK (the vehicle checks it flight-true from where it is, :mod:`sim.px4.inflight`;
   a refusal makes the companion hold); then, when the vehicle was holding, MAV_CMD_MISSION_START
   at the upload's current item;
-* a hold: MAV_CMD_DO_REPOSITION to the present position.
+* a hold: MAV_CMD_DO_REPOSITION to the present position;
+* each decision also as a STATUSTEXT (:func:`sim.companion.replan_text`), which replay reads.
 
 Latency: the planner runs in a worker thread (the endpoint's loop never waits for it); the
 simulation may not run ahead of it by more than the wall time it has taken (:meth:`limit`),
@@ -34,8 +35,9 @@ import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
 from flight import mission as fm
+from flight.mission_wire import statustext_msgs
 from planner.scenario import Scenario
-from sim.companion import Companion, Decision, Seen
+from sim.companion import Companion, Decision, Seen, replan_text
 from sim.companion_flight import remaining_route, replanner_name
 
 SYSTEM = 1
@@ -61,6 +63,7 @@ class Onboard:
         self._job: tuple[float, float] | None = None  # (autopilot t, wall) the planner began at
         self._error: BaseException | None = None
         self.packets = {"sent": 0, "received": 0}
+        self._text_id = 0
 
     @property
     def replans(self) -> list[dict]:
@@ -138,6 +141,9 @@ class Onboard:
 
     # -- MAVLink out ----------------------------------------------------------------------
     def _carry_out(self, d: Decision) -> None:
+        self._text_id = self._text_id % 65535 + 1
+        self.outbox.extend(statustext_msgs(replan_text(self.c.replans[-1]),
+                                           mavlink.MAV_SEVERITY_INFO, self._text_id))
         if d.action == "mission":
             self._items = d.items
             self._uploading = True
@@ -219,6 +225,8 @@ def pump(endpoint, wall: float) -> None:
             ob.mav.seq = (ob.mav.seq + 1) % 256
             endpoint._record(buf)
             rx = ob._parser.decode(bytearray(buf))  # the packet as the vehicle reads it
+            if rx.get_type() == "STATUSTEXT":  # what it says of itself: logged
+                continue
             if rx.get_type().startswith("MISSION_"):
                 with ap.server.heard_from(ADDRESS):
                     out = ap.handle_mission(rx, wall)

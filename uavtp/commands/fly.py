@@ -11,6 +11,12 @@ gives the items reached, sim and wall time, speed-up, the smallest clearance to 
 scenario's obstacles, altitude extremes, top ground speed, the track error against the
 planned legs and every violated constraint. Exit status 1 when the flight crashed, did not
 finish, or violated a constraint.
+
+With moving obstacles in the scenario (``[[moving]]``), the companion computer re-plans in
+flight with ``--replan NAME`` (default: the scenario's ``[mission] replan``; ``none``: never)
+when what its sensor sees would cross the remaining route, and uploads the new remaining
+mission as PX4 takes one in flight (:mod:`sim.companion`); the report gains every replan and
+the smallest clearance to the moving obstacles.
 """
 
 from __future__ import annotations
@@ -36,6 +42,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="steady wind in m/s blowing from FROM degrees true, with Dryden "
                         "turbulence none|light|moderate|severe, e.g. 6@270:moderate")
     p.add_argument("--seed", type=int, default=1, help="turbulence seed (default 1)")
+    p.add_argument("--replan", metavar="NAME|none",
+                   help="the companion's in-flight re-planner for moving obstacles: a planner "
+                        "algorithm or none (default: the scenario's [mission] replan)")
     p.add_argument("--tlog", metavar="FILE", help="record the flight's telemetry as a .tlog")
     p.add_argument("--start-time", metavar="ISO8601",
                    help="UTC date and time the flight starts at, for the vehicle's clock and "
@@ -50,6 +59,7 @@ def run(args: argparse.Namespace) -> int:
     from flight.plan_file import read_mission
     from planner.files import write_to_path
     from planner.scenario import load_scenario
+    from sim.companion_flight import replanner_name
     from sim.flight import Wind, fly
     from sim.px4.clock import parse_start_time
     from uavtp.output import ProgressBar, output_path, write_json
@@ -67,14 +77,17 @@ def run(args: argparse.Namespace) -> int:
 
         scenario = open_scenario(mission, args.vehicle, args.mission)
     vehicle = args.vehicle or scenario.mission.vehicle
+    replanner_name(scenario, args.replan)  # a bad name: one line before anything flies
     if args.link == "none":
         with ProgressBar("flying", enabled=not args.quiet) as bar:
-            report = fly(mission, scenario, vehicle, wind, link=args.link, progress=bar)
+            report = fly(mission, scenario, vehicle, wind, link=args.link, progress=bar,
+                         replan=args.replan)
         if args.tlog:
             from sim.telemetry import write_tlog
 
             write_to_path(args.tlog, lambda p: write_tlog(p, report, scenario.world, mission,
-                                                          start_time=start))
+                                                          start_time=start,
+                                                          moving=scenario.moving))
     else:
         from sim.px4.ground_station import fly_through_endpoint
 
@@ -85,7 +98,7 @@ def run(args: argparse.Namespace) -> int:
         with ProgressBar("flying", enabled=not args.quiet) as bar:
             report, _ = fly_through_endpoint(mission, scenario, args.link, vehicle=vehicle,
                                              wind=wind, tlog=args.tlog, progress=bar,
-                                             start_time=start)
+                                             start_time=start, replan=args.replan)
     if args.plot:
         from sim.plot import flight_figure
 
@@ -93,7 +106,7 @@ def run(args: argparse.Namespace) -> int:
         write_to_path(args.plot, lambda p: flight_figure(
             scenario.world, report.samples, report.planned, p, h_min=m.h_min, h_max=m.h_max,
             v_max=m.v_max, violations=report.violations,
-            title=f"{args.mission} ({report.vehicle})"))
+            title=f"{args.mission} ({report.vehicle})", moving=scenario.moving))
     if args.json:
         write_json(report.to_json(), args.json)
     if not args.quiet and args.json != "-":
@@ -112,6 +125,12 @@ def _summary(args: argparse.Namespace, r) -> None:
     print(f"  min clearance {clear}, altitude {r.min_altitude_m:.1f}..{r.max_altitude_m:.1f} "
           f"m, max ground speed {r.max_ground_speed_mps:.2f} m/s")
     print(f"  track error rms {r.track_rms_m:.2f} m, max {r.track_max_m:.2f} m")
+    if r.min_moving_clearance_m is not None:
+        print(f"  min clearance to moving obstacles {r.min_moving_clearance_m:.2f} m, "
+              f"{len(r.replans)} replan{'s' * (len(r.replans) != 1)}")
+    for p in r.replans:
+        print(f"  t={p['t']:8.2f} s  replan     {p['action']}: {p['reason']} "
+              f"({p['planner_time_s']:.2f} s, {p['items']} items)")
     for v in r.violations:
         print(f"  t={v['t']:8.2f} s  {v['kind']:<10} {v['detail']}")
     print("no violations" if not r.violations else f"{len(r.violations)} violation"
