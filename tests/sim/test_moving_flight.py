@@ -1,0 +1,106 @@
+"""Moving obstacles flown straight (``fly``, ``--link none``): the clearance to their true
+positions, the collision without re-planning, the companion's replan that avoids it, and the
+replaced mission continued from where the vehicle is."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from planner.errors import UserError
+from sim.flight import fly
+from sim.monitor import T, X, Z
+from tests.sim.moving_helpers import crossing, straight
+
+
+@pytest.fixture(scope="module")
+def unplanned():
+    scn = crossing()
+    return scn, fly(straight(scn), scn, replan="none")
+
+
+@pytest.fixture(scope="module")
+def replanned():
+    scn = crossing()
+    return scn, fly(straight(scn), scn, latency=0.5)
+
+
+def test_without_replanning_the_crosser_hits_the_vehicle(unplanned):
+    scn, r = unplanned
+    assert r.crashed and not r.ok and r.replans == []
+    kinds = [v["kind"] for v in r.violations]
+    assert kinds == ["moving_clearance", "collision"]
+    assert "collided with moving obstacle crosser" in r.crash_reason
+    assert r.min_moving_clearance_m == 0.0
+    # the hit is where the crosser truly is then: on the route, near x = 150 m
+    t_hit = r.violations[1]["t"]
+    at = scn.moving[0].position(t_hit)
+    assert at[1] == pytest.approx(60.0 + 3.6 * t_hit, abs=1e-6)
+    assert abs(r.final[0] - 150.0) < 10.0 and abs(r.final[1] - 150.0) < 1.0
+
+
+def test_the_moving_clearance_is_the_distance_to_the_true_position(unplanned):
+    scn, r = unplanned
+    s = r.samples
+    ob = scn.moving[0]
+    t = s[:, T]
+    c = ob.position(t)[:, :2]  # the cylinder's axis at each sample's time
+    d = np.hypot(s[:, X] - c[:, 0], s[:, X + 1] - c[:, 1]) - 6.0
+    first = float(r.violations[0]["t"])
+    k = int(np.searchsorted(t, first))
+    assert d[k - 1] >= 5.0 - 0.5 and d[k + 1] < 5.0  # the breach starts where d < d_min
+
+
+def test_the_companion_replans_and_the_flight_is_clean(replanned):
+    scn, r = replanned
+    assert r.ok and r.completed and not r.crashed and r.violations == []
+    assert len(r.replans) >= 1
+    first = r.replans[0]
+    assert first["action"] == "mission" and first["items"] >= 5
+    assert "crosser" in first["reason"] and first["planner_time_s"] > 0
+    assert r.min_moving_clearance_m >= scn.mission.d_min
+    # it turned away before the crossing: the crosser passes y = 150 at t = 25 s
+    assert first["t"] < 25.0
+
+
+def test_the_replaced_mission_goes_on_and_does_not_take_off_again(replanned):
+    scn, r = replanned
+    t_apply = r.replans[0]["t"] + 0.5
+    before = [s for s, t in r.reached if t < t_apply]
+    after = [s for s, t in r.reached if t >= t_apply]
+    assert before[:2] == [0, 1] and after  # takeoff and speed, then the new list
+    assert after[0] >= 3 and after == sorted(after)  # from its current item on, in order
+    assert 0 not in after  # the new takeoff item (the present position) is never flown
+    s = r.samples
+    air = s[(s[:, T] > t_apply) & (s[:, T] < r.reached[-2][1])]
+    assert air[:, Z].min() > 20.0 - 1.5  # no climb from the ground again
+    assert r.items_reached == len(set(before)) + len(set(after))
+    assert math.hypot(r.final[0] - 280.0, r.final[1] - 150.0) < 2.0  # landed at the goal
+
+
+def test_a_fixed_latency_charges_simulated_time():
+    scn = crossing()
+    late = fly(straight(scn), scn, latency=2.0)
+    # the decision takes effect 2 s later: the new mission's first item comes later than
+    # with 0.5 s, or the vehicle was already further along the old route
+    assert late.replans and late.ok
+    early = fly(straight(scn), scn, latency=0.5)
+    assert late.replans[0]["t"] == early.replans[0]["t"]
+    assert [s for s, _ in late.reached][:2] == [0, 1]
+    assert not np.array_equal(late.samples[-1], early.samples[-1])
+
+
+def test_an_unknown_replanner_is_a_one_line_error():
+    scn = crossing()
+    with pytest.raises(UserError, match=r"^--replan 'nope': expected none or one of "):
+        fly(straight(scn), scn, replan="nope")
+
+
+def test_no_moving_obstacles_no_companion_and_no_moving_clearance():
+    from tests.sim.helpers import mission, scenario
+
+    scn = scenario()
+    r = fly(mission(scn, [(20, 20, 20), (40, 40, 20)]), scn, replan="astar")
+    assert r.min_moving_clearance_m is None and r.replans == [] and r.ok
