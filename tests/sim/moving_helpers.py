@@ -14,12 +14,14 @@ CROSSER = {"kind": "cylinder", "name": "crosser", "center": [150.0, 60.0], "radi
            "repeat": "stop"}
 
 
-def crossing(replan: str = "astar", **mission_fields) -> Scenario:
+def crossing(replan: str = "astar", *, speed: float = 3.6, moving: dict | None = None,
+             **mission_fields) -> Scenario:
     m = {"start": list(START), "goal": list(GOAL), "h_min": 5.0, "h_max": 60.0,
          "v_max": 12.0, "d_min": 5.0, "cruise_speed": 8.0, "sensor_range": 60.0,
          "replan": replan, **mission_fields}
     return parse_scenario({"world": {"size": [31, 31, 8], "resolution": 10.0},
-                           "mission": m, "moving": [dict(CROSSER)],
+                           "mission": m,
+                           "moving": [moving or {**CROSSER, "speed": speed}],
                            "planner": {"algorithm": "astar"}}, "<crossing>")
 
 
