@@ -82,6 +82,8 @@ class FlightCompanion:
                 flight.replace_mission(new, d.current)
                 return
             self.companion.refused(f"in flight, from here: {why}")
+        elif flight.holding:  # already holding here: nothing to change
+            return
         here = flight.state
         there = inflight.item(flight.geo, fm.NAV_WAYPOINT, here.x, here.y,
                               here.z - (m.home[2] - flight.geo.origin.alt))

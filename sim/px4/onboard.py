@@ -150,7 +150,7 @@ class Onboard:
             self._resume = self.ap.activity != "mission"
             self.outbox.append(mavlink.MAVLink_mission_count_message(
                 SYSTEM, AUTOPILOT, len(d.items), fm.MISSION))
-        else:
+        elif self.ap.activity not in ("reposition", "hold"):  # not already holding
             self._hold(d.here)
 
     def _hold(self, here) -> None:

@@ -78,7 +78,9 @@ def test_an_upload_in_flight_goes_on_at_the_current_item_from_here(flying, scn):
     assert all(it.current == 0 for it in moved.items)
     MissionClient(gcs.conn, gcs.target).upload(moved.items, fm.MISSION)
     assert any("going on at item 5" in t for t in _texts(gcs, 0.3))
-    assert _finishes(ep, gcs) == [5, 6]  # the new mission's flight: from item 5, from here
+    # one flight: the old list's items 0-4, then the new list from its item 5, from here
+    # (issue 18: a list replaced in flight is flown on in the same flight and its report)
+    assert _finishes(ep, gcs) == [0, 1, 2, 3, 4, 5, 6]
     s = ep.autopilot.state
     assert math.hypot(s.x - 270.0, s.y - 40.0) < 2.0  # landed at the new item 5
 

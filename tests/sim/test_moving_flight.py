@@ -12,7 +12,7 @@ import pytest
 from planner.errors import UserError
 from sim.flight import fly
 from sim.monitor import T, X, Z
-from tests.sim.moving_helpers import crossing, straight
+from tests.sim.moving_helpers import CROSSER, crossing, straight
 
 
 @pytest.fixture(scope="module")
@@ -104,3 +104,22 @@ def test_no_moving_obstacles_no_companion_and_no_moving_clearance():
     scn = scenario()
     r = fly(mission(scn, [(20, 20, 20), (40, 40, 20)]), scn, replan="astar")
     assert r.min_moving_clearance_m is None and r.replans == [] and r.ok
+
+
+def test_with_no_route_the_vehicle_holds_where_it_is_and_tries_again():
+    # the crosser comes to rest on the goal: no route reaches it, the vehicle holds short of it
+    parked = {**CROSSER, "center": [280.0, 60.0], "path": [[280.0, 60.0], [280.0, 150.0]],
+              "speed": 3.0}
+    scn = crossing(moving=parked)
+    r = fly(straight(scn), scn, latency=0.5, max_time=60.0)
+    assert not r.crashed and not r.completed and [v["kind"] for v in r.violations] == \
+        ["timeout"]
+    holds = [p for p in r.replans if p["action"] == "hold"]
+    assert len(holds) >= 3 and all(p["items"] == 0 for p in holds)
+    assert "no route" in holds[0]["reason"] and "goal" in holds[0]["reason"]
+    assert all(b["t"] - a["t"] >= 2.0 - 1e-6 for a, b in zip(holds, holds[1:]))
+    s = r.samples
+    held = s[s[:, T] > holds[0]["t"] + 12.0]  # braked from 8 m/s and settled
+    assert np.ptp(held[:, X]) < 1.0 and np.ptp(held[:, X + 1]) < 1.0  # it stays put
+    assert held[:, Z].min() > 18.0 and held[:, X].max() < 280.0 - 6.0 - 5.0
+    assert r.min_moving_clearance_m >= scn.mission.d_min
