@@ -117,7 +117,7 @@ def test_with_no_route_the_vehicle_holds_where_it_is_and_tries_again():
     holds = [p for p in r.replans if p["action"] == "hold"]
     assert len(holds) >= 3 and all(p["items"] == 0 for p in holds)
     assert "no route" in holds[0]["reason"] and "goal" in holds[0]["reason"]
-    assert all(b["t"] - a["t"] >= 2.0 - 1e-6 for a, b in zip(holds, holds[1:]))
+    assert np.diff([p["t"] for p in holds]).min() >= 2.0 - 1e-6  # RETRY_S apart
     s = r.samples
     held = s[s[:, T] > holds[0]["t"] + 12.0]  # braked from 8 m/s and settled
     assert np.ptp(held[:, X]) < 1.0 and np.ptp(held[:, X + 1]) < 1.0  # it stays put
