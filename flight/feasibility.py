@@ -48,6 +48,7 @@ from flight.mission import (
     wire_problem,
 )
 from flight.mission_rules import Finding, item_rules
+from flight.moving_check import check_moving
 from flight.sequence import SequenceError, Sequencer, flight_order
 from planner.errors import UserError
 from planner.scenario import VehicleKind
@@ -104,6 +105,8 @@ class StartState:
     # a command's flight (RTL, reposition), checked as the mission that describes it: PX4's
     # mission rules (takeoff and landing items, first-waypoint distance) are not for it
     command: bool = False
+    # seconds since arming: known moving obstacles are checked from then (None: not checked)
+    time_s: float | None = None
 
 
 def redirect_swing(vehicle: str, speed: float, bank_deg: float = FW_BANK_DEG) -> float:
@@ -187,6 +190,10 @@ class _Checker:
         if self.scn is not None:
             m = self.scn.mission
             checks.world(self.scn.world, m.d_min, m.h_min, m.h_max)
+            t0 = 0.0 if self.start is None else self.start.time_s
+            if t0 is not None:
+                check_moving(pred, getattr(self.scn, "moving", ()), m.d_min,
+                             self.scn.world.resolution, self.emit, self.vehicle, self.wind, t0)
             self.duration(pred, m.max_duration)
         else:
             self.duration(pred, MAX_DURATION_S)
@@ -386,7 +393,7 @@ _RESULT = {
     # safety breaches: the vehicle refuses to fly them
     "DENIED": ("clearance", "segment-clearance", "turn-clearance", "corner-clearance",
                "loiter-clearance", "rtl-clearance", "geofence", "geofence-home", "duration",
-               "turn-radius", "climb-angle", "landing-slope"),
+               "turn-radius", "climb-angle", "landing-slope", "moving-clearance"),
 }
 RESULT_OF_CODE = {code: getattr(mavlink, f"MAV_MISSION_{name}")
                   for name, codes in _RESULT.items() for code in codes}

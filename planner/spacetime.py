@@ -94,11 +94,19 @@ class Conflict:
 
 def conflicts(points: np.ndarray, timing: Timing, moving: Sequence[MovingObstacle],
               need: float, step: float) -> list[Conflict]:
-    """Every stretch of the timed path closer than ``need`` to one of ``moving``."""
+    """Every stretch of the timed path closer than ``need`` to one of ``moving`` at some time
+    within the timing's slack of the predicted one (so that a route clear of every conflict
+    stays clear when the vehicle is that much early or late)."""
     pts, ts = timed_samples(points, timing, step)
+    slack = np.asarray(timing.slack(ts), dtype=float)
     out = []
     for k, ob in enumerate(moving):
-        d = ob.distance(pts, ts)
+        # enough time samples in the slack window that the obstacle moves <= step between two
+        n = 1 + 2 * int(math.ceil(float(slack.max()) * ob.speed / step)) if ob.speed > 0 else 1
+        n = min(n, 41)
+        d = np.min([ob.distance(pts, np.maximum(ts + f * slack, 0.0))
+                    for f in np.linspace(-1.0, 1.0, n)] if n > 1 else [ob.distance(pts, ts)],
+                   axis=0)
         bad = d < need
         if not bad.any():
             continue

@@ -45,12 +45,17 @@ def crossing(t_cross: float) -> MovingObstacle:
 def test_conflicts_find_where_and_when_the_path_meets_the_obstacle():
     path = np.array([[0.0, 10.0, 0.0], [40.0, 10.0, 0.0]])
     # at 2 m/s the vehicle is at x = 20 at t = 10 s; the cart is at y = 10 at t = 10 s
-    cf = conflicts(path, Timing(2.0), [crossing(10.0)], need=1.0, step=0.5)
+    exact = Timing(2.0, slack_s=0.0, slack_frac=0.0)
+    cf = conflicts(path, exact, [crossing(10.0)], need=1.0, step=0.5)
     assert len(cf) == 1
     c = cf[0]
     # samples every 0.25 s: at 8.75 s the vehicle is at x = 17.5, the cart at y = 8.75,
     # hypot(2.5, 1.25) - 2 = 0.80 m apart (at 8.5 s: hypot(3, 1.5) - 2 = 1.35 m); symmetric after
     assert (c.t0, c.t1, c.clearance) == (8.75, 11.25, 0.0)
+    # the cart 6 s late misses the vehicle by 3.4 m as predicted, but comes within 0.9 m when
+    # 3.1 s off (the default slack at 11 s: 2 s + 10 %)
+    assert conflicts(path, exact, [crossing(16.0)], need=1.0, step=0.5) == []
+    assert conflicts(path, Timing(2.0), [crossing(16.0)], need=1.0, step=0.5)
     # the same cart 30 s later: the vehicle is long past
     assert conflicts(path, Timing(2.0), [crossing(40.0)], need=1.0, step=0.5) == []
     assert path_clearance(path, Timing(2.0), [crossing(40.0)], 0.5) > 10.0
