@@ -28,6 +28,7 @@ BENCHES: dict[str, str] = {
     "classic": "bench.classic",          # Fig. 11 (the ROS test)
     "perf": "bench.perf",                # planner speed, and a peer's ACO
     "flight": "bench.flight",            # the flight cost: exact reference, A*, the field
+    "dynamic": "bench.dynamic",          # issue 18: moving obstacles, re-planning in flight
 }
 DEFAULT_RUNS = 20
 
