@@ -67,3 +67,23 @@ def test_the_robot_drives_into_a_crossing_cart_unless_it_replans():
     seeing = drive(s, line, "astar", latency=0.0)
     assert seeing.completed and not seeing.collided and seeing.replans
     assert seeing.min_moving_clearance_m >= 1.0 and seeing.length_m > 40.0
+
+
+def test_a_space_time_plan_flies_clean_without_replanning():
+    """Told the traffic's motion (known = true), the planner's route keeps d_min + margin from
+    it in the simulator's flight too, with no re-planning: the planner's timing holds."""
+    import dataclasses
+
+    from flight import mission as fm
+    from planner import load_scenario, plan_scenario
+    from sim.flight import fly
+
+    s = load_scenario(dynamic.ROOT / "missions/crossing_3d.toml")
+    s = dataclasses.replace(s, moving=tuple(dataclasses.replace(m, known=True)
+                                            for m in s.moving))
+    r = plan_scenario(s, "astar")
+    predicted = r.stats["moving"]["min_clearance_m"]
+    flown = fly(fm.from_plan(r, s), s, replan="none")
+    assert flown.completed and not flown.violations and not flown.replans
+    assert flown.min_moving_clearance_m >= s.mission.flight_constraints.d_min
+    assert abs(flown.min_moving_clearance_m - predicted) < 0.2 * predicted

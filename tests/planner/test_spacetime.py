@@ -111,3 +111,21 @@ def test_bundled_scenarios_need_the_motion(name, algorithm):
     need = s.mission.flight_constraints.d_min
     assert st["min_clearance_m"] >= need
     assert path_clearance(r.waypoints, timing, s.moving, step / 4) >= need - 1e-9
+
+
+def test_uavtp_plan_reports_the_conflicts_avoided(tmp_path):
+    import json
+
+    from uavtp.cli import main
+
+    text = (ROOT / "missions/crossing_3d.toml").read_text().replace("known = false",
+                                                                    "known = true")
+    scn = tmp_path / "known.toml"
+    scn.write_text(text)
+    out = tmp_path / "plan.json"
+    assert main(["plan", str(scn), "--json", str(out), "--plan", str(tmp_path / "p.plan"),
+                 "--quiet"]) == 0
+    st = json.loads(out.read_text())["stats"]["moving"]
+    assert [c["obstacle"] for c in st["avoided"]] == ["moving #1 (sphere, inspection drone)",
+                                                      "moving #2 (cylinder, helicopter)"]
+    assert st["unresolved"] == [] and st["min_clearance_m"] >= 11.8
