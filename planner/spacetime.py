@@ -152,8 +152,9 @@ def plan_in_time(world: World, start: tuple[int, ...], goal: tuple[int, ...],
     t_start = time.perf_counter()
     result = None
     left: list[Conflict] = []
-    n = 0
-    for n in range(1, rounds + 1):  # noqa: B007 (the round reached is reported)
+    n = 0  # the rounds run
+    while n < rounds:
+        n += 1
         w = with_occupied(world, blocked) if blocked.any() else world
         try:
             result = api.plan(w, start, goal, algorithm, constraints=c, seed=seed,
