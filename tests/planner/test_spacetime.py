@@ -45,12 +45,17 @@ def crossing(t_cross: float) -> MovingObstacle:
 def test_conflicts_find_where_and_when_the_path_meets_the_obstacle():
     path = np.array([[0.0, 10.0, 0.0], [40.0, 10.0, 0.0]])
     # at 2 m/s the vehicle is at x = 20 at t = 10 s; the cart is at y = 10 at t = 10 s
-    cf = conflicts(path, Timing(2.0), [crossing(10.0)], need=1.0, step=0.5)
+    exact = Timing(2.0, slack_s=0.0, slack_frac=0.0)
+    cf = conflicts(path, exact, [crossing(10.0)], need=1.0, step=0.5)
     assert len(cf) == 1
     c = cf[0]
     # samples every 0.25 s: at 8.75 s the vehicle is at x = 17.5, the cart at y = 8.75,
     # hypot(2.5, 1.25) - 2 = 0.80 m apart (at 8.5 s: hypot(3, 1.5) - 2 = 1.35 m); symmetric after
     assert (c.t0, c.t1, c.clearance) == (8.75, 11.25, 0.0)
+    # the cart 6 s late misses the vehicle by 3.4 m as predicted, but comes within 0.9 m when
+    # 3.1 s off (the default slack at 11 s: 2 s + 10 %)
+    assert conflicts(path, exact, [crossing(16.0)], need=1.0, step=0.5) == []
+    assert conflicts(path, Timing(2.0), [crossing(16.0)], need=1.0, step=0.5)
     # the same cart 30 s later: the vehicle is long past
     assert conflicts(path, Timing(2.0), [crossing(40.0)], need=1.0, step=0.5) == []
     assert path_clearance(path, Timing(2.0), [crossing(40.0)], 0.5) > 10.0
@@ -106,3 +111,21 @@ def test_bundled_scenarios_need_the_motion(name, algorithm):
     need = s.mission.flight_constraints.d_min
     assert st["min_clearance_m"] >= need
     assert path_clearance(r.waypoints, timing, s.moving, step / 4) >= need - 1e-9
+
+
+def test_uavtp_plan_reports_the_conflicts_avoided(tmp_path):
+    import json
+
+    from uavtp.cli import main
+
+    text = (ROOT / "missions/crossing_3d.toml").read_text().replace("known = false",
+                                                                    "known = true")
+    scn = tmp_path / "known.toml"
+    scn.write_text(text)
+    out = tmp_path / "plan.json"
+    assert main(["plan", str(scn), "--json", str(out), "--plan", str(tmp_path / "p.plan"),
+                 "--quiet"]) == 0
+    st = json.loads(out.read_text())["stats"]["moving"]
+    assert [c["obstacle"] for c in st["avoided"]] == ["moving #1 (sphere, inspection drone)",
+                                                      "moving #2 (cylinder, helicopter)"]
+    assert st["unresolved"] == [] and st["min_clearance_m"] >= 11.8
