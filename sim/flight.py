@@ -296,8 +296,9 @@ class Flight:
         """The state a check of flying item ``seq`` next starts from: here, home, and the
         navigator's jump counters as they are."""
         s = self.vehicle.read()
+        since_arming = s.t + self.moving.t_offset if self.moving is not None else None
         return StartState((s.x, s.y, s.z), self.home, seq, self.guidance.sequencer.copy(),
-                          s.ground_speed)
+                          s.ground_speed, time_s=since_arming)  # known moving obstacles then
 
     def resume(self, seq: int | None = None) -> None:
         """Fly on from item ``seq`` (default: the current one) from where the vehicle is now,

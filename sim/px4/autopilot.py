@@ -494,7 +494,8 @@ class Autopilot:
     # -- checks in flight -----------------------------------------------------------------
     def _here(self, seq: int, sequencer: Sequencer | None = None) -> StartState:
         s = self.state
-        return StartState((s.x, s.y, s.z), self.launch, seq, sequencer, s.ground_speed)
+        return StartState((s.x, s.y, s.z), self.launch, seq, sequencer, s.ground_speed,
+                          time_s=self.t - self.armed_at if self.armed else None)
 
     def _current_problem(self, seq: int) -> str:
         """Why flying the mission on from item ``seq`` now would break a constraint ("" when

@@ -44,6 +44,10 @@ SYSTEM = 1
 COMPONENT = mavlink.MAV_COMP_ID_ONBOARD_COMPUTER
 ADDRESS = ("onboard", COMPONENT)  # how the endpoint addresses its answers to the companion
 AUTOPILOT = mavlink.MAV_COMP_ID_AUTOPILOT1
+# wall seconds an upload may wait for the vehicle's MISSION_ACK (its check answers within the
+# endpoint's CHECK_BUDGET_S, a lost packet is asked for again) before the companion gives up
+# and holds: the simulation never waits on it for longer
+UPLOAD_TIMEOUT_S = 5.0
 
 
 class Onboard:
@@ -58,6 +62,7 @@ class Onboard:
         self._parser.robust_parsing = True
         self._items: tuple[fm.MissionItem, ...] = ()
         self._uploading = False
+        self._upload_wall = 0.0
         self._resume = False
         self._worker: threading.Thread | None = None
         self._job: tuple[float, float] | None = None  # (autopilot t, wall) the planner began at
@@ -77,6 +82,11 @@ class Onboard:
 
     def limit(self, wall: float) -> float:
         """How far (autopilot time) the simulation may run now."""
+        if self._uploading and wall - self._upload_wall > UPLOAD_TIMEOUT_S:
+            self._uploading = False  # no answer: the vehicle flies what it has; hold
+            self.c.refused("no MISSION_ACK from the vehicle")
+            s = self.ap.state
+            self._hold((s.x, s.y, s.z))
         if self._uploading or self.outbox:
             return self.ap.t
         if self._job is not None:
@@ -147,6 +157,7 @@ class Onboard:
         if d.action == "mission":
             self._items = d.items
             self._uploading = True
+            self._upload_wall = time.monotonic()
             self._resume = self.ap.activity != "mission"
             self.outbox.append(mavlink.MAVLink_mission_count_message(
                 SYSTEM, AUTOPILOT, len(d.items), fm.MISSION))

@@ -111,3 +111,26 @@ def test_fly_replan_with_an_unknown_planner_is_one_line(tmp_path, capsys):
     rc = main(["fly", plan, "--scenario", scn, "--link", "none", "--replan", "bogus"])
     err = capsys.readouterr().err.strip().splitlines()
     assert rc != 0 and len(err) == 1 and "--replan 'bogus'" in err[0]
+
+
+def test_the_plot_draws_each_moving_obstacles_track_over_the_flight(tmp_path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from sim.plot import _tracks, flight_figure
+
+    scn = crossing(replan="none", speed=4.0)
+    r = fly(straight(scn), scn)
+    fig, ax = plt.subplots()
+    _tracks(ax, scn.moving, 0.0, r.sim_time_s, 2)
+    line = next(ln for ln in ax.get_lines() if ln.get_label() == "crosser (track)")
+    x, y = line.get_data()
+    assert np.allclose(x, 150.0) and y[0] == pytest.approx(60.0)
+    assert y[-1] == pytest.approx(min(60.0 + 4.0 * r.sim_time_s, 240.0), abs=1e-6)
+    plt.close(fig)
+    out = flight_figure(scn.world, r.samples, r.planned, tmp_path / "f.png",
+                        moving=scn.moving)
+    assert out.stat().st_size > 10_000
