@@ -123,3 +123,23 @@ def test_with_no_route_the_vehicle_holds_where_it_is_and_tries_again():
     assert np.ptp(held[:, X]) < 1.0 and np.ptp(held[:, X + 1]) < 1.0  # it stays put
     assert held[:, Z].min() > 18.0 and held[:, X].max() < 280.0 - 6.0 - 5.0
     assert r.min_moving_clearance_m >= scn.mission.d_min
+
+
+def test_an_in_flight_check_sees_known_moving_obstacles_from_the_time_since_arming():
+    from sim.flight import Flight
+    from sim.px4 import inflight
+
+    scn = crossing(replan="none", moving={**CROSSER, "known": True})
+    m = straight(scn)
+    f = Flight(m, scn)
+    while f.state.t < 15.0:  # climbed, on the leg towards the crossing (at t = 25 s)
+        f.tick()
+    start = f.start_state(2)
+    assert start.time_s == pytest.approx(f.state.t)  # a flight straight arms at its start
+    why = inflight.problem(f.mission, scn, f.kind, 0.0, start, f.params)
+    assert "moving" in why and "crosser" in why
+    # the same flight from the same place, timed a minute later, meets nothing
+    from dataclasses import replace
+
+    assert inflight.problem(f.mission, scn, f.kind, 0.0, replace(start, time_s=75.0),
+                            f.params) == ""
