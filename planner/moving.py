@@ -29,6 +29,9 @@ MAX_SWEEP_SAMPLES = 4096  # positions per obstacle in one swept volume (one cycl
 
 @dataclass(frozen=True, eq=False)
 class MovingObstacle:
+    """One ``[[moving]]`` table: a shape carried along ``path`` at ``speed`` (see the module
+    docstring); ``icao`` is the address its ADSB_VEHICLE reports carry."""
+
     shape: Obstacle  # as given: its position at t = 0
     path: np.ndarray  # (k, 2) or (k, 3): the reference point's track, path[0] at t = 0
     speed: float  # m/s along the path
