@@ -134,3 +134,18 @@ def test_the_plot_draws_each_moving_obstacles_track_over_the_flight(tmp_path):
     out = flight_figure(scn.world, r.samples, r.planned, tmp_path / "f.png",
                         moving=scn.moving)
     assert out.stat().st_size > 10_000
+
+
+def test_replay_on_the_command_line_prints_the_moving_clearance_and_the_replans(tmp_path,
+                                                                                capsys):
+    scn_path, plan = _files(tmp_path, SCENARIO)
+    tlog = tmp_path / "f.tlog"
+    assert main(["fly", plan, "--scenario", scn_path, "--link", "none", "--tlog", str(tlog),
+                 "--quiet"]) == 0
+    out = tmp_path / "r.json"
+    rc = main(["replay", str(tlog), "--scenario", scn_path, "--mission", plan,
+               "--json", str(out)])
+    d = json.loads(out.read_text())
+    text = capsys.readouterr().out
+    assert rc == 0 and d["min_moving_clearance_m"] >= 5.0 and len(d["replans"]) >= 1
+    assert "min clearance to moving obstacles" in text and "replan     mission:" in text

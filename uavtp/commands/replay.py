@@ -58,7 +58,7 @@ def plot(target: str, result, scenario, title: str = "") -> None:
     r, m = result.report, scenario.mission
     write_to_path(target, lambda p: flight_figure(
         scenario.world, r.samples, r.planned, p, h_min=m.h_min, h_max=m.h_max, v_max=m.v_max,
-        violations=r.violations, title=title, view="3d"))
+        violations=r.violations, title=title, view="3d", moving=scenario.moving))
 
 
 def summary(result, scenario, name: str) -> list[str]:
@@ -76,6 +76,13 @@ def summary(result, scenario, name: str) -> list[str]:
                  f"{m.h_max:g} m), max ground speed {r.max_ground_speed_mps:.2f} m/s "
                  f"(v_max {m.v_max:g} m/s)")
     lines.append(f"  track error rms {r.track_rms_m:.2f} m, max {r.track_max_m:.2f} m")
+    if r.min_moving_clearance_m is not None:
+        lines.append(f"  min clearance to moving obstacles {r.min_moving_clearance_m:.2f} m "
+                     f"(d_min {m.d_min:g} m), {len(r.replans)} replan"
+                     f"{'s' * (len(r.replans) != 1)} in the log")
+    for p in r.replans:
+        lines.append(f"  t={p['t']:8.2f} s  replan     {p['action']}: {p['reason']} "
+                     f"({p['planner_time_s']:.2f} s, {p['items']} items)")
     if result.legs:
         lines.append("  item  command    planned    flown  track rms   max  clearance  "
                      "reached")
