@@ -14,7 +14,8 @@ Every ``1 / RATE_HZ`` seconds of simulated time (:meth:`Companion.due`) it looks
   still to fly), timed at the larger of the present ground speed and the cruise speed, comes
   within d_min + margin of a predicted position at the same time within the horizon.
 * **Plan**: from the present position to the scenario's goal, with the scenario's algorithm
-  or ``--replan`` (:func:`planner.api.plan`, the scenario's flight constraints), on the world
+  (and its ``[planner]`` options) or ``--replan`` (:func:`planner.api.plan`, the scenario's
+  flight constraints), on the world
   with the predicted swept volume over the horizon occupied
   (:func:`planner.moving.swept_occupancy`, grown by the margin;
   :func:`planner.moving.with_occupied`).
@@ -22,6 +23,11 @@ Every ``1 / RATE_HZ`` seconds of simulated time (:meth:`Companion.due`) it looks
   the first waypoint being the present position; the upload marks the item after it current,
   so PX4 goes on there from where the vehicle is: no second takeoff (the takeoff item at the
   present position is never flown).
+* **Brake first**: when holding where the vehicle is stays clear of every predicted track over
+  the horizon (:meth:`Companion.safe_to_hold`), the companion commands the hold at once and
+  plans while the vehicle stops, so a slow planner costs time, not clearance; the new route
+  starts at the hold point. Where holding is not safe it plans while the vehicle flies on.
+  The record of such a replan has ``braked`` true.
 * **No route** (the start is inside the swept volume, or the goal is cut off): hold where the
   vehicle is (DO_REPOSITION to the present position) and try again every ``RETRY_S``.
 
@@ -57,6 +63,7 @@ HORIZON_S = 30.0  # how far ahead tracks are predicted and the route is timed
 RETRY_S = 2.0  # seconds between two tries while holding
 MIN_GAP_S = 2.0  # seconds between two replans (a new route is not re-planned at once)
 ROUTE_STEP_M = 1.0  # spacing of the timed route's points
+BRAKED = "braked to plan"  # in a replan's reason (so the tlog's text keeps it)
 
 
 _TEXT = re.compile(r"^replan at (?P<t>[-\d.]+) s: (?P<action>mission|hold), (?P<items>\d+) items, "
@@ -75,7 +82,8 @@ def parse_replan_text(text: str) -> dict | None:
     if m is None:
         return None
     return {"t": float(m["t"]), "reason": m["reason"], "planner_time_s": float(m["wall"]),
-            "items": int(m["items"]), "action": m["action"]}
+            "items": int(m["items"]), "action": m["action"],
+            "braked": BRAKED in m["reason"]}
 
 
 @dataclass(frozen=True)
@@ -126,10 +134,13 @@ class Companion:
     a number charges that many seconds instead (deterministic runs)."""
 
     def __init__(self, scenario: Scenario, algorithm: str, *, latency: float | None = None,
-                 horizon: float = HORIZON_S, rate_hz: float = RATE_HZ) -> None:
+                 horizon: float = HORIZON_S, rate_hz: float = RATE_HZ,
+                 brake: bool = True) -> None:
         self.scenario = scenario
         self.algorithm = algorithm
         self.latency = latency
+        self.brake = brake
+        self._braked = False
         self.horizon = horizon
         self.period = 1.0 / rate_hz
         m = scenario.mission
@@ -184,6 +195,23 @@ class Companion:
         return (f"{name} predicted {d:.1f} m from the route in {dt:.1f} s "
                 f"(d_min + margin {self.clearance:g} m)")
 
+    def safe_to_hold(self, t: float, state: State, seen: list[Seen]) -> bool:
+        """Whether hovering where the vehicle is keeps d_min + margin from every seen
+        obstacle's predicted track over the horizon (and braking is on)."""
+        if not self.brake or not seen:
+            return False
+        here = np.array([[state.x, state.y, state.z]])
+        when = np.arange(0.0, self.horizon + 1e-9, 0.25)
+        pts = np.repeat(here, len(when), axis=0)
+        return all(float(np.min(self.predicted(self.scenario.moving[s.index], s, t)
+                                .distance(pts, when))) >= self.clearance for s in seen)
+
+    def braking(self, t: float, state: State, seen: list[Seen]) -> bool:
+        """Called as a replan starts: whether to hold at once while planning (see the module
+        docstring); the next :meth:`decide` records it."""
+        self._braked = self.safe_to_hold(t, state, seen)
+        return self._braked
+
     def predicted(self, ob, s: Seen, t: float):
         """The obstacle ``ob`` seen as ``s``, going on straight at its velocity from ``t``:
         a :class:`planner.moving.MovingObstacle` whose time 0 is ``t``."""
@@ -221,9 +249,12 @@ class Companion:
             d = Decision(t + lag, "hold", here)
             self.holding = True
             reason = f"{reason}; no route ({why}): holding"
+        if self._braked:
+            reason = f"{reason}; {BRAKED}"
         self.replans.append({"t": round(t, 6), "reason": reason,
                              "planner_time_s": round(wall, 6), "items": len(items),
-                             "action": d.action})
+                             "action": d.action, "braked": self._braked})
+        self._braked = False
         self.pending = d
         return d
 
@@ -253,8 +284,10 @@ class Companion:
         if not lattice.is_traversable(start):
             return (), "the present position is inside the predicted swept volume"
         try:
+            # the scenario's [planner] options go with its own algorithm, as `uavtp plan` uses them
+            opts = sc.planner.as_options() if self.algorithm == sc.planner.algorithm else {}
             result = plan(world, start, sc.goal_node, self.algorithm,
-                          constraints=m.flight_constraints, seed=sc.planner.seed)
+                          constraints=m.flight_constraints, seed=sc.planner.seed, **opts)
         except (PlanningError, UserError) as e:
             return (), str(e)
         if not result.found:

@@ -66,6 +66,8 @@ class FlightCompanion:
         seen = seen_by(flight, t)
         why = c.look(t, s, remaining_route(flight), seen)
         if why is not None:
+            if c.braking(t, s, seen) and not flight.holding:
+                self._hold(flight)
             c.decide(t, s, seen, why, flight.mission.home[2])
             d = c.ready(t)  # no latency charged: at once
             if d is not None:
@@ -82,8 +84,12 @@ class FlightCompanion:
                 flight.replace_mission(new, d.current)
                 return
             self.companion.refused(f"in flight, from here: {why}")
-        elif flight.holding:  # already holding here: nothing to change
-            return
+        elif not flight.holding:  # already holding here: nothing to change
+            self._hold(flight)
+
+    @staticmethod
+    def _hold(flight) -> None:
+        m = flight.mission
         here = flight.state
         there = inflight.item(flight.geo, fm.NAV_WAYPOINT, here.x, here.y,
                               here.z - (m.home[2] - flight.geo.origin.alt))

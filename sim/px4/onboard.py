@@ -121,6 +121,8 @@ class Onboard:
         if why is None:
             return
         home_alt = self.ap.home[2]
+        if c.braking(t, s, seen) and self.ap.activity == "mission":
+            self._hold((s.x, s.y, s.z))  # stop while planning: sent before the planner runs
         self._job = (self.ap.t, time.monotonic())
 
         def plan() -> None:

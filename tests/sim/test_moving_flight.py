@@ -143,3 +143,26 @@ def test_an_in_flight_check_sees_known_moving_obstacles_from_the_time_since_armi
 
     assert inflight.problem(f.mission, scn, f.kind, 0.0, replace(start, time_s=75.0),
                             f.params) == ""
+
+
+@pytest.mark.parametrize("brake", [True, False])
+def test_a_slow_replan_is_safe_when_the_vehicle_brakes_while_planning(brake, monkeypatch):
+    # a planner that takes 15 s: flying on meanwhile meets the crosser, stopping first does not
+    from sim.companion import Companion
+
+    if not brake:
+        monkeypatch.setattr(Companion, "safe_to_hold", lambda self, t, state, seen: False)
+    scn = crossing()
+    r = fly(straight(scn), scn, latency=15.0)
+    first = r.replans[0]
+    assert first["action"] == "mission" and first["braked"] is brake
+    s = r.samples
+    planning = s[(s[:, T] >= first["t"]) & (s[:, T] < first["t"] + 15.0)]
+    went = np.hypot(*(planning[:, X:X + 2] - planning[0, X:X + 2]).T)
+    if brake:
+        assert r.ok and r.completed and r.violations == []
+        # stopped (8 m/s would have gone 120 m) and back at the hold point as planning ends
+        assert went.max() < 15.0 and went[-1] < 1.0
+        assert "braked to plan" in first["reason"]
+    else:
+        assert r.crashed and "moving obstacle crosser" in r.crash_reason
