@@ -24,12 +24,13 @@ from numba import get_thread_id, njit, prange
 from planner.flight_cost import walk_cost
 from planner.path_repair import erase_loops, move_of
 
-# float parameters of a step, packed so that the kernels keep a short signature: Eq. (6)'s
-# a, b, eps, beta, delta (Eq. 17), the pheromone's scale and floor, the prune bound, ACS's q0,
-# loop elimination per ant (0 / 1) and the flight cost (0 / 1)
-(FP_A, FP_B, FP_EPS, FP_BETA, FP_DELTA, FP_SCALE, FP_FLOOR, FP_BOUND, FP_Q0, FP_LOOPS,
- FP_COST) = range(11)
-N_FP = 11
+# float parameters of a step, packed so that the kernels keep a short signature: the weights
+# of d_je, d_ie and the exposure in eta's denominator (:func:`step_table`), beta, the
+# pheromone's scale and floor, the prune bound, ACS's q0, loop elimination per ant (0 / 1)
+# and the flight cost (0 / 1)
+(FP_GA, FP_GC, FP_EC, FP_BETA, FP_SCALE, FP_FLOOR, FP_BOUND, FP_Q0, FP_LOOPS,
+ FP_COST) = range(10)
+N_FP = 10
 H_INV_D, H_PAPER, H_DETOUR = 0, 1, 2  # heuristic: 1/d_ij (Eq. 1), Eq. 6, detour form
 # the heuristic forms of :meth:`planner.aco_variants.AntSystem.heuristic_form`
 HEURISTIC_MODES = {"distance": H_INV_D, "paper": H_PAPER, "detour": H_DETOUR}
@@ -131,66 +132,73 @@ def roulette(w, n, total, u):
     return min(n - 1, int(u * n))
 
 
-@njit(cache=True)
-def step_weights(cur, prev, goal_dist, stamp, sv, mask, strides, mlen, tau_x, stab, lut,
-                 codes, hmode, gmode, fp, cand, cmove, w, mcl, expo, cw):
+def step_table(hmode: int, a: float, b: float, eps: float, stab: np.ndarray,
+               mlen: np.ndarray, mcl: np.ndarray, cw: np.ndarray) -> tuple[np.ndarray, float,
+                                                                            float, float]:
+    """What a step's eta needs besides the nodes, computed once per plan: eta = 1 / den with
+    den = ga d_je - gc d_ie + T[prev, m] + ec e(j) d_ij, where T holds every term of a
+    (previous move, move) pair (Eq. 5's s by b, the flight cost's turn and climb, the detour's
+    eps + a d_ij, or Eq. 1's d_ij). Returns (T, ga, gc, ec); T's last row is the start (no
+    turn). Written out, the three forms of :func:`heuristic_distance`, :func:`heuristic_paper`
+    and :func:`heuristic_detour` with ``extra`` = w_turn s + climb + w_clear e(j) d_ij."""
+    s = np.asarray(stab, dtype=np.float64)  # its last row, the start, is 0: no turn
+    extra = cw[0] * s + np.asarray(mcl, dtype=np.float64)[None, :]  # (M + 1, M)
+    if hmode == H_INV_D:
+        return mlen[None, :] + extra, 0.0, 0.0, float(cw[3])
+    if hmode == H_PAPER:
+        return a * extra + b * s, a, 0.0, a * float(cw[3])
+    return eps + a * (mlen[None, :] + extra) + b * s, a, a, a * float(cw[3])
+
+
+@njit(cache=True, inline='always')
+def step_weights(cur, prev, goal_dist, stamp, sv, mask, strides, mlen, tau_x, ttab, blut,
+                 codes, gmode, fp, cand, cmove, w, expo):
     """Eqs. (1)/(18) numerators [tau_j]^alpha [eta]^beta of the moves open to an ant at ``cur``.
 
     ``prev`` is the move that led to ``cur`` (-1 at the start: no turn). A move is open when
-    it is legal and its target is not on the ant's tabu list (``stamp[j] == sv``). Fills
-    ``cand`` (targets), ``cmove`` (moves) and ``w`` (weights) of the open moves; returns
-    (count, sum).
+    it is legal and its target is not on the ant's tabu list (``stamp[j] == sv``), which
+    holds ``cur`` itself. Fills ``cand`` (targets), ``cmove`` (moves) and ``w`` (weights) of
+    the open moves; returns (count, sum).
 
-    eta by ``hmode`` (:func:`heuristic_distance`, :func:`heuristic_paper` with s of Eq. 5 from
-    ``stab[prev, m]``, whose row M is all 0, or :func:`heuristic_detour`), times the force
-    factor (Eqs. 15-17, ``gmode``) :func:`force_factor` of ``g = lut[codes[cur * M + m]]``
-    = c**x for x = F cos phi rounded to the nearest table point
-    (``planner.aco.force_codes``). (Computing x here from the field instead measured a third
-    slower even when unused: it costs the loop its optimisation.)
-
-    Under the flight cost the distance term of Eq. (6) / the detour also holds the step's
-    turn, climb and exposure (:func:`planner.flight_cost.step_cost`, written out here with
-    the weights ``cw`` and the per-move climb cost ``mcl``; all 0 for the length), so eta
-    prefers the cheap step, not only the short one.
+    eta = 1 / den by :func:`step_table` (``ttab`` and ``fp``'s GA, GC, EC: every term that
+    depends on the moves only is summed once per plan, not per step), times the force factor
+    (Eqs. 15-17, ``gmode``) ``blut[codes[cur * M + m]]``: :func:`force_factor` of c**x for
+    x = F cos phi rounded to the nearest table point (``planner.aco.force_codes``), the
+    table blended by the iteration's delta once per iteration.
     """
     n_moves = strides.shape[0]
     bits = mask[cur]
-    a, b, eps, beta = fp[FP_A], fp[FP_B], fp[FP_EPS], fp[FP_BETA]
-    delta, scale, floor = fp[FP_DELTA], fp[FP_SCALE], fp[FP_FLOOR]
-    d_cur = goal_dist[cur]
-    row = prev if prev >= 0 else n_moves  # the last row of ``stab`` is 0: no turn yet
-    clear = cw[3] > 0.0
+    ga, ec, beta = fp[FP_GA], fp[FP_EC], fp[FP_BETA]
+    scale, floor = fp[FP_SCALE], fp[FP_FLOOR]
+    base = -fp[FP_GC] * goal_dist[cur]
+    row = prev if prev >= 0 else n_moves  # the last row of ``ttab``: no turn yet
+    clear = ec > 0.0
+    cbase = np.uint64(cur * n_moves)
+    square = beta == 2.0
     n = 0
     total = 0.0
+    # branch-free: a closed move (illegal, or its target tabu) is computed at ``cur`` itself
+    # (always tabu, so always closed), weighs 0 and is overwritten by the next open move;
+    # legality and tabu are data that branch prediction cannot learn
     for m in range(n_moves):
-        if (bits >> np.uint32(m)) & np.uint32(1) == 0:
-            continue
-        j = cur + strides[m]
+        legal = (bits >> np.uint32(m)) & np.uint32(1)
+        j = cur + strides[m] * np.int64(legal)
         ju = np.uint64(j)  # an unsigned index skips numba's negative-index wraparound
-        if stamp[ju] == sv:
-            continue
-        t = tau_x[ju] * scale
-        if t < floor:
-            t = floor
-        # inline, not a call: a call here (even one never taken) costs the loop a third
-        extra = cw[0] * stab[row, m] + mcl[m]
+        is_open = stamp[ju] != sv
+        t = max(tau_x[ju] * scale, floor)
+        den = ga * goal_dist[ju] + base + ttab[row, m]
         if clear:
-            extra += cw[3] * expo[ju] * mlen[m]
-        if hmode == H_INV_D:
-            h = heuristic_distance(mlen[m] + extra)
-        elif hmode == H_PAPER:
-            h = heuristic_paper(goal_dist[ju] + extra, stab[row, m], a, b)
-        else:
-            h = heuristic_detour(mlen[m] + extra, goal_dist[ju], d_cur, stab[row, m], a, b,
-                                 eps)
+            den += ec * expo[ju] * mlen[m]
+        h = 1.0 / max(den, 1e-12)  # :func:`_inverse`
         if gmode == G_CODES:
-            h *= force_factor(lut[codes[np.uint64(cur * n_moves + m)]], delta)
-        wt = choice_weight(t, h, beta)
+            h *= blut[codes[cbase + np.uint64(m)]]
+        wt = t * (h * h) if square else choice_weight(t, h, beta)
+        wt = wt if is_open else 0.0
         cand[n] = j
         cmove[n] = m
         w[n] = wt
         total += wt
-        n += 1
+        n += np.int64(is_open)
     return n, total
 
 
@@ -211,8 +219,8 @@ def choose(w, n, total, u, q0):
 
 @njit(cache=True)
 def _walk_one(k, it, seed, start, goal, cap, stamp, where, mask, strides, mlen, tau_x,
-              goal_dist, stab, lut, codes, hmode, gmode, fp, paths, plen, lengths, counters,
-              mcl, expo, cw):
+              goal_dist, stab, ttab, blut, codes, gmode, fp, paths, plen, lengths,
+              counters, mcl, expo, cw):
     """One ant from ``start``: steps by :func:`choose`, backtracking out of dead ends, at most
     ``cap`` steps (moves and backtracks) and a path that fits its row of ``paths``. The ant is
     dropped once its length plus ``goal_dist`` (a lower bound of the rest, and of the rest's
@@ -243,8 +251,7 @@ def _walk_one(k, it, seed, start, goal, cap, stamp, where, mask, strides, mlen, 
         if steps >= cap or depth + 1 >= paths.shape[1]:
             break
         n, total = step_weights(cur, prev, goal_dist, stamp, sv, mask, strides, mlen, tau_x,
-                                stab, lut, codes, hmode, gmode, fp, cand, cmove, w, mcl, expo,
-                                cw)
+                                ttab, blut, codes, gmode, fp, cand, cmove, w, expo)
         steps += 1
         if n == 0:
             # dead end: step back; the dead node stays tabu so it is never entered again
@@ -276,6 +283,12 @@ def _walk_one(k, it, seed, start, goal, cap, stamp, where, mask, strides, mlen, 
     if outcome == REACHED:
         # the cost summed afresh: backtracking added and took away
         row = paths[k]
+        if fp[FP_LOOPS] > 0.0 and fp[FP_COST] == 0.0:
+            # under the length cost an erased loop always shortens (one move of at most
+            # sqrt(3) replaces two or more of at least 1): no copy, no comparison
+            plen[k] = erase_loops(row, depth + 1, stamp, -sv, where, mask, strides)
+            lengths[k] = walk_cost(row, plen[k], strides, mlen, stab, mcl, expo, cw)
+            return
         cost = walk_cost(row, depth + 1, strides, mlen, stab, mcl, expo, cw)
         if fp[FP_LOOPS] > 0.0:
             keep = row[:depth + 1].copy()
@@ -290,7 +303,7 @@ def _walk_one(k, it, seed, start, goal, cap, stamp, where, mask, strides, mlen, 
 
 @njit(cache=True, parallel=True)
 def walk_colony(it, seed, start, goal, cap, stamps, wheres, mask, strides, mlen, tau_x,
-                goal_dist, stab, lut, codes, hmode, gmode, fp, paths, plen, lengths, counters,
+                goal_dist, stab, ttab, blut, codes, gmode, fp, paths, plen, lengths, counters,
                 mcl, expo, cw):
     """Every ant of one iteration; ant k writes row k of ``paths`` (its nodes), ``plen``,
     ``lengths`` and ``counters``. ``stamps`` and ``wheres`` hold one tabu array and one
@@ -300,18 +313,18 @@ def walk_colony(it, seed, start, goal, cap, stamps, wheres, mask, strides, mlen,
     for k in prange(paths.shape[0]):
         t = get_thread_id()
         _walk_one(k, it, seed, start, goal, cap, stamps[t], wheres[t], mask, strides, mlen,
-                  tau_x, goal_dist, stab, lut, codes, hmode, gmode, fp, paths, plen, lengths,
+                  tau_x, goal_dist, stab, ttab, blut, codes, gmode, fp, paths, plen, lengths,
                   counters, mcl, expo, cw)
 
 
 @njit(cache=True)
 def walk_colony_serial(it, seed, start, goal, cap, stamps, wheres, mask, strides, mlen, tau_x,
-                       goal_dist, stab, lut, codes, hmode, gmode, fp, paths, plen, lengths,
+                       goal_dist, stab, ttab, blut, codes, gmode, fp, paths, plen, lengths,
                        counters, mcl, expo, cw):
     """:func:`walk_colony` on one thread (same results: each ant has its own stream)."""
     for k in range(paths.shape[0]):
         _walk_one(k, it, seed, start, goal, cap, stamps[0], wheres[0], mask, strides, mlen,
-                  tau_x, goal_dist, stab, lut, codes, hmode, gmode, fp, paths, plen, lengths,
+                  tau_x, goal_dist, stab, ttab, blut, codes, gmode, fp, paths, plen, lengths,
                   counters, mcl, expo, cw)
 
 

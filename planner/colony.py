@@ -119,13 +119,15 @@ class Colony:
         ants), Eq. 5's turn table, the form and weights."""
         p = self.p
         form, a, b, eps = p.heuristic_form()
-        self.hmode = ants.HEURISTIC_MODES[form]
         self.goal_dist = np.ascontiguousarray(
             apf_mod.goal_distance(self.lattice.shape, goal).ravel(), dtype=np.float32)
         self.stab = self.cost.stab
         self.prune = p.prune_factor()
         self.fp = np.zeros(ants.N_FP)
-        self.fp[ants.FP_A], self.fp[ants.FP_B], self.fp[ants.FP_EPS] = a, b, eps
+        cm = self.cost
+        self.ttab, ga, gc, ec = ants.step_table(ants.HEURISTIC_MODES[form], a, b, eps,
+                                                self.stab, self.mlen, cm.mcl, cm.w)
+        self.fp[ants.FP_GA], self.fp[ants.FP_GC], self.fp[ants.FP_EC] = ga, gc, ec
         self.fp[ants.FP_BETA] = p.beta
         self.fp[ants.FP_Q0] = p.choice_rule()
         self.fp[ants.FP_LOOPS] = 1.0 if p.loops else 0.0
@@ -173,14 +175,14 @@ class Colony:
     def walk(self, it: int) -> None:
         """Every ant of iteration ``it``, then the counts."""
         fp, tau = self.fp, self.trails
-        fp[ants.FP_DELTA], fp[ants.FP_SCALE], fp[ants.FP_FLOOR] = (self.p.delta(it), tau.scale,
-                                                                   tau.floor)
+        fp[ants.FP_SCALE], fp[ants.FP_FLOOR] = tau.scale, tau.floor
+        blut = ants.force_factor(self.lut, self.p.delta(it))  # Eq. 16 blended once per iteration
         fp[ants.FP_BOUND] = self.prune * self.best_len
         t0 = time.perf_counter()
         cm = self.cost
         args = (it, self.seed64, self.s_flat, self.g_flat, self.cap, self.stamps, self.wheres,
-                self.mask, self.strides, self.mlen, tau.x, self.goal_dist, self.stab, self.lut,
-                self.codes, self.hmode, self.gmode, fp, self.paths, self.plen, self.lengths,
+                self.mask, self.strides, self.mlen, tau.x, self.goal_dist, self.stab, self.ttab,
+                blut, self.codes, self.gmode, fp, self.paths, self.plen, self.lengths,
                 self.counters, cm.mcl, cm.expo, cm.w)
         parallel = self.cores.parallel()
         if parallel:

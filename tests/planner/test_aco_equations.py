@@ -151,21 +151,22 @@ def test_step_weights_are_eq18_numerators():
     prev = 7  # arrived by move (1, 1)
     stamp = np.zeros(25, dtype=np.int32)
     tabu = lat.flat((3, 2))
-    stamp[tabu] = 9
+    stamp[tabu] = stamp[cur] = 9  # the ant's own node is on its tabu list
     codes = A.force_codes(field, unit)
+    mlen = np.linalg.norm(offsets, axis=1)
     for hmode, form in ((ants.H_DETOUR, "detour"), (ants.H_PAPER, "paper")):
+        ttab, ga, gc, ec = ants.step_table(hmode, 0.6, 0.4, 0.2, stab, mlen, np.zeros(8),
+                                           np.zeros(4))
         fp = np.zeros(ants.N_FP)
-        fp[[ants.FP_A, ants.FP_B, ants.FP_EPS, ants.FP_BETA, ants.FP_DELTA]] = [
-            0.6, 0.4, 0.2, beta, delta]
+        fp[[ants.FP_GA, ants.FP_GC, ants.FP_EC, ants.FP_BETA]] = [ga, gc, ec, beta]
         fp[ants.FP_SCALE], fp[ants.FP_FLOOR] = 1.0, 0.0
         cand = np.zeros(8, dtype=np.int64)
         cm = np.zeros(8, dtype=np.int64)
         w = np.zeros(8)
         n, total = ants.step_weights(cur, prev, gd, stamp, 9, lat.move_mask.ravel(),
-                                     lat.strides.astype(np.int64), np.linalg.norm(offsets, axis=1),
-                                     tau ** alpha, stab, lut, codes, hmode, ants.G_CODES, fp,
-                                     cand, cm, w, np.zeros(8), np.zeros(1, dtype=np.float32),
-                                     np.zeros(4))
+                                     lat.strides.astype(np.int64), mlen, tau ** alpha, ttab,
+                                     ants.force_factor(lut, delta), codes, ants.G_CODES, fp,
+                                     cand, cm, w, np.zeros(1, dtype=np.float32))
         assert n == 7 and tabu not in cand[:n]
         for q in range(n):
             m, j = cm[q], cand[q]
@@ -224,16 +225,18 @@ def test_flight_cost_enters_eta_as_the_steps_turn_climb_and_exposure():
     expo = np.linspace(0.0, 1.0, 27).astype(np.float32)
     cw = np.array([2.0, 1.0, 0.5, 3.0])  # w_turn, w_climb, w_descent, w_clear
     mcl = np.where(offsets[:, 2] > 0, 1.0 * offsets[:, 2], -0.5 * offsets[:, 2]).astype(float)
+    ttab, ga, gc, ec = ants.step_table(ants.H_PAPER, 0.6, 0.4, 0.0, stab, mlen, mcl, cw)
     fp = np.zeros(ants.N_FP)
-    fp[[ants.FP_A, ants.FP_B, ants.FP_BETA]] = [0.6, 0.4, 1.0]
+    fp[[ants.FP_GA, ants.FP_GC, ants.FP_EC, ants.FP_BETA]] = [ga, gc, ec, 1.0]
     fp[ants.FP_SCALE] = 1.0
     stamp = np.zeros(27, dtype=np.int32)
+    stamp[cur] = 9
     cand, cm, w = np.zeros(26, dtype=np.int64), np.zeros(26, dtype=np.int64), np.zeros(26)
     prev = 25  # arrived by (1, 1, 1)
     n, _ = ants.step_weights(cur, prev, gd, stamp, 9, lat.move_mask.ravel(),
-                             lat.strides.astype(np.int64), mlen, np.ones(27), stab,
-                             np.ones(2), np.zeros(1, dtype=np.uint8), ants.H_PAPER,
-                             ants.G_NONE, fp, cand, cm, w, mcl, expo, cw)
+                             lat.strides.astype(np.int64), mlen, np.ones(27), ttab,
+                             np.ones(2), np.zeros(1, dtype=np.uint8), ants.G_NONE, fp, cand,
+                             cm, w, expo)
     assert n == 26
     for q in range(n):
         m, j = cm[q], cand[q]
