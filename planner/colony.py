@@ -26,6 +26,7 @@ from planner.path_repair import free_length, join_walks, shortcut
 from planner.pheromone import Pheromone
 from planner.result import Search
 
+MEMO = 64  # shortcut passes remembered (two int32 paths each: a few MB at most)
 WALK_BUFFER = 1 << 21  # nodes of all walks of an iteration kept at most (8 MB), see the cap
 OUTCOMES = {"reached": ants.REACHED, "capped": ants.CAPPED, "exhausted": ants.EXHAUSTED,
             "pruned": ants.PRUNED}
@@ -110,7 +111,9 @@ class Colony:
         self.best_len, self.best_path, self.best_raw = math.inf, None, math.inf
         self.totals = {"ant_steps": 0, "backtracks": 0, "restarts": 0,
                        **{k: 0 for k in OUTCOMES}}
-        self.memo = None  # the last shortcut pass: (in, out, length)
+        # the shortcut passes of recent iteration bests: walk bytes -> (out, cost); a
+        # converging colony's best walk often returns after an iteration or two
+        self.memo: dict[bytes, tuple[np.ndarray, float]] = {}
         self.walk_s = 0.0
 
     # -- set-up ---------------------------------------------------------------------------------
@@ -211,9 +214,12 @@ class Colony:
         if p.merge == "exact":
             path, length = self._merge(path, length)
         if path is not None and p.shortcut:
-            if self.memo is None or not np.array_equal(self.memo[0], path):
-                self.memo = (path, *self._shortcut(path, length))
-            path, length = self.memo[1], self.memo[2]
+            key = path.tobytes()
+            if key not in self.memo:
+                if len(self.memo) >= MEMO:
+                    del self.memo[next(iter(self.memo))]  # the oldest
+                self.memo[key] = self._shortcut(path, length)
+            path, length = self.memo[key]
         return path, length
 
     def _merge(self, path: np.ndarray | None, cost: float) -> tuple[np.ndarray | None, float]:
