@@ -1,6 +1,7 @@
 """Speed and quality of the ACO-APF planner on the paper's maps (issues 3 and 17).
 
     python -m bench.perf_planner [--seeds N] [--maps maze_30,...] [--variants ...] [--json FILE]
+                                 [--no-compile] [--base DIR]
 
 For maze_30, maze_100, maze_500, paper_3d and city_3d with the paper's 80 ants x 400
 iterations: wall time of ``plan()``, peak RSS, ant steps per second per core (moves and
@@ -62,11 +63,11 @@ def _child(name: str, options: dict, seeds: list[int], optimum: float) -> dict:
     plan_scenario(scn, "aco-apf", seed=0, **{**options, "ants": 2, "iterations": 1}, margin=False)
     runs, first_rss = [], None
     for seed in seeds:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         r = plan_scenario(scn, "aco-apf", seed=seed, **options, margin=False)
-        wall = time.perf_counter() - t0
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
         st = r.stats
-        runs.append({"seed": seed, "wall_s": wall, "found": r.found,
+        runs.append({"seed": seed, "wall_s": wall, "cpu_s": cpu, "found": r.found,
                      "ratio": r.length_m / optimum if r.found else None,
                      "colony_ratio": (st["colony_length_m"] / optimum
                                       if st.get("colony_length_m") is not None else None),
@@ -98,10 +99,14 @@ def _baseline(name: str) -> tuple[float, float]:
     return length, min(times)
 
 
-def _python(code: str, env: dict | None = None) -> tuple[float, str]:
+def _python(code: str, env: dict | None = None, tree: Path = ROOT) -> tuple[float, str]:
+    """Run ``code`` in a fresh interpreter on the project tree ``tree`` (its own planner)."""
     t0 = time.perf_counter()
-    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
-                         text=True, env={**os.environ, **(env or {})}, check=True)
+    env = {**os.environ, **(env or {})}
+    if tree != ROOT:
+        env["PYTHONPATH"] = str(tree)  # before the editable install of this tree
+    out = subprocess.run([sys.executable, "-c", code], cwd=tree, capture_output=True,
+                         text=True, env=env, check=True)
     return time.perf_counter() - t0, out.stdout
 
 
@@ -123,17 +128,26 @@ def compile_times() -> dict[str, float]:
     return {"cold_s": float(cold), "warm_s": float(warm)}
 
 
-def measure(maps: list[str], variants: list[str], seeds: list[int]) -> dict:
-    out = {"compile": compile_times(), "maps": {}}
+def measure(maps: list[str], variants: list[str], seeds: list[int], compile_s: bool = True,
+            base: Path | None = None) -> dict:
+    """Every (map, variant); with ``base`` (another checkout of the project, e.g. a
+    ``git worktree`` of an older commit) each one also runs there right after ours, as
+    ``variant@base``, so that both see the same machine load."""
+    out = {"compile": compile_times() if compile_s else None, "maps": {},
+           "base": str(base) if base else None}
     for name in maps:
         optimum, t_dijkstra = _baseline(name)
         entry = {"optimum_m": optimum, "dijkstra_s": t_dijkstra, "variants": {}}
         for v in variants:
-            code = (f"import json; from bench.perf_planner import _child; "
-                    f"print(json.dumps(_child({name!r}, {VARIANTS[v]!r}, {seeds!r}, "
+            # this file's _child on the tree's planner (runpy: the same measurement code)
+            code = (f"import json, runpy; "
+                    f"c = runpy.run_path({str(Path(__file__).resolve())!r})['_child']; "
+                    f"print(json.dumps(c({name!r}, {VARIANTS[v]!r}, {seeds!r}, "
                     f"{optimum!r})))")
-            _, text = _python(code)
-            entry["variants"][v] = json.loads(text.strip().splitlines()[-1])
+            for tree, label in ((ROOT, v), (base, f"{v}@base")):
+                if tree is not None:
+                    _, text = _python(code, tree=tree)
+                    entry["variants"][label] = json.loads(text.strip().splitlines()[-1])
         out["maps"][name] = entry
     return out
 
@@ -150,6 +164,7 @@ def summary(d: dict) -> dict:
     walk = sum(r["walk_s"] + r.get("walk_parallel_s", 0.0) * (r.get("threads", 1) - 1)
                for r in runs)
     return {"wall_s": _mean([r["wall_s"] for r in runs]), "ratio": _mean(ratios),
+            "cpu_s": _mean([r.get("cpu_s", float("nan")) for r in runs]),
             "ratio_max": max(ratios, default=float("nan")),
             "steps_per_core_s": sum(r["ant_steps"] for r in runs) / max(1e-9, walk),
             "conv": _mean([r["converged_iteration"] for r in runs]),
@@ -159,8 +174,9 @@ def summary(d: dict) -> dict:
 
 def table(res: dict) -> str:
     c = res["compile"]
-    lines = [f"numba: cold compile {c['cold_s']:.1f} s, warm cache load {c['warm_s']:.2f} s "
-             "(tiny plans, fresh interpreters; the runs below start warm)", "",
+    lines = [(f"numba: cold compile {c['cold_s']:.1f} s, warm cache load {c['warm_s']:.2f} s "
+              "(tiny plans, fresh interpreters; the runs below start warm)") if c else
+             "numba: compile not timed (--no-compile); the runs below start warm", "",
              f"{'map':<9} {'variant':<12} {'wall s':>7} {'(sd)':>6} {'RSS MB':>7} {'(all)':>5} "
              f"{'Msteps/s/core':>13} {'len/opt':>8} {'(max)':>6} {'conv':>5} "
              f"{'found':>5} {'vs dijkstra':>11}"]
@@ -178,6 +194,9 @@ def table(res: dict) -> str:
                      f"{'':>13} {1.0:8.4f}   (optimum {e['optimum_m']:.1f} m"
                      + (f"; the paper's ACO-APF took {PAPER_TIME_S[name]:.2f} s"
                         if name in PAPER_TIME_S else "") + ")")
+        for v in list(e["variants"]):
+            if v.endswith("@base"):
+                lines.append(_against_base(e, v[:-5]))
         su = speedup(e)
         if su:
             runs = e["variants"]["aco-apf"]["runs"]
@@ -189,6 +208,17 @@ def table(res: dict) -> str:
     lines += ["", "conv = mean iteration of the final best; Msteps/s/core = ant moves + "
               "backtracks per second of walking per thread.", verdict(res)]
     return "\n".join(lines)
+
+
+def _against_base(e: dict, v: str) -> str:
+    """Ours over the baseline tree's, same seeds, run back to back."""
+    ours, base = summary(e["variants"][v]), summary(e["variants"][f"{v}@base"])
+    steps = (sum(r["ant_steps"] for r in e["variants"][v]["runs"])
+             / max(1, sum(r["ant_steps"] for r in e["variants"][f"{v}@base"]["runs"])))
+    return (f"{'':<9} {v} vs base: {base['wall_s'] / ours['wall_s']:.2f}x faster wall, "
+            f"{base['cpu_s'] / ours['cpu_s']:.2f}x less CPU time, "
+            f"{ours['steps_per_core_s'] / base['steps_per_core_s']:.2f}x the steps/s/core, "
+            f"{steps:.2f}x the ant steps, len/opt {ours['ratio']:.4f} vs {base['ratio']:.4f}")
 
 
 def speedup(e: dict) -> float | None:
@@ -231,13 +261,20 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--variants", default=",".join(VARIANTS),
                     help=f"comma-separated, of: {', '.join(VARIANTS)}")
     ap.add_argument("--json", metavar="FILE", help="also write the measurements as JSON")
+    ap.add_argument("--no-compile", action="store_true", help="skip the compile timing")
+    ap.add_argument("--base", metavar="DIR", type=Path,
+                    help="also run every (map, variant) on this checkout of the project "
+                         "(e.g. `git worktree add /tmp/old_main <commit>`), right after ours")
     args = ap.parse_args(argv)
     variants = [v for v in args.variants.split(",") if v]
     unknown = [v for v in variants if v not in VARIANTS]
     if unknown:
         ap.error(f"unknown variant {unknown[0]!r}")
+    if args.base is not None and not (args.base / "planner").is_dir():
+        ap.error(f"--base {args.base}: not a checkout of the project (no planner/)")
     res = measure([m for m in args.maps.split(",") if m], variants,
-                  list(range(1, args.seeds + 1)))
+                  list(range(1, args.seeds + 1)), not args.no_compile,
+                  args.base.resolve() if args.base else None)
     print(table(res))
     if args.json:
         Path(args.json).write_text(json.dumps(res, indent=2) + "\n")
