@@ -139,6 +139,7 @@ class Colony:
     def _field(self, goal: tuple[int, ...], d_se: float) -> None:
         """The force factor's table and per-(node, move) codes (Eqs. 15-16), if any."""
         self.gmode, self.lut, self.codes = ants.G_NONE, np.ones(2), np.zeros(1, dtype=np.uint8)
+        self.blut = (math.nan, self.lut)  # (delta, the table blended by it)
         params = self.p.field()
         if params is None:
             return
@@ -179,7 +180,10 @@ class Colony:
         """Every ant of iteration ``it``, then the counts."""
         fp, tau = self.fp, self.trails
         fp[ants.FP_SCALE], fp[ants.FP_FLOOR] = tau.scale, tau.floor
-        blut = ants.force_factor(self.lut, self.p.delta(it))  # Eq. 16 blended once per iteration
+        delta = self.p.delta(it)
+        if self.blut[0] != delta:  # Eq. 16 blended once per iteration (force_factor's sum)
+            self.blut = (delta, (1.0 - delta) + delta * self.lut)
+        blut = self.blut[1]
         fp[ants.FP_BOUND] = self.prune * self.best_len
         t0 = time.perf_counter()
         cm = self.cost
@@ -195,13 +199,13 @@ class Colony:
             ants.walk_colony_serial(*args)
         dt = time.perf_counter() - t0
         self.walk_s += dt
-        steps = int(self.counters[:, 0].sum())
+        steps, back, _ = (int(v) for v in self.counters.sum(axis=0))
         self.cores.record(parallel, dt, steps)
         self.totals["ant_steps"] += steps
-        self.totals["backtracks"] += int(self.counters[:, 1].sum())
-        outcome = self.counters[:, 2]
+        self.totals["backtracks"] += back
+        counts = np.bincount(self.counters[:, 2], minlength=len(OUTCOMES) + 1)
         for name, code in OUTCOMES.items():
-            self.totals[name] += int((outcome == code).sum())
+            self.totals[name] += int(counts[code])
 
     def iteration_best(self) -> tuple[np.ndarray | None, float]:
         """The iteration's best walk (flat nodes, cost), after ``merge`` and ``shortcut``."""

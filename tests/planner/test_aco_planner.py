@@ -86,7 +86,10 @@ def test_threads_do_not_change_the_answer():
     scn = load_scenario("missions/maze_30.toml")
     one = plan_scenario(scn, "aco-apf", seed=5, iterations=15, threads=1)
     two = plan_scenario(scn, "aco-apf", seed=5, iterations=15, threads=2)
+    again = plan_scenario(scn, "aco-apf", seed=5, iterations=15, threads=2)
     np.testing.assert_array_equal(one.grid_path, two.grid_path)
+    np.testing.assert_array_equal(again.grid_path, two.grid_path)  # repeatable on both cores
+    assert again.history == two.history
     assert one.history == two.history
     assert one.stats["ant_steps"] == two.stats["ant_steps"]
     # the chooser walked some iterations on both cores (it tries each mode at least once)
