@@ -19,9 +19,14 @@ separately: once with an empty cache directory (a cold compile of every kernel) 
 with the warm cache every later run uses; the runs themselves always start warm.
 
 Variants: ``aco-apf`` (the defaults, the colony alone), ``1-thread`` (the same on one core),
-``merge`` (``merge="exact"``: construct-merge-solve), ``blind`` (alpha = beta = 0) and
-``blind-merge``. Targets (issue 17, 2 cores): maze_500 <= 2 s, maze_100 <= 0.3 s, paper_3d
-<= 0.2 s, city_3d <= 5 s and <= 600 MB; mean length / optimum <= 1.01 on maze_500 and <= 1.02
+``merge`` (``merge="exact"``: construct-merge-solve), ``blind`` (alpha = beta = 0),
+``blind-merge`` and ``stop-2`` (the defaults ending after two restarts in a row without a
+better path: the iterations it stopped at are printed; not part of the fixed budget).
+``--base DIR`` runs each (map, variant) again on another checkout (``variant@base``) right
+after ours and prints the ratios: new against old under the same load.
+
+Targets (issue 17, 2 cores): maze_500 <= 2 s, maze_100 <= 0.3 s, paper_3d <= 0.2 s,
+city_3d <= 5 s and <= 600 MB; mean length / optimum <= 1.01 on maze_500 and <= 1.02
 elsewhere; the best found after iteration 1 on the mazes.
 """
 
@@ -45,6 +50,7 @@ VARIANTS = {
     "merge": {"merge": "exact"},
     "blind": {"alpha": 0.0, "beta": 0.0},
     "blind-merge": {"alpha": 0.0, "beta": 0.0, "merge": "exact"},
+    "stop-2": {"stop": 2},  # the defaults with a stagnation stop: not the 80 x 400 budget
 }
 # (seconds, MB, length / optimum) of the defaults per map
 TARGETS = {"maze_500": (2.0, None, 1.01), "maze_100": (0.3, None, 1.02),
@@ -76,6 +82,7 @@ def _child(name: str, options: dict, seeds: list[int], optimum: float) -> dict:
                      "walk_parallel_s": st.get("walk_parallel_s", 0.0),
                      "parallel_iterations": st.get("parallel_iterations", 0),
                      "converged_iteration": r.converged_iteration,
+                     "iterations_run": len(r.history), "stopped_at": st.get("stopped_at"),
                      "curve": [h / optimum if h is not None and h < 1e300 else None
                                for h in r.history],
                      "unsafe_points": r.unsafe_points})
@@ -194,6 +201,12 @@ def table(res: dict) -> str:
                      f"{'':>13} {1.0:8.4f}   (optimum {e['optimum_m']:.1f} m"
                      + (f"; the paper's ACO-APF took {PAPER_TIME_S[name]:.2f} s"
                         if name in PAPER_TIME_S else "") + ")")
+        for v, d in e["variants"].items():
+            stops = [r["stopped_at"] for r in d["runs"] if r.get("stopped_at")]
+            if stops:
+                lines.append(f"{'':<9} {v}: stagnation stop in {len(stops)} of "
+                             f"{len(d['runs'])} seeds, at iterations "
+                             f"{', '.join(map(str, stops))} (not the full budget)")
         for v in list(e["variants"]):
             if v.endswith("@base"):
                 lines.append(_against_base(e, v[:-5]))

@@ -14,6 +14,7 @@ The loop every variant runs (:func:`planner.colony.run_colony`) asks its paramet
 ``rebound(trails, query, ...)``  Eq. (4)'s bounds after a new best path
 ``deposit(trails, rnd)``         who deposits how much (Eq. 2)
 ``should_restart(since)``       MMAS's restart: the trails start again (stagnation)
+``should_stop(idle)``            the run ends after that many fruitless restarts (opt-in)
 ``cost_weights()``               the cost the colony minimises (:mod:`planner.flight_cost`)
 ``extra_stats()``                what the variant adds to ``Search.stats``
 =============================== ==============================================================
@@ -127,7 +128,9 @@ class AntSystem:
     ``loops`` loop elimination of each ant's walk; ``shortcut`` / ``shortcut_window`` the
     local shortcut pass of each iteration's best path; ``q0`` ACS's pseudo-random proportional
     rule and ``xi`` its local update; ``restart`` MMAS's restart after that many iterations
-    without a better path (0: never); ``cost`` "length" or "flight" with the weights
+    without a better path (0: never); ``stop`` ends the run after that many restarts in a
+    row found no better path (0: never, the default: the full budget; the iteration it
+    stopped at is ``stats["stopped_at"]``); ``cost`` "length" or "flight" with the weights
     ``w_turn``, ``w_climb``, ``w_descent``, ``w_clear`` (:mod:`planner.flight_cost`);
     ``threads`` ants walk on this many cores (0 = all; the answer is the same).
     """
@@ -148,6 +151,7 @@ class AntSystem:
     q0: float = 0.0
     xi: float = 0.0
     restart: int = 0
+    stop: int = 0
     cost: str = "length"
     w_turn: float = CostWeights.w_turn
     w_climb: float = CostWeights.w_climb
@@ -181,6 +185,9 @@ class AntSystem:
         check_option(0 <= self.q0 <= 1, "q0", f"must be in [0, 1] (got {self.q0})")
         check_option(0 <= self.xi <= 1, "xi", f"must be in [0, 1] (got {self.xi})")
         check_option(self.restart >= 0, "restart", f"must be >= 0 (got {self.restart})")
+        check_option(self.stop >= 0, "stop", f"must be >= 0 (got {self.stop})")
+        check_option(self.stop == 0 or self.restart > 0, "stop", "",
+                     "stop counts restarts: it needs restart > 0")
         self.cost_weights()
         self._check_heuristic(BASE_HEURISTICS)
 
@@ -213,6 +220,10 @@ class AntSystem:
         """MMAS's restart: the trails start again after ``restart`` iterations without a
         better path (the best-so-far path is kept)."""
         return self.restart > 0 and since_best >= self.restart
+
+    def should_stop(self, idle_restarts: int) -> bool:
+        """A stagnation stop: ``stop`` restarts in a row brought no better path."""
+        return self.stop > 0 and idle_restarts >= self.stop
 
     def prune_factor(self) -> float:
         return math.inf

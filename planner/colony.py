@@ -40,7 +40,7 @@ def run_colony(lattice: Lattice, start: tuple[int, ...], goal: tuple[int, ...], 
                       converged_iteration=1)
     c = Colony(lattice, start, goal, seed, p)
     history: list[float] = []
-    since_best = 0
+    since_best = idle = 0  # iterations without a better path; restarts without one
     with _numba_threads(c.threads):
         for it in range(p.iterations):
             c.walk(it)
@@ -55,14 +55,19 @@ def run_colony(lattice: Lattice, start: tuple[int, ...], goal: tuple[int, ...], 
                 p.rebound(c.trails, c.query, c.best_len, len(c.best_path))
             p.deposit(c.trails, r)
             since_best = 0 if new_best else since_best + 1
+            idle = 0 if new_best else idle
             if p.should_restart(since_best):
                 c.trails.reset()
                 c.totals["restarts"] += 1
                 since_best = 0
+                idle += 1
             c.adapt_cap()
             history.append(c.best_len * lattice.world.resolution)
             if progress:
                 progress(it + 1, p.iterations)
+            if p.should_stop(idle):
+                c.stopped_at = it + 1
+                break
     return c.result(history)
 
 
@@ -115,6 +120,7 @@ class Colony:
         # converging colony's best walk often returns after an iteration or two
         self.memo: dict[bytes, tuple[np.ndarray, float]] = {}
         self.walk_s = 0.0
+        self.stopped_at: int | None = None  # the iteration a stagnation stop ended the run
 
     # -- set-up ---------------------------------------------------------------------------------
     def _heuristic(self, goal: tuple[int, ...]) -> None:
@@ -285,7 +291,7 @@ class Colony:
         stats = {**self.totals, "step_cap": int(self.cap), "threads": self.threads,
                  "parallel_iterations": self.cores.used[True],
                  "walk_parallel_s": round(self.cores.seconds[True], 6),
-                 "walk_s": round(self.walk_s, 6),
+                 "walk_s": round(self.walk_s, 6), "stopped_at": self.stopped_at,
                  # None when no ant arrived (the merge alone found the path)
                  "colony_length_m": (self.best_raw * res if math.isfinite(self.best_raw)
                                      else None),
@@ -293,7 +299,7 @@ class Colony:
                  "q0": p.q0, "cost": self.cost.weights.cost, **p.extra_stats()}
         if self.best_path is None:
             return Search(history=history, stats=stats,
-                          message=f"no path: no ant reached the goal in {p.iterations} "
+                          message=f"no path: no ant reached the goal in {len(history)} "
                                   f"iterations of {p.ants} ants")
         final = history[-1]
         conv = next(i for i, h in enumerate(history, start=1) if h <= final + 1e-9)

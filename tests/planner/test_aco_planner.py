@@ -10,6 +10,7 @@ import pytest
 
 from planner import plan, plan_scenario
 from planner.dijkstra import distances
+from planner.errors import PlanningError
 from planner.lattice import Constraints, Lattice
 from planner.path_repair import erase_loops, join_walks, shortcut
 from planner.pheromone import Pheromone
@@ -262,3 +263,17 @@ def test_erasure_recombines_the_walks_of_several_ants():
     assert lat.check_path(nodes) is None
     # nothing joins the start to a goal that no walk touches
     assert len(one_walk(np.array([0, 1, 35], dtype=np.int32), *args)) == 0
+
+
+def test_stagnation_stop_ends_the_run_after_fruitless_restarts_and_says_so():
+    scn = load_scenario("missions/maze_30.toml")
+    full = plan_scenario(scn, "aco-apf", seed=3, iterations=60, restart=5)
+    r = plan_scenario(scn, "aco-apf", seed=3, iterations=60, restart=5, stop=2)
+    n = r.stats["stopped_at"]
+    assert full.stats["stopped_at"] is None and len(full.history) == 60
+    # two restarts 5 iterations apart with no better path after the last improvement
+    last = r.converged_iteration
+    assert n == len(r.history) == last + 10 < 60
+    assert r.history == full.history[:n]  # the same run up to the stop
+    with pytest.raises(PlanningError, match="restart > 0"):
+        plan_scenario(scn, "aco-apf", restart=0, stop=1)
