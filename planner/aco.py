@@ -88,7 +88,9 @@ each testable through the functions below:
   (``xi`` = 0.1); MMAS's restart of the trails after ``restart`` (100) iterations without a
   better path; the ants on all cores (``threads`` = 0) in the iterations where that has
   walked faster than one core (:mod:`planner.cores`). The baselines keep Eq. 1's roulette
-  (q0 = 0), no local update and no restart.
+  (q0 = 0), no local update and no restart. ``stop`` (opt-in, 0 by default) ends a run
+  after that many restarts in a row found no better path, recorded as ``stopped_at``: a
+  shorter run than the paper's fixed 400 iterations, so reported apart from it.
 * The answer is the colony's own best walk, improved per path by two switchable steps, on by
   default for ``aco-improved`` and ``aco-apf`` and off for the baselines. ``loops``: each
   arriving ant's walk loses its loops (:func:`planner.path_repair.erase_loops`: from each
