@@ -286,8 +286,8 @@ def _walk_one(k, it, seed, start, goal, cap, stamp, where, mask, strides, mlen, 
         if fp[FP_LOOPS] > 0.0 and fp[FP_COST] == 0.0:
             # under the length cost an erased loop always shortens (one move of at most
             # sqrt(3) replaces two or more of at least 1): no copy, no comparison
-            plen[k] = erase_loops(row, depth + 1, stamp, -sv, where, mask, strides)
-            lengths[k] = walk_cost(row, plen[k], strides, mlen, stab, mcl, expo, cw)
+            plen[k], lengths[k] = erase_loops_length(row, depth + 1, stamp, -sv, where, mask,
+                                                     strides, mlen)
             return
         cost = walk_cost(row, depth + 1, strides, mlen, stab, mcl, expo, cw)
         if fp[FP_LOOPS] > 0.0:
@@ -299,6 +299,37 @@ def _walk_one(k, it, seed, start, goal, cap, stamp, where, mask, strides, mlen, 
             else:
                 row[:depth + 1] = keep
         lengths[k] = cost
+
+
+@njit(cache=True)
+def erase_loops_length(row, n, stamp, mark, where, mask, strides, mlen):
+    """:func:`planner.path_repair.erase_loops` that also sums the kept moves' lengths as it
+    jumps (the move found is the jump's), so that no second pass looks every move up:
+    (new node count, length in spacings, summed in path order as
+    :func:`planner.flight_cost.walk_cost` sums it)."""
+    for t in range(n):
+        stamp[row[t]] = mark
+        where[row[t]] = t
+    i = 0
+    o = 1
+    length = 0.0
+    while i < n - 1:
+        best = i  # the walk's next node row[i + 1] is one of the neighbours found
+        best_m = 0
+        u = row[i]
+        bits = mask[u]
+        for m in range(strides.shape[0]):
+            if (bits >> np.uint32(m)) & np.uint32(1) == 0:
+                continue
+            v = u + strides[m]
+            if stamp[v] == mark and where[v] > best:
+                best = where[v]
+                best_m = m
+        row[o] = row[best]
+        o += 1
+        length += mlen[best_m]
+        i = best
+    return o, length
 
 
 @njit(cache=True, parallel=True)
