@@ -186,6 +186,15 @@ def test_loop_elimination_cuts_a_walk_to_its_neighbour_jumps():
     n = erase_loops(row, len(row), stamp, -3, where, lat.move_mask.ravel(),
                     lat.strides.astype(np.int64))
     assert [tuple(v) for v in lat.unflat(row[:n])] == [(0, 0), (1, 1), (2, 2)]
+    # the walk's own variant gives the same nodes and their length, 2 sqrt(2)
+    from planner.ants import erase_loops_length
+
+    row2 = np.array([lat.flat(n) for n in walk], dtype=np.int32)
+    n2, length = erase_loops_length(row2, len(row2), stamp, -4, where, lat.move_mask.ravel(),
+                                    lat.strides.astype(np.int64),
+                                    np.linalg.norm(lat.offsets, axis=1))
+    np.testing.assert_array_equal(row2[:n2], row[:n])
+    assert length == pytest.approx(2 * math.sqrt(2))
 
 
 def test_shortcut_pass_never_lengthens_and_stays_legal():
