@@ -65,8 +65,9 @@ def _child(name: str, options: dict, seeds: list[int], optimum: float) -> dict:
     from planner.metrics import peak_rss_mb
 
     scn = load_scenario(ROOT / "missions" / f"{name}.toml")
-    # load the compiled kernels (numba's cache) before the clock starts
-    plan_scenario(scn, "aco-apf", seed=0, **{**options, "ants": 2, "iterations": 1}, margin=False)
+    # load the compiled kernels (numba's cache) before the clock starts: two iterations, so
+    # that the core chooser also walks (and loads or compiles) the parallel kernel once
+    plan_scenario(scn, "aco-apf", seed=0, **{**options, "ants": 2, "iterations": 2}, margin=False)
     runs, first_rss = [], None
     for seed in seeds:
         t0, c0 = time.perf_counter(), time.process_time()
