@@ -26,6 +26,7 @@ from planner.path_repair import free_length, join_walks, shortcut
 from planner.pheromone import Pheromone
 from planner.result import Search
 
+MEMO = 64  # shortcut passes remembered (two int32 paths each: a few MB at most)
 WALK_BUFFER = 1 << 21  # nodes of all walks of an iteration kept at most (8 MB), see the cap
 OUTCOMES = {"reached": ants.REACHED, "capped": ants.CAPPED, "exhausted": ants.EXHAUSTED,
             "pruned": ants.PRUNED}
@@ -39,7 +40,7 @@ def run_colony(lattice: Lattice, start: tuple[int, ...], goal: tuple[int, ...], 
                       converged_iteration=1)
     c = Colony(lattice, start, goal, seed, p)
     history: list[float] = []
-    since_best = 0
+    since_best = idle = 0  # iterations without a better path; restarts without one
     with _numba_threads(c.threads):
         for it in range(p.iterations):
             c.walk(it)
@@ -54,14 +55,19 @@ def run_colony(lattice: Lattice, start: tuple[int, ...], goal: tuple[int, ...], 
                 p.rebound(c.trails, c.query, c.best_len, len(c.best_path))
             p.deposit(c.trails, r)
             since_best = 0 if new_best else since_best + 1
+            idle = 0 if new_best else idle
             if p.should_restart(since_best):
                 c.trails.reset()
                 c.totals["restarts"] += 1
                 since_best = 0
+                idle += 1
             c.adapt_cap()
             history.append(c.best_len * lattice.world.resolution)
             if progress:
                 progress(it + 1, p.iterations)
+            if p.should_stop(idle):
+                c.stopped_at = it + 1
+                break
     return c.result(history)
 
 
@@ -110,8 +116,11 @@ class Colony:
         self.best_len, self.best_path, self.best_raw = math.inf, None, math.inf
         self.totals = {"ant_steps": 0, "backtracks": 0, "restarts": 0,
                        **{k: 0 for k in OUTCOMES}}
-        self.memo = None  # the last shortcut pass: (in, out, length)
+        # the shortcut passes of recent iteration bests: walk bytes -> (out, cost); a
+        # converging colony's best walk often returns after an iteration or two
+        self.memo: dict[bytes, tuple[np.ndarray, float]] = {}
         self.walk_s = 0.0
+        self.stopped_at: int | None = None  # the iteration a stagnation stop ended the run
 
     # -- set-up ---------------------------------------------------------------------------------
     def _heuristic(self, goal: tuple[int, ...]) -> None:
@@ -119,13 +128,15 @@ class Colony:
         ants), Eq. 5's turn table, the form and weights."""
         p = self.p
         form, a, b, eps = p.heuristic_form()
-        self.hmode = ants.HEURISTIC_MODES[form]
         self.goal_dist = np.ascontiguousarray(
             apf_mod.goal_distance(self.lattice.shape, goal).ravel(), dtype=np.float32)
         self.stab = self.cost.stab
         self.prune = p.prune_factor()
         self.fp = np.zeros(ants.N_FP)
-        self.fp[ants.FP_A], self.fp[ants.FP_B], self.fp[ants.FP_EPS] = a, b, eps
+        cm = self.cost
+        self.ttab, ga, gc, ec = ants.step_table(ants.HEURISTIC_MODES[form], a, b, eps,
+                                                self.stab, self.mlen, cm.mcl, cm.w)
+        self.fp[ants.FP_GA], self.fp[ants.FP_GC], self.fp[ants.FP_EC] = ga, gc, ec
         self.fp[ants.FP_BETA] = p.beta
         self.fp[ants.FP_Q0] = p.choice_rule()
         self.fp[ants.FP_LOOPS] = 1.0 if p.loops else 0.0
@@ -134,6 +145,7 @@ class Colony:
     def _field(self, goal: tuple[int, ...], d_se: float) -> None:
         """The force factor's table and per-(node, move) codes (Eqs. 15-16), if any."""
         self.gmode, self.lut, self.codes = ants.G_NONE, np.ones(2), np.zeros(1, dtype=np.uint8)
+        self.blut = (math.nan, self.lut)  # (delta, the table blended by it)
         params = self.p.field()
         if params is None:
             return
@@ -173,14 +185,17 @@ class Colony:
     def walk(self, it: int) -> None:
         """Every ant of iteration ``it``, then the counts."""
         fp, tau = self.fp, self.trails
-        fp[ants.FP_DELTA], fp[ants.FP_SCALE], fp[ants.FP_FLOOR] = (self.p.delta(it), tau.scale,
-                                                                   tau.floor)
+        fp[ants.FP_SCALE], fp[ants.FP_FLOOR] = tau.scale, tau.floor
+        delta = self.p.delta(it)
+        if self.blut[0] != delta:  # Eq. 16 blended once per iteration (force_factor's sum)
+            self.blut = (delta, (1.0 - delta) + delta * self.lut)
+        blut = self.blut[1]
         fp[ants.FP_BOUND] = self.prune * self.best_len
         t0 = time.perf_counter()
         cm = self.cost
         args = (it, self.seed64, self.s_flat, self.g_flat, self.cap, self.stamps, self.wheres,
-                self.mask, self.strides, self.mlen, tau.x, self.goal_dist, self.stab, self.lut,
-                self.codes, self.hmode, self.gmode, fp, self.paths, self.plen, self.lengths,
+                self.mask, self.strides, self.mlen, tau.x, self.goal_dist, self.stab, self.ttab,
+                blut, self.codes, self.gmode, fp, self.paths, self.plen, self.lengths,
                 self.counters, cm.mcl, cm.expo, cm.w)
         parallel = self.cores.parallel()
         if parallel:
@@ -190,13 +205,13 @@ class Colony:
             ants.walk_colony_serial(*args)
         dt = time.perf_counter() - t0
         self.walk_s += dt
-        steps = int(self.counters[:, 0].sum())
+        steps, back, _ = (int(v) for v in self.counters.sum(axis=0))
         self.cores.record(parallel, dt, steps)
         self.totals["ant_steps"] += steps
-        self.totals["backtracks"] += int(self.counters[:, 1].sum())
-        outcome = self.counters[:, 2]
+        self.totals["backtracks"] += back
+        counts = np.bincount(self.counters[:, 2], minlength=len(OUTCOMES) + 1)
         for name, code in OUTCOMES.items():
-            self.totals[name] += int((outcome == code).sum())
+            self.totals[name] += int(counts[code])
 
     def iteration_best(self) -> tuple[np.ndarray | None, float]:
         """The iteration's best walk (flat nodes, cost), after ``merge`` and ``shortcut``."""
@@ -209,9 +224,12 @@ class Colony:
         if p.merge == "exact":
             path, length = self._merge(path, length)
         if path is not None and p.shortcut:
-            if self.memo is None or not np.array_equal(self.memo[0], path):
-                self.memo = (path, *self._shortcut(path, length))
-            path, length = self.memo[1], self.memo[2]
+            key = path.tobytes()
+            if key not in self.memo:
+                if len(self.memo) >= MEMO:
+                    del self.memo[next(iter(self.memo))]  # the oldest
+                self.memo[key] = self._shortcut(path, length)
+            path, length = self.memo[key]
         return path, length
 
     def _merge(self, path: np.ndarray | None, cost: float) -> tuple[np.ndarray | None, float]:
@@ -273,7 +291,7 @@ class Colony:
         stats = {**self.totals, "step_cap": int(self.cap), "threads": self.threads,
                  "parallel_iterations": self.cores.used[True],
                  "walk_parallel_s": round(self.cores.seconds[True], 6),
-                 "walk_s": round(self.walk_s, 6),
+                 "walk_s": round(self.walk_s, 6), "stopped_at": self.stopped_at,
                  # None when no ant arrived (the merge alone found the path)
                  "colony_length_m": (self.best_raw * res if math.isfinite(self.best_raw)
                                      else None),
@@ -281,7 +299,7 @@ class Colony:
                  "q0": p.q0, "cost": self.cost.weights.cost, **p.extra_stats()}
         if self.best_path is None:
             return Search(history=history, stats=stats,
-                          message=f"no path: no ant reached the goal in {p.iterations} "
+                          message=f"no path: no ant reached the goal in {len(history)} "
                                   f"iterations of {p.ants} ants")
         final = history[-1]
         conv = next(i for i, h in enumerate(history, start=1) if h <= final + 1e-9)

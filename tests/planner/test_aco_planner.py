@@ -10,6 +10,7 @@ import pytest
 
 from planner import plan, plan_scenario
 from planner.dijkstra import distances
+from planner.errors import PlanningError
 from planner.lattice import Constraints, Lattice
 from planner.path_repair import erase_loops, join_walks, shortcut
 from planner.pheromone import Pheromone
@@ -86,7 +87,10 @@ def test_threads_do_not_change_the_answer():
     scn = load_scenario("missions/maze_30.toml")
     one = plan_scenario(scn, "aco-apf", seed=5, iterations=15, threads=1)
     two = plan_scenario(scn, "aco-apf", seed=5, iterations=15, threads=2)
+    again = plan_scenario(scn, "aco-apf", seed=5, iterations=15, threads=2)
     np.testing.assert_array_equal(one.grid_path, two.grid_path)
+    np.testing.assert_array_equal(again.grid_path, two.grid_path)  # repeatable on both cores
+    assert again.history == two.history
     assert one.history == two.history
     assert one.stats["ant_steps"] == two.stats["ant_steps"]
     # the chooser walked some iterations on both cores (it tries each mode at least once)
@@ -182,6 +186,15 @@ def test_loop_elimination_cuts_a_walk_to_its_neighbour_jumps():
     n = erase_loops(row, len(row), stamp, -3, where, lat.move_mask.ravel(),
                     lat.strides.astype(np.int64))
     assert [tuple(v) for v in lat.unflat(row[:n])] == [(0, 0), (1, 1), (2, 2)]
+    # the walk's own variant gives the same nodes and their length, 2 sqrt(2)
+    from planner.ants import erase_loops_length
+
+    row2 = np.array([lat.flat(n) for n in walk], dtype=np.int32)
+    n2, length = erase_loops_length(row2, len(row2), stamp, -4, where, lat.move_mask.ravel(),
+                                    lat.strides.astype(np.int64),
+                                    np.linalg.norm(lat.offsets, axis=1))
+    np.testing.assert_array_equal(row2[:n2], row[:n])
+    assert length == pytest.approx(2 * math.sqrt(2))
 
 
 def test_shortcut_pass_never_lengthens_and_stays_legal():
@@ -259,3 +272,17 @@ def test_erasure_recombines_the_walks_of_several_ants():
     assert lat.check_path(nodes) is None
     # nothing joins the start to a goal that no walk touches
     assert len(one_walk(np.array([0, 1, 35], dtype=np.int32), *args)) == 0
+
+
+def test_stagnation_stop_ends_the_run_after_fruitless_restarts_and_says_so():
+    scn = load_scenario("missions/maze_30.toml")
+    full = plan_scenario(scn, "aco-apf", seed=3, iterations=60, restart=5)
+    r = plan_scenario(scn, "aco-apf", seed=3, iterations=60, restart=5, stop=2)
+    n = r.stats["stopped_at"]
+    assert full.stats["stopped_at"] is None and len(full.history) == 60
+    # two restarts 5 iterations apart with no better path after the last improvement
+    last = r.converged_iteration
+    assert n == len(r.history) == last + 10 < 60
+    assert r.history == full.history[:n]  # the same run up to the stop
+    with pytest.raises(PlanningError, match="restart > 0"):
+        plan_scenario(scn, "aco-apf", restart=0, stop=1)
