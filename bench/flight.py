@@ -28,6 +28,7 @@ from typing import Any
 
 from bench import measure as bm
 from bench.report import Column, Counter, markdown, row
+from bench.seeds import map_runs
 
 NAME = "flight"
 TITLE = "The flight cost: exact reference, A* scored on it, the colony with and without its field"
@@ -62,6 +63,7 @@ def _run(name: str, algorithm: str, options: dict, seed: int, budget: dict | Non
 
     from planner import option_names, plan_scenario
 
+    bm.warm_algorithm(name, algorithm, options)  # once a process (a seed job's worker)
     scn = bm.load(name)
     names = option_names(algorithm)
     opts = {**{k: v for k, v in (budget or {}).items() if k in names}, **options}
@@ -132,12 +134,11 @@ def measure(runs: int, quick: bool, progress=None) -> dict[str, Any]:
                         [{"seed": 0, "cost_m": a_m, "x_ref": a_m / r_m if r_m else None,
                           "x_astar": 1.0, "length_m": ref["astar_length_m"]}],
                         COLUMNS, group=name))
-        for key, (alg, label, opts) in ROWS.items():
-            bm.warm_algorithm(name, alg, opts)
-            out = []
-            for seed in range(1, n_of[name] + 1):
-                out.append(_run(name, alg, opts, seed, budget, r_m, a_m))
-                count.step()
+        done = iter(map_runs([(_run, (name, alg, opts, seed, budget, r_m, a_m))
+                              for alg, _, opts in ROWS.values()
+                              for seed in range(1, n_of[name] + 1)], count.step))
+        for key, (_, label, _) in ROWS.items():
+            out = [next(done) for _ in range(n_of[name])]
             rows.append(row(key, label, out, COLUMNS, group=name))
     return {"columns": [c.key for c in COLUMNS], "rows": rows, "references": refs,
             "budget": budget or {"ants": 80, "iterations": 400}, "slow_cap": SLOW_CAP,

@@ -52,6 +52,7 @@ from typing import Any
 import numpy as np
 
 from bench.report import Column, Counter, markdown, row
+from bench.seeds import map_runs
 
 NAME = "functions"
 TITLE = "Table 3 / Fig. 7: benchmark functions F1-F3"
@@ -199,22 +200,27 @@ def _params(quick: bool) -> ColonyParams:
     return ColonyParams(ants=20, iterations=40) if quick else ColonyParams()
 
 
-def measure(runs: int, quick: bool, progress=None) -> dict[str, Any]:
+def one_run(key: str, kind: str, seed: int, p: ColonyParams) -> dict[str, Any]:
+    """One colony on function ``key``: a seed job (:func:`bench.seeds.map_runs`)."""
     import time
 
+    fn = FUNCTIONS[key]
+    t0 = time.perf_counter()
+    best, _ = colony(fn, kind, seed, p)
+    return {"seed": seed, "best": best, "gap": best - fn.minimum,
+            "time_s": time.perf_counter() - t0}
+
+
+def measure(runs: int, quick: bool, progress=None) -> dict[str, Any]:
     p = _params(quick)
     seeds = list(range(1, runs + 1))
     count = Counter(len(FUNCTIONS) * len(ALGORITHMS) * runs, progress)
+    done = iter(map_runs([(one_run, (fn, kind, s, p)) for fn in FUNCTIONS
+                          for kind in ALGORITHMS for s in seeds], count.step))
     rows = []
     for fn in FUNCTIONS.values():
         for kind, label in ALGORITHMS.items():
-            runs_out = []
-            for s in seeds:
-                t0 = time.perf_counter()
-                best, _ = colony(fn, kind, s, p)
-                runs_out.append({"seed": s, "best": best, "gap": best - fn.minimum,
-                                 "time_s": time.perf_counter() - t0})
-                count.step()
+            runs_out = [next(done) for _ in seeds]
             mean, sd = PAPER.get((fn.key, kind), (None, None))
             r = row(kind, label, runs_out, COLUMNS, group=fn.label,
                     paper={"best": mean, "gap": None if mean is None else mean - fn.minimum})

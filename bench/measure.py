@@ -54,8 +54,10 @@ def _options(algorithm: str, variant_options: dict, budget: dict | None) -> dict
     return {**{k: v for k, v in (budget or {}).items() if k in names}, **variant_options}
 
 
+@cache
 def warm(name: str, key: str) -> None:
-    """A tiny plan of the variant on the scenario: kernels loaded, lattice built."""
+    """A tiny plan of the variant on the scenario: kernels loaded, lattice built (once a
+    process: a seed job calls it on whichever worker it lands)."""
     from planner import plan_scenario
 
     v = get(key)
@@ -65,11 +67,24 @@ def warm(name: str, key: str) -> None:
 
 
 def warm_algorithm(name: str, algorithm: str, options: dict) -> None:
-    """A tiny plan of ``algorithm`` with ``options`` on the scenario (kernels loaded)."""
+    """A tiny plan of ``algorithm`` with ``options`` on the scenario (kernels loaded), once
+    a process."""
+    _warm_algorithm(name, algorithm, json.dumps(options, sort_keys=True))
+
+
+@cache
+def _warm_algorithm(name: str, algorithm: str, options: str) -> None:
     from planner import plan_scenario
 
-    opts = {**options, **_options(algorithm, {}, {"ants": 2, "iterations": 1})}
+    opts = {**json.loads(options), **_options(algorithm, {}, {"ants": 2, "iterations": 1})}
     plan_scenario(load(name), algorithm, seed=0, **opts)
+
+
+def warm_run(name: str, key: str, seed: int, budget: dict | None = None,
+             history: bool = False, paths: bool = False) -> dict[str, Any]:
+    """:func:`run_once` after :func:`warm`: a seed job for :func:`bench.seeds.map_runs`."""
+    warm(name, key)
+    return run_once(name, key, seed, budget, history=history, paths=paths)
 
 
 def run_once(name: str, key: str, seed: int, budget: dict | None = None,

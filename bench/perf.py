@@ -37,6 +37,7 @@ from typing import Any
 from bench import measure as bm
 from bench import perf_planner
 from bench.report import Column, Counter, markdown, row, seeds_text
+from bench.seeds import map_runs
 from bench.variants import get
 
 NAME = "perf"
@@ -123,7 +124,7 @@ def peer_run(name: str, ants: int, iterations: int, seed: int) -> dict[str, Any]
 
 def ours_run(name: str, key: str, ants: int, iterations: int, seed: int,
              options: dict | None = None) -> dict[str, Any]:
-    r = bm.run_once(name, key, seed, budget={"ants": ants, "iterations": iterations,
+    r = bm.warm_run(name, key, seed, budget={"ants": ants, "iterations": iterations,
                                              **(options or {})})
     steps = r["ant_steps"] or 0
     return {"seed": seed, "found": 1.0 if r["found"] else 0.0, "length_m": r["length_m"],
@@ -140,13 +141,12 @@ def _peer_rows(runs: int, quick: bool, counter: Counter, missing: str | None) ->
             bm.warm(name, key)
         peer = []
         if missing is None:
-            for seed in range(1, min(runs, PEER_CAP) + 1):
-                peer.append(peer_run(name, ants, its, seed))
-                counter.step()
-        ours = {}
-        for key in ("aco-peer", "aco-apf", "aco-apf-blind"):
-            ours[key] = [ours_run(name, key, ants, its, s) for s in range(1, runs + 1)]
-            counter.step(runs)
+            peer = map_runs([(peer_run, (name, ants, its, seed))
+                             for seed in range(1, min(runs, PEER_CAP) + 1)], counter.step)
+        keys = ("aco-peer", "aco-apf", "aco-apf-blind")
+        done = iter(map_runs([(ours_run, (name, key, ants, its, s)) for key in keys
+                              for s in range(1, runs + 1)], counter.step))
+        ours = {key: [next(done) for _ in range(runs)] for key in keys}
         ref = _mean([r["us_per_step"] for r in peer])
 
         def ratio(r, ref=ref):

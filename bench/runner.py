@@ -6,6 +6,9 @@ ready: ``columns``, ``rows`` as :mod:`bench.report` describes, and whatever else
 carries: the command that reproduces it, the seeds, the machine and the wall time.
 
 Run r of every cell uses seed r (1..runs); cells that cap their runs say so and give their n.
+The seed runs go through :mod:`bench.seeds`: here one after the other, or on the engine a
+caller passes as ``mapper`` (``uavtp bench --workers N`` passes Dask's), the same numbers
+either way.
 """
 
 from __future__ import annotations
@@ -16,6 +19,7 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any
 
+from bench import seeds
 from bench.report import machine, machine_text, seeds_text
 from planner.api import ProgressCallback
 
@@ -41,15 +45,19 @@ def command(name: str, runs: int, quick: bool) -> str:
 
 
 def run(name: str, runs: int = DEFAULT_RUNS, quick: bool = False,
-        progress: ProgressCallback | None = None) -> dict[str, Any]:
-    """Measure benchmark ``name``: its result with the common header fields."""
+        progress: ProgressCallback | None = None,
+        mapper: seeds.Mapper | None = None) -> dict[str, Any]:
+    """Measure benchmark ``name``: its result with the common header fields. ``mapper``
+    runs its seeds (default: serially here; see :mod:`bench.seeds`)."""
     mod = module(name)
     info = machine()
     t0 = time.perf_counter()
-    res = mod.measure(runs=runs, quick=quick, progress=progress)
+    with seeds.using(mapper) as m:
+        res = mod.measure(runs=runs, quick=quick, progress=progress)
     return {"bench": name, "title": mod.TITLE, "command": command(name, runs, quick),
             "runs": runs, "quick": quick, "seeds": list(range(1, runs + 1)),
-            "machine": info, **res, "wall_s": round(time.perf_counter() - t0, 3)}
+            "engine": m.name, "machine": info, **res,
+            "wall_s": round(time.perf_counter() - t0, 3)}
 
 
 def text(res: dict[str, Any]) -> str:
@@ -60,7 +68,9 @@ def text(res: dict[str, Any]) -> str:
         "",
         f"`{res['command']}`: seeds {seeds_text(res['seeds'])} (n per row below)"
         + ("; --quick: reduced sizes, not the paper's budget" if res["quick"] else ""),
-        f"machine: {machine_text(res['machine'])}",
+        f"machine: {machine_text(res['machine'])}"
+        + (f"; seeds run on {res['engine']}" if res.get("engine", seeds.SERIAL.name)
+           != seeds.SERIAL.name else ""),
         "",
         mod.render(res),
         "",

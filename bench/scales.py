@@ -27,6 +27,7 @@ from typing import Any
 
 from bench import measure as bm
 from bench.report import Column, Counter, markdown, row
+from bench.seeds import map_runs
 from bench.variants import ACO_APF, LEGEND, get
 
 NAME = "scales"
@@ -85,16 +86,18 @@ def measure(runs: int, quick: bool, progress=None) -> dict[str, Any]:
     budget = QUICK_BUDGET if quick else None
     count = Counter(sum(runs_for(m, k, runs) for m in maps for k in ROWS), progress)
     rows, optima = [], {}
+    done = iter(map_runs([(bm.in_child, (name, key, seed, budget)) for name in maps
+                          for key in ROWS for seed in range(1, runs_for(name, key, runs) + 1)],
+                         count.step))
     for name, scale in maps.items():
         optima[name] = bm.optimum(name)
         for key in ROWS:
             out = []
-            for seed in range(1, runs_for(name, key, runs) + 1):
-                r = bm.in_child(name, key, seed, budget)
+            for _ in range(runs_for(name, key, runs)):
+                r = next(done)
                 r["plan_mb"] = r["peak_rss_mb"] - r["rss_before_mb"]
                 r["found"] = 1.0 if r["found"] else 0.0
                 out.append(r)
-                count.step()
             rows.append(row(key, get(key).label, out, COLUMNS, paper=_paper(scale, key),
                             group=scale, scenario=name,
                             capped=runs_for(name, key, runs) < runs))

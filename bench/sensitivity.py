@@ -20,6 +20,7 @@ from typing import Any
 
 from bench import measure as bm
 from bench.report import Column, Counter, markdown, row
+from bench.seeds import map_runs
 from bench.variants import LEGEND, get
 
 NAME = "sensitivity"
@@ -75,15 +76,12 @@ def measure(runs: int, quick: bool, progress=None) -> dict[str, Any]:
     todo = settings(quick)
     count = Counter(len(todo) * len(VARIANT_KEYS) * runs, progress)
     opt = bm.optimum(SCENARIO)
-    for key in VARIANT_KEYS:
-        bm.warm(SCENARIO, key)
+    done = iter(map_runs([(bm.warm_run, (SCENARIO, key, s, opts)) for key in VARIANT_KEYS
+                          for _, _, opts, _ in todo for s in seeds], count.step))
     rows = []
     for key in VARIANT_KEYS:
         for param, value, opts, paper in todo:
-            runs_out = []
-            for s in seeds:
-                runs_out.append(bm.run_once(SCENARIO, key, s, budget=opts))
-                count.step()
+            runs_out = [next(done) for _ in seeds]
             p_conv, p_sd, p_fit = paper
             r = row(f"{param}={value}", f"{value:g}", runs_out, COLUMNS,
                     group=PAPER[param][0], variant=key, parameter=param, value=value,

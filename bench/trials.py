@@ -8,20 +8,17 @@ from typing import Any
 
 from bench import measure as bm
 from bench.report import Counter
+from bench.seeds import map_runs
 
 
 def collect(scenario: str, keys: tuple[str, ...], runs: dict[str, int], budget: dict | None,
             counter: Counter) -> dict[str, list[dict[str, Any]]]:
-    """Per variant key: ``runs[key]`` runs (seeds 1..n) with history and path points."""
-    out = {}
-    for key in keys:
-        bm.warm(scenario, key)
-        res = []
-        for seed in range(1, runs[key] + 1):
-            res.append(bm.run_once(scenario, key, seed, budget, history=True, paths=True))
-            counter.step()
-        out[key] = res
-    return out
+    """Per variant key: ``runs[key]`` runs (seeds 1..n) with history and path points, every
+    key's seeds one batch of jobs (:func:`bench.seeds.map_runs`)."""
+    jobs = [(bm.warm_run, (scenario, key, seed, budget, True, True))
+            for key in keys for seed in range(1, runs[key] + 1)]
+    done = iter(map_runs(jobs, counter.step))
+    return {key: [next(done) for _ in range(runs[key])] for key in keys}
 
 
 def best_run(runs: list[dict]) -> dict | None:

@@ -20,18 +20,16 @@ cell is not given up with a deadly one it was queued behind.
 
 from __future__ import annotations
 
-import contextlib
-import logging
-import os
 import re
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 from planner.errors import UserError
+from uavtp.campaign.cluster import connect, set_numba_threads
 from uavtp.campaign.grid import Cell
 from uavtp.campaign.stages import optimum, run_cell
-from uavtp.campaign.warm import WarmKernels, warm_kernels
+from uavtp.campaign.warm import warm_kernels
 
 ALLOWED_FAILURES = 3  # Dask's default: a cell may be running on 3 dying workers and retried
 ADDRESS = re.compile(r"(tcp|tls)://[^\s/:]+:\d{1,5}")
@@ -55,6 +53,16 @@ class Engine:
         if self.workers:
             return f"dask LocalCluster of {self.workers} worker{'s' * (self.workers != 1)}"
         return "serial (this process)"
+
+
+def dask_config(engine: Engine) -> dict[str, Any]:
+    """The scheduler settings a campaign runs under."""
+    return {
+        "distributed.scheduler.allowed-failures": engine.allowed_failures,
+        # no root task queued on a worker beyond its threads (as the cells, see above)
+        "distributed.scheduler.worker-saturation": 1.0,
+        "distributed.admin.tick.limit": "1h",  # a long cell is not a stuck event loop
+    }
 
 
 def check_engine(engine: Engine) -> None:
@@ -99,50 +107,18 @@ def _given(x: Any) -> Any:
 
 def _cell_task(task: Task, cell: Cell, scenario, best: dict[str, Any],
                numba_threads: int | None) -> dict[str, Any]:
-    if numba_threads:
-        import numba
-
-        numba.set_num_threads(min(numba_threads, numba.config.NUMBA_NUM_THREADS))
+    set_numba_threads(numba_threads)
     return task(cell, scenario, best)
 
 
 def _dask(cells: list[Cell], scenarios: list, engine: Engine, on_row: OnRow,
           task: Task) -> None:
-    import dask
-    from distributed import Client, LocalCluster, as_completed
+    from distributed import as_completed
     from distributed.scheduler import KilledWorker
 
-    cluster = client = None
-    with contextlib.ExitStack() as stack:
-        stack.enter_context(dask.config.set({
-            "distributed.scheduler.allowed-failures": engine.allowed_failures,
-            # no root task queued on a worker beyond its threads (as the cells, see above)
-            "distributed.scheduler.worker-saturation": 1.0,
-            "distributed.admin.tick.limit": "1h",  # a long cell is not a stuck event loop
-        }))
-        if engine.scheduler:
-            try:
-                client = Client(engine.scheduler, timeout="10s")
-            except (OSError, TimeoutError) as e:
-                raise UserError(f"--scheduler {engine.scheduler}: cannot connect: "
-                                f"{str(e).splitlines()[0][:160]}") from None
-            numba_threads = None  # the cluster's own arrangement
-        else:
-            cluster = LocalCluster(n_workers=engine.workers, threads_per_worker=1,
-                                   processes=True, host="127.0.0.1", dashboard_address=None,
-                                   silence_logs=logging.CRITICAL)
-            client = Client(cluster)
-            # one worker a core: numba's parallel ant walk gets the cores a worker has
-            numba_threads = max(1, (os.cpu_count() or 1) // engine.workers)
-        stack.callback(_close, client, cluster)
-        kinds = {(s.world.ndim, a) for s in scenarios for a in {c.algorithm for c in cells}}
-        try:
-            client.register_plugin(WarmKernels(sorted(kinds), numba_threads),
-                                   name="uavtp-warm")
-        except Exception as e:  # a worker without uavtp (or another version of it)
-            raise UserError(f"{engine.name}: the workers cannot run uavtp's tasks (is the "
-                            f"same uavtp installed on them?): {type(e).__name__}: "
-                            f"{str(e).splitlines()[0][:200] if str(e) else ''}") from None
+    kinds = {(s.world.ndim, a) for s in scenarios for a in {c.algorithm for c in cells}}
+    with connect(engine, sorted(kinds), dask_config(engine)) as conn:
+        client, numba_threads = conn.client, conn.numba_threads
         scen = {i: client.submit(_given, scenarios[i], key=f"scenario-{i}", pure=False)
                 for i in sorted({c.scenario for c in cells})}
         asked = {}
@@ -204,14 +180,6 @@ def _threads(client) -> int:
     """The threads of the cluster's workers now (at least 1: with none, one cell waits for
     the first worker to come)."""
     return max(1, sum(client.nthreads().values()))
-
-
-def _close(client, cluster) -> None:
-    with contextlib.suppress(Exception):
-        client.close(timeout=10)
-    if cluster is not None:
-        with contextlib.suppress(Exception):
-            cluster.close(timeout=20)
 
 
 def lost_row(cell: Cell, reason: str) -> dict[str, Any]:
