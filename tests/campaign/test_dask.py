@@ -35,6 +35,9 @@ def test_a_local_cluster_equals_the_serial_run_cell_for_cell(serial, tmp_path):
     assert len(rows) == 8
     assert all(r["worker"].startswith("tcp://127.0.0.1:") for r in rows.values())
     assert len({r["worker"] for r in rows.values()}) == 2  # both workers took cells
+    # each worker loaded numba's kernels once, at its start: no cell loaded or compiled one
+    assert {(r["cell_numba_loads"], r["cell_numba_compiles"]) for r in rows.values()} == {(0, 0)}
+    assert all(0 < r["cell_cpu_s"] for r in rows.values())
 
 
 def _free_port() -> int:

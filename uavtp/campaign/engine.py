@@ -27,7 +27,7 @@ from typing import Any
 
 from planner.errors import UserError
 from uavtp.campaign.cluster import connect, set_numba_threads
-from uavtp.campaign.grid import Cell
+from uavtp.campaign.grid import Cell, run_order
 from uavtp.campaign.stages import optimum, run_cell
 from uavtp.campaign.warm import warm_kernels
 
@@ -81,8 +81,10 @@ def check_engine(engine: Engine) -> None:
 def run(cells: list[Cell], scenarios: list, engine: Engine, on_row: OnRow,
         task: Task = run_cell) -> None:
     """Run ``cells`` (``scenarios``: the loaded scenario of each index) and call
-    ``on_row(cell, row)`` in this process as each finishes, in the order they finish.
+    ``on_row(cell, row)`` in this process as each finishes, in the order they finish
+    (they start in :func:`uavtp.campaign.grid.run_order`).
     ``task`` is :func:`uavtp.campaign.stages.run_cell` (tests give one that misbehaves)."""
+    cells = run_order(cells)
     if engine.workers is None and engine.scheduler is None:
         _serial(cells, scenarios, on_row, task)
     else:
@@ -159,8 +161,8 @@ def _dask(cells: list[Cell], scenarios: list, engine: Engine, on_row: OnRow,
                                    f"{e})")
                 except Exception as e:  # the task never ran (a lost dependency, ...)
                     row = lost_row(cell, f"lost: {type(e).__name__}: {e}")
+                submit()  # the freed thread's next cell first, then the store's fsync
                 on_row(cell, row)
-                submit()
                 if not futures and pending:  # every worker gone: wait for one to come
                     client.wait_for_workers(1)
                     submit()

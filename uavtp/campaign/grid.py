@@ -59,6 +59,17 @@ def cells(campaign: Campaign) -> list[Cell]:
     return out
 
 
+def run_order(cells: list[Cell]) -> list[Cell]:
+    """The order the cells run in: seed by seed, wind by wind (every scenario x algorithm's
+    first seed under the first wind, then under the second, ...), so that a campaign stopped
+    early holds a share of every scenario and algorithm, not all of the first scenario, and
+    the slow scenarios' cells are spread over the run instead of bunched. The table keeps
+    the grid's order."""
+    seeds = {s: i for i, s in enumerate(dict.fromkeys(c.seed for c in cells))}
+    winds = {w: i for i, w in enumerate(dict.fromkeys(c.wind for c in cells))}
+    return sorted(cells, key=lambda c: (seeds[c.seed], winds[c.wind], c.index))
+
+
 def _relative(path: Path, folder: Path) -> str:
     try:
         return path.relative_to(folder).as_posix()

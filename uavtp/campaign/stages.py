@@ -24,12 +24,14 @@ from pathlib import Path
 from typing import Any
 
 from planner.errors import UserError
+from uavtp.campaign import kernels
 from uavtp.campaign.grid import Cell, cell_scenario
 
 START_TIME = 1_767_225_600.0  # 2026-01-01T00:00:00Z: every flight's clock, for equal tlogs
 # figures that say where and how fast a cell ran, not what it found: a serial run and a
 # distributed one agree on every other column
-CIRCUMSTANTIAL = ("host", "worker", "pid", "cell_time_s", "peak_rss_mb", "plan_time_s",
+CIRCUMSTANTIAL = ("host", "worker", "pid", "cell_time_s", "cell_cpu_s", "cell_numba_loads",
+                  "cell_numba_compiles", "peak_rss_mb", "plan_time_s",
                   "plan_peak_rss_mb", "optimum_time_s", "fly_wall_time_s", "fly_speedup",
                   "replay_wall_time_s", "replay_speedup", "finished_at", "plan_stats_threads")
 
@@ -66,7 +68,7 @@ def optimum(scenario, vehicle: str, wind: str) -> dict[str, Any]:
 def run_cell(cell: Cell, scenario, best: dict[str, Any] | None = None) -> dict[str, Any]:
     """The row of ``cell`` run against its loaded ``scenario`` (``best``: its
     :func:`optimum`, computed here when not given)."""
-    t0 = time.perf_counter()
+    t0, c0, k0 = time.perf_counter(), time.process_time(), kernels.counts()
     row: dict[str, Any] = {"cell": cell.id, "scenario": cell.scenario_name,
                            "algorithm": cell.algorithm, "seed": cell.seed, "wind": cell.wind,
                            "vehicle": None, "link": cell.link, "status": "passed",
@@ -85,7 +87,10 @@ def run_cell(cell: Cell, scenario, best: dict[str, Any] | None = None) -> dict[s
                    f"({Path(where.filename).name}:{where.lineno})")
     from planner.metrics import peak_rss_mb
 
+    # the CPU its process spent meanwhile (numba's threads too): beside the wall time, what
+    # tells a loaded machine (CPU < wall) from a cell that used more than one core
     row.update(_where(), cell_time_s=round(time.perf_counter() - t0, 6),
+               cell_cpu_s=round(time.process_time() - c0, 6), **kernels.since(k0),
                peak_rss_mb=round(peak_rss_mb(), 3), finished_at=round(time.time(), 3))
     return row
 

@@ -28,7 +28,9 @@ def warm_kernels(kinds: list[tuple[int, str]]) -> None:
 
     for ndim, algorithm in kinds:
         world = World(occupied=np.zeros((6,) * ndim, dtype=bool), resolution=1.0)
-        budget = {"ants": 2, "iterations": 1, "samples": 200}
+        # two iterations: a colony walks its first serially and its second in parallel
+        # (planner.cores), so both walks' kernels are loaded, not the parallel one in a cell
+        budget = {"ants": 2, "iterations": 2, "samples": 200}
         opts = {k: v for k, v in budget.items() if k in option_names(algorithm)}
         plan(world, (0,) * ndim, (5,) * ndim, algorithm, seed=0, **opts)
 
