@@ -29,3 +29,12 @@ def test_the_counts_see_a_first_use_and_not_a_second():
     assert {"walk_colony", "walk_colony_serial"} <= seen
     assert sum(ants.walk_colony.stats.cache_hits.values()) + \
         sum(ants.walk_colony.stats.cache_misses.values()) >= 1
+
+
+def test_how_many_iterations_walked_in_parallel_is_circumstantial():
+    # the colony picks its parallel or serial walk by measured speed (planner.cores): a
+    # loaded machine changes the count, never the path, so rows may differ there only
+    from uavtp.campaign.stages import circumstantial
+
+    assert circumstantial("plan_stats_parallel_iterations")
+    assert not circumstantial("plan_stats_ant_steps")

@@ -33,7 +33,10 @@ START_TIME = 1_767_225_600.0  # 2026-01-01T00:00:00Z: every flight's clock, for 
 CIRCUMSTANTIAL = ("host", "worker", "pid", "cell_time_s", "cell_cpu_s", "cell_numba_loads",
                   "cell_numba_compiles", "peak_rss_mb", "plan_time_s",
                   "plan_peak_rss_mb", "optimum_time_s", "fly_wall_time_s", "fly_speedup",
-                  "replay_wall_time_s", "replay_speedup", "finished_at", "plan_stats_threads")
+                  "replay_wall_time_s", "replay_speedup", "finished_at", "plan_stats_threads",
+                  # the colony walks an iteration in parallel when that measured faster
+                  # (planner.cores): how many did depends on the machine's load, not the path
+                  "plan_stats_parallel_iterations")
 
 
 def circumstantial(column: str) -> bool:
