@@ -149,3 +149,34 @@ def test_a_scenario_whose_start_breaks_the_margin_fails_its_cells_not_the_campai
     (row,) = cell_rows(out).values()
     assert (row["status"], row["failed_stage"], row["optimum_m"]) == ("failed", "plan", None)
     assert "start" in row["reason"] and "margin" in row["reason"], row["reason"]
+
+
+def test_a_stop_whose_interrupt_was_swallowed_still_stops_at_the_next_stored_cell(
+        tmp_path, monkeypatch, capsys):
+    # a KeyboardInterrupt raised where it cannot propagate (a finaliser, a callback from native
+    # code) is only printed by Python: the signal's request must still stop the campaign
+    import os
+
+    from uavtp.campaign import engine
+
+    run, calls = engine.run, []
+
+    def swallowing(cell, scenario, best):
+        from uavtp.campaign.stages import run_cell
+
+        calls.append(cell.index)
+        if len(calls) == 1:
+            try:
+                os.kill(os.getpid(), signal.SIGINT)
+                time.sleep(0.5)  # the handler runs here: its interrupt is caught and dropped
+            except KeyboardInterrupt:
+                pass
+        return run_cell(cell, scenario, best)
+
+    monkeypatch.setattr(engine, "run", lambda cells, scenarios, eng, on_row:
+                        run(cells, scenarios, eng, on_row, task=swallowing))
+    path = write_campaign(tmp_path, algorithms='["astar"]', stages='["plan"]')
+    out = tmp_path / "out"
+    assert main(["campaign", str(path), "--out", str(out), "-q"]) == 130
+    assert len(calls) == 1 and len(cell_rows(out)) == 1
+    assert "interrupted: 1 of 4 cells stored" in capsys.readouterr().err

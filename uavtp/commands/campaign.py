@@ -66,11 +66,14 @@ def run(args: argparse.Namespace) -> int:
         rows[cell.index] = row
         ran += 1
         bar(len(rows), len(grid))
+        if asked.is_set():  # a stop whose KeyboardInterrupt something swallowed: stop now
+            raise KeyboardInterrupt
 
     t0 = time.perf_counter()
     interrupted = False
+    asked = threading.Event()
     with ProgressBar(f"campaign {campaign.name}", enabled=not args.quiet) as bar, \
-            _terminate_as_interrupt():
+            _terminate_as_interrupt(asked):
         bar(len(rows), len(grid))
         try:
             if todo:
@@ -99,19 +102,24 @@ def run(args: argparse.Namespace) -> int:
 
 
 @contextlib.contextmanager
-def _terminate_as_interrupt():
+def _terminate_as_interrupt(asked: threading.Event):
     """SIGTERM (a batch system's stop, ``kill``) stops the campaign as Ctrl-C does: the
-    cells in flight are cancelled, the workers stopped, the table and summary written."""
+    cells in flight are cancelled, the workers stopped, the table and summary written.
+    Either signal also sets ``asked``: a KeyboardInterrupt raised where it cannot propagate
+    (Python only prints an exception raised in a finaliser or a callback from native code)
+    still stops the campaign at the next stored cell."""
     def stop(*_: object) -> None:
+        asked.set()
         raise KeyboardInterrupt
 
     main = threading.current_thread() is threading.main_thread()
-    old = signal.signal(signal.SIGTERM, stop) if main else None
+    old = {sig: signal.signal(sig, stop) for sig in (signal.SIGINT, signal.SIGTERM)} \
+        if main else {}
     try:
         yield
     finally:
-        if main:
-            signal.signal(signal.SIGTERM, old)
+        for sig, handler in old.items():
+            signal.signal(sig, handler)
 
 
 def check_winds(campaign, scenarios, cell_scenario) -> None:
