@@ -26,8 +26,9 @@ Every ``1 / RATE_HZ`` seconds of simulated time (:meth:`Companion.due`) it looks
 * **Brake first**: when holding where the vehicle is stays clear of every predicted track over
   the horizon (:meth:`Companion.safe_to_hold`), the companion commands the hold at once and
   plans while the vehicle stops, so a slow planner costs time, not clearance; the new route
-  starts at the hold point. Where holding is not safe it plans while the vehicle flies on.
-  The record of such a replan has ``braked`` true.
+  starts at the hold point and is sent once the vehicle has stopped there. Where holding is
+  not safe it plans while the vehicle flies on. The record of such a replan has ``braked``
+  true.
 * **No route** (the start is inside the swept volume, or the goal is cut off): hold where the
   vehicle is (DO_REPOSITION to the present position) and try again every ``RETRY_S``.
 
@@ -64,6 +65,8 @@ RETRY_S = 2.0  # seconds between two tries while holding
 MIN_GAP_S = 2.0  # seconds between two replans (a new route is not re-planned at once)
 ROUTE_STEP_M = 1.0  # spacing of the timed route's points
 BRAKED = "braked to plan"  # in a replan's reason (so the tlog's text keeps it)
+SETTLED_MPS = 0.5  # a braked vehicle slower than this ...
+SETTLED_M = 1.0  # ... and this close to the hold point has stopped there
 
 
 _TEXT = re.compile(r"^replan at (?P<t>[-\d.]+) s: (?P<action>mission|hold), (?P<items>\d+) items, "
@@ -106,6 +109,7 @@ class Decision:
     here: tuple[float, float, float]
     items: tuple[fm.MissionItem, ...] = ()
     current: int = 0
+    braked: bool = False  # taken while the vehicle stops: it acts once the vehicle has stopped
 
 
 def timed_route(here: np.ndarray, route: list, speed: float, horizon: float
@@ -158,9 +162,16 @@ class Companion:
         """Time for a look (and nothing decided is waiting to take effect)."""
         return self.pending is None and t >= self._next - 1e-9
 
-    def ready(self, t: float) -> Decision | None:
-        """The decision whose latency has run out by ``t`` (taken off the queue)."""
+    def ready(self, t: float, state: State | None = None) -> Decision | None:
+        """The decision whose latency has run out by ``t`` (taken off the queue); one taken
+        while braking waits until the vehicle (``state``) hovers at the hold point (slower
+        than ``SETTLED_MPS`` within ``SETTLED_M``; a stop overshoots it and comes back), so
+        the new route starts from a hover there, as its check predicts it."""
         d = self.pending
+        if d is not None and d.braked and d.action == "mission" and state is not None and (
+                state.ground_speed > SETTLED_MPS
+                or math.dist((state.x, state.y, state.z), d.here) > SETTLED_M):
+            return None
         if d is not None and t >= d.t_apply - 1e-9:
             self.pending = None
             return d
@@ -243,7 +254,7 @@ class Companion:
         self._last_plan = t
         if items:
             current = next(it.seq for it in items if it.current == 1)
-            d = Decision(t + lag, "mission", here, items, current)
+            d = Decision(t + lag, "mission", here, items, current, self._braked)
             self.holding = False
         else:
             d = Decision(t + lag, "hold", here)

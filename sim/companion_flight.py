@@ -54,7 +54,7 @@ class FlightCompanion:
         if watch is None:
             return
         t = flight.state.t + watch.t_offset
-        d = c.ready(t)
+        d = c.ready(t, flight.state)
         if d is not None:
             self._apply(flight, d)
         if not c.due(t):
@@ -69,7 +69,7 @@ class FlightCompanion:
             if c.braking(t, s, seen) and not flight.holding:
                 self._hold(flight)
             c.decide(t, s, seen, why, flight.mission.home[2])
-            d = c.ready(t)  # no latency charged: at once
+            d = c.ready(t, s)  # at once when no latency is charged
             if d is not None:
                 self._apply(flight, d)
 

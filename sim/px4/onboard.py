@@ -104,7 +104,7 @@ class Onboard:
             return
         c = self.c
         t = flight.state.t + flight.moving.t_offset
-        d = c.ready(t)
+        d = c.ready(t, flight.state)
         if d is not None:
             self._carry_out(d)
             return

@@ -80,7 +80,11 @@ def test_the_replaced_mission_goes_on_and_does_not_take_off_again(replanned):
     assert math.hypot(r.final[0] - 280.0, r.final[1] - 150.0) < 2.0  # landed at the goal
 
 
-def test_a_fixed_latency_charges_simulated_time():
+def test_a_fixed_latency_charges_simulated_time(monkeypatch):
+    # flying on while planning (braking first waits for the stop, which outlasts both)
+    from sim.companion import Companion
+
+    monkeypatch.setattr(Companion, "safe_to_hold", lambda self, t, state, seen: False)
     scn = crossing()
     late = fly(straight(scn), scn, latency=2.0)
     # the decision takes effect 2 s later: the new mission's first item comes later than
