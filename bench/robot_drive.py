@@ -8,8 +8,9 @@ tracking error is not modelled), stepped every ``DT_S`` simulated seconds, seein
 obstacles whose surface is within ``sensor_range`` (position and velocity, as the aircraft's
 ADSB_VEHICLE reports give them), and re-planned by the same :class:`sim.companion.Companion`
 the simulated aircraft flies with: the same trigger, prediction, swept volume, planner and
-latency (the planner's wall time charged as simulated time unless ``latency`` is given). A
-hold stops the robot where it is until the companion finds a route.
+latency (the planner's wall time charged as simulated time unless ``latency`` is given),
+and the same brake-first rule: where stopping is safe the robot stops as the re-plan starts.
+A hold stops the robot where it is until the companion finds a route.
 """
 
 from __future__ import annotations
@@ -104,7 +105,7 @@ def drive(scenario: Scenario, waypoints: np.ndarray, replan: str, *,
                 out.crash_reason = f"the route ended at ({p[0]:.2f}, {p[1]:.2f}), not the goal"
             break
         if comp is not None:
-            d = comp.ready(t)
+            d = comp.ready(t, state)
             if d is not None:
                 apply(d)
             if comp.due(t):
@@ -113,8 +114,10 @@ def drive(scenario: Scenario, waypoints: np.ndarray, replan: str, *,
                         m.sensor_range]
                 why = comp.look(t, state, [] if holding else route, seen)
                 if why is not None:
+                    if comp.braking(t, state, seen) and not holding:
+                        route, holding = [], True  # a robot stops at once
                     comp.decide(t, state, seen, why, home_alt)
-                    d = comp.ready(t)
+                    d = comp.ready(t, state)
                     if d is not None:
                         apply(d)
         # drive DT_S along the route

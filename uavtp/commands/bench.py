@@ -2,10 +2,11 @@
 
 NAME: functions (Table 3, Fig. 7), sensitivity (Table 1), scales (Table 4), simple (Table 5,
 Figs. 8-9), complex (Fig. 10), classic (Fig. 11, the ROS test), perf (planner speed, and the
-ACO of python-motion-planning on the same maps). Each prints a Markdown table of our mean and
-standard deviation over --runs fixed seeds (run r uses seed r) with the paper's value beside
-it, writes the measurements with --json, and draws its figure (--plot, default
-bench-NAME.png). --quick shrinks budgets and maps (for the test suite; not the paper's
+ACO of python-motion-planning on the same maps), flight (the flight cost against its exact
+reference), dynamic (moving obstacles: re-planning in flight). Each prints a Markdown table
+of our mean and standard deviation over --runs fixed seeds (run r uses seed r) with the
+paper's value beside it, writes the measurements with --json, and draws its figure (--plot,
+default bench-NAME.png). --quick shrinks budgets and maps (for the test suite; not the paper's
 sizes). The report names the command, the seeds, the machine and the wall time.
 
 --workers N (a Dask LocalCluster of N processes on 127.0.0.1) or --scheduler tcp://HOST:PORT
