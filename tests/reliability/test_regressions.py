@@ -233,7 +233,7 @@ def test_a_key_with_line_breaks_is_named_on_one_line(tmp_path):
     with pytest.raises(ScenarioError) as e:
         load_scenario(p)
     assert str(e.value) == (f"{p}: a\\nb\\r\\x80: unknown key (expected one of: mission, "
-                            "obstacle, planner, world)")
+                            "moving, obstacle, planner, world)")
 
 
 def test_clearance_of_a_point_far_outside_is_exact_and_silent():
