@@ -189,3 +189,20 @@ def test_a_worker_loads_the_kernels_at_its_start_from_numbas_cache():
         # before any cell: loaded from the cache, not compiled again
         ((n, hits, misses),) = client.run(_kernel_stats).values()
         assert n == 1 and hits >= 1 and misses == 0
+
+
+def _profiler_enabled() -> bool:
+    import dask
+
+    return bool(dask.config.get("distributed.worker.profile.enabled"))
+
+
+def test_the_workers_run_cells_without_dask_s_sampling_profiler():
+    # it samples the running task's stack every 10 ms under the GIL: a CPU-bound cell took
+    # ~45 % more CPU in a worker than serially, and the second worker gained 1.71x, not 1.84x
+    from uavtp.campaign.cluster import connect
+    from uavtp.campaign.engine import Engine, dask_config
+
+    engine = Engine(workers=1)
+    with connect(engine, [], dask_config(engine)) as conn:
+        assert conn.client.submit(_profiler_enabled, pure=False).result(timeout=120) is False

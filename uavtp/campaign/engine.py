@@ -62,6 +62,9 @@ def dask_config(engine: Engine) -> dict[str, Any]:
         # no root task queued on a worker beyond its threads (as the cells, see above)
         "distributed.scheduler.worker-saturation": 1.0,
         "distributed.admin.tick.limit": "1h",  # a long cell is not a stuck event loop
+        # the worker's statistical profiler samples the task's stack every 10 ms and takes
+        # the GIL to do it: a CPU-bound cell ran ~45 % slower in a worker than serially
+        "distributed.worker.profile.enabled": False,
     }
 
 
