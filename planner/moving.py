@@ -19,7 +19,7 @@ from functools import cached_property
 
 import numpy as np
 
-from planner.obstacles import Box, Cylinder, Hill, Obstacle, Polygon, Sphere
+from planner.obstacles import Box, Cylinder, Hill, Obstacle, Polygon, Sphere, polygon_distance
 from planner.world import World, node_grid
 
 REPEATS = ("reverse", "loop", "stop")
@@ -179,23 +179,6 @@ def _z_excess(z: np.ndarray, zr: tuple[float, float] | None) -> np.ndarray:
     return np.zeros_like(z) if zr is None else _excess(z, *zr)
 
 
-def _polygon_xy(vertices: tuple[tuple[float, float], ...], x: np.ndarray,
-                y: np.ndarray) -> np.ndarray:
-    """Horizontal distance to a polygon, 0 inside or on it."""
-    inside = np.zeros(x.shape, dtype=bool)
-    d2 = np.full(x.shape, np.inf)
-    for (x1, y1), (x2, y2) in zip(vertices, vertices[1:] + vertices[:1], strict=True):
-        straddles = (y1 > y) != (y2 > y)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            x_cross = x1 + (y - y1) * (x2 - x1) / (y2 - y1)
-        inside ^= straddles & (x < x_cross)
-        ex, ey = x2 - x1, y2 - y1
-        ll = ex * ex + ey * ey
-        f = np.clip(((x - x1) * ex + (y - y1) * ey) / ll, 0.0, 1.0) if ll > 0 else 0.0
-        d2 = np.minimum(d2, (x - x1 - f * ex) ** 2 + (y - y1 - f * ey) ** 2)
-    return np.where(inside, 0.0, np.sqrt(d2))
-
-
 def shape_distance(shape: Obstacle, p: np.ndarray) -> np.ndarray:
     """(n,) distance from points (n, 3) to a static shape, 0 inside (see
     :meth:`MovingObstacle.distance` for which are exact)."""
@@ -211,7 +194,7 @@ def shape_distance(shape: Obstacle, p: np.ndarray) -> np.ndarray:
         d2 = sum((v - c) ** 2 for v, c in zip((x, y, z), shape.center, strict=False))
         return np.maximum(np.sqrt(d2) - shape.radius, 0.0)
     if isinstance(shape, Polygon):
-        return np.hypot(_polygon_xy(shape.vertices, x, y), _z_excess(z, shape.z))
+        return np.hypot(polygon_distance(shape.vertices, x, y), _z_excess(z, shape.z))
     assert isinstance(shape, Hill)
     slope = shape.height / shape.sigma * math.exp(-0.5)  # steepest slope of the Gaussian
     return np.maximum(z - shape.surface(x, y), 0.0) / math.sqrt(1.0 + slope * slope)

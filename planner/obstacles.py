@@ -82,6 +82,24 @@ class Sphere:
         return tuple(b + [(-math.inf, math.inf)] * (3 - len(b)))
 
 
+def polygon_distance(vertices: tuple[tuple[float, float], ...], x: np.ndarray,
+                     y: np.ndarray) -> np.ndarray:
+    """Horizontal distance from each point to a polygon, 0 inside (even-odd crossings of a
+    ray toward +x) or on it."""
+    inside = np.zeros(x.shape, dtype=bool)
+    d2 = np.full(x.shape, np.inf)
+    for (x1, y1), (x2, y2) in zip(vertices, vertices[1:] + vertices[:1], strict=True):
+        straddles = (y1 > y) != (y2 > y)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            x_cross = x1 + (y - y1) * (x2 - x1) / (y2 - y1)
+        inside ^= straddles & (x < x_cross)
+        ex, ey = x2 - x1, y2 - y1
+        ll = ex * ex + ey * ey
+        f = np.clip(((x - x1) * ex + (y - y1) * ey) / ll, 0.0, 1.0) if ll > 0 else 0.0
+        d2 = np.minimum(d2, (x - x1 - f * ex) ** 2 + (y - y1 - f * ey) ** 2)
+    return np.where(inside, 0.0, np.sqrt(d2))
+
+
 @dataclass(frozen=True)
 class Polygon:
     vertices: tuple[tuple[float, float], ...]
@@ -90,22 +108,7 @@ class Polygon:
     kind = "polygon"
 
     def contains(self, x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
-        x, y = np.broadcast_arrays(x, y)
-        inside = np.zeros(x.shape, dtype=bool)
-        on_edge = np.zeros(x.shape, dtype=bool)
-        v = self.vertices
-        for (x1, y1), (x2, y2) in zip(v, v[1:] + v[:1], strict=True):
-            # even-odd crossing test on a ray toward +x
-            straddles = (y1 > y) != (y2 > y)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                x_cross = x1 + (y - y1) * (x2 - x1) / (y2 - y1)
-            inside ^= straddles & (x < x_cross)
-            # boundary: distance from the point to the edge segment within EPS
-            ex, ey = x2 - x1, y2 - y1
-            ll = ex * ex + ey * ey
-            t = np.clip(((x - x1) * ex + (y - y1) * ey) / ll, 0.0, 1.0) if ll > 0 else 0.0
-            on_edge |= (x - x1 - t * ex) ** 2 + (y - y1 - t * ey) ** 2 <= EPS * EPS
-        m = inside | on_edge
+        m = polygon_distance(self.vertices, *np.broadcast_arrays(x, y)) <= EPS
         if self.z is not None:
             m = m & _within(z, *self.z)
         return m
