@@ -22,6 +22,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from planner.files import write_text
+
 D_MIN = 10.0
 CRUISE = 10.0
 
@@ -79,7 +81,7 @@ def fly_world(seed: int, replan: str, folder: Path) -> dict:
     from sim.replay import replay
 
     path = folder / f"world_{seed}.toml"
-    path.write_text(world_text(seed))
+    write_text(path, world_text(seed))
     scenario = load_scenario(path)
     mission = from_plan(plan_scenario(scenario), scenario)
     bare = fly(mission, scenario, replan="none")

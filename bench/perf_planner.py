@@ -42,6 +42,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from planner.files import write_text
+
 ROOT = Path(__file__).resolve().parents[1]
 MAPS = ("maze_30", "maze_100", "maze_500", "paper_3d", "city_3d")
 VARIANTS = {
@@ -291,7 +293,7 @@ def main(argv: list[str] | None = None) -> int:
                   args.base.resolve() if args.base else None)
     print(table(res))
     if args.json:
-        Path(args.json).write_text(json.dumps(res, indent=2) + "\n")
+        write_text(args.json, json.dumps(res, indent=2) + "\n")
     return 0
 
 
