@@ -6,6 +6,7 @@ writes a file but through :mod:`planner.files`."""
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import signal
@@ -68,25 +69,34 @@ def test_a_writer_killed_mid_write_leaves_the_old_file(tmp_path, new, option, wh
 @pytest.mark.parametrize("option", ["--plan", "--json"])
 def test_kill_9_while_plan_writes_leaves_the_old_file(tmp_path, option):
     # the real thing: a separate `uavtp plan` killed with SIGKILL the moment anything in
-    # the output's folder changes (the temporary file appearing, or OUT itself)
-    out = tmp_path / f"out{OUTPUTS[option]}"
-    out.write_bytes(OLD)
-    before = (set(os.listdir(tmp_path)), out.stat().st_mtime_ns, out.stat().st_size)
-    p = subprocess.Popen([sys.executable, "-m", "uavtp", *plan_args(option, out)], cwd=ROOT,
-                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.monotonic() + 120
-    try:
-        while p.poll() is None and time.monotonic() < deadline:
-            st = out.stat()
-            if (set(os.listdir(tmp_path)), st.st_mtime_ns, st.st_size) != before:
-                p.kill()
-                break
-            time.sleep(0.0002)
-    finally:
-        p.kill()
-        p.wait(timeout=30)
-    assert p.returncode == -signal.SIGKILL  # killed while writing, not after it finished
-    assert out.read_bytes() == OLD
+    # the output's folder changes (the temporary file appearing, or OUT itself). A poller
+    # descheduled on a loaded machine can first see the change after the write is whole:
+    # then OUT is the whole new file (never a part of it) and the kill is tried again.
+    caught = 0
+    for attempt in range(8):
+        out = tmp_path / f"out{attempt}{OUTPUTS[option]}"
+        out.write_bytes(OLD)
+        before = (set(os.listdir(tmp_path)), out.stat().st_mtime_ns, out.stat().st_size)
+        p = subprocess.Popen([sys.executable, "-m", "uavtp", *plan_args(option, out)],
+                             cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        deadline = time.monotonic() + 120
+        try:
+            while p.poll() is None and time.monotonic() < deadline:
+                st = out.stat()
+                if (set(os.listdir(tmp_path)), st.st_mtime_ns, st.st_size) != before:
+                    p.kill()
+                    break
+                time.sleep(0.0002)
+        finally:
+            p.kill()
+            p.wait(timeout=30)
+        assert p.returncode in (-signal.SIGKILL, 0)  # killed, or finished before the kill
+        got = out.read_bytes()
+        if got == OLD and p.returncode == -signal.SIGKILL:
+            caught += 1
+            break
+        json.loads(got)  # the whole new file (a .plan is JSON too): never a part of it
+    assert caught == 1  # at least one kill landed while the file was being written
 
 
 @pytest.mark.parametrize("option", list(OUTPUTS))
