@@ -83,7 +83,10 @@ class MovingWatch:
 
     def _episodes(self, t: np.ndarray, p: np.ndarray, clear: np.ndarray) -> None:
         bad = clear < self.d_min
-        for i in range(len(t)):  # breaches are rare and short: a plain loop over the bad run
+        if not bad.any():  # the usual batch: no breach, none left open
+            self._open = None
+            return
+        for i in range(len(t)):  # breaches are rare and short: a plain loop over this batch
             if not bad[i]:
                 self._open = None
                 continue
@@ -115,7 +118,7 @@ def _substeps(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     dt = np.diff(rows[:, 0])
     n = np.maximum(1, np.ceil(np.maximum(dt, 0.0) / SUB_DT_S).astype(int))
     seg = np.repeat(np.arange(len(dt)), n)
-    frac = np.concatenate([np.arange(k) / k for k in n])
+    frac = (np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n)) / np.repeat(n, n)
     a, b = rows[seg], rows[seg + 1]
     pts = a + (b - a) * frac[:, None]
     pts = np.vstack([pts, rows[-1:]])
