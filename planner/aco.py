@@ -72,11 +72,16 @@ each testable through the functions below:
   at the step cap (moves plus backtracks). The cap is ``step_cap`` when given; otherwise
   max(1000, 10 x the obstacle-free length), doubled after every iteration in which no ant
   arrived and some hit it (never above twice the traversable nodes, by which a backtracking
-  walk always ends), and once a path is known max(4 x its nodes, 4 x the obstacle-free
-  length). A walk also ends when it holds :data:`planner.colony.WALK_BUFFER` / ants nodes
-  (2 M nodes for the colony in all, unless the first cap needs more), which bounds the memory
+  walk always ends), and once a path is known ``cap_factor`` x max(its nodes, the
+  obstacle-free length) (4; 2 for ``aco-improved`` and ``aco-apf``). A walk also ends when
+  it holds :data:`planner.colony.WALK_BUFFER` / ants nodes (2 M nodes for the colony in
+  all, unless the first cap needs more), which bounds the memory
   on huge worlds. Ants that do not reach the goal deposit nothing. Counted in
   ``Search.stats``.
+* Candidate lists (decisions P14b): an ant weighs at each node the ``candidates`` legal
+  moves whose targets are nearest the goal (10 for ``aco-improved`` and ``aco-apf``; 0, every
+  legal move, for the baselines) and every legal move only when all of those are closed
+  (:func:`planner.ants.candidate_lists`). On the 8-move lattice this changes nothing.
 * ``prune``: an ant is dropped as soon as its length so far plus its straight distance to
   the goal exceeds ``prune`` x the best-so-far length (off by default: ``inf``; with the
   greedy detour heuristic the old 1.05 stalled the colony, decisions P12). Counted as
@@ -191,17 +196,12 @@ def force_lut(c: float, size: int = LUT_SIZE) -> np.ndarray:
 
 def force_codes(field: np.ndarray, unit: np.ndarray, size: int = LUT_SIZE) -> np.ndarray:
     """Per (node, move): the index into :func:`force_lut` nearest to x = F cos phi =
-    field[node] . unit[move], flat uint8 (N * M); the same rounding as the kernel's."""
-    n, nd = field.shape
-    half = 0.5 * (size - 1)
-    out = np.empty((n, len(unit)), dtype=np.uint8)
-    f = field.astype(np.float64)
-    for m, u in enumerate(np.asarray(unit, dtype=np.float64)):
-        x = f[:, 0] * u[0]
-        for ax in range(1, nd):
-            x += f[:, ax] * u[ax]  # summed axis by axis, as the kernel does
-        out[:, m] = np.clip(np.floor((x + 1.0) * half + 0.5), 0, size - 1)
-    return out.ravel()
+    field[node] . unit[move], flat uint8 (N * M); the same rounding as the kernel's
+    (compiled: :func:`planner.ants.move_codes`, one pass over the nodes)."""
+    from planner import ants
+
+    return ants.move_codes(np.ascontiguousarray(field), np.asarray(unit, dtype=np.float64),
+                           int(size))
 
 
 def probabilities(tau: np.ndarray, eta: np.ndarray, alpha: float, beta: float) -> np.ndarray:

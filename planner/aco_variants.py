@@ -123,8 +123,11 @@ class AntSystem:
     ``tau0`` initial pheromone; ``Q`` deposit constant in metres (None: the straight-line
     start-goal distance); ``step_cap`` moves per ant (0: automatic, see :mod:`planner.aco`);
     ``heuristic`` "distance" (Eq. 1's 1/d_ij) or "goal" (1/d(j, goal), python-motion-
-    planning's); ``merge`` "exact" joins the walks of each iteration by an exact shortest-path
-    search (Blum's construct-merge-solve, not ant colony optimisation; "none" by default);
+    planning's); ``cap_factor`` the automatic cap once a path is known, in multiples of its
+    nodes; ``candidates`` the moves an ant weighs at a node, nearest the goal first (0: every
+    legal move; the others only when all of those are closed); ``merge`` "exact" joins the
+    walks of each iteration by an exact shortest-path search (Blum's construct-merge-solve,
+    not ant colony optimisation; "none" by default);
     ``loops`` loop elimination of each ant's walk; ``shortcut`` / ``shortcut_window`` the
     local shortcut pass of each iteration's best path; ``q0`` ACS's pseudo-random proportional
     rule and ``xi`` its local update; ``restart`` MMAS's restart after that many iterations
@@ -143,6 +146,8 @@ class AntSystem:
     tau0: float = 1.0
     Q: float | None = None
     step_cap: int = 0
+    cap_factor: float = 4.0
+    candidates: int = 0
     heuristic: str = "distance"
     merge: str = "none"
     loops: bool = False
@@ -177,6 +182,10 @@ class AntSystem:
         check_option(self.Q is None or 0 < self.Q <= PHEROMONE_MAX, "Q",
                      f"must be in (0, {PHEROMONE_MAX:g}] (got {self.Q})")
         check_option(self.step_cap >= 0, "step_cap", f"must be >= 0 (got {self.step_cap})")
+        check_option(1 <= self.cap_factor <= 1000, "cap_factor",
+                     f"must be in [1, 1000] (got {self.cap_factor})")
+        check_option(0 <= self.candidates <= 26, "candidates",
+                     f"must be in [0, 26] (got {self.candidates})")
         check_option(self.shortcut_window >= 2, "shortcut_window",
                      f"must be >= 2 (got {self.shortcut_window})")
         check_option(self.threads >= 0, "threads", f"must be >= 0 (got {self.threads})")
@@ -325,6 +334,10 @@ class ImprovedACO(AntSystem):
     loops: bool = True
     shortcut: bool = True
     shortcut_window: int = 48  # 16 left maze_500 at 1.05 x the optimum, 48 at 1.01-1.03
+    # 2 instead of 4: 30-35 % fewer ant steps on maze_100, maze_500 and city_3d at the same
+    # lengths; 10 of 26 moves: 1.2-1.4x faster steps in 3-D at the same lengths (bench)
+    cap_factor: float = 2.0
+    candidates: int = 10
     q0: float = 0.5
     xi: float = 0.1
     restart: int = 100

@@ -152,13 +152,16 @@ def step_table(hmode: int, a: float, b: float, eps: float, stab: np.ndarray,
 
 @njit(cache=True, inline='always')
 def step_weights(cur, prev, goal_dist, stamp, sv, mask, strides, mlen, tau_x, ttab, blut,
-                 codes, gmode, fp, cand, cmove, w, expo):
+                 codes, gmode, fp, cand, cmove, w, expo, nbr, nnb):
     """Eqs. (1)/(18) numerators [tau_j]^alpha [eta]^beta of the moves open to an ant at ``cur``.
 
-    ``prev`` is the move that led to ``cur`` (-1 at the start: no turn). A move is open when
-    it is legal and its target is not on the ant's tabu list (``stamp[j] == sv``), which
-    holds ``cur`` itself. Fills ``cand`` (targets), ``cmove`` (moves) and ``w`` (weights) of
-    the open moves; returns (count, sum).
+    ``prev`` is the move that led to ``cur`` (-1 at the start: no turn). The moves weighed
+    are the node's candidate list (:func:`candidate_lists`: its legal moves, or the
+    ``candidates`` of them nearest the goal); where the list was cut and all of it is
+    closed, every legal move (ACO's candidate-list rule, Dorigo and Stuetzle 2004, Sec.
+    3.7.1). A move is open when its target is not on the ant's tabu list
+    (``stamp[j] == sv``), which holds ``cur`` itself. Fills ``cand`` (targets), ``cmove``
+    (moves) and ``w`` (weights) of the open moves; returns (count, sum).
 
     eta = 1 / den by :func:`step_table` (``ttab`` and ``fp``'s GA, GC, EC: every term that
     depends on the moves only is summed once per plan, not per step), times the force factor
@@ -167,7 +170,6 @@ def step_weights(cur, prev, goal_dist, stamp, sv, mask, strides, mlen, tau_x, tt
     table blended by the iteration's delta once per iteration.
     """
     n_moves = strides.shape[0]
-    bits = mask[cur]
     ga, ec, beta = fp[FP_GA], fp[FP_EC], fp[FP_BETA]
     scale, floor = fp[FP_SCALE], fp[FP_FLOOR]
     base = -fp[FP_GC] * goal_dist[cur]
@@ -175,31 +177,118 @@ def step_weights(cur, prev, goal_dist, stamp, sv, mask, strides, mlen, tau_x, tt
     clear = ec > 0.0
     cbase = np.uint64(cur * n_moves)
     square = beta == 2.0
+    code = nnb[cur]
+    count = np.int64(code & np.uint8(0x7F))
+    cut = (code & np.uint8(0x80)) != 0
+    bits = mask[cur]
     n = 0
     total = 0.0
-    # branch-free: a closed move (illegal, or its target tabu) is computed at ``cur`` itself
-    # (always tabu, so always closed), weighs 0 and is overwritten by the next open move;
-    # legality and tabu are data that branch prediction cannot learn
-    for m in range(n_moves):
-        legal = (bits >> np.uint32(m)) & np.uint32(1)
-        j = cur + strides[m] * np.int64(legal)
-        ju = np.uint64(j)  # an unsigned index skips numba's negative-index wraparound
-        is_open = stamp[ju] != sv
-        t = max(tau_x[ju] * scale, floor)
-        den = ga * goal_dist[ju] + base + ttab[row, m]
-        if clear:
-            den += ec * expo[ju] * mlen[m]
-        h = 1.0 / max(den, 1e-12)  # :func:`_inverse`
-        if gmode == G_CODES:
-            h *= blut[codes[cbase + np.uint64(m)]]
-        wt = t * (h * h) if square else choice_weight(t, h, beta)
-        wt = wt if is_open else 0.0
-        cand[n] = j
-        cmove[n] = m
-        w[n] = wt
-        total += wt
-        n += np.int64(is_open)
-    return n, total
+    full = False
+    # one loop for the list and, if need be, every move: a second copy of the loop (inlined
+    # or called) measured 1.3-3x slower per step, the hot loop's registers spilling
+    while True:
+        for q in range(n_moves if full else count):
+            if full:
+                # branch-free: an illegal move is computed at ``cur`` itself (always tabu,
+                # so closed), weighs 0 and is overwritten by the next open move
+                m = q
+                j = cur + strides[m] * np.int64((bits >> np.uint32(m)) & np.uint32(1))
+            else:
+                m = np.int64(nbr[cur, q])
+                j = cur + strides[m]
+            ju = np.uint64(j)  # an unsigned index skips numba's negative-index wraparound
+            is_open = stamp[ju] != sv
+            t = max(tau_x[ju] * scale, floor)
+            den = ga * goal_dist[ju] + base + ttab[row, m]
+            if clear:
+                den += ec * expo[ju] * mlen[m]
+            h = 1.0 / max(den, 1e-12)  # :func:`_inverse`
+            if gmode == G_CODES:
+                h *= blut[codes[cbase + np.uint64(m)]]
+            wt = t * (h * h) if square else choice_weight(t, h, beta)
+            wt = wt if is_open else 0.0  # tabu data: a select, not a branch
+            cand[n] = j
+            cmove[n] = m
+            w[n] = wt
+            total += wt
+            n += np.int64(is_open)
+        if n > 0 or full or not cut:
+            return n, total
+        full = True
+
+
+@njit(cache=True, parallel=True)
+def move_codes(field, unit, size):
+    """:func:`planner.aco.force_codes`: per (node, move) the table point nearest to
+    x = field[node] . unit[move], summed axis by axis in float64, flat uint8 (N * M); the
+    nodes on all cores (each entry is computed alone, so the result does not depend on it)."""
+    n, nd = field.shape
+    n_moves = unit.shape[0]
+    half = 0.5 * (size - 1)
+    out = np.empty(n * n_moves, dtype=np.uint8)
+    for i in prange(n):
+        for m in range(n_moves):
+            x = np.float64(field[i, 0]) * unit[m, 0]
+            for ax in range(1, nd):
+                x += np.float64(field[i, ax]) * unit[m, ax]
+            c = np.floor((x + 1.0) * half + 0.5)
+            out[i * n_moves + m] = min(max(c, 0.0), size - 1.0)
+    return out
+
+
+@njit(cache=True, parallel=True)
+def candidate_lists(mask, strides, goal_dist, size):
+    """Per node, its legal moves in move order, at most ``size`` of them: where there are
+    more, the ``size`` whose targets are nearest the goal (ties to the lower move). Returns
+    (N, size) uint8 moves and (N,) uint8 counts, bit 7 set where the list was cut. Blocks of
+    nodes on all cores (each node's list depends on that node alone)."""
+    n_nodes, n_moves = mask.shape[0], strides.shape[0]
+    nbr = np.zeros((n_nodes, size), dtype=np.uint8)
+    nnb = np.zeros(n_nodes, dtype=np.uint8)
+    block = 4096
+    for b in prange((n_nodes + block - 1) // block):
+        d = np.empty(n_moves)
+        top_d = np.empty(size)
+        top_m = np.zeros(size, dtype=np.int64)
+        for u in range(b * block, min(n_nodes, (b + 1) * block)):
+            bits = mask[u]
+            c = 0
+            for m in range(n_moves):
+                if (bits >> np.uint32(m)) & np.uint32(1):
+                    d[m] = goal_dist[u + strides[m]]
+                    c += 1
+                else:
+                    d[m] = np.inf
+            if c <= size:
+                k = 0
+                for m in range(n_moves):
+                    if d[m] < np.inf:
+                        nbr[u, k] = m
+                        k += 1
+                nnb[u] = c
+                continue
+            # the ``size`` nearest by insertion into a sorted top list (a strict < keeps the
+            # lower move first among ties), then back in move order
+            top_d[:] = np.inf
+            for m in range(n_moves):
+                v = d[m]
+                if v < top_d[size - 1]:
+                    r = size - 1
+                    while r > 0 and v < top_d[r - 1]:
+                        top_d[r] = top_d[r - 1]
+                        top_m[r] = top_m[r - 1]
+                        r -= 1
+                    top_d[r] = v
+                    top_m[r] = m
+            for k in range(size):  # the kept moves back in move order, in place
+                v = top_m[k]
+                r = k
+                while r > 0 and nbr[u, r - 1] > v:
+                    nbr[u, r] = nbr[u, r - 1]
+                    r -= 1
+                nbr[u, r] = v
+            nnb[u] = size | 0x80
+    return nbr, nnb
 
 
 @njit(cache=True)
@@ -220,7 +309,7 @@ def choose(w, n, total, u, q0):
 @njit(cache=True)
 def _walk_one(k, it, seed, start, goal, cap, stamp, where, mask, strides, mlen, tau_x,
               goal_dist, stab, ttab, blut, codes, gmode, fp, paths, plen, lengths,
-              counters, mcl, expo, cw):
+              counters, mcl, expo, cw, nbr, nnb):
     """One ant from ``start``: steps by :func:`choose`, backtracking out of dead ends, at most
     ``cap`` steps (moves and backtracks) and a path that fits its row of ``paths``. The ant is
     dropped once its length plus ``goal_dist`` (a lower bound of the rest, and of the rest's
@@ -251,7 +340,7 @@ def _walk_one(k, it, seed, start, goal, cap, stamp, where, mask, strides, mlen, 
         if steps >= cap or depth + 1 >= paths.shape[1]:
             break
         n, total = step_weights(cur, prev, goal_dist, stamp, sv, mask, strides, mlen, tau_x,
-                                ttab, blut, codes, gmode, fp, cand, cmove, w, expo)
+                                ttab, blut, codes, gmode, fp, cand, cmove, w, expo, nbr, nnb)
         steps += 1
         if n == 0:
             # dead end: step back; the dead node stays tabu so it is never entered again
@@ -335,7 +424,7 @@ def erase_loops_length(row, n, stamp, mark, where, mask, strides, mlen):
 @njit(cache=True, parallel=True)
 def walk_colony(it, seed, start, goal, cap, stamps, wheres, mask, strides, mlen, tau_x,
                 goal_dist, stab, ttab, blut, codes, gmode, fp, paths, plen, lengths, counters,
-                mcl, expo, cw):
+                mcl, expo, cw, nbr, nnb):
     """Every ant of one iteration; ant k writes row k of ``paths`` (its nodes), ``plen``,
     ``lengths`` and ``counters``. ``stamps`` and ``wheres`` hold one tabu array and one
     index array per worker thread (row), reused across ants through distinct stamp values.
@@ -345,18 +434,24 @@ def walk_colony(it, seed, start, goal, cap, stamps, wheres, mask, strides, mlen,
         t = get_thread_id()
         _walk_one(k, it, seed, start, goal, cap, stamps[t], wheres[t], mask, strides, mlen,
                   tau_x, goal_dist, stab, ttab, blut, codes, gmode, fp, paths, plen, lengths,
-                  counters, mcl, expo, cw)
+                  counters, mcl, expo, cw, nbr, nnb)
 
 
 @njit(cache=True)
 def walk_colony_serial(it, seed, start, goal, cap, stamps, wheres, mask, strides, mlen, tau_x,
                        goal_dist, stab, ttab, blut, codes, gmode, fp, paths, plen, lengths,
-                       counters, mcl, expo, cw):
+                       counters, mcl, expo, cw, nbr, nnb):
     """:func:`walk_colony` on one thread (same results: each ant has its own stream)."""
     for k in range(paths.shape[0]):
         _walk_one(k, it, seed, start, goal, cap, stamps[0], wheres[0], mask, strides, mlen,
                   tau_x, goal_dist, stab, ttab, blut, codes, gmode, fp, paths, plen, lengths,
-                  counters, mcl, expo, cw)
+                  counters, mcl, expo, cw, nbr, nnb)
+
+
+@njit(cache=True, inline='always')
+def _power(tau, alpha):
+    """tau ** alpha, by a square root for the paper's alpha = 1.5 (a tenth of pow's time)."""
+    return tau * np.sqrt(tau) if alpha == 1.5 else tau ** alpha
 
 
 @njit(cache=True)
@@ -377,9 +472,13 @@ def local_update(tau_x, scale, floor, alpha, tau_min, tau_max, paths, plen, xi, 
                 touched[n] = j
                 n += 1
             visits[j] += 1
+    # a walk enters a node at most once (its tabu list), so c is at most the walks' count:
+    # one power per count, not per node
+    keeps = (1.0 - xi) ** np.arange(paths.shape[0] + 1).astype(np.float64)
     for r in range(n):
         j = touched[r]
-        keep = (1.0 - xi) ** visits[j]
+        c = visits[j]
+        keep = keeps[c] if c < keeps.shape[0] else (1.0 - xi) ** c
         visits[j] = 0
         v = tau_x[j] * scale
         if v < floor:
@@ -389,7 +488,7 @@ def local_update(tau_x, scale, floor, alpha, tau_min, tau_max, paths, plen, xi, 
             tau = tau_max
         elif tau < tau_min:
             tau = tau_min
-        tau_x[j] = tau ** alpha / scale
+        tau_x[j] = _power(tau, alpha) / scale
 
 
 @njit(cache=True)
@@ -409,7 +508,7 @@ def deposit(tau_x, scale, floor, alpha, tau_min, tau_max, nodes, amount):
             tau = tau_max
         elif tau < tau_min:
             tau = tau_min
-        tau_x[j] = tau ** alpha / scale
+        tau_x[j] = _power(tau, alpha) / scale
 
 
 @njit(cache=True)

@@ -22,7 +22,7 @@ from planner.aco_variants import AntSystem, Query, Round
 from planner.cores import CoreChooser
 from planner.flight_cost import CostModel, walk_cost
 from planner.lattice import Lattice
-from planner.path_repair import free_length, join_walks, shortcut
+from planner.path_repair import free_length, join_walks, ray_lengths, shortcut_rays
 from planner.pheromone import Pheromone
 from planner.result import Search
 
@@ -120,6 +120,7 @@ class Colony:
         # converging colony's best walk often returns after an iteration or two
         self.memo: dict[bytes, tuple[np.ndarray, float]] = {}
         self.walk_s = 0.0
+        self.rays: np.ndarray | None = None  # the shortcut's ray table (path_repair)
         self.stopped_at: int | None = None  # the iteration a stagnation stop ended the run
 
     # -- set-up ---------------------------------------------------------------------------------
@@ -141,6 +142,9 @@ class Colony:
         self.fp[ants.FP_Q0] = p.choice_rule()
         self.fp[ants.FP_LOOPS] = 1.0 if p.loops else 0.0
         self.fp[ants.FP_COST] = 1.0 if self.cost.weights.flight else 0.0
+        size = p.candidates or len(self.strides)
+        self.nbr, self.nnb = ants.candidate_lists(self.mask, self.strides, self.goal_dist,
+                                                  min(size, len(self.strides)))
 
     def _field(self, goal: tuple[int, ...], d_se: float) -> None:
         """The force factor's table and per-(node, move) codes (Eqs. 15-16), if any."""
@@ -196,7 +200,7 @@ class Colony:
         args = (it, self.seed64, self.s_flat, self.g_flat, self.cap, self.stamps, self.wheres,
                 self.mask, self.strides, self.mlen, tau.x, self.goal_dist, self.stab, self.ttab,
                 blut, self.codes, self.gmode, fp, self.paths, self.plen, self.lengths,
-                self.counters, cm.mcl, cm.expo, cm.w)
+                self.counters, cm.mcl, cm.expo, cm.w, self.nbr, self.nnb)
         parallel = self.cores.parallel()
         if parallel:
             with numba.parallel_chunksize(1):
@@ -257,8 +261,10 @@ class Colony:
         """A path after the shortcut pass and its cost, the pass kept only when it lowers the
         cost (it always shortens; under the flight cost a straight chain may turn more).
         Every iteration's best gets it: a raw walk rarely beats a best path that had it."""
+        if self.rays is None:  # built at the first shortcut: N x M bytes
+            self.rays = ray_lengths(self.mask, self.strides)
         out = np.ascontiguousarray(self.lattice.unflat(flat_path).astype(np.int64))
-        out = shortcut(out, self.mask, self.cstrides, self.p.shortcut_window, 50)
+        out = shortcut_rays(out, self.rays, self.cstrides, self.p.shortcut_window, 50)
         flat = (out @ self.cstrides).astype(np.int32)
         c = self.path_cost(flat)
         return (flat, c) if c < cost else (flat_path, cost)
@@ -276,8 +282,9 @@ class Colony:
         if self.p.step_cap:
             return
         if self.best_path is not None:
-            self.cap = min(self.cap_open, max(4 * len(self.best_path),
-                                              int(4 * self.query.free) + 4))
+            f = self.p.cap_factor
+            self.cap = min(self.cap_open, max(int(f * len(self.best_path)),
+                                              int(f * self.query.free) + 4))
         elif (self.counters[:, 2] == ants.CAPPED).any():
             self.cap = min(self.cap_open, 2 * self.cap)  # let them walk farther
         want = self._row(self.cap)

@@ -136,19 +136,99 @@ def _chain_back(nodes, prev, source, target):
 
 
 # -- local shortcut pass ----------------------------------------------------------------------
+_SQRT2, _SQRT3 = np.sqrt(2.0), np.sqrt(3.0)
+
+
+@njit(cache=True, inline='always')
+def _ranked(v, hi, mid, lo):
+    """(hi, mid, lo), the three largest axis distances so far, with ``v`` placed among them."""
+    if v > hi:
+        return v, hi, mid
+    if v > mid:
+        return hi, v, mid
+    if v > lo:
+        return hi, mid, v
+    return hi, mid, lo
+
+
 @njit(cache=True)
 def free_length(a, b):
     """Shortest lattice-move length from a to b ignoring obstacles (octile, in 3-D too)."""
     hi, mid, lo = 0, 0, 0
     for ax in range(a.shape[0]):
-        v = abs(b[ax] - a[ax])
-        if v > hi:
-            hi, mid, lo = v, hi, mid
-        elif v > mid:
-            mid, lo = v, mid
-        elif v > lo:
-            lo = v
-    return np.sqrt(3.0) * lo + np.sqrt(2.0) * (mid - lo) + (hi - mid)
+        hi, mid, lo = _ranked(abs(b[ax] - a[ax]), hi, mid, lo)
+    return _SQRT3 * lo + _SQRT2 * (mid - lo) + (hi - mid)
+
+
+RAY_MAX = 255  # a ray table entry saturates here (one byte per node and move)
+
+
+@njit(cache=True)
+def ray_lengths(mask, strides):
+    """(N, M) uint8: how many legal moves ``m`` in a row start at each node (saturating at
+    :data:`RAY_MAX`), so that a straight run of k moves is legal iff its entry is >= k.
+    Built once per plan in one sweep per move, each node after the node its move enters."""
+    n, n_moves = mask.shape[0], strides.shape[0]
+    rays = np.zeros((n, n_moves), dtype=np.uint8)
+    for m in range(n_moves):
+        s = strides[m]
+        for t in range(n):
+            u = n - 1 - t if s > 0 else t  # u + s is done before u
+            if (mask[u] >> np.uint32(m)) & np.uint32(1):
+                rays[u, m] = min(RAY_MAX, np.int64(rays[u + s, m]) + 1)
+    return rays
+
+
+@njit(cache=True, inline='always')
+def _free_rows(p, i, j):
+    """:func:`free_length` from row i to row j of the coordinates ``p`` (no row views: a
+    view per call cost more than the octile sum)."""
+    hi, mid, lo = 0, 0, 0
+    for ax in range(p.shape[1]):
+        hi, mid, lo = _ranked(abs(p[j, ax] - p[i, ax]), hi, mid, lo)
+    return _SQRT3 * lo + _SQRT2 * (mid - lo) + (hi - mid)
+
+
+@njit(cache=True, inline='always')
+def _chain_ok_rays(p, i, j, rays, cstrides, rem):
+    """:func:`_chain_ok` from row i to row j of ``p`` (2-D or 3-D) by the ray table: the
+    diagonal-first chain is at most ndim straight runs (every unfinished axis moves until the
+    nearest is done), each checked by one lookup (one per 255 moves). ``rem`` is unused
+    scratch kept for the signature of :func:`_chain_ok`."""
+    nd = p.shape[1]
+    r0 = p[j, 0] - p[i, 0]
+    r1 = p[j, 1] - p[i, 1]
+    r2 = p[j, 2] - p[i, 2] if nd == 3 else 0
+    flat = p[i, 0] * cstrides[0] + p[i, 1] * cstrides[1]
+    if nd == 3:
+        flat += p[i, 2] * cstrides[2]
+    centre = 13 if nd == 3 else 4
+    while True:
+        s0 = (r0 > 0) - (r0 < 0)
+        s1 = (r1 > 0) - (r1 < 0)
+        s2 = (r2 > 0) - (r2 < 0)
+        k = 0
+        for r in (abs(r0), abs(r1), abs(r2)):
+            if r > 0 and (k == 0 or r < k):
+                k = r
+        if k == 0:
+            return True
+        code = (s0 + 1) * 3 + s1 + 1
+        step = s0 * cstrides[0] + s1 * cstrides[1]
+        if nd == 3:
+            code = code * 3 + s2 + 1
+            step += s2 * cstrides[2]
+        m = code if code < centre else code - 1
+        left = k
+        while left > 0:
+            c = min(left, RAY_MAX)
+            if rays[flat, m] < c:
+                return False
+            flat += c * step
+            left -= c
+        r0 -= s0 * k
+        r1 -= s1 * k
+        r2 -= s2 * k
 
 
 @njit(cache=True)
@@ -219,6 +299,23 @@ def shortcut(path, mask, cstrides, window, max_passes):
     between two nodes with the obstacle-free lattice length (:func:`free_length`) is a
     shortest move chain, so only chains strictly shorter than the sub-path are taken.
     """
+    return _shortcut(path, mask, np.zeros((0, 1), dtype=np.uint8), cstrides, window,
+                     max_passes)
+
+
+@njit(cache=True)
+def shortcut_rays(path, rays, cstrides, window, max_passes):
+    """:func:`shortcut` with each chain checked by the ray table (:func:`ray_lengths`) in
+    O(ndim) lookups instead of one mask test per move: the same path, tens of times faster
+    on the colony's long iteration bests (the chains of a window of 48 moves)."""
+    return _shortcut(path, np.zeros(1, dtype=np.uint32), rays, cstrides, window, max_passes)
+
+
+@njit(cache=True)
+def _shortcut(path, mask, rays, cstrides, window, max_passes):
+    """The pass of :func:`shortcut`: chains checked by the ray table when it has rows, else
+    move by move on ``mask``."""
+    use_rays = rays.shape[0] > 0
     cur = path.copy()
     scratch = np.empty(path.shape[1], dtype=path.dtype)
     for _ in range(max_passes):
@@ -239,11 +336,13 @@ def shortcut(path, mask, cstrides, window, max_passes):
         while i < n - 1:
             best, mode = i + 1, 0
             for j in range(min(n - 1, i + window), i + 1, -1):
-                if free_length(cur[i], cur[j]) < cum[j] - cum[i] - 1e-9:
-                    if _chain_ok(cur[i], cur[j], mask, cstrides, scratch):
+                if _free_rows(cur, i, j) < cum[j] - cum[i] - 1e-9:
+                    if (_chain_ok_rays(cur, i, j, rays, cstrides, scratch) if use_rays
+                            else _chain_ok(cur[i], cur[j], mask, cstrides, scratch)):
                         best, mode = j, 1
                         break
-                    if _chain_ok(cur[j], cur[i], mask, cstrides, scratch):
+                    if (_chain_ok_rays(cur, j, i, rays, cstrides, scratch) if use_rays
+                            else _chain_ok(cur[j], cur[i], mask, cstrides, scratch)):
                         best, mode = j, 2
                         break
             if mode == 0:

@@ -163,10 +163,11 @@ def test_step_weights_are_eq18_numerators():
         cand = np.zeros(8, dtype=np.int64)
         cm = np.zeros(8, dtype=np.int64)
         w = np.zeros(8)
-        n, total = ants.step_weights(cur, prev, gd, stamp, 9, lat.move_mask.ravel(),
-                                     lat.strides.astype(np.int64), mlen, tau ** alpha, ttab,
-                                     ants.force_factor(lut, delta), codes, ants.G_CODES, fp,
-                                     cand, cm, w, np.zeros(1, dtype=np.float32))
+        mask, strides = lat.move_mask.ravel(), lat.strides.astype(np.int64)
+        nbr, nnb = ants.candidate_lists(mask, strides, gd, 8)  # every legal move
+        n, total = ants.step_weights(cur, prev, gd, stamp, 9, mask, strides, mlen, tau ** alpha,
+                                     ttab, ants.force_factor(lut, delta), codes, ants.G_CODES,
+                                     fp, cand, cm, w, np.zeros(1, dtype=np.float32), nbr, nnb)
         assert n == 7 and tabu not in cand[:n]
         for q in range(n):
             m, j = cm[q], cand[q]
@@ -196,6 +197,25 @@ def test_force_table_ends_and_middle():
     codes = A.force_codes(np.array([[1.0, 0.0], [0.0, 0.0]], dtype=np.float32),
                           np.array([[1.0, 0.0], [-1.0, 0.0]]))
     np.testing.assert_array_equal(codes, [255, 0, 128, 128])
+
+
+def test_force_codes_round_every_node_and_move_like_the_kernel():
+    # the compiled codes against numpy's: x = F . u summed axis by axis in float64, rounded
+    # half up to the nearest of 256 points, on random fields and the exact half-way points
+    from planner.apf import unit_moves
+    from planner.lattice import move_offsets
+
+    rng = np.random.default_rng(17)
+    for nd in (2, 3):
+        unit = unit_moves(move_offsets(nd))
+        field = (rng.random((5000, nd)) * 2 - 1).astype(np.float32)
+        field[:3] = 0.0
+        field[1, 0], field[2, 0] = 1.0, -1.0
+        x = field.astype(np.float64)[:, None, 0] * unit[None, :, 0]
+        for ax in range(1, nd):
+            x = x + field.astype(np.float64)[:, None, ax] * unit[None, :, ax]
+        want = np.clip(np.floor((x + 1.0) * 127.5 + 0.5), 0, 255).astype(np.uint8).ravel()
+        np.testing.assert_array_equal(A.force_codes(field, unit), want)
 
 
 def test_parameters_are_checked():
@@ -233,10 +253,11 @@ def test_flight_cost_enters_eta_as_the_steps_turn_climb_and_exposure():
     stamp[cur] = 9
     cand, cm, w = np.zeros(26, dtype=np.int64), np.zeros(26, dtype=np.int64), np.zeros(26)
     prev = 25  # arrived by (1, 1, 1)
-    n, _ = ants.step_weights(cur, prev, gd, stamp, 9, lat.move_mask.ravel(),
-                             lat.strides.astype(np.int64), mlen, np.ones(27), ttab,
+    mask, strides = lat.move_mask.ravel(), lat.strides.astype(np.int64)
+    nbr, nnb = ants.candidate_lists(mask, strides, gd, 26)
+    n, _ = ants.step_weights(cur, prev, gd, stamp, 9, mask, strides, mlen, np.ones(27), ttab,
                              np.ones(2), np.zeros(1, dtype=np.uint8), ants.G_NONE, fp, cand,
-                             cm, w, expo)
+                             cm, w, expo, nbr, nnb)
     assert n == 26
     for q in range(n):
         m, j = cm[q], cand[q]

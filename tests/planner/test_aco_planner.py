@@ -12,7 +12,7 @@ from planner import plan, plan_scenario
 from planner.dijkstra import distances
 from planner.errors import PlanningError
 from planner.lattice import Constraints, Lattice
-from planner.path_repair import erase_loops, join_walks, shortcut
+from planner.path_repair import erase_loops, join_walks, ray_lengths, shortcut, shortcut_rays
 from planner.pheromone import Pheromone
 from planner.scenario import load_scenario
 from planner.world import World
@@ -210,6 +210,61 @@ def test_shortcut_pass_never_lengthens_and_stays_legal():
         before = np.linalg.norm(np.diff(coords, axis=0), axis=1).sum()
         after = np.linalg.norm(np.diff(out, axis=0), axis=1).sum()
         assert after <= before + 1e-9
+        # the ray table (one lookup per straight run) takes exactly the same chains, with a
+        # window (48) whose runs reach far
+        strides = lat.strides.astype(np.int64)
+        rays = ray_lengths(lat.move_mask.ravel(), strides)
+        for window in (16, 48):
+            np.testing.assert_array_equal(
+                shortcut_rays(coords, rays, cst, window, 50),
+                shortcut(coords, lat.move_mask.ravel(), cst, window, 50))
+
+
+def test_ray_lengths_count_the_legal_moves_in_a_row():
+    for case in cases(12, 2, first_seed=210) + cases(8, 3, first_seed=310):
+        lat = case.lattice
+        mask, strides = lat.move_mask.ravel(), lat.strides.astype(np.int64)
+        rays = ray_lengths(mask, strides)
+        rng = np.random.default_rng(case.seed)
+        for u in rng.choice(len(mask), size=40):
+            for m in range(len(strides)):
+                k, v = 0, int(u)
+                while int(mask[v]) >> m & 1 and k < 255:
+                    k, v = k + 1, v + int(strides[m])
+                assert rays[u, m] == k
+    # saturation: a 300-node row reads 255 at its start, and the 299-move run along it that
+    # shortcuts a detour through the next row (two lookups) is still found legal
+    w = World(occupied=np.zeros((300, 2), dtype=bool), resolution=1.0, altitude=20.0)
+    lat = Lattice(w, Constraints())
+    rays = ray_lengths(lat.move_mask.ravel(), lat.strides.astype(np.int64))
+    assert rays.max() == 255
+    detour = np.array([[0, 0]] + [[x, 1] for x in range(1, 299)] + [[299, 0]], dtype=np.int64)
+    cst = np.array([2, 1], dtype=np.int64)
+    out = shortcut_rays(detour, rays, cst, 400, 50)
+    np.testing.assert_array_equal(out, [[x, 0] for x in range(300)])
+    np.testing.assert_array_equal(out, shortcut(detour, lat.move_mask.ravel(), cst, 400, 50))
+
+
+def test_candidate_lists_keep_the_legal_moves_nearest_the_goal():
+    from planner import ants
+
+    for case in cases(10, 3, first_seed=320):
+        lat = case.lattice
+        mask, strides = lat.move_mask.ravel(), lat.strides.astype(np.int64)
+        gd = np.linalg.norm(np.indices(lat.shape).reshape(lat.ndim, -1).T
+                            - np.array(case.goal), axis=1).astype(np.float32)
+        nbr, nnb = ants.candidate_lists(mask, strides, gd, 10)
+        for u in range(len(mask)):
+            legal = [m for m in range(26) if int(mask[u]) >> m & 1]
+            count, cut = int(nnb[u]) & 0x7F, bool(int(nnb[u]) & 0x80)
+            listed = [int(m) for m in nbr[u, :count]]
+            assert cut == (len(legal) > 10) and listed == sorted(listed)
+            if not cut:
+                assert listed == legal
+                continue
+            assert count == 10 and set(listed) <= set(legal)
+            worst = max(gd[u + strides[m]] for m in listed)
+            assert all(gd[u + strides[m]] >= worst for m in set(legal) - set(listed))
 
 
 def one_walk(path, *args):
@@ -286,3 +341,29 @@ def test_stagnation_stop_ends_the_run_after_fruitless_restarts_and_says_so():
     assert r.history == full.history[:n]  # the same run up to the stop
     with pytest.raises(PlanningError, match="restart > 0"):
         plan_scenario(scn, "aco-apf", restart=0, stop=1)
+
+
+def test_candidate_lists_change_nothing_in_2d_and_cut_3d_only():
+    # 2-D nodes have at most 8 legal moves: any list of 8 or more is every legal move, so the
+    # walks are the same walks; in 3-D a list of 26 is the full rule and 6 is not
+    scn = load_scenario("missions/maze_30.toml")
+    runs = [plan_scenario(scn, "aco-apf", candidates=c, seed=3, margin=False, **QUICK)
+            for c in (0, 8, 20)]
+    for r in runs[1:]:
+        np.testing.assert_array_equal(r.grid_path, runs[0].grid_path)
+        assert r.stats["ant_steps"] == runs[0].stats["ant_steps"]
+    scn3 = load_scenario("missions/paper_3d.toml")
+    full, all26, cut = (plan_scenario(scn3, "aco-apf", candidates=c, seed=3, margin=False,
+                                      **QUICK) for c in (0, 26, 6))
+    assert full.stats["ant_steps"] == all26.stats["ant_steps"]
+    np.testing.assert_array_equal(full.grid_path, all26.grid_path)
+    assert cut.stats["ant_steps"] != full.stats["ant_steps"]
+    assert cut.found and full.found
+
+
+def test_cap_factor_and_candidates_are_checked():
+    w = World(occupied=np.zeros((4, 4), dtype=bool), resolution=1.0, altitude=10.0)
+    with pytest.raises(PlanningError, match="cap_factor"):
+        plan(w, (0, 0), (3, 3), "aco-apf", cap_factor=0.5)
+    with pytest.raises(PlanningError, match="candidates"):
+        plan(w, (0, 0), (3, 3), "aco-apf", candidates=27)
