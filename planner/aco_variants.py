@@ -334,8 +334,9 @@ class ImprovedACO(AntSystem):
     loops: bool = True
     shortcut: bool = True
     shortcut_window: int = 48  # 16 left maze_500 at 1.05 x the optimum, 48 at 1.01-1.03
-    # 2 instead of 4: 30-35 % fewer ant steps on maze_100, maze_500 and city_3d at the same
-    # lengths; 10 of 26 moves: 1.2-1.4x faster steps in 3-D at the same lengths (bench)
+    # 2 instead of 4: 24-35 % fewer ant steps on maze_100, maze_500 and city_3d at the same
+    # lengths; 10 of 26 moves: 1.3-1.6x the steps per second in 3-D, the same lengths
+    # (bench/results/colony.md, decisions P14b and P16)
     cap_factor: float = 2.0
     candidates: int = 10
     q0: float = 0.5
