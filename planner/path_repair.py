@@ -190,11 +190,10 @@ def _free_rows(p, i, j):
 
 
 @njit(cache=True, inline='always')
-def _chain_ok_rays(p, i, j, rays, cstrides, rem):
+def _chain_ok_rays(p, i, j, rays, cstrides):
     """:func:`_chain_ok` from row i to row j of ``p`` (2-D or 3-D) by the ray table: the
     diagonal-first chain is at most ndim straight runs (every unfinished axis moves until the
-    nearest is done), each checked by one lookup (one per 255 moves). ``rem`` is unused
-    scratch kept for the signature of :func:`_chain_ok`."""
+    nearest is done), each checked by one lookup (one per 255 moves)."""
     nd = p.shape[1]
     r0 = p[j, 0] - p[i, 0]
     r1 = p[j, 1] - p[i, 1]
@@ -337,11 +336,11 @@ def _shortcut(path, mask, rays, cstrides, window, max_passes):
             best, mode = i + 1, 0
             for j in range(min(n - 1, i + window), i + 1, -1):
                 if _free_rows(cur, i, j) < cum[j] - cum[i] - 1e-9:
-                    if (_chain_ok_rays(cur, i, j, rays, cstrides, scratch) if use_rays
+                    if (_chain_ok_rays(cur, i, j, rays, cstrides) if use_rays
                             else _chain_ok(cur[i], cur[j], mask, cstrides, scratch)):
                         best, mode = j, 1
                         break
-                    if (_chain_ok_rays(cur, j, i, rays, cstrides, scratch) if use_rays
+                    if (_chain_ok_rays(cur, j, i, rays, cstrides) if use_rays
                             else _chain_ok(cur[j], cur[i], mask, cstrides, scratch)):
                         best, mode = j, 2
                         break
