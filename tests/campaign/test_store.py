@@ -108,12 +108,15 @@ def test_ctrl_c_keeps_the_finished_cells_and_the_rerun_runs_only_the_rest(tmp_pa
     assert "interrupted:" in err and "run the same command again" in err
     kept = cell_rows(out)
     assert 1 <= len(kept) < 12
+    assert all(r["status"] == "passed" for r in kept.values()), kept  # none the stop made
     assert not list((out / "cells").glob(".*"))  # no half-written cell left behind
     summary = json.loads((out / "summary.json").read_text())
     assert summary["done"] == len(kept) and summary["missing"] == 12 - len(kept)
-    assert main(["campaign", str(path), "--out", str(out), "--json",
-                 str(tmp_path / "r.json"), "-q"]) == 0
+    rc = main(["campaign", str(path), "--out", str(out), "--json", str(tmp_path / "r.json"),
+               "-q"])
     again = json.loads((tmp_path / "r.json").read_text())
+    assert rc == 0, [(r["cell"], r["status"], r["reason"]) for r in again["rows"]
+                     if r["status"] != "passed"]
     assert again["summary"]["this_run"]["cells_run"] == 12 - len(kept)
     rows = cell_rows(out)
     assert len(rows) == 12
@@ -151,10 +154,13 @@ def test_a_scenario_whose_start_breaks_the_margin_fails_its_cells_not_the_campai
     assert "start" in row["reason"] and "margin" in row["reason"], row["reason"]
 
 
-def test_a_stop_whose_interrupt_was_swallowed_still_stops_at_the_next_stored_cell(
+def test_a_stop_whose_interrupt_was_swallowed_stops_and_keeps_no_row_it_made(
         tmp_path, monkeypatch, capsys):
     # a KeyboardInterrupt raised where it cannot propagate (a finaliser, a callback from native
-    # code) is only printed by Python: the signal's request must still stop the campaign
+    # code) is only printed by Python, or comes back as another error: the signal's request
+    # must still stop the campaign, and the cell it reached must not be stored (was: SIGTERM
+    # in JSBSim's logger callback during load_model, a SystemError, the cell stored as an
+    # error, and the rerun's exit status 1)
     import os
 
     from uavtp.campaign import engine
@@ -162,21 +168,23 @@ def test_a_stop_whose_interrupt_was_swallowed_still_stops_at_the_next_stored_cel
     run, calls = engine.run, []
 
     def swallowing(cell, scenario, best):
-        from uavtp.campaign.stages import run_cell
-
         calls.append(cell.index)
-        if len(calls) == 1:
-            try:
-                os.kill(os.getpid(), signal.SIGINT)
-                time.sleep(0.5)  # the handler runs here: its interrupt is caught and dropped
-            except KeyboardInterrupt:
-                pass
-        return run_cell(cell, scenario, best)
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.5)  # the handler runs here: its interrupt is caught and dropped
+        except KeyboardInterrupt:
+            pass
+        return engine.lost_row(cell, "SystemError: <cyfunction FGFDMExec.load_model> "
+                               "returned a result with an exception set")
 
     monkeypatch.setattr(engine, "run", lambda cells, scenarios, eng, on_row:
                         run(cells, scenarios, eng, on_row, task=swallowing))
     path = write_campaign(tmp_path, algorithms='["astar"]', stages='["plan"]')
     out = tmp_path / "out"
     assert main(["campaign", str(path), "--out", str(out), "-q"]) == 130
-    assert len(calls) == 1 and len(cell_rows(out)) == 1
-    assert "interrupted: 1 of 4 cells stored" in capsys.readouterr().err
+    assert len(calls) == 1 and cell_rows(out) == {}
+    assert "interrupted: 0 of 4 cells stored" in capsys.readouterr().err
+    monkeypatch.setattr(engine, "run", run)
+    assert main(["campaign", str(path), "--out", str(out), "-q"]) == 0
+    rows = cell_rows(out)
+    assert len(rows) == 4 and all(r["status"] == "passed" for r in rows.values())

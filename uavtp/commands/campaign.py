@@ -62,12 +62,15 @@ def run(args: argparse.Namespace) -> int:
 
     def on_row(cell, row) -> None:
         nonlocal ran
+        if asked.is_set():
+            # a stop whose KeyboardInterrupt something swallowed: stop now, and do not keep
+            # the row, which the interrupt may have made (raised inside JSBSim's logger
+            # callback it came back as a SystemError, and the cell was stored as an error)
+            raise KeyboardInterrupt
         store.put(cell, row)  # at once: a kill from here on keeps it
         rows[cell.index] = row
         ran += 1
         bar(len(rows), len(grid))
-        if asked.is_set():  # a stop whose KeyboardInterrupt something swallowed: stop now
-            raise KeyboardInterrupt
 
     t0 = time.perf_counter()
     interrupted = False
