@@ -3,12 +3,15 @@
 JSBSim logs through a per-thread logger object, so :func:`quiet` installs a null logger in the
 calling thread; ``set_debug_level(0)`` alone still lets load-time messages through. Aircraft
 such as the c172x declare CSV and socket outputs: :func:`load_aircraft` disables them right
-after the model is loaded, before the first ``run()`` could open them.
+after the model is loaded, before the first ``run()`` could open them. ``run_ic()`` still
+creates the CSV file with its header, disabled or not, in the output folder (by default the
+package's own, in site-packages): that folder is set to ``os.devnull``, where no file can be.
 """
 
 from __future__ import annotations
 
 import math
+import os
 import threading
 
 import jsbsim
@@ -52,6 +55,7 @@ def load_aircraft(model: str, dt: float) -> jsbsim.FGFDMExec:
     quiet()
     fdm = jsbsim.FGFDMExec(jsbsim.get_default_root_dir())
     fdm.set_debug_level(0)
+    fdm.set_output_path(os.devnull)
     if not fdm.load_model(model):
         raise RuntimeError(f"JSBSim could not load the aircraft model {model!r}")
     fdm.disable_output()

@@ -193,12 +193,20 @@ assert r.completed and q.completed, (r.violations, q.violations)
 
 
 def test_jsbsim_prints_nothing_and_leaves_no_files(tmp_path):
+    import time
+
+    import jsbsim
+
     root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    package = jsbsim.get_default_root_dir()
+    t0 = time.time() - 1.0
     p = subprocess.run([sys.executable, "-c", SILENT.format(root=root)], cwd=tmp_path,
                        capture_output=True, text=True, timeout=120)
     assert p.returncode == 0, p.stderr
     assert p.stdout == "" and p.stderr == ""
     assert list(tmp_path.iterdir()) == []
+    # nor in JSBSim's own folder (was: the c172x's JSBout172B.csv, written by run_ic)
+    assert [e.name for e in os.scandir(package) if e.is_file() and e.stat().st_mtime >= t0] == []
 
 
 def test_a_reused_vehicle_repeats_its_flight_exactly():
