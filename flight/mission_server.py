@@ -3,9 +3,10 @@ for mission, fence and rally items, without I/O: :class:`MissionServer`.
 
 Feed it incoming messages (:meth:`~MissionServer.handle`) and clock ticks
 (:meth:`~MissionServer.tick_addressed`); it returns the pymavlink messages to send. It
-re-requests an item after 250 ms of silence (MAVSDK never re-sends on its own), gives up after
-bounded retries, repeats the final ACK, and stores a new list only when it is complete and a
-pluggable validator accepts it (atomic replacement).
+re-requests an item every 250 ms of silence (MAVSDK never re-sends on its own), gives up 5 s
+after the partner last sent a part of the list (PX4's two timers), repeats the final ACK, and
+stores a new list only when it is complete and a pluggable validator accepts it (atomic
+replacement).
 
 * A transfer's partner is the sender's address (``source``, which the caller knows and MAVLink
   does not carry) *and* its system and component ids: two ground stations behind one pair of
@@ -40,7 +41,7 @@ from flight.mission_wire import (
     MISSION_TYPE_ALL,
     NO_SPACE,
     OPERATION_CANCELLED,
-    RETRIES,
+    PROTOCOL_TIMEOUT_S,
     UNSUPPORTED,
     item_from_msg,
     item_msg,
@@ -79,7 +80,7 @@ class _Upload:
     count: int
     items: list = field(default_factory=list)
     deadline: float = 0.0
-    retries: int = 0
+    heard: float = 0.0  # when the partner last sent a part of this list
 
 
 @dataclass
@@ -128,14 +129,14 @@ class MissionServer:
 
     def __init__(self, validator: Validator | None = None, *, system: int = 1,
                  component: int = 1, capacity: int = 10_000,
-                 rerequest_s: float = ITEM_TIMEOUT_S, retries: int = RETRIES,
+                 rerequest_s: float = ITEM_TIMEOUT_S, timeout_s: float = PROTOCOL_TIMEOUT_S,
                  ack_repeats: int = 3, ack_interval_s: float = ACK_REPEAT_S,
                  on_change: Callable[[int, tuple[MissionItem, ...]], None] | None = None,
                  check_budget_s: float | None = None) -> None:
         self.validator = validator
         self.system, self.component = system, component
         self.capacity = capacity
-        self.rerequest_s, self.retries = rerequest_s, retries
+        self.rerequest_s, self.timeout_s = rerequest_s, timeout_s
         self.ack_repeats, self.ack_interval_s = ack_repeats, ack_interval_s
         self.on_change = on_change
         self.check_budget_s = check_budget_s
@@ -224,16 +225,15 @@ class MissionServer:
         out: Addressed = []
         up = self.upload
         if up and now >= up.deadline:
-            up.retries += 1
-            if up.retries > self.retries:
+            if now - up.heard >= self.timeout_s:
                 self.upload = None
                 msgs = self._text(f"{MISSION_TYPE_NAMES[up.mission_type]} upload cancelled: "
-                                  f"no item {len(up.items)} after {self.retries} requests")
+                                  f"no item {len(up.items)} in {self.timeout_s:g} s")
                 out += _to(up.partner, msgs + [self._ack(up.partner, OPERATION_CANCELLED,
                                                          up.mission_type)])
             else:
                 self.rerequests += 1
-                up.deadline = now + self.rerequest_s
+                up.deadline = min(now + self.rerequest_s, up.heard + self.timeout_s)
                 out += _to(up.partner, [self._request(up)])
         if self._check:
             out += self._check_timers(now)
@@ -267,7 +267,8 @@ class MissionServer:
         if msg.count > self.capacity:
             self.upload = None
             return [self._ack(partner, NO_SPACE, mt)]
-        self.upload = _Upload(partner, mt, int(msg.count), deadline=now + self.rerequest_s)
+        self.upload = _Upload(partner, mt, int(msg.count), deadline=now + self.rerequest_s,
+                              heard=now)
         if msg.count == 0:
             return self._finish(now)
         return [self._request(self.upload)]
@@ -281,10 +282,10 @@ class MissionServer:
                     msg.seq == fa.count - 1:
                 return [self._ack(partner, fa.result, mt)]  # our final ACK was lost
             return []  # (a last item sent again while its check runs: the verdict answers it)
+        up.heard = now  # any part of the list: the partner is still there
         if msg.seq != len(up.items):
             return []  # a duplicate or a skip: the re-request timer asks for the right one
         up.items.append(item_from_msg(msg))
-        up.retries = 0
         up.deadline = now + self.rerequest_s
         if len(up.items) == up.count:
             return self._finish(now)

@@ -20,8 +20,11 @@ mav = mavutil.mavlink
 
 MISSION_TYPE_ALL = mav.MAV_MISSION_TYPE_ALL
 HANDSHAKE_TIMEOUT_S = 1.5
-ITEM_TIMEOUT_S = 0.25
-RETRIES = 5
+ITEM_TIMEOUT_S = 0.25  # PX4's MAVLINK_MISSION_RETRY_TIMEOUT_DEFAULT: re-request after this
+RETRIES = 5  # the ground station's re-sends of a handshake message
+# Vehicle: an upload is given up this long after its partner last sent a part of it (PX4's
+# MAVLINK_MISSION_PROTOCOL_TIMEOUT_DEFAULT), re-requesting every ITEM_TIMEOUT_S meanwhile.
+PROTOCOL_TIMEOUT_S = 5.0
 REPEAT_WINDOW_S = 2.5  # how long a copy of a final MISSION_ACK is taken for a repeat
 # Vehicle: a lost final ACK is repeated after this long. MAVSDK never re-sends its last item
 # (so it needs the repeat) and takes ANY MISSION_ACK as the answer to its current upload or

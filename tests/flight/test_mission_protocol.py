@@ -62,6 +62,8 @@ def test_upload_accepted_with_repeated_final_ack():
 
 
 def test_rerequest_after_silence_then_give_up_keeping_the_old_mission():
+    # PX4's timers: the item asked again every 250 ms, the upload given up 5 s after the
+    # partner last sent a part of it
     s = MissionServer()
     old = items(2)
     upload(s, old)
@@ -71,16 +73,31 @@ def test_rerequest_after_silence_then_give_up_keeping_the_old_mission():
     s.handle(item(items(4)[0]), 20.0)
     assert s.tick(20.2) == []  # less than 250 ms of silence
     t, seen = 20.0, []
-    for _ in range(5):
+    for _ in range(19):
         t += 0.26
         out = s.tick(t)
         seen += [(m.get_type(), m.seq) for m in out]
-    assert seen == [("MISSION_REQUEST_INT", 1)] * 5 and s.rerequests == 5
-    out = s.tick(t + 0.26)  # the sixth silence: cancelled
+    assert seen == [("MISSION_REQUEST_INT", 1)] * 19 and s.rerequests == 19
+    assert s.next_deadline() == pytest.approx(25.0)  # not later than 5 s after the item
+    assert s.tick(24.99) == []
+    out = s.tick(25.0)
     assert names(out)[-1] == "MISSION_ACK" and out[-1].type == mp.OPERATION_CANCELLED
     assert names(out)[0] == "STATUSTEXT"
+    assert out[0].text == "mission upload cancelled: no item 1 in 5 s"
     assert s.upload is None
     assert all(a.same_as(b) for a, b in zip(s.items(MISSION), old, strict=True))
+
+
+def test_a_duplicate_item_shows_the_partner_is_there_and_keeps_the_upload():
+    s = MissionServer()
+    s.handle(count(3), 0.0)
+    s.handle(item(items(3)[0]), 0.0)
+    for k in range(1, 8):  # every second the partner sends item 0 again, never item 1
+        s.tick(k - 0.5)
+        s.handle(item(items(3)[0]), float(k))
+    assert s.upload is not None and len(s.upload.items) == 1
+    out = s.tick(7.0 + 5.0)
+    assert names(out)[-1] == "MISSION_ACK" and out[-1].type == mp.OPERATION_CANCELLED
 
 
 def test_rejected_upload_says_why_and_changes_nothing():

@@ -17,9 +17,10 @@ from flight import link as fl
 from flight import mission as fm
 from flight.errors import LinkError, MissionRejected
 from flight.mission_protocol import (
+    ITEM_TIMEOUT_S,
     NO_SPACE,
     OPERATION_CANCELLED,
-    RETRIES,
+    PROTOCOL_TIMEOUT_S,
     MissionClient,
     StatusTexts,
     connect,
@@ -191,10 +192,12 @@ def test_a_client_that_vanishes_mid_upload_is_timed_out_and_the_old_mission_stay
         for it in new.items[:3]:
             conn.mav.send(item_msg(it, target))
         assert _wait(lambda: server.upload is not None and len(server.upload.items) == 3)
-        before = server.rerequests
+        before, heard = server.rerequests, server.upload.heard  # the endpoint's monotonic
         conn.close()  # gone without a word
-        assert _wait(lambda: server.upload is None, timeout=10)
-        assert server.rerequests - before == RETRIES  # asked again, then gave up
+        assert _wait(lambda: server.upload is None, timeout=20)
+        # asked again every 250 ms, given up 5 s after the last item came (PX4's timers)
+        assert time.monotonic() - heard >= PROTOCOL_TIMEOUT_S
+        assert 1 <= server.rerequests - before <= PROTOCOL_TIMEOUT_S / ITEM_TIMEOUT_S
         assert _same(_stored(ep), old.items)
         # another ground station is served at once (not DENIED by the dead transfer)
         link = fl.open_link(ep.url, "pymavlink", timeout_s=5)
@@ -214,7 +217,7 @@ def test_the_vanished_clients_transfer_ends_with_operation_cancelled(scn):
         try:
             conn.mav.send(mav.MAVLink_mission_count_message(*target, len(m.items), 0))
             texts, ack = StatusTexts(), None
-            deadline = time.monotonic() + 10
+            deadline = time.monotonic() + 20
             while ack is None and time.monotonic() < deadline:
                 msg = conn.recv_match(type=["MISSION_ACK", "STATUSTEXT"], blocking=True,
                                       timeout=0.5)
@@ -225,7 +228,7 @@ def test_the_vanished_clients_transfer_ends_with_operation_cancelled(scn):
         finally:
             conn.close()
     assert ack is not None and ack.type == OPERATION_CANCELLED
-    assert texts.texts == [f"mission upload cancelled: no item 0 after {RETRIES} requests"]
+    assert texts.texts == [f"mission upload cancelled: no item 0 in {PROTOCOL_TIMEOUT_S:g} s"]
 
 
 @pytest.mark.parametrize("client", ["pymavlink", "mavsdk"])
