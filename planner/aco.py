@@ -102,7 +102,8 @@ each testable through the functions below:
   kept node, to the walk's latest node one legal move away; kept when it lowers the cost).
   ``shortcut`` (decisions P14): sub-paths of up to ``shortcut_window`` moves of each
   iteration's best become shorter straight chains of legal moves
-  (:func:`planner.path_repair.shortcut`). ``merge="exact"`` (off by default) replaces the
+  (:func:`planner.path_repair.shortcut`, run by :func:`~planner.path_repair.shortcut_rays`
+  with one ray-table lookup per straight run). ``merge="exact"`` (off by default) replaces the
   iteration's best by the shortest chain of legal moves through the nodes of every walk of
   the iteration and of the best-so-far path (:func:`planner.path_repair.join_walks`): Blum's
   construct-merge-solve (CMSA), not ant colony optimisation, since on a lattice the union of
