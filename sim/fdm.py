@@ -5,7 +5,9 @@ calling thread; ``set_debug_level(0)`` alone still lets load-time messages throu
 such as the c172x declare CSV and socket outputs: :func:`load_aircraft` disables them right
 after the model is loaded, before the first ``run()`` could open them. ``run_ic()`` still
 creates the CSV file with its header, disabled or not, in the output folder (by default the
-package's own, in site-packages): that folder is set to ``os.devnull``, where no file can be.
+package's own, in site-packages): that folder is set to ``os.devnull``, where no file can be,
+and the error JSBSim logs for it goes to the null logger of the thread that calls
+``run_ic()`` (:class:`sim.jsbsim_vehicle.JsbsimVehicle` calls :func:`quiet` there).
 """
 
 from __future__ import annotations

@@ -66,6 +66,9 @@ class JsbsimVehicle(Vehicle):
         """The first part of every reset: an executive that has not flown yet, its initial
         position over ENU (x, y) with the terrain there; returns the ground height at (x, y)
         (metres above home). The caller sets the rest of the initial conditions."""
+        # JSBSim's logger is per thread: the thread that flies may not be the one that built
+        # the vehicle, and run_ic() logs (the c172x's CSV output it may not open)
+        jsb.quiet()
         if not self._fresh:  # a new executive: a used one does not repeat itself bit for bit
             self._fdm = jsb.load_aircraft(self.model, self.dt)
             self._bind()

@@ -189,6 +189,22 @@ f = scenario({{"size": [41, 41, 6], "resolution": 100.0}}, h_min=50, h_max=500, 
 q = fly(mission(f, [(500.0, 500.0, 200.0), (2500.0, 500.0, 200.0)], speed=40,
                 vehicle="fixed-wing", end=None), f, "fixed-wing")
 assert r.completed and q.completed, (r.violations, q.violations)
+# a vehicle built in one thread and flown in another, as the endpoint flies it (was: the
+# flying thread had no null logger and run_ic's error went to stderr)
+import threading
+from sim.flight import Flight, make_vehicle
+v = make_vehicle("fixed-wing", f)
+done = []
+def go():
+    g = Flight(mission(f, [(500.0, 500.0, 200.0), (1500.0, 500.0, 200.0)], speed=40,
+                       vehicle="fixed-wing", end=None), f, vehicle=v)
+    while not g.done:
+        g.tick()
+    done.append(g.report().completed)
+t = threading.Thread(target=go)
+t.start()
+t.join()
+assert done == [True], done
 """
 
 
