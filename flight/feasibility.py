@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
+from flight import climb as fw_climb
 from flight import flown, px4_params
 from flight.flight_checks import FlightChecks
 from flight.home import Home, ground_of, vehicle_home
@@ -50,6 +51,7 @@ from flight.mission import (
 from flight.mission_rules import Finding, item_rules
 from flight.moving_check import check_moving
 from flight.sequence import SequenceError, Sequencer, flight_order
+from planner import tracking
 from planner.errors import UserError
 from planner.scenario import VehicleKind
 from planner.shaping import turn_radius
@@ -189,6 +191,11 @@ class _Checker:
         checks.fence(zones, self.home)
         if self.scn is not None:
             m = self.scn.mission
+            try:  # the envelope the checks below use holds in this turbulence, or no track can
+                tracking.check_turbulence(self.vehicle, m.wind.turbulence)
+            except ValueError as e:
+                self.emit(Finding(-1, "error", "untracked", f"{e}: the flight's track cannot "
+                                  "be vouched for", "track"))
             checks.world(self.scn.world, m.d_min, m.h_min, m.h_max)
             t0 = 0.0 if self.start is None else self.start.time_s
             if t0 is not None:
@@ -290,16 +297,25 @@ class _Checker:
         if abs(dz) < 1e-6:
             return
         climb, sink = px4_params.climb_rates(VehicleKind.FIXED_WING, self.params)
-        rate, name = (climb, "FW_T_CLMB_MAX") if dz > 0 else (sink, "FW_T_SINK_MAX")
         v = max(pc.speed, 1e-3)
-        gmax = math.degrees(math.asin(min(1.0, rate / v)))
+        if dz > 0:
+            # slower than trim the aircraft climbs less than FW_T_CLMB_MAX (flight.climb), and
+            # a tailwind stretches the climb over more ground
+            rate = min(climb, fw_climb.climb_rate(v))
+            why = f"FW_T_CLMB_MAX {climb:g} m/s" if rate == climb else \
+                f"its measured climb {rate:.2f} m/s at that airspeed, below FW_T_CLMB_MAX " \
+                f"{climb:g} m/s"
+            ground = v + self.wind
+        else:
+            rate, why, ground = sink, f"FW_T_SINK_MAX {sink:g} m/s", v
+        gmax = math.degrees(math.asin(min(1.0, rate / ground)))
         g = math.degrees(math.atan2(abs(dz), dxy))
         if g > gmax + 1e-6:
             verb = "climbs" if dz > 0 else "descends"
+            wind = f" with {self.wind:g} m/s of wind behind it" if dz > 0 and self.wind > 0 else ""
             self.emit(Finding(pc.seq, "error", "climb-angle", f"item {pc.seq}: the leg to item "
-                              f"{pc.seq} {verb} at {g:.1f} deg; at {v:g} m/s the aircraft "
-                              f"{verb} at most {gmax:.1f} deg ({name} {rate:g} m/s)", "climb",
-                              g - gmax))
+                              f"{pc.seq} {verb} at {g:.1f} deg; at {v:g} m/s{wind} the aircraft "
+                              f"{verb} at most {gmax:.1f} deg ({why})", "climb", g - gmax))
 
     def _turns(self, pred: flown.Prediction) -> None:
         """A vertex left sharp between two legs is a turn the legs had no room for."""

@@ -6,7 +6,10 @@ loiter circles, the return-to-launch climb and leg at RTL_RETURN_ALT. Where the 
 proper is flown (not the takeoff climb or the final descent, which must come down to the
 ground) every point must keep d_min plus the vehicle's tracking envelope at that speed, turn
 and wind (:func:`planner.tracking.envelope`) from every occupied node, so that the flown
-track, not only the line, keeps d_min; and it must stay inside [h_min, h_max]. The whole
+track, not only the line, keeps d_min (and where a piece may swing sideways beyond the
+envelope, its ``slack``, the leg swept by a horizontal disc of that radius keeps d_min plus
+the envelope: a swing is horizontal, so it never adds to the clearance needed above or below
+the leg); and it must stay inside [h_min, h_max]. The whole
 flight and home must obey the geofence (inside some inclusion zone, outside every exclusion
 zone).
 """
@@ -19,7 +22,7 @@ from collections.abc import Callable
 import numpy as np
 
 from flight.flown import Piece, Prediction, Region
-from flight.geofence import Zone, breach_point, fence_breach
+from flight.geofence import Zone, breach_point, fence_breach, swept_breach
 from flight.mission_rules import Finding
 from planner import tracking
 from planner.world import World
@@ -41,11 +44,16 @@ class FlightChecks:
         self.emit(Finding(n, "error", code, msg, constraint, by))
 
     # -- envelope -------------------------------------------------------------------------
-    def envelope(self, piece: Piece) -> float:
+    def tracking_envelope(self, piece: Piece) -> float:
+        """How far the vehicle may stray from the piece in every direction."""
         if piece.speed <= 0:  # holds, climbs and descents: as slow flight
             return tracking.envelope(self.vehicle, 0.0, 0.0, self.wind)
-        return tracking.envelope(self.vehicle, piece.speed, piece.turn_deg, self.wind) + \
-            piece.slack
+        return tracking.envelope(self.vehicle, piece.speed, piece.turn_deg, self.wind)
+
+    def envelope(self, piece: Piece) -> float:
+        """The tracking envelope plus the piece's horizontal swing, taken in every
+        direction (a bound for checks that do not tell the horizontal from the vertical)."""
+        return self.tracking_envelope(piece) + (piece.slack if piece.speed > 0 else 0.0)
 
     # -- the world --------------------------------------------------------------------------
     def world(self, world: World, d_min: float, h_min: float, h_max: float) -> None:
@@ -57,7 +65,7 @@ class FlightChecks:
             if not pc.band:
                 continue
             try:
-                need = d_min + self.envelope(pc)
+                need = d_min + self.tracking_envelope(pc)
             except ValueError as e:  # flown where the envelope was never measured
                 if (pc.seq, "track") not in seen:
                     seen.add((pc.seq, "track"))
@@ -101,16 +109,22 @@ class FlightChecks:
             return
         nd = world.ndim
         pts = pc.points[:, :nd]
-        if len(pts) == 1:
-            d, node = world.nearest_occupied(pts[0])
-            bad = d < need - 1e-9
+        swing = _swing(pc)
+        segs = [(pts[0], pts[0])] if len(pts) == 1 else list(zip(pts[:-1], pts[1:],
+                                                                 strict=True))
+        # the swing is horizontal: a segment clear of need + swing all round is clear; one
+        # that is not gets the exact test of the segment swept by the swing's disc
+        bad = not all(world.segment_is_clear(a, b, need + swing) or
+                      (swing > 0 and world.swept_clearance(a, b, swing, need)[1] is None)
+                      for a, b in segs)
+        if not bad:
+            return
+        if swing > 0:
+            d, node = min((world.swept_clearance(a, b, swing, need) for a, b in segs),
+                          key=lambda r: r[0])
         else:
-            bad = not all(world.segment_is_clear(a, b, need) for a, b in zip(pts[:-1], pts[1:],
-                                                                             strict=True))
-            if bad:
-                d, node = min((world.segment_clearance(a, b) for a, b in
-                               zip(pts[:-1], pts[1:], strict=True)), key=lambda r: r[0])
-        if not bad or node is None:
+            d, node = min((world.segment_clearance(a, b) for a, b in segs), key=lambda r: r[0])
+        if node is None or d >= need - 1e-9:
             return
         seen.add((pc.seq, "clearance"))
         code = {"leg": "segment-clearance", "orbit": "loiter-clearance",
@@ -118,6 +132,8 @@ class FlightChecks:
         if pc.kind == "leg" and len(pts) > 2:
             code = "turn-clearance"  # the leg holds a fixed-wing's turn arc
         how = "passes through" if d <= POSITION_TOL else f"passes {d:.1f} m from"
+        if swing > 0:  # d is from the swept disc
+            how = f"swinging up to {swing:.0f} m sideways, may {how.replace('passes', 'pass')}"
         env = need - d_min
         self.err(pc.seq, code, f"item {pc.seq}: {WHAT.get(pc.kind, 'the flight of')} item "
                  f"{pc.seq} {how} {world.obstacle_at(node)}; it needs d_min {d_min:g} m + "
@@ -128,27 +144,40 @@ class FlightChecks:
         spacing beyond its outermost occupied node (and one smaller than the spacing may
         hold none), and the simulator collides with the shape. No point of the piece, nor
         any point ``env`` (its tracking envelope) from it along the axes and diagonals, may
-        lie inside one."""
+        lie inside one; with a swing, the same from the centre and 16 points of the rim of
+        the swing's horizontal disc."""
         if not world.obstacles or (pc.seq, "shape") in seen:
             return
         p = _densify(pc.points, min(1.0, world.resolution / 4))
         if world.ndim == 2:
             p[:, 2] = world.altitude or 0.0
-        q = (p[:, None, :] + env * _directions(world.ndim)[None]).reshape(-1, 3)
-        lo, hi = q.min(axis=0), q.max(axis=0)
-        for k, ob in enumerate(world.obstacles, start=1):
-            b = ob.bounds()
-            if any(hi[i] < b[i][0] or lo[i] > b[i][1] for i in range(len(b))):
-                continue
-            inside = np.asarray(ob.contains(q[:, 0], q[:, 1], q[:, 2]), dtype=bool)
-            if inside.any():
+        swing = _swing(pc)
+        dirs = _directions(world.ndim)
+        if world.ndim == 2:  # every offset is horizontal: the swing widens the envelope
+            env, swing = env + swing, 0.0
+        # the swing's disc by its centre and a ring of 16 points, each with the envelope's
+        # directions (one ring point at a time keeps the array small)
+        ring = [np.zeros(3)] + ([np.array([math.cos(a), math.sin(a), 0.0]) for a in
+                                 np.linspace(0.0, 2 * math.pi, 16, endpoint=False)]
+                                if swing > 0 else [])
+        for v in ring:
+            q = (p[:, None, :] + swing * v + env * dirs[None]).reshape(-1, 3)
+            lo, hi = q.min(axis=0), q.max(axis=0)
+            for k, ob in enumerate(world.obstacles, start=1):
+                b = ob.bounds()
+                if any(hi[i] < b[i][0] or lo[i] > b[i][1] for i in range(len(b))):
+                    continue
+                inside = np.asarray(ob.contains(q[:, 0], q[:, 1], q[:, 2]), dtype=bool)
+                if not inside.any():
+                    continue
                 seen.add((pc.seq, "shape"))
-                at = p[int(np.flatnonzero(inside)[0]) // len(_directions(world.ndim))]
+                at = p[int(np.flatnonzero(inside)[0]) // len(dirs)]
                 name = f"obstacle #{k} ({ob.kind}" + (f", {ob.name})" if ob.name else ")")
+                sway = f" (and its {swing:.1f} m swing sideways)" if swing > 0 else ""
                 self.err(pc.seq, "shape-clearance", f"item {pc.seq}: "
                          f"{WHAT.get(pc.kind, 'the flight of')} item {pc.seq} comes within its "
-                         f"{env:.1f} m tracking envelope of {name} near ({_xy(at)}), between "
-                         "the grid's nodes: the vehicle may hit it", "clearance")
+                         f"{env:.1f} m tracking envelope{sway} of {name} near ({_xy(at)}), "
+                         "between the grid's nodes: the vehicle may hit it", "clearance")
                 return
 
     def _region(self, world: World, rg: Region, d_min: float) -> None:
@@ -182,16 +211,42 @@ class FlightChecks:
             pts = pc.points
             pairs = [(pts[0], pts[0])] if len(pts) == 1 else zip(pts[:-1], pts[1:],
                                                                   strict=True)
+            # a piece that may swing sideways keeps the swing and its envelope from the fence
+            swing = _swing(pc)
+            reach = swing + self._fence_envelope(pc) if swing > 0 else 0.0
             for a, b in pairs:
                 z = fence_breach(zones, a, b)
-                if z is not None:
-                    seen.add(pc.seq)
+                swept = z is None and reach > 0
+                if swept:
+                    z = swept_breach(zones, a, b, reach)
+                if z is None:
+                    continue
+                seen.add(pc.seq)
+                what = f"{WHAT.get(pc.kind, 'the flight of')} item {pc.seq}"
+                if swept:
+                    where = "out of every inclusion zone" if z.inclusion else \
+                        f"into the {z.label}"
+                    self.err(pc.seq, "geofence", f"item {pc.seq}: {what}, swinging up to "
+                             f"{swing:.0f} m sideways (+ {reach - swing:.1f} m tracking "
+                             f"envelope), may stray {where}{_ref(z)}", "geofence")
+                else:
                     where = "outside every inclusion zone" if z.inclusion else \
                         f"into the {z.label}"
-                    self.err(pc.seq, "geofence", f"item {pc.seq}: "
-                             f"{WHAT.get(pc.kind, 'the flight of')} item {pc.seq} goes {where}"
+                    self.err(pc.seq, "geofence", f"item {pc.seq}: {what} goes {where}"
                              f"{_ref(z)} at ({_xy(breach_point(z, a, b))})", "geofence")
-                    break
+                break
+
+    def _fence_envelope(self, pc: Piece) -> float:
+        try:
+            return self.tracking_envelope(pc)
+        except ValueError:  # the world check reports the piece as untracked
+            return 0.0
+
+
+def _swing(pc: Piece) -> float:
+    """How far sideways, in the horizontal plane, a moving piece may be flown beyond its
+    tracking envelope (:attr:`flight.flown.Piece.slack`)."""
+    return pc.slack if pc.speed > 0 else 0.0
 
 
 def _densify(points: np.ndarray, step: float) -> np.ndarray:

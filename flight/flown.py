@@ -177,7 +177,9 @@ class Piece:
     band: bool = True  # the altitude band and d_min apply (not the takeoff climb or touchdown)
     duration_s: float = 0.0
     radius: float = 0.0  # orbit: the circle's radius
-    slack: float = 0.0  # m beyond the tracking envelope: the swing of a course set in flight
+    # m beyond the tracking envelope, sideways in the horizontal plane: the swing of a course
+    # set in flight, a fixed-wing's turn started anywhere inside its acceptance radius
+    slack: float = 0.0
     # m the flown track may leave the leg where it cuts a corner inside a large acceptance
     # radius (that corner's Region is what is checked for clearance)
     cut: float = 0.0

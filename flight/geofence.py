@@ -192,6 +192,57 @@ def fence_breach(zones: list[Zone], a: np.ndarray, b: np.ndarray | None = None) 
     return None
 
 
+def swept_breach(zones: list[Zone], a: np.ndarray, b: np.ndarray, reach: float
+                 ) -> Zone | None:
+    """The zone that flying from ``a`` to ``b`` (x, y) may break when the vehicle may stray
+    up to ``reach`` metres sideways: :func:`fence_breach` of the segment itself, or an
+    exclusion zone nearer than ``reach`` to it, or (when there are inclusion zones) none of
+    them holding it with ``reach`` to spare from its boundary. Conservative where inclusion
+    zones overlap: the segment must fit in one of them."""
+    a = np.asarray(a, dtype=float)[:2]
+    b = np.asarray(b, dtype=float)[:2]
+    z = fence_breach(zones, a, b)
+    if z is not None or reach <= 0:
+        return z
+    for z in zones:
+        if z.inclusion:
+            continue
+        if z.center is not None:
+            if _point_segment_distance(np.asarray(z.center), a, b) < z.radius + reach - 1e-9:
+                return z
+        elif _edges_distance(z.vertices, a, b) < reach - 1e-9:  # not inside: fence_breach
+            return z
+    inc = [z for z in zones if z.inclusion]
+    for z in inc:
+        if z.center is not None:
+            c = np.asarray(z.center)
+            far = max(float(np.linalg.norm(a - c)), float(np.linalg.norm(b - c)))
+            if far + reach <= z.radius + 1e-9:
+                return None
+        elif z.inside(a) and z.inside(b) and not _crosses_edges(z.vertices, a, b) and \
+                _edges_distance(z.vertices, a, b) >= reach - 1e-9:
+            return None  # no edge within reach of a segment inside: the strip is inside
+    return inc[0] if inc else None
+
+
+def _edges_distance(v: tuple[tuple[float, float], ...], a: np.ndarray, b: np.ndarray
+                    ) -> float:
+    """Smallest distance between segment a-b and an edge of polygon ``v``."""
+    return min(_segments_distance(a, b, np.asarray(e0, dtype=float), np.asarray(e1, dtype=float))
+               for e0, e1 in zip(v, v[1:] + v[:1], strict=True))
+
+
+def _segments_distance(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray) -> float:
+    """Distance between plane segments a-b and c-d (0 where they cross or touch)."""
+    def orient(p, q, r) -> float:
+        return (q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0])
+
+    if orient(a, b, c) * orient(a, b, d) < 0 and orient(c, d, a) * orient(c, d, b) < 0:
+        return 0.0
+    return min(_point_segment_distance(c, a, b), _point_segment_distance(d, a, b),
+               _point_segment_distance(a, c, d), _point_segment_distance(b, c, d))
+
+
 def breach_point(zone: Zone, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Where flying from ``a`` to ``b`` (2-D or 3-D; the fence is 2-D) first breaks
     ``zone``: ``a`` itself when it already does, else the first crossing of the zone's

@@ -38,12 +38,20 @@ def turn_radius(speed_mps: float, bank_deg: float, g: float = G0) -> float:
 
 @dataclass(frozen=True)
 class Airframe:
-    """The limits that shape a path: airspeed, bank limit and climb-angle limit."""
+    """The limits that shape a path: airspeed, bank limit, climb- and descent-angle limits
+    (``max_descent_deg`` None: the climb's)."""
 
     speed_mps: float
     bank_deg: float = 30.0
     max_climb_deg: float = 10.0
     g: float = G0
+    max_descent_deg: float | None = None
+
+    def slope_limit(self, dz: float) -> float:
+        """The steepest leg (deg) climbing (``dz`` > 0) or descending."""
+        if dz < 0 and self.max_descent_deg is not None:
+            return self.max_descent_deg
+        return self.max_climb_deg
 
     @property
     def radius(self) -> float:
@@ -191,11 +199,11 @@ def check_climbs(waypoints: np.ndarray, aircraft: Airframe) -> list[ShapingProbl
                                    f"fixed-wing aircraft cannot fly", leg=j))
             continue
         ang = math.degrees(math.atan2(abs(dz), h))
-        if ang > aircraft.max_climb_deg + 1e-9:
+        lim = aircraft.slope_limit(dz)
+        if ang > lim + 1e-9:
             out.append(ShapingProblem("error", "climb-angle",
                                f"leg {j}: climb angle {ang:.1f} deg exceeds "
-                               f"{aircraft.max_climb_deg:g} deg ({dz:+.1f} m over {h:.1f} m)",
-                               leg=j))
+                               f"{lim:g} deg ({dz:+.1f} m over {h:.1f} m)", leg=j))
     return out
 
 
@@ -384,10 +392,12 @@ def _climbs_along(pts: np.ndarray, aircraft: Airframe) -> list[ShapingProblem]:
     d = np.diff(pts, axis=0)
     h = np.hypot(d[:, 0], d[:, 1])
     ang = np.degrees(np.arctan2(np.abs(d[:, 2]), np.maximum(h, 1e-12)))
-    worst = int(np.argmax(ang)) if len(ang) else 0
-    if len(ang) and ang[worst] > aircraft.max_climb_deg + 1e-6:
+    lim = np.array([aircraft.slope_limit(dz) for dz in d[:, 2]])
+    over = ang - lim
+    worst = int(np.argmax(over)) if len(ang) else 0
+    if len(ang) and over[worst] > 1e-6:
         x, y, z = pts[worst]
         return [ShapingProblem("error", "climb-angle",
                         f"shaped path near ({x:.0f}, {y:.0f}, {z:.0f}): climb angle "
-                        f"{ang[worst]:.1f} deg exceeds {aircraft.max_climb_deg:g} deg in a turn")]
+                        f"{ang[worst]:.1f} deg exceeds {lim[worst]:g} deg in a turn")]
     return []

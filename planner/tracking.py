@@ -95,6 +95,23 @@ def envelope(vehicle: str, speed: float, turn_deg: float, wind: float = 0.0) -> 
         float(t.get("floor_m", 0.0))
 
 
+# The turbulence in which each vehicle's envelope holds: ``bench/envelope.py`` measures in
+# steady wind only. The multirotor's flights of the 500-flight campaign in light and moderate
+# turbulence all stayed inside it (180 of 180, README "Campaigns"); the fixed-wing's flights of
+# fixed_wing_valley left it in light and moderate turbulence and two stalled into obstacles
+# (bench/results/campaign_valley.md), so its envelope holds in steady wind only.
+TURBULENCE = {"multirotor": ("none", "light", "moderate"), "fixed-wing": ("none",)}
+
+
+def check_turbulence(vehicle: str, turbulence: str) -> None:
+    """ValueError unless the envelope of ``vehicle`` holds in ``turbulence``
+    (:data:`TURBULENCE`)."""
+    held = TURBULENCE.get(vehicle, ("none",))
+    if turbulence not in held:
+        raise ValueError(f"no tracking envelope of the {vehicle} holds in {turbulence} "
+                         f"turbulence (it holds in: {', '.join(held)})")
+
+
 def default_margin(vehicle: str, speed: float, wind: float = 0.0) -> float:
     """What a planner adds to d_min so that any corner it makes at ``speed`` m/s in ``wind``
     m/s is covered: the largest :func:`envelope` over every turn angle measured, rounded up

@@ -233,6 +233,56 @@ class World:
         d = self._segment_min(a, b, max(d_min, 1e-9))[0]
         return d >= d_min and d > 0
 
+    def swept_clearance(self, a: np.ndarray, b: np.ndarray, swing: float,
+                        radius: float) -> tuple[float, tuple[int, ...] | None]:
+        """Smallest distance (metres) from an occupied node to the points a vehicle flying
+        segment a-b may reach when it may also stray up to ``swing`` metres sideways in the
+        horizontal plane (a course turned onto in flight, a fixed-wing's acceptance radius):
+        the segment swept by a horizontal disc of that radius. Only nodes nearer than
+        ``radius`` count: (inf, None) when there is none. On a 2-D world every offset is
+        horizontal, so it is the segment's clearance less the swing."""
+        a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+        s = max(float(swing), 0.0)
+        if self.ndim == 2:
+            d, node = self.segment_clearance(a, b)
+            d = max(d - s, 0.0)
+            return (d, node) if d < radius else (math.inf, None)
+        # the occupied nodes in the box around the swept set, grown by ``radius``
+        grow = np.array([s + radius, s + radius, radius])
+        lo = np.floor((np.minimum(a, b) - grow) / self.resolution).astype(np.int64)
+        hi = np.ceil((np.maximum(a, b) + grow) / self.resolution).astype(np.int64) + 1
+        lo, hi = np.clip(lo, 0, self.shape), np.clip(hi, 0, self.shape)
+        sl = tuple(slice(int(i), int(j)) for i, j in zip(lo, hi, strict=True))
+        c = (np.argwhere(self.occupied[sl]) + lo) * self.resolution
+        if not len(c):
+            return math.inf, None
+        ab = b - a
+        ll = float(ab @ ab)
+        # a node farther than radius + swing from the segment is farther than radius from
+        # the swept set
+        t = np.clip(((c - a) @ ab) / ll, 0.0, 1.0) if ll > 0 else np.zeros(len(c))
+        c = c[np.linalg.norm(a + t[:, None] * ab - c, axis=1) < radius + s]
+        if not len(c):
+            return math.inf, None
+
+        def f(t: np.ndarray) -> np.ndarray:  # squared distance from c to the disc at t
+            q = a + t[:, None] * ab - c
+            h = np.maximum(np.hypot(q[:, 0], q[:, 1]) - s, 0.0)
+            return h * h + q[:, 2] * q[:, 2]
+
+        # f is convex in t (the square of a non-negative convex function plus a square), so
+        # a ternary search finds its minimum; (2/3)^60 of the segment is below a micrometre
+        t0, t1 = np.zeros(len(c)), np.ones(len(c))
+        for _ in range(60 if ll > 0 else 0):
+            m1, m2 = t0 + (t1 - t0) / 3, t1 - (t1 - t0) / 3
+            left = f(m1) <= f(m2)
+            t1, t0 = np.where(left, m2, t1), np.where(left, t0, m1)
+        d = np.sqrt(f((t0 + t1) / 2))
+        i = int(np.argmin(d))
+        if d[i] >= radius:
+            return math.inf, None
+        return float(d[i]), tuple(int(v) for v in np.rint(c[i] / self.resolution))
+
     # -- naming ---------------------------------------------------------------------------
     def obstacle_at(self, node: tuple[int, ...]) -> str:
         """Which obstacle makes ``node`` occupied, for messages: 'obstacle #3 (box)'."""

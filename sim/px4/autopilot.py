@@ -112,12 +112,14 @@ class Autopilot:
     def __init__(self, scenario: Scenario, kind: str | None = None, wind: Wind | None = None,
                  *, clock: Callable[[], float] = time.perf_counter,
                  params: dict[str, float] | None = None) -> None:
+        self.wind = wind if wind is not None else scenario.mission.wind
+        # the scenario with the wind flown: the checks read its turbulence there
+        scenario = replace(scenario, mission=replace(scenario.mission, wind=self.wind))
         self.scenario = scenario
         self.kind = kind or scenario.mission.vehicle
         # the vehicle's PX4 parameters, live (sim.px4.params sets them): checks read them as
         # they are, each flight a copy taken when it starts
         self.params = params if params is not None else dict(px4_params.defaults(self.kind))
-        self.wind = wind if wind is not None else scenario.mission.wind
         self.clock = clock
         w = scenario.world
         self.homes = VehicleHome(scenario)  # home: where the vehicle arms (sim.px4.home)

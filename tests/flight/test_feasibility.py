@@ -7,17 +7,20 @@ import math
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
 import pytest
 
+from flight import climb as fw_climb
 from flight import mission as fm
 from flight.feasibility import StartState, check, validator
 from flight.flown import Unflyable
-from flight.geofence import Zone
+from flight.geofence import Zone, swept_breach
 from flight.mission import FRAME_MISSION, MissionItem, from_plan, resequence
 from flight.plan_file import read_plan
 from flight.sequence import DO_JUMP
 from planner import plan_scenario, tracking
 from planner.scenario import parse_scenario
+from planner.wind import Wind
 from tests.flight.helpers import QGC, box_scenario, known_result, paper_3d
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -240,7 +243,9 @@ def test_speeds():
     assert errors(r) == [(1, "speed")]
     assert r.errors[0].message == "item 1: speed 15 m/s exceeds v_max 12 m/s"
     fw = fw_scenario()
-    mf = from_plan(known_result([[500, 500, 300], [2000, 500, 300], [5500, 500, 300]]), fw)
+    # the final loiter is entered from its centre: its swing (2 turn radii) stays 1 km from
+    # the fence
+    mf = from_plan(known_result([[500, 500, 300], [2250, 1000, 300], [4000, 1500, 300]]), fw)
     assert check(mf, fw).feasible
     items = list(mf.items)
     items[1] = replace(items[1], param2=20.0)  # below the c172x's 28 m/s
@@ -263,7 +268,7 @@ def test_fixed_wing_turns_climbs_loiters_and_landing():
                                       [5500, 500, 550]]), fw), fw)
     assert (3, "climb-angle") in errors(c)
     # our own loiter at the goal gets the turn radius, a 10 m one is refused
-    m = from_plan(known_result([[500, 500, 300], [5500, 500, 300]]), fw)
+    m = from_plan(known_result([[500, 500, 300], [4000, 1500, 300]]), fw)
     assert m.items[-1].command == fm.NAV_LOITER_UNLIM
     assert m.items[-1].param3 == math.ceil(turn_radius_40)
     assert check(m, fw).feasible
@@ -280,6 +285,113 @@ def test_fixed_wing_turns_climbs_loiters_and_landing():
     items[-3] = replace(items[-3], command=fm.NAV_LOITER_TO_ALT, param1=75.0, param2=1.0)
     loiter = [e for e in errors(check(with_items(corner, items), fw)) if e[1] == "loiter-radius"]
     assert loiter == [(items[-3].seq, "loiter-radius")]
+
+
+def test_a_fixed_wing_swing_is_sideways_not_down():
+    # the loiter at the goal is entered from its centre: turning onto the circle swings the
+    # entry leg up to 2 radii (566 m) sideways. A plain below (its nodes 300 m down) is no
+    # reason to refuse it (was: the swing was taken in every direction, 100 + 11 + 566 m
+    # needed from the ground); a mast 600 m to the side of the goal still is.
+    def valley(*extra):
+        return parse_scenario({
+            "world": {"origin": {"lat": 47.0, "lon": 8.0, "alt": 400.0}, "size": [61, 61, 7],
+                      "resolution": 100.0},
+            "obstacle": [{"kind": "box", "name": "plain", "min": [0, 0, 0],
+                          "max": [6000, 6000, 10]}, *extra],
+            "mission": {"start": [500.0, 3000.0, 300.0], "goal": [4500.0, 3000.0, 300.0],
+                        "h_min": 100.0, "h_max": 600.0, "v_max": 55.0, "d_min": 100.0,
+                        "vehicle": "fixed-wing", "cruise_speed": 40.0},
+        }, "valley.toml")
+
+    path = [[500, 3000, 300], [4500, 3000, 300]]
+    plain = valley()
+    m = from_plan(known_result(path), plain)
+    assert m.items[-1].command == fm.NAV_LOITER_UNLIM
+    assert check(m, plain).feasible
+    mast = valley({"kind": "box", "name": "mast", "min": [4400, 3600, 0],
+                   "max": [4600, 3800, 600]})
+    r = check(from_plan(known_result(path), mast), mast)
+    last = m.items[-1].seq
+    assert errors(r) == [(last, "segment-clearance")]
+    # the swept disc's edge reaches 566 m of the 600 m to the mast: 34 m are left of 111
+    env = tracking.envelope("fixed-wing", 40.0, 0.0)
+    assert r.errors[0].by == pytest.approx(100.0 + env - 34.0, abs=0.5)
+    assert "swinging up to 566 m sideways, may pass 34.0 m from obstacle #2 (box, mast)" in \
+        r.errors[0].message
+
+
+def test_turbulence_the_envelope_does_not_hold_in_is_refused():
+    # the fixed-wing's envelope is measured in steady wind and holds in no turbulence (in
+    # moderate turbulence fixed_wing_valley's flights left it and stalled into obstacles);
+    # the multirotor's holds up to moderate
+    fw = fw_scenario()
+    m = from_plan(known_result([[500, 500, 300], [2250, 1000, 300], [4000, 1500, 300]]), fw)
+    for wind, ok in (("8@270", True), ("8@270:light", False), ("8@270:moderate", False)):
+        s = replace(fw, mission=replace(fw.mission, wind=Wind.parse(wind)))
+        r = check(m, s)
+        assert r.feasible is ok, (wind, errors(r))
+        if not ok:
+            assert errors(r) == [(-1, "untracked")]
+            assert r.errors[0].message.startswith(
+                f"no tracking envelope of the fixed-wing holds in {wind.split(':')[1]} "
+                "turbulence (it holds in: none)")
+    scn = box_scenario()
+    mc = from_plan(known_result(CLEAN), scn)
+    for wind, ok in (("3@90:light", True), ("3@90:moderate", True), ("3@90:severe", False)):
+        s = replace(scn, mission=replace(scn.mission, wind=Wind.parse(wind)))
+        assert check(mc, s).feasible is ok, wind
+
+
+def test_a_swing_keeps_its_reach_from_the_fence():
+    square = Zone(True, vertices=((0, 0), (1000, 0), (1000, 1000), (0, 1000)))
+    a, b = np.array([100.0, 500.0]), np.array([900.0, 500.0])  # 100 m from the square's sides
+    assert swept_breach([square], a, b, 99.0) is None
+    assert swept_breach([square], a, b, 101.0) is square
+    post = Zone(False, vertices=((400, 650), (600, 650), (600, 750), (400, 750)))  # 150 m off
+    assert swept_breach([square, post], a, b, 99.0) is None
+    assert swept_breach([square, post], a, b, 120.0) is square  # the sides are 100 m away
+    assert swept_breach([post], a, b, 149.0) is None
+    assert swept_breach([post], a, b, 151.0) is post
+    disc = Zone(False, center=(500.0, 700.0), radius=100.0)  # 100 m from the segment's middle
+    assert swept_breach([disc], a, b, 99.0) is None and swept_breach([disc], a, b, 101.0) is disc
+    ring = Zone(True, center=(500.0, 500.0), radius=500.0)  # the ends 400 m from its centre
+    assert swept_breach([ring], a, b, 99.0) is None and swept_breach([ring], a, b, 101.0) is ring
+    # the segment itself outside: the breach fence_breach finds
+    assert swept_breach([square], a, np.array([1100.0, 500.0]), 0.0) is square
+
+
+def test_climbs_the_aircraft_cannot_hold_at_its_airspeed_are_refused():
+    t = fw_climb.table()
+    v, rate = t["airspeeds"], t["climb_mps"]
+    assert fw_climb.climb_rate(v[2]) == rate[2]
+    mid = (v[0] + v[1]) / 2  # between two airspeeds: the smaller climb
+    assert fw_climb.climb_rate(mid) == min(rate[0], rate[1])
+    assert fw_climb.climb_rate(10.0) == rate[0] and fw_climb.climb_rate(99.0) == rate[-1]
+    # slow, the c172x climbs far less than FW_T_CLMB_MAX (4 m/s)
+    assert rate[0] < 3.0 < 3.5 < max(rate) <= 4.0
+    fw = fw_scenario(h_max=800.0)
+    held = min(4.0, fw_climb.climb_rate(40.0))
+    limit = math.degrees(math.asin(held / 40.0))
+    # (the slope is taken over the leg and its fillet: the waypoint is passed on the arc)
+    for deg, ok in ((limit - 0.2, True), (limit + 0.4, False)):
+        dz = 2000 * math.tan(math.radians(deg))
+        m = from_plan(known_result([[500, 500, 300], [2500, 500, 300 + dz],
+                                    [4000, 1500, 300 + dz]]), fw)
+        r = check(m, fw)
+        assert r.feasible is ok, (deg, errors(r))
+        if not ok:
+            assert errors(r) == [(3, "climb-angle")]
+            assert f"at most {limit:.1f} deg" in r.errors[0].message
+    # a tailwind stretches the climb over more ground: 8 m/s (of any direction, taken as a
+    # tailwind) takes the limit to asin(r / 48)
+    windy = replace(fw, mission=replace(fw.mission, wind=Wind.parse("8@270")))
+    dz = 2000 * math.tan(math.radians(limit - 0.2))
+    m = from_plan(known_result([[500, 500, 300], [2500, 500, 300 + dz], [4000, 1500, 300 + dz]]),
+                  windy)
+    r = check(m, windy)
+    assert errors(r) == [(3, "climb-angle")]
+    assert "with 8 m/s of wind behind it" in r.errors[0].message
+    assert f"at most {math.degrees(math.asin(held / 48.0)):.1f} deg" in r.errors[0].message
 
 
 def test_px4_structure_checks():

@@ -74,6 +74,14 @@ def test_steep_and_vertical_legs_are_infeasible_with_the_reason():
     gentle = steep.copy()
     gentle[2, 2] = 50.0 + 1000.0 * math.tan(math.radians(9.0))
     assert shape_fixed_wing(gentle, ac).feasible
+    # a descent limit of its own: 15 deg down passes at 16, 15 deg up does not at 10
+    down = steep.copy()
+    down[2, 2] = 300.0
+    down[:2, 2] = 300.0 + 1000.0 * math.tan(math.radians(15.0))
+    both = Airframe(25.0, max_descent_deg=16.0)
+    assert shape_fixed_wing(down, both).feasible and not shape_fixed_wing(down, ac).feasible
+    assert shape_fixed_wing(steep, both).reason == \
+        "leg 1: climb angle 15.0 deg exceeds 10 deg (+267.9 m over 1000.0 m)"
 
 
 def test_short_leg_is_flown_as_a_dubins_path_through_both_waypoints():

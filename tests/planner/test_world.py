@@ -170,6 +170,54 @@ def test_segment_clearance_matches_brute_force():
         assert w.segment_is_clear(a, b, d - 1e-6) and not w.segment_is_clear(a, b, d + 1e-6)
 
 
+def test_swept_clearance_is_horizontal_hand_values():
+    # one node at (10, 0, 0) on a 1 m lattice, the segment 4 m above it, along y
+    occ = np.zeros((21, 21, 11), dtype=bool)
+    occ[10, 0, 0] = True
+    w = World(occ, 1.0)
+    a, b = np.array([10.0, 0.0, 4.0]), np.array([10.0, 20.0, 4.0])
+    # straight above the node: a sideways swing brings it no nearer
+    assert w.swept_clearance(a, b, 3.0, 10.0) == (pytest.approx(4.0), (10, 0, 0))
+    # 5 m to the east of the node, a 3 m swing leaves 2 m sideways and 4 m up
+    a2, b2 = a + [5.0, 0.0, 0.0], b + [5.0, 0.0, 0.0]
+    assert w.swept_clearance(a2, b2, 3.0, 10.0)[0] == pytest.approx(math.hypot(2.0, 4.0))
+    assert w.swept_clearance(a2, b2, 6.0, 10.0)[0] == pytest.approx(4.0)
+    assert w.swept_clearance(a2, b2, 0.0, 10.0)[0] == pytest.approx(w.segment_clearance(a2,
+                                                                                          b2)[0])
+    # nodes beyond the radius do not count
+    assert w.swept_clearance(a2, b2, 3.0, 4.0) == (math.inf, None)
+    # on a 2-D world every offset is horizontal
+    w2 = World(occ[:, :, 0], 1.0, altitude=0.0)
+    assert w2.swept_clearance(a2[:2], b2[:2], 3.0, 10.0)[0] == pytest.approx(2.0)
+
+
+def test_swept_clearance_matches_brute_force():
+    rng = np.random.default_rng(5)
+    occ = rng.random((12, 12, 6)) < 0.05
+    w = World(occ, 1.5)
+    occ_pts = np.argwhere(occ) * 1.5
+    ring = np.linspace(0.0, 2 * np.pi, 120, endpoint=False)
+    disc = np.stack([np.cos(ring), np.sin(ring), 0 * ring], axis=1)
+    for _ in range(6):
+        a, b = rng.uniform(0, [16.5, 16.5, 7.5], size=(2, 3))
+        s = float(rng.uniform(0.5, 4.0))
+        # the swept set's points: the segment shifted to points of discs of radius s
+        t = np.linspace(0, 1, 81)[:, None, None]
+        r = np.linspace(0.0, s, 9)[None, :, None, None]
+        pts = (a + t[..., None] * (b - a) + r * disc[None, None]).reshape(-1, 3)
+        brute = min(float(np.min(np.linalg.norm(pts - c, axis=1))) for c in occ_pts)
+        d, node = w.swept_clearance(a, b, s, 100.0)
+        # exact, so no larger than the sampled minimum, and within the samples' spacing
+        assert d <= brute + 1e-9 and d == pytest.approx(brute, abs=0.4)
+        assert occ[node]
+        # the same distance from the nodes, the segment sampled finely: the disc nearest a
+        # node is reached along the horizontal line to it
+        q = a + np.linspace(0, 1, 5001)[:, None] * (b - a)
+        fine = min(float(np.min(np.hypot(np.maximum(np.hypot(*(q[:, :2] - c[:2]).T) - s, 0),
+                                         q[:, 2] - c[2]))) for c in occ_pts)
+        assert d == pytest.approx(fine, abs=1e-3)
+
+
 # -- traversability and the move rule ------------------------------------------------------------
 def test_traversable_applies_d_min_and_band():
     occ = np.zeros((5, 1, 5), dtype=bool)

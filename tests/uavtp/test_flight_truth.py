@@ -55,4 +55,5 @@ def test_planned_missions_pass_the_check_and_what_passes_flies_clean(tmp_path):
     assert bad == []
     # most refusals here are worlds whose grid is coarser than d_min, where a path between
     # nodes may pass an obstacle's shape (the check finds it; the planner does not yet)
-    assert flown >= 8  # 10 of 12 when this was written
+    assert flown >= 8  # 10 of 12 when this was written; 8 at stop 27, before and after the
+    # climb table (the 4 fixed-wing worlds refused at shaping: 8.9 deg descents, a turn)

@@ -147,6 +147,29 @@ def test_fixed_wing_in_the_shipped_valley(tmp_path):
     assert r["max_ground_speed_mps"] < 45.0 and r["violations"] == []
 
 
+def test_the_planned_valley_mission_passes_the_check_and_flies_clean(tmp_path, capsys):
+    # was: refused for every planner, its final loiter's entry swing taken downward too
+    scn_path = str(ROOT / "missions" / "fixed_wing_valley.toml")
+    p, out = tmp_path / "fw.plan", tmp_path / "fw.json"
+    assert main(["plan", scn_path, "--algorithm", "astar", "--plan", str(p), "-q"]) == 0
+    assert main(["check", str(p), "--scenario", scn_path]) == 0
+    assert "feasible (0 errors" in capsys.readouterr().out
+    # through MAVSDK: the endpoint checks the mission again before it takes it
+    assert main(["fly", str(p), "--scenario", scn_path, "--json", str(out), "--quiet"]) == 0
+    r = json.loads(out.read_text())
+    assert r["completed"] and r["violations"] == [], r["violations"]
+    assert r["items_reached"] == r["items_total"]
+    assert r["min_clearance_m"] >= 150.0
+    # the vehicle checks the mission for the wind it flies in, turbulence included: the
+    # fixed-wing's envelope holds in none, so it refuses the upload and does not fly
+    capsys.readouterr()
+    assert main(["fly", str(p), "--scenario", scn_path, "--wind", "8@270:moderate",
+                 "--quiet"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "mission upload failed" in err[0] and \
+        "no tracking envelope of the fixed-wing holds in moderate turbulence" in err[0], err
+
+
 def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys):
     plan, scn = _files(tmp_path, CLEAR)
     assert main(["fly", str(tmp_path / "none.plan"), "--scenario", scn]) == 2
