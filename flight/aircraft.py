@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import math
 
-from flight.climb import climb_rate
+from flight.climb import climb_limit
 from flight.feasibility import FW_BANK_DEG
 from flight.px4_params import climb_rates
 from planner.lattice import Lattice
@@ -20,8 +20,8 @@ def airframe(cruise_speed: float) -> Airframe:
     the climb and descent the feasibility check allows in calm air (FW_T_CLMB_MAX, or less
     where the aircraft climbs less at that airspeed: :mod:`flight.climb`; FW_T_SINK_MAX)."""
     v = cruise_speed
-    climb, sink = climb_rates(VehicleKind.FIXED_WING)
-    rate = min(climb, climb_rate(v))
+    sink = climb_rates(VehicleKind.FIXED_WING)[1]
+    rate = climb_limit(v)
     return Airframe(v, FW_BANK_DEG, math.degrees(math.asin(min(1.0, rate / v))),
                     max_descent_deg=math.degrees(math.asin(min(1.0, sink / v))))
 

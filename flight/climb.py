@@ -10,8 +10,12 @@ the smaller of the two around it (never interpolated up); outside the grid, its 
 from __future__ import annotations
 
 import json
+from collections.abc import Mapping
 from functools import cache
 from importlib import resources
+
+from flight import px4_params
+from planner.scenario import VehicleKind
 
 TABLE = "fw_climb.json"
 
@@ -33,3 +37,11 @@ def climb_rate(airspeed: float) -> float:
             return float(rates[i]) if airspeed >= vs[i] - 1e-9 else \
                 float(min(rates[i - 1], rates[i]))
     return float(rates[-1])
+
+
+def climb_limit(airspeed: float, params: Mapping[str, float] | None = None) -> float:
+    """The climb (m/s) the feasibility check and the planner's shaping allow at
+    ``airspeed``: FW_T_CLMB_MAX (of ``params`` over PX4's defaults), or less where the
+    aircraft climbs less (:func:`climb_rate`)."""
+    fw_max = px4_params.climb_rates(VehicleKind.FIXED_WING, params)[0]
+    return min(fw_max, climb_rate(airspeed))

@@ -301,7 +301,7 @@ class _Checker:
         if dz > 0:
             # slower than trim the aircraft climbs less than FW_T_CLMB_MAX (flight.climb), and
             # a tailwind stretches the climb over more ground
-            rate = min(climb, fw_climb.climb_rate(v))
+            rate = fw_climb.climb_limit(v, self.params)
             why = f"FW_T_CLMB_MAX {climb:g} m/s" if rate == climb else \
                 f"its measured climb {rate:.2f} m/s at that airspeed, below FW_T_CLMB_MAX " \
                 f"{climb:g} m/s"

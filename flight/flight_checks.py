@@ -112,18 +112,16 @@ class FlightChecks:
         swing = _swing(pc)
         segs = [(pts[0], pts[0])] if len(pts) == 1 else list(zip(pts[:-1], pts[1:],
                                                                  strict=True))
-        # the swing is horizontal: a segment clear of need + swing all round is clear; one
-        # that is not gets the exact test of the segment swept by the swing's disc
-        bad = not all(world.segment_is_clear(a, b, need + swing) or
-                      (swing > 0 and world.swept_clearance(a, b, swing, need)[1] is None)
-                      for a, b in segs)
-        if not bad:
-            return
-        if swing > 0:
-            d, node = min((world.swept_clearance(a, b, swing, need) for a, b in segs),
-                          key=lambda r: r[0])
-        else:
-            d, node = min((world.segment_clearance(a, b) for a, b in segs), key=lambda r: r[0])
+        def nearest(a: np.ndarray, b: np.ndarray) -> tuple[float, tuple | None]:
+            # the swing is horizontal: a segment clear of need + swing all round is clear;
+            # one that is not gets the exact distance (from the segment swept by the swing's
+            # disc); a segment found clear cannot be the nearest below need
+            if world.segment_is_clear(a, b, need + swing):
+                return math.inf, None
+            return world.swept_clearance(a, b, swing, need) if swing > 0 else \
+                world.segment_clearance(a, b)
+
+        d, node = min((nearest(a, b) for a, b in segs), key=lambda r: r[0])
         if node is None or d >= need - 1e-9:
             return
         seen.add((pc.seq, "clearance"))
@@ -223,17 +221,12 @@ class FlightChecks:
                     continue
                 seen.add(pc.seq)
                 what = f"{WHAT.get(pc.kind, 'the flight of')} item {pc.seq}"
-                if swept:
-                    where = "out of every inclusion zone" if z.inclusion else \
-                        f"into the {z.label}"
-                    self.err(pc.seq, "geofence", f"item {pc.seq}: {what}, swinging up to "
-                             f"{swing:.0f} m sideways (+ {reach - swing:.1f} m tracking "
-                             f"envelope), may stray {where}{_ref(z)}", "geofence")
-                else:
-                    where = "outside every inclusion zone" if z.inclusion else \
-                        f"into the {z.label}"
-                    self.err(pc.seq, "geofence", f"item {pc.seq}: {what} goes {where}"
-                             f"{_ref(z)} at ({_xy(breach_point(z, a, b))})", "geofence")
+                where = f"into the {z.label}" if not z.inclusion else \
+                    f"{'out of' if swept else 'outside'} every inclusion zone"
+                how = (f", swinging up to {swing:.0f} m sideways (+ {reach - swing:.1f} m "
+                       f"tracking envelope), may stray {where}{_ref(z)}") if swept else \
+                    f" goes {where}{_ref(z)} at ({_xy(breach_point(z, a, b))})"
+                self.err(pc.seq, "geofence", f"item {pc.seq}: {what}{how}", "geofence")
                 break
 
     def _fence_envelope(self, pc: Piece) -> float:
