@@ -17,6 +17,10 @@ compiler, about 170 MB before any world is loaded), and ``RSS all`` after every 
 allocator does not give all memory back between runs). numba's compile time is measured
 separately: once with an empty cache directory (a cold compile of every kernel) and once
 with the warm cache every later run uses; the runs themselves always start warm.
+The seeds of a (map, variant) plan on one loaded world, after a warm-up plan: what a world
+keeps between queries (its lattice, the obstacles' feature transform, the clearance) is made
+once, as for a user who plans again on the same world. The line "load + plan ... on a
+freshly loaded world" is what a first plan costs.
 
 Variants: ``aco-apf`` (the defaults, the colony alone), ``1-thread`` (the same on one core),
 ``merge`` (``merge="exact"``: construct-merge-solve), ``blind`` (alpha = beta = 0),
@@ -92,7 +96,13 @@ def _child(name: str, options: dict, seeds: list[int], optimum: float) -> dict:
         if first_rss is None:
             first_rss = peak_rss_mb()
     rss = peak_rss_mb()
-    return {"runs": runs, "peak_rss_mb": first_rss, "peak_rss_all_mb": rss}
+    # the runs above share what the world keeps between queries (its lattice, feature
+    # transform and clearance, made by the warm-up): a user's first plan pays for them
+    t0 = time.perf_counter()
+    fresh = load_scenario(ROOT / "missions" / f"{name}.toml")
+    plan_scenario(fresh, "aco-apf", seed=seeds[0], **options, margin=False)
+    return {"runs": runs, "peak_rss_mb": first_rss, "peak_rss_all_mb": rss,
+            "fresh_s": time.perf_counter() - t0}
 
 
 def _baseline(name: str) -> tuple[float, float]:
@@ -204,6 +214,10 @@ def table(res: dict) -> str:
                      f"{'':>13} {1.0:8.4f}   (optimum {e['optimum_m']:.1f} m"
                      + (f"; the paper's ACO-APF took {PAPER_TIME_S[name]:.2f} s"
                         if name in PAPER_TIME_S else "") + ")")
+        fresh = [f"{v} {d['fresh_s']:.2f}" for v, d in e["variants"].items() if "fresh_s" in d]
+        if fresh:
+            lines.append(f"{'':<9} load + plan of the first seed on a freshly loaded world "
+                         f"(s): {', '.join(fresh)}")
         for v, d in e["variants"].items():
             stops = [r["stopped_at"] for r in d["runs"] if r.get("stopped_at")]
             if stops:

@@ -33,4 +33,4 @@ def shape(result: PlanResult, scenario: Scenario) -> Shaped | None:
     if scenario.mission.vehicle != VehicleKind.FIXED_WING or not result.found:
         return None
     return shape_fixed_wing(result.waypoints, airframe(scenario.mission.cruise_speed),
-                            Lattice(scenario.world, scenario.mission.flight_constraints))
+                            Lattice.of(scenario.world, scenario.mission.flight_constraints))

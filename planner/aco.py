@@ -195,14 +195,18 @@ def force_lut(c: float, size: int = LUT_SIZE) -> np.ndarray:
     return force_power(np.linspace(-1.0, 1.0, size), c)
 
 
-def force_codes(field: np.ndarray, unit: np.ndarray, size: int = LUT_SIZE) -> np.ndarray:
+def force_codes(field: np.ndarray, unit: np.ndarray, size: int = LUT_SIZE,
+                mask: np.ndarray | None = None) -> np.ndarray:
     """Per (node, move): the index into :func:`force_lut` nearest to x = F cos phi =
     field[node] . unit[move], flat uint8 (N * M); the same rounding as the kernel's
-    (compiled: :func:`planner.ants.move_codes`, one pass over the nodes)."""
+    (compiled: :func:`planner.ants.move_codes`, one pass over the nodes). Given the flat
+    move ``mask``, a node without a legal move (no ant ever stands there) gets x = 0's code
+    for every move instead."""
     from planner import ants
 
+    bits = np.zeros(0, dtype=np.uint32) if mask is None else np.ascontiguousarray(mask)
     return ants.move_codes(np.ascontiguousarray(field), np.asarray(unit, dtype=np.float64),
-                           int(size))
+                           int(size), bits)
 
 
 def probabilities(tau: np.ndarray, eta: np.ndarray, alpha: float, beta: float) -> np.ndarray:

@@ -132,21 +132,26 @@ def goal_distance(shape: tuple[int, ...], goal: tuple[int, ...]) -> np.ndarray:
 
 
 def force_field(occupied: np.ndarray, goal: tuple[int, ...], p: FieldParams,
-                improved: bool = True) -> np.ndarray:
+                improved: bool = True, nearest: np.ndarray | None = None) -> np.ndarray:
     """F_t at every node (shape + (ndim,), spacings): Eq. (14) when ``improved`` (attraction,
     improved repulsion of Eq. 12 and escape force of Eq. 13), else Eq. (10)'s classic field
     (attraction plus the repulsion of Eq. 9).
 
     Every force is a scalar times one of two unit vectors, n (from the nearest occupied node,
     found by a distance transform with feature indices) or u (toward the goal), so the field
-    is assembled axis by axis from two coefficient arrays.
+    is assembled axis by axis from two coefficient arrays. ``nearest`` is that transform's
+    indices when known (:attr:`planner.world.World.nearest_occupied_index`, kept per world).
     """
     shape, nd = occupied.shape, occupied.ndim
     d_g = goal_distance(shape, goal)
     along_u = p.k_att * d_g  # Eq. 8: k_att d(q, q_g) toward the goal
     near = idx = along_n = None
     if occupied.any():
-        rho, idx = ndimage.distance_transform_edt(~occupied, return_indices=True)
+        idx = nearest
+        if idx is None:
+            idx = ndimage.distance_transform_edt(~occupied, return_distances=False,
+                                                 return_indices=True)
+        rho = _feature_distance(idx)
         reach = max(p.d0, p.d_a) if improved else p.d0
         near = np.nonzero((rho > 0) & (rho <= reach))  # the repulsion is 0 everywhere else
         r, dg = rho[near], d_g[near]
@@ -168,6 +173,20 @@ def force_field(occupied: np.ndarray, goal: tuple[int, ...], p: FieldParams,
         if near is not None:
             F[..., ax][near] += along_n * (np.broadcast_to(q, shape)[near] - idx[ax][near])
     return F
+
+
+def _feature_distance(idx: np.ndarray) -> np.ndarray:
+    """The distance from each node to the node ``idx`` names, as scipy's distance transform
+    computes it from its feature transform: the squares are whole numbers, summed exactly,
+    so the square root gives the same bits."""
+    shape = idx.shape[1:]
+    d2 = np.zeros(shape, dtype=np.int64)
+    for ax in range(idx.shape[0]):
+        q = np.arange(shape[ax], dtype=np.int64).reshape([-1 if a == ax else 1
+                                                         for a in range(len(shape))])
+        d = idx[ax] - q
+        d2 += d * d
+    return np.sqrt(d2.astype(np.float64))
 
 
 def normalised(F: np.ndarray, f_ref: float) -> np.ndarray:
@@ -205,7 +224,7 @@ def apf(lattice: Lattice, start: tuple[int, ...], goal: tuple[int, ...], *, seed
 
     p = params or APFParams()
     world = lattice.world
-    F = force_field(world.occupied, goal, p, improved=True)
+    F = force_field(world.occupied, goal, p, improved=True, nearest=world.nearest_occupied_index)
     nd = lattice.ndim
     field = np.ascontiguousarray(F.reshape(-1, nd))
     cap = p.max_steps or int(lattice.traversable.sum())

@@ -158,7 +158,7 @@ def plan(world: World, start: tuple[int, ...], goal: tuple[int, ...],
     """Plan from node ``start`` to node ``goal`` on ``world`` under ``constraints``."""
     fn, cls = get_algorithm(algorithm)
     params = make_params(cls, options, algorithm)
-    lattice = Lattice(world, constraints or Constraints())
+    lattice = Lattice.of(world, constraints or Constraints())
     start, goal = _node(world, start, "start"), _node(world, goal, "goal")
     for name, node in (("start", start), ("goal", goal)):
         if not lattice.is_traversable(node):

@@ -22,7 +22,7 @@ from planner.aco_variants import AntSystem, Query, Round
 from planner.cores import CoreChooser
 from planner.flight_cost import CostModel, walk_cost
 from planner.lattice import Lattice
-from planner.path_repair import free_length, join_walks, ray_lengths, shortcut_rays
+from planner.path_repair import free_length, join_walks, shortcut_rays
 from planner.pheromone import Pheromone
 from planner.result import Search
 
@@ -154,13 +154,15 @@ class Colony:
         if params is None:
             return
         world, nd = self.lattice.world, self.lattice.ndim
-        F = apf_mod.force_field(world.occupied, goal, params, improved=self.p.improved_field)
+        F = apf_mod.force_field(world.occupied, goal, params, improved=self.p.improved_field,
+                                nearest=world.nearest_occupied_index)
         F = F.reshape(-1, nd)
         field = np.ascontiguousarray(apf_mod.normalised(F, params.k_att * d_se),
                                      dtype=np.float32)
         del F
         self.gmode, self.lut = ants.G_CODES, force_lut(self.p.c)
-        self.codes = force_codes(field, apf_mod.unit_moves(self.lattice.offsets), len(self.lut))
+        self.codes = force_codes(field, apf_mod.unit_moves(self.lattice.offsets), len(self.lut),
+                                 self.mask)
 
     def _buffers(self, free: float) -> None:
         """The walks' rows, the step cap (see :mod:`planner.aco`) and the scratch arrays."""
@@ -261,8 +263,8 @@ class Colony:
         """A path after the shortcut pass and its cost, the pass kept only when it lowers the
         cost (it always shortens; under the flight cost a straight chain may turn more).
         Every iteration's best gets it: a raw walk rarely beats a best path that had it."""
-        if self.rays is None:  # built at the first shortcut: N x M bytes
-            self.rays = ray_lengths(self.mask, self.strides)
+        if self.rays is None:
+            self.rays = self.lattice.rays
         out = np.ascontiguousarray(self.lattice.unflat(flat_path).astype(np.int64))
         out = shortcut_rays(out, self.rays, self.cstrides, self.p.shortcut_window, 50)
         flat = (out @ self.cstrides).astype(np.int32)

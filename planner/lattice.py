@@ -23,6 +23,8 @@ import numpy as np
 
 from planner.world import World
 
+KEPT = 4  # lattices of one world kept for later queries (Lattice.of)
+
 
 @dataclass(frozen=True)
 class Constraints:
@@ -86,6 +88,18 @@ class Lattice:
         self.offsets = move_offsets(self.ndim)
         self.step_lengths = np.linalg.norm(self.offsets, axis=1) * world.resolution
 
+    @classmethod
+    def of(cls, world: World, constraints: Constraints) -> Lattice:
+        """The lattice of ``world`` under ``constraints``, the same object for the same
+        constraints on the same world (the last :data:`KEPT` kept in ``world.memo``), so that
+        queries after the first reuse its masks and tables. Nothing mutates them."""
+        kept = world.memo.setdefault("lattices", {})
+        lat = kept.pop(constraints, None) or cls(world, constraints)
+        kept[constraints] = lat  # the most recent last
+        while len(kept) > KEPT:
+            del kept[next(iter(kept))]
+        return lat
+
     @cached_property
     def traversable(self) -> np.ndarray:
         return traversable_mask(self.world, self.constraints)
@@ -93,6 +107,14 @@ class Lattice:
     @cached_property
     def move_mask(self) -> np.ndarray:
         return legal_move_mask(self.traversable)
+
+    @cached_property
+    def rays(self) -> np.ndarray:
+        """:func:`planner.path_repair.ray_lengths` of the flat move mask: (N, M) uint8."""
+        from planner.path_repair import ray_lengths  # numba: not for every user of a lattice
+
+        return ray_lengths(np.ascontiguousarray(self.move_mask.ravel()),
+                           self.strides.astype(np.int64))
 
     @cached_property
     def strides(self) -> np.ndarray:

@@ -47,6 +47,15 @@ class World:
     altitude: float | None = None
     map_name: str | None = None
     map_occupied: np.ndarray | None = None
+    # what is derived from the world for a query's constraints and kept for the next query
+    # on it (planner.lattice.Lattice.of): never pickled, a copy of the world starts afresh
+    memo: dict = field(default_factory=dict, init=False, repr=False)
+
+    def __getstate__(self) -> dict:
+        return {k: v for k, v in self.__dict__.items() if k != "memo"}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state, memo={})
 
     # -- shape and coordinates ------------------------------------------------------------
     @property
@@ -96,6 +105,16 @@ class World:
         if not self.occupied.any():
             return np.full(self.shape, np.inf)
         return ndimage.distance_transform_edt(~self.occupied, sampling=self.resolution)
+
+    @cached_property
+    def nearest_occupied_index(self) -> np.ndarray | None:
+        """Per node, the indices of its nearest occupied node, (ndim,) + shape int32 (scipy's
+        feature transform in lattice spacings; None if nothing is occupied). The field of
+        :func:`planner.apf.force_field` reads its repulsion's directions from it."""
+        if not self.occupied.any():
+            return None
+        return ndimage.distance_transform_edt(~self.occupied, return_distances=False,
+                                              return_indices=True)
 
     @cached_property
     def _surface(self) -> tuple[np.ndarray, cKDTree | None]:

@@ -291,7 +291,7 @@ class Companion:
         q = np.asarray(here[:w.ndim], dtype=float)
         start = tuple(int(v) for v in np.clip(np.rint(q / w.resolution), 0,
                                               np.array(w.shape) - 1))
-        lattice = Lattice(world, m.flight_constraints)
+        lattice = Lattice.of(world, m.flight_constraints)  # plan() below reuses it
         if not lattice.is_traversable(start):
             return (), "the present position is inside the predicted swept volume"
         try:

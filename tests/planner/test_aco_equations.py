@@ -218,6 +218,24 @@ def test_force_codes_round_every_node_and_move_like_the_kernel():
         np.testing.assert_array_equal(A.force_codes(field, unit), want)
 
 
+def test_force_codes_of_nodes_without_a_legal_move_are_neutral_and_the_rest_unchanged():
+    # the colony passes its move mask: no ant stands on a node without a legal move, so
+    # those get x = 0's code and every other node keeps its own
+    from planner.apf import unit_moves
+    from planner.lattice import move_offsets
+
+    rng = np.random.default_rng(5)
+    for nd in (2, 3):
+        unit = unit_moves(move_offsets(nd))
+        field = (rng.random((300, nd)) * 2 - 1).astype(np.float32)
+        mask = rng.integers(0, 3, 300).astype(np.uint32)  # a third of the nodes closed
+        full = A.force_codes(field, unit).reshape(300, -1)
+        cut = A.force_codes(field, unit, mask=mask).reshape(300, -1)
+        open_ = mask != 0
+        np.testing.assert_array_equal(cut[open_], full[open_])
+        assert (cut[~open_] == 128).all() and (~open_).sum() > 50
+
+
 def test_parameters_are_checked():
     world = World(occupied=np.zeros((4, 4), dtype=bool), resolution=1.0, altitude=10.0)
     with pytest.raises(PlanningError, match="a \\+ b = 1"):

@@ -111,3 +111,24 @@ def test_apf_reports_a_local_minimum_where_it_is_stuck():
     assert lat.is_traversable((4, 5))
     # the same world is solvable: the failure is the field's, not the map's
     assert plan(w, (3, 5), (10, 5), "dijkstra").found
+
+
+def test_the_field_from_the_worlds_kept_feature_transform_is_the_same_to_the_bit():
+    # the colony and the APF planner read the repulsion's directions from the world's kept
+    # feature transform (World.nearest_occupied_index), and its distances are scipy's own
+    from scipy import ndimage
+
+    rng = np.random.default_rng(11)
+    for shape, goal in (((23, 17), (20, 3)), ((13, 11, 7), (12, 1, 3))):
+        occ = rng.random(shape) < 0.2
+        occ[goal] = False
+        w = World(occupied=occ, resolution=5.0, altitude=20.0 if len(shape) == 2 else None)
+        rho = ndimage.distance_transform_edt(~occ)
+        np.testing.assert_array_equal(F._feature_distance(w.nearest_occupied_index), rho)
+        for improved in (True, False):
+            np.testing.assert_array_equal(
+                F.force_field(occ, goal, P, improved, nearest=w.nearest_occupied_index),
+                F.force_field(occ, goal, P, improved))
+    empty = World(occupied=np.zeros((4, 4), dtype=bool), resolution=1.0, altitude=5.0)
+    assert empty.nearest_occupied_index is None
+

@@ -283,3 +283,55 @@ def test_enu_geodetic_round_trip_under_a_millimetre_over_5_km():
     # 1 km north is about 0.008993 degrees of latitude at 47.4 N
     assert lla[1, 0] - 47.397742 == pytest.approx(1000 / 111_195, rel=3e-3)
     assert lla[1, 2] == 488.0  # z is height above home, whatever the distance
+
+
+def test_a_world_keeps_one_lattice_per_constraint_set_and_a_pickle_starts_afresh():
+    import pickle
+
+    from planner import lattice as L
+    from planner import plan
+
+    occ = np.zeros((12, 12), dtype=bool)
+    occ[4:8, 3:9] = True
+    w = World(occupied=occ, resolution=1.0, altitude=10.0)
+    a, b = Constraints(d_min=1.0), Constraints(d_min=2.0)
+    lat = Lattice.of(w, a)
+    assert Lattice.of(w, Constraints(d_min=1.0)) is lat  # equal constraints: the same one
+    assert Lattice.of(w, b) is not lat and Lattice.of(w, b).constraints == b
+    other = World(occupied=occ.copy(), resolution=1.0, altitude=10.0)
+    assert Lattice.of(other, a) is not lat  # another world, its own
+    for d in range(L.KEPT + 1):  # the oldest goes
+        Lattice.of(w, Constraints(d_min=3.0 + d))
+    assert len(w.memo["lattices"]) == L.KEPT and a not in w.memo["lattices"]
+    # a plan through the kept lattice equals one on a fresh copy of the world
+    first = plan(w, (0, 0), (11, 11), "astar", constraints=b)
+    copy = pickle.loads(pickle.dumps(w))
+    assert copy.memo == {} and not np.shares_memory(copy.occupied, w.occupied)
+    again = plan(copy, (0, 0), (11, 11), "astar", constraints=b)
+    assert again.length_m == first.length_m > 0
+    np.testing.assert_array_equal(again.grid_path, first.grid_path)
+    assert len(copy.memo["lattices"]) == 1
+
+
+
+def test_no_planner_changes_the_lattice_a_world_keeps_for_the_next_query():
+    # every algorithm plans twice on one world (the second time on the kept lattice, the
+    # colony's ray table included) and once on a fresh copy: the same answer each time
+    import pickle
+
+    from planner import algorithms, plan
+
+    rng = np.random.default_rng(4)
+    occ = rng.random((14, 12, 6)) < 0.12
+    occ[0, 0, 0] = occ[13, 11, 5] = False
+    w = World(occupied=occ, resolution=1.0)
+    fresh = pickle.loads(pickle.dumps(w))
+    c = Constraints(d_min=0.5)
+    opts = {"ants": 6, "iterations": 4}
+    for alg in algorithms():
+        kw = opts if "aco" in alg else {}
+        runs = [plan(x, (0, 0, 0), (13, 11, 5), alg, constraints=c, seed=3, **kw)
+                for x in (w, w, fresh)]
+        for r in runs[1:]:
+            assert r.found == runs[0].found, alg
+            np.testing.assert_array_equal(r.grid_path, runs[0].grid_path, err_msg=alg)

@@ -238,10 +238,10 @@ def no_path_message(result: PlanResult, scenario: Scenario) -> str:
 
     why = result.message or "no path found"
     margin = scenario.mission.margin_m
-    if margin <= 0 or reachable(Lattice(scenario.world, scenario.mission.flight_constraints),
+    if margin <= 0 or reachable(Lattice.of(scenario.world, scenario.mission.flight_constraints),
                                 scenario.start_node, scenario.goal_node):
         return why
-    if not reachable(Lattice(scenario.world, scenario.constraints), scenario.start_node,
+    if not reachable(Lattice.of(scenario.world, scenario.constraints), scenario.start_node,
                      scenario.goal_node):
         return why
     return (f"{scenario.source}: no path with margin {margin:g} m (the vehicle's tracking "
