@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import threading
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -24,6 +25,7 @@ import numpy as np
 from planner.world import World
 
 KEPT = 4  # lattices of one world kept for later queries (Lattice.of)
+_KEEPING = threading.Lock()
 
 
 @dataclass(frozen=True)
@@ -93,11 +95,12 @@ class Lattice:
         """The lattice of ``world`` under ``constraints``, the same object for the same
         constraints on the same world (the last :data:`KEPT` kept in ``world.memo``), so that
         queries after the first reuse its masks and tables. Nothing mutates them."""
-        kept = world.memo.setdefault("lattices", {})
-        lat = kept.pop(constraints, None) or cls(world, constraints)
-        kept[constraints] = lat  # the most recent last
-        while len(kept) > KEPT:
-            del kept[next(iter(kept))]
+        with _KEEPING:  # a campaign's worker threads may plan on one world at once
+            kept = world.memo.setdefault("lattices", {})
+            lat = kept.pop(constraints, None) or cls(world, constraints)
+            kept[constraints] = lat  # the most recent last
+            while len(kept) > KEPT:
+                del kept[next(iter(kept))]
         return lat
 
     @cached_property
