@@ -335,3 +335,10 @@ def test_no_planner_changes_the_lattice_a_world_keeps_for_the_next_query():
         for r in runs[1:]:
             assert r.found == runs[0].found, alg
             np.testing.assert_array_equal(r.grid_path, runs[0].grid_path, err_msg=alg)
+        # and what the world keeps is still what a fresh world makes
+        kept, made = Lattice.of(w, c), Lattice(pickle.loads(pickle.dumps(fresh)), c)
+        for name in ("traversable", "move_mask", "rays"):
+            np.testing.assert_array_equal(getattr(kept, name), getattr(made, name),
+                                          err_msg=f"{alg} changed the kept {name}")
+        np.testing.assert_array_equal(w.nearest_occupied_index, made.world.nearest_occupied_index)
+        np.testing.assert_array_equal(w.clearance, made.world.clearance)
