@@ -28,12 +28,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import ndimage
 
 from planner.api import register
 from planner.errors import check_option
 from planner.lattice import Lattice
 from planner.result import Search
+from planner.world import nearest_occupied_indices
 
 GAIN_MAX = 1e6  # a gain beyond it overflows the squared distances it multiplies
 
@@ -119,9 +119,9 @@ def escape(rho: np.ndarray, k_add: float, d_a: float) -> np.ndarray:
 
 
 # -- the field over the lattice -------------------------------------------------------------
-def _axis(shape: tuple[int, ...], ax: int) -> np.ndarray:
+def _axis(shape: tuple[int, ...], ax: int, dtype: type = float) -> np.ndarray:
     """Node index along axis ``ax``, broadcastable over ``shape``."""
-    return np.arange(shape[ax], dtype=float).reshape([-1 if a == ax else 1
+    return np.arange(shape[ax], dtype=dtype).reshape([-1 if a == ax else 1
                                                       for a in range(len(shape))])
 
 
@@ -147,10 +147,7 @@ def force_field(occupied: np.ndarray, goal: tuple[int, ...], p: FieldParams,
     along_u = p.k_att * d_g  # Eq. 8: k_att d(q, q_g) toward the goal
     near = idx = along_n = None
     if occupied.any():
-        idx = nearest
-        if idx is None:
-            idx = ndimage.distance_transform_edt(~occupied, return_distances=False,
-                                                 return_indices=True)
+        idx = nearest_occupied_indices(occupied) if nearest is None else nearest
         rho = _feature_distance(idx)
         reach = max(p.d0, p.d_a) if improved else p.d0
         near = np.nonzero((rho > 0) & (rho <= reach))  # the repulsion is 0 everywhere else
@@ -182,9 +179,7 @@ def _feature_distance(idx: np.ndarray) -> np.ndarray:
     shape = idx.shape[1:]
     d2 = np.zeros(shape, dtype=np.int64)
     for ax in range(idx.shape[0]):
-        q = np.arange(shape[ax], dtype=np.int64).reshape([-1 if a == ax else 1
-                                                         for a in range(len(shape))])
-        d = idx[ax] - q
+        d = idx[ax] - _axis(shape, ax, np.int64)
         d2 += d * d
     return np.sqrt(d2.astype(np.float64))
 

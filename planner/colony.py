@@ -120,7 +120,6 @@ class Colony:
         # converging colony's best walk often returns after an iteration or two
         self.memo: dict[bytes, tuple[np.ndarray, float]] = {}
         self.walk_s = 0.0
-        self.rays: np.ndarray | None = None  # the shortcut's ray table (path_repair)
         self.stopped_at: int | None = None  # the iteration a stagnation stop ended the run
 
     # -- set-up ---------------------------------------------------------------------------------
@@ -263,10 +262,8 @@ class Colony:
         """A path after the shortcut pass and its cost, the pass kept only when it lowers the
         cost (it always shortens; under the flight cost a straight chain may turn more).
         Every iteration's best gets it: a raw walk rarely beats a best path that had it."""
-        if self.rays is None:
-            self.rays = self.lattice.rays
         out = np.ascontiguousarray(self.lattice.unflat(flat_path).astype(np.int64))
-        out = shortcut_rays(out, self.rays, self.cstrides, self.p.shortcut_window, 50)
+        out = shortcut_rays(out, self.lattice.rays, self.cstrides, self.p.shortcut_window, 50)
         flat = (out @ self.cstrides).astype(np.int32)
         c = self.path_cost(flat)
         return (flat, c) if c < cost else (flat_path, cost)

@@ -33,6 +33,13 @@ class Origin:
     alt: float = 488.0
 
 
+def nearest_occupied_indices(occupied: np.ndarray) -> np.ndarray:
+    """scipy's feature transform of ``~occupied``: per node the indices of its nearest
+    occupied node, (ndim,) + shape int32 (some node must be occupied)."""
+    return ndimage.distance_transform_edt(~occupied, return_distances=False,
+                                          return_indices=True)
+
+
 @dataclass(frozen=True, eq=False)
 class World:
     """Occupancy on the lattice plus everything derived from it.
@@ -111,10 +118,7 @@ class World:
         """Per node, the indices of its nearest occupied node, (ndim,) + shape int32 (scipy's
         feature transform in lattice spacings; None if nothing is occupied). The field of
         :func:`planner.apf.force_field` reads its repulsion's directions from it."""
-        if not self.occupied.any():
-            return None
-        return ndimage.distance_transform_edt(~self.occupied, return_distances=False,
-                                              return_indices=True)
+        return nearest_occupied_indices(self.occupied) if self.occupied.any() else None
 
     @cached_property
     def _surface(self) -> tuple[np.ndarray, cKDTree | None]:
