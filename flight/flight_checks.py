@@ -53,7 +53,7 @@ class FlightChecks:
     def envelope(self, piece: Piece) -> float:
         """The tracking envelope plus the piece's horizontal swing, taken in every
         direction (a bound for checks that do not tell the horizontal from the vertical)."""
-        return self.tracking_envelope(piece) + (piece.slack if piece.speed > 0 else 0.0)
+        return self.tracking_envelope(piece) + _swing(piece)
 
     # -- the world --------------------------------------------------------------------------
     def world(self, world: World, d_min: float, h_min: float, h_max: float) -> None:
