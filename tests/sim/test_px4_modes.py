@@ -188,15 +188,20 @@ def test_follow_target_keeps_the_configured_distance_side_and_height(scn):
             while not await fm.is_active():
                 assert time.monotonic() < deadline, "follow-me not active"
                 await asyncio.sleep(0.05)
-            x0, y0, t0 = ap.state.x, ap.state.y, time.monotonic()
+            # The target walks north at 2 m/s of the vehicle's clock, not the wall's: a loaded
+            # machine slows the simulated clock (it never bursts to catch up), and a target
+            # paced by the wall would then outrun its own reported velocity.
+            s = ap.state
+            x0, y0, t0 = s.x, s.y, s.t
             offsets = []
-            while time.monotonic() - t0 < 14.0:  # the target walks north at 2 m/s
-                ty = y0 + 2.0 * (time.monotonic() - t0)
-                lat, lon, _ = geo.geodetic(x0, ty, 0.0)
+            wall_deadline = time.monotonic() + 120
+            while s.t - t0 < 14.0:
+                assert time.monotonic() < wall_deadline, "the simulated clock stalled"
+                lat, lon, _ = geo.geodetic(x0, y0 + 2.0 * (s.t - t0), 0.0)
                 await fm.set_target_location(TargetLocation(lat, lon, alt, 2.0, 0.0, 0.0))
-                if time.monotonic() - t0 > 9.0:
-                    s = ap.state
-                    offsets.append((s.x - x0, s.y - ty, s.z))
+                t, x, y, z = s.t, s.x, s.y, s.z
+                if t - t0 > 9.0:  # against the target where it is at the vehicle's time
+                    offsets.append((x - x0, y - (y0 + 2.0 * (t - t0)), z))
                 await asyncio.sleep(0.1)
             await fm.stop()
             return offsets, ap.params["FLW_TGT_FA"], ap.params["FLW_TGT_HT"]
