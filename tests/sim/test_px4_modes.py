@@ -39,6 +39,14 @@ async def _until(cond, timeout_s: float, what: str) -> None:
         await asyncio.sleep(0.05)
 
 
+async def _sim_sleep(ap, seconds: float) -> None:
+    """Wait ``seconds`` of the vehicle's clock: a loaded machine slows the simulated clock
+    (it never bursts to catch up), so a wall-clock wait would see less of the flight."""
+    t0 = ap.state.t
+    await _until(lambda: ap.state.t - t0 >= seconds, 60 + 10 * seconds,
+                 f"{seconds} s of simulated time")
+
+
 def test_offboard_position_setpoints_are_reached_and_a_velocity_setpoint_lands(scn):
     from mavsdk.asyncio.plugins.action import ActionAsync
     from mavsdk.asyncio.plugins.offboard import OffboardAsync, PositionNedYaw, VelocityNedYaw
@@ -112,10 +120,10 @@ def _manual_flight(ep, start_mode: str, forward: float):
 
     ap = ep.autopilot
 
-    async def sample(seconds: float) -> list:
-        out, end = [], time.monotonic() + seconds
-        while time.monotonic() < end:
-            s = ap.state
+    async def sample(seconds: float) -> list:  # over ``seconds`` of simulated time
+        out, t0, deadline = [], ap.state.t, time.monotonic() + 60
+        while (s := ap.state).t - t0 < seconds:
+            assert time.monotonic() < deadline, "the simulated clock stalled"
             out.append((s.x, s.y, s.z, s.ve, s.vn))
             await asyncio.sleep(0.05)
         return out
@@ -129,10 +137,10 @@ def _manual_flight(ep, start_mode: str, forward: float):
             sticks.value = (0.0, 0.0, 1.0, 0.0)  # full up
             await _until(lambda: ap.state.z > 8.0, 20, "climbed to 8 m")
             sticks.value = (0.0, 0.0, 0.5, 0.0)
-            await asyncio.sleep(1.5)  # stops climbing
+            await _sim_sleep(ap, 1.5)  # stops climbing
             hold = await sample(2.0)
             sticks.value = (forward, 0.0, 0.5, 0.0)
-            await asyncio.sleep(2.5)
+            await _sim_sleep(ap, 2.5)
             fly = await sample(2.0)
             sticks.value = (0.0, 0.0, 0.0, 0.0)  # full down
             await _until(lambda: not ap.armed, 40, "landed and disarmed")
