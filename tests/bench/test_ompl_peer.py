@@ -43,3 +43,22 @@ def test_a_first_solution_is_safe_ends_at_the_goal_and_repeats_with_its_seed(roo
     assert b["points"] == a["points"]  # one seed, one answer
     c = ompl_peer.run("ros_5m", planner, seed=4, budget_s=30.0)
     assert c["found"] and not math.isclose(c["length_m"], a["length_m"])  # the seed is used
+
+
+@pytest.mark.parametrize("name", ["ros_5m", "paper_3d"])
+def test_the_fast_validity_check_gives_the_exact_rules_answer(name):
+    scn = bm.load(name)
+    w, d_min = scn.world, scn.constraints.d_min
+    valid = ompl_peer._validity(w, d_min)
+    rng = np.random.default_rng(7)
+    pts = rng.random((4000, w.ndim)) * w.extent
+    # and states right at d_min from an obstacle, where the node bound cannot decide
+    occ = np.argwhere(w.occupied)[rng.integers(0, int(w.occupied.sum()), 500)] * w.resolution
+    u = rng.normal(size=(500, w.ndim))
+    ring = occ + d_min * (1 + rng.uniform(-0.02, 0.02, (500, 1))) * u / np.linalg.norm(
+        u, axis=1, keepdims=True)
+    pts = np.clip(np.concatenate([pts, ring]), 0.0, w.extent)
+    c = w.clearance_at(pts)
+    exact = (c >= d_min) & (c > 0)
+    assert 0.05 < exact.mean() < 0.98  # both answers occur
+    assert [valid(list(p)) for p in pts] == exact.tolist()
