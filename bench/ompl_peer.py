@@ -5,9 +5,10 @@ The same problem as ours (:mod:`planner.rrt`): states in the world box cut to th
 band, valid when at least d_min from every occupied node (``World.clearance_at``'s exact
 answer, decided from the node clearances wherever they suffice: the same states accepted,
 first solutions 6-11x sooner), motions checked by OMPL's discrete validator every quarter of a
-lattice spacing, the planners' range our ``step_m`` (4 spacings). Every path OMPL returns is checked again exactly
-(:func:`planner.metrics.unsafe_points`, the rule of ``Lattice.segment_ok``), so a segment
-that the discrete check let through counts as unsafe instead of passing silently.
+lattice spacing, the planners' range our ``step_m`` (4 spacings). Every path OMPL returns is
+checked again exactly (:func:`planner.metrics.unsafe_points`, the rule of
+``Lattice.segment_ok``), so a segment that the discrete check let through counts as unsafe
+instead of passing silently.
 
 OMPL's random seed is process-global and can be set once (``ompl.util.RNG.setSeed``), so
 each (planner, seed) runs in a fresh interpreter: a seed gives one answer. Its time budget

@@ -122,7 +122,7 @@ def render(res: dict) -> str:
         + "). peak MB = peak RSS of a fresh interpreter running one plan (about 170 MB of "
         "it is Python, numpy, scipy and numba); plan MB = its growth during the plan. found = "
         "share of runs with a path. The paper's 'Proposed model' row is printed beside each "
-        "of our three ACO-APF readings, its SACO beside our ACO.",
+        "of our ACO-APF readings and the blind walks, its SACO beside our ACO.",
         LEGEND,
         "Not implemented here (the paper's numbers: iterations, fitness, time s, MB): "
         + "; ".join(f"{scale} {name} {v}" for scale, d in res["paper_only"].items()

@@ -91,7 +91,7 @@ def render(res: dict) -> str:
     return "\n".join([markdown(res["rows"], COLUMNS), "", *notes(res),
                       "The paper's lengths are its 3-D study's km figures reused (see "
                       "bench/simple.py); its ACO-APF values are printed beside each of our "
-                      "three ACO-APF readings.", LEGEND])
+                      "ACO-APF readings and the blind walks.", LEGEND])
 
 
 def plot(res: dict, path: Path) -> None:

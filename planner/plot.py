@@ -101,8 +101,10 @@ def world_figure(world: World, path: str | Path, start: Sequence[float] | None =
                 ax.scatter(*q[:3], marker=mark, s=80, label=lab, depthshade=False, zorder=6)
             else:
                 ax.scatter(q[0], q[1], marker=mark, s=80, label=lab, zorder=5)
-    if paths or start is not None:
-        ax.legend(loc="upper left", fontsize=8)
+    if paths or start is not None:  # below the map, where it hides no obstacle
+        n = len(paths or {}) + (start is not None) + (goal is not None)
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1 if three else -0.08),
+                  ncol=min(3, n), fontsize=8, frameon=False)
     ax.set_title(title or "world")
     if history:
         hx = fig.add_subplot(1, ncols, 2)
