@@ -203,7 +203,7 @@ def test_follow_target_keeps_the_configured_distance_side_and_height(scn):
             x0, y0, t0 = s.x, s.y, s.t
             offsets = []
             wall_deadline = time.monotonic() + 120
-            while s.t - t0 < 14.0:
+            while (s := ap.state).t - t0 < 14.0:
                 assert time.monotonic() < wall_deadline, "the simulated clock stalled"
                 lat, lon, _ = geo.geodetic(x0, y0 + 2.0 * (s.t - t0), 0.0)
                 await fm.set_target_location(TargetLocation(lat, lon, alt, 2.0, 0.0, 0.0))
