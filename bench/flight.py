@@ -11,8 +11,9 @@ memory, per world over seeds 1..N (80 ants x 400 iterations, default weights):
 * the exact optimum of the flight cost, and the plain-lattice A* path scored on the same
   cost (its length is the optimum, its flight cost is not);
 * ``aco-apf`` with ``cost = "flight"`` (the field on), ``aco-improved`` with the same options
-  (the same colony without the field: the ablation of the field), and the blind walks
-  (alpha = beta = 0);
+  (the same colony without the field: the ablation of the field), the colony without its
+  local search (``shift = false``: the ablation of planner.segment_shift), and the blind
+  walks (alpha = beta = 0, the segment shifts on);
 * the same colony with ``merge = "exact"`` (construct-merge-solve on length, kept only when
   it lowers the flight cost).
 
@@ -23,6 +24,7 @@ strictly below the A* path. ``time s`` is plan()'s wall time (kernels loaded).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -40,6 +42,8 @@ FLIGHT = {"cost": "flight"}
 ROWS = {  # key: (algorithm, label, options)
     "field": ("aco-apf", "ACO-APF colony, cost = flight (field on)", FLIGHT),
     "no-field": ("aco-improved", "the same colony without the field (aco-improved)", FLIGHT),
+    "no-shift": ("aco-apf", "the colony without the segment shifts (shift = false)",
+                 {**FLIGHT, "shift": False}),
     "blind": ("aco-apf", "blind walks (alpha = beta = 0)", {**FLIGHT, "alpha": 0.0,
                                                             "beta": 0.0}),
     "merge": ("aco-apf", "ACO-APF + exact merge (CMSA)", {**FLIGHT, "merge": "exact"}),
@@ -61,15 +65,14 @@ def _run(name: str, algorithm: str, options: dict, seed: int, budget: dict | Non
          ref: float, astar: float) -> dict[str, Any]:
     import time
 
-    from planner import option_names, plan_scenario
+    from planner import option_names
 
     bm.warm_algorithm(name, algorithm, options)  # once a process (a seed job's worker)
     scn = bm.load(name)
     names = option_names(algorithm)
     opts = {**{k: v for k, v in (budget or {}).items() if k in names}, **options}
     t0 = time.perf_counter()
-    r = plan_scenario(scn, algorithm, seed=seed, margin=False, **opts) \
-        if _takes_margin() else plan_scenario(scn, algorithm, seed=seed, **opts)
+    r = _plan(scn, algorithm, seed=seed, **opts)
     wall = time.perf_counter() - t0
     c = r.cost
     total = c.get("total_m") if r.found else None
@@ -81,29 +84,27 @@ def _run(name: str, algorithm: str, options: dict, seed: int, budget: dict | Non
             "converged_iteration": r.converged_iteration or None, "time_s": wall}
 
 
-def _takes_margin() -> bool:
-    """Whether plan_scenario has the flown-mission ``margin`` keyword (another branch's)."""
-    import inspect
-
+def _plan(scn, algorithm: str, **opts):
+    """plan_scenario on the scenario's own d_min, without the flown-mission margin: every
+    row and both references search the same lattice (the margin binds on the cities)."""
     from planner import plan_scenario
 
-    return "margin" in inspect.signature(plan_scenario).parameters
+    return plan_scenario(scn, algorithm, margin=False, **opts)
 
 
 def references(name: str) -> dict[str, Any]:
     """The exact flight optimum and the A* path scored on the flight cost (metres)."""
     import time
 
-    from planner import plan_scenario
     from planner.aco_variants import ACOAPF
     from planner.flight_cost import score
     from planner.lattice import Lattice
 
     scn = bm.load(name)
     t0 = time.perf_counter()
-    ref = plan_scenario(scn, "dijkstra-flight")
+    ref = _plan(scn, "dijkstra-flight")
     t_ref = time.perf_counter() - t0
-    astar = plan_scenario(scn, "astar")
+    astar = _plan(scn, "astar")
     p = ACOAPF(cost="flight")
     lat = Lattice(scn.world, scn.constraints)
     a_cost = score(lat, scn.start_node, scn.goal_node, astar.grid_path, p.cost_weights(),
@@ -113,36 +114,40 @@ def references(name: str) -> dict[str, Any]:
             "ref_cost": ref.cost, "astar_turns": astar.turns}
 
 
-def measure(runs: int, quick: bool, progress=None) -> dict[str, Any]:
-    worlds = QUICK_WORLDS if quick else WORLDS
+def measure(runs: int, quick: bool, progress=None, worlds: Sequence[str] | None = None,
+            slow: Sequence[str] = SLOW) -> dict[str, Any]:
+    """Every row on ``worlds`` (bundled names or scenario paths; default: the bundled
+    worlds), seeds 1..runs, at most :data:`SLOW_CAP` on the ``slow`` ones."""
+    worlds = tuple(worlds or (QUICK_WORLDS if quick else WORLDS))
     budget = QUICK_BUDGET if quick else None
-    n_of = {w: min(runs, SLOW_CAP) if w in SLOW else runs for w in worlds}
+    n_of = {w: min(runs, SLOW_CAP) if w in slow else runs for w in worlds}
     count = Counter(sum(n_of[w] * len(ROWS) + 1 for w in worlds), progress)
     rows, refs = [], {}
     for name in worlds:
         ref = references(name)
-        refs[name] = ref
+        refs[Path(name).stem] = ref
         count.step()
         r_m, a_m = ref["ref_m"], ref["astar_m"]
+        group = Path(name).stem
         rows.append(row("reference", "exact reference (dijkstra-flight)",
                         [{"seed": 0, "cost_m": r_m, "x_ref": 1.0,
                           "x_astar": r_m / a_m if r_m else None, "time_s": ref["ref_s"],
                           **{k: ref["ref_cost"].get(k) for k in ("length_m", "turn_m",
                                                                  "clearance_m")}}],
-                        COLUMNS, group=name))
+                        COLUMNS, group=group))
         rows.append(row("astar", "A* (plain lattice) scored on the flight cost",
                         [{"seed": 0, "cost_m": a_m, "x_ref": a_m / r_m if r_m else None,
                           "x_astar": 1.0, "length_m": ref["astar_length_m"]}],
-                        COLUMNS, group=name))
+                        COLUMNS, group=group))
         done = iter(map_runs([(_run, (name, alg, opts, seed, budget, r_m, a_m))
                               for alg, _, opts in ROWS.values()
                               for seed in range(1, n_of[name] + 1)], count.step))
         for key, (_, label, _) in ROWS.items():
             out = [next(done) for _ in range(n_of[name])]
-            rows.append(row(key, label, out, COLUMNS, group=name))
+            rows.append(row(key, label, out, COLUMNS, group=group))
     return {"columns": [c.key for c in COLUMNS], "rows": rows, "references": refs,
             "budget": budget or {"ants": 80, "iterations": 400}, "slow_cap": SLOW_CAP,
-            "weights": _weights()}
+            "slow": [Path(w).stem for w in worlds if w in slow], "weights": _weights()}
 
 
 def _weights() -> dict[str, float]:
@@ -158,7 +163,7 @@ def verdict(res: dict) -> list[str]:
     out = []
     by = {(r["group"], r["key"]): r for r in res["rows"]}
     for g in dict.fromkeys(r["group"] for r in res["rows"]):
-        f, nf = by.get((g, "field")), by.get((g, "no-field"))
+        f, nf, ns = by.get((g, "field")), by.get((g, "no-field")), by.get((g, "no-shift"))
         if not f or f["values"]["x_ref"]["mean"] is None:
             continue
         xr, xa = f["values"]["x_ref"]["mean"], f["values"]["x_astar"]["mean"]
@@ -166,8 +171,9 @@ def verdict(res: dict) -> list[str]:
         line = (f"{g}: colony {xr:.4f} x ref (target 1.02: {'met' if xr <= 1.02 else 'MISSED'})"
                 f", {xa:.4f} x A* (worst seed {worst_a:.4f}; target < 1: "
                 f"{'met' if worst_a is not None and worst_a < 1 else 'MISSED'})")
-        if nf and nf["values"]["x_ref"]["mean"] is not None:
-            line += f"; without the field {nf['values']['x_ref']['mean']:.4f} x ref"
+        for label, other in (("the field", nf), ("the shifts", ns)):
+            if other and other["values"]["x_ref"]["mean"] is not None:
+                line += f"; without {label} {other['values']['x_ref']['mean']:.4f} x ref"
         out.append(line)
     return out
 
@@ -178,12 +184,19 @@ def render(res: dict) -> str:
     lines = [markdown(res["rows"], COLUMNS, group="world", paper=False), "",
              f"{b['ants']} ants x {b['iterations']} iterations; weights w_turn {w['w_turn']:g}, "
              f"w_climb {w['w_climb']:g}, w_descent {w['w_descent']:g}, w_clear "
-             f"{w['w_clear']:g} (planner/flight_cost.py; costs in metres). maze_500 and "
-             f"city_3d: n = min(--runs, {res['slow_cap']}).", *verdict(res)]
+             f"{w['w_clear']:g} (planner/flight_cost.py; costs in metres)." + _slow(res),
+             *verdict(res)]
     for name, ref in res["references"].items():
         if ref["ref_m"] is None:
             lines.append(f"{name}: no exact reference ({ref['ref_message']})")
     return "\n".join(lines)
+
+
+def _slow(res: dict) -> str:
+    slow = res.get("slow", list(SLOW))  # results saved before the key
+    if not slow:
+        return ""
+    return f" {' and '.join(slow)}: n = min(--runs, {res['slow_cap']})."
 
 
 def plot(res: dict, path: Path) -> None:

@@ -29,7 +29,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def scenario_path(name: str) -> Path:
-    return MISSIONS / f"{name}.toml"
+    """A bundled world's scenario by name, or any scenario file given by its path."""
+    return Path(name) if name.endswith(".toml") else MISSIONS / f"{name}.toml"
 
 
 @cache

@@ -96,19 +96,22 @@ each testable through the functions below:
   (q0 = 0), no local update and no restart. ``stop`` (opt-in, 0 by default) ends a run
   after that many restarts in a row found no better path, recorded as ``stopped_at``: a
   shorter run than the paper's fixed 400 iterations, so reported apart from it.
-* The answer is the colony's own best walk, improved per path by two switchable steps, on by
+* The answer is the colony's own best walk, improved per path by switchable steps, on by
   default for ``aco-improved`` and ``aco-apf`` and off for the baselines. ``loops``: each
   arriving ant's walk loses its loops (:func:`planner.path_repair.erase_loops`: from each
   kept node, to the walk's latest node one legal move away; kept when it lowers the cost).
   ``shortcut`` (decisions P14): sub-paths of up to ``shortcut_window`` moves of each
   iteration's best become shorter straight chains of legal moves
   (:func:`planner.path_repair.shortcut`, run by :func:`~planner.path_repair.shortcut_rays`
-  with one ray-table lookup per straight run). ``merge="exact"`` (off by default) replaces the
+  with one ray-table lookup per straight run). ``shift`` (decisions D6b, under the flight
+  cost only): then runs of up to 32 of its nodes move by one lattice move where that lowers
+  the flight cost (:mod:`planner.segment_shift`). ``merge="exact"`` (off by default) replaces the
   iteration's best by the shortest chain of legal moves through the nodes of every walk of
   the iteration and of the best-so-far path (:func:`planner.path_repair.join_walks`): Blum's
   construct-merge-solve (CMSA), not ant colony optimisation, since on a lattice the union of
   80 walks usually holds the optimum whatever the ants learnt. ``colony_length_m`` in the
-  stats is the best single walk (after ``loops``), before the shortcut or the merge.
+  stats is the best single walk (after ``loops``), before the shortcut, the shifts or the
+  merge.
 * ``cost="flight"`` (decisions D6, :mod:`planner.flight_cost`): the colony minimises length
   + turns + climb + exposure instead of the length; the same terms enter Eq. 6's distance.
 """

@@ -129,13 +129,15 @@ class AntSystem:
     walks of each iteration by an exact shortest-path search (Blum's construct-merge-solve,
     not ant colony optimisation; "none" by default);
     ``loops`` loop elimination of each ant's walk; ``shortcut`` / ``shortcut_window`` the
-    local shortcut pass of each iteration's best path; ``q0`` ACS's pseudo-random proportional
-    rule and ``xi`` its local update; ``restart`` MMAS's restart after that many iterations
-    without a better path (0: never); ``stop`` ends the run after that many restarts in a
-    row found no better path (0: never, the default: the full budget; the iteration it
-    stopped at is ``stats["stopped_at"]``); ``cost`` "length" or "flight" with the weights
-    ``w_turn``, ``w_climb``, ``w_descent``, ``w_clear`` (:mod:`planner.flight_cost`);
-    ``threads`` ants walk on this many cores (0 = all; the answer is the same).
+    local shortcut pass of each iteration's best path; ``shift`` the segment shifts of each
+    iteration's best under the flight cost (:mod:`planner.segment_shift`); ``q0`` ACS's
+    pseudo-random proportional rule and ``xi`` its local update; ``restart`` MMAS's restart
+    after that many iterations without a better path (0: never); ``stop`` ends the run
+    after that many restarts in a row found no better path (0: never, the default: the
+    full budget; the iteration it stopped at is ``stats["stopped_at"]``); ``cost``
+    "length" or "flight" with the weights ``w_turn``, ``w_climb``, ``w_descent``,
+    ``w_clear`` (:mod:`planner.flight_cost`); ``threads`` ants walk on this many cores
+    (0 = all; the answer is the same).
     """
 
     ants: int = 80
@@ -153,6 +155,7 @@ class AntSystem:
     loops: bool = False
     shortcut: bool = False
     shortcut_window: int = 16
+    shift: bool = False
     q0: float = 0.0
     xi: float = 0.0
     restart: int = 0
@@ -334,6 +337,7 @@ class ImprovedACO(AntSystem):
     loops: bool = True
     shortcut: bool = True
     shortcut_window: int = 48  # 16 left maze_500 at 1.05 x the optimum, 48 at 1.01-1.03
+    shift: bool = True
     # 2 instead of 4: 24-35 % fewer ant steps on maze_100, maze_500 and city_3d at the same
     # lengths; 10 of 26 moves: 1.3-1.6x the steps per second in 3-D, the same lengths
     # (bench/results/colony.md, decisions P14b and P16)

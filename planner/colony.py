@@ -25,8 +25,10 @@ from planner.lattice import Lattice
 from planner.path_repair import free_length, join_walks, shortcut_rays
 from planner.pheromone import Pheromone
 from planner.result import Search
+from planner.segment_shift import shift_path
 
-MEMO = 64  # shortcut passes remembered (two int32 paths each: a few MB at most)
+SHIFT_WINDOW, SHIFT_PASSES = 32, 50  # nodes a segment shift moves at most; passes at most
+MEMO = 64  # repairs (shortcut, shifts) remembered: two int32 paths each, a few MB at most
 WALK_BUFFER = 1 << 21  # nodes of all walks of an iteration kept at most (8 MB), see the cap
 OUTCOMES = {"reached": ants.REACHED, "capped": ants.CAPPED, "exhausted": ants.EXHAUSTED,
             "pruned": ants.PRUNED}
@@ -107,6 +109,10 @@ class Colony:
         self.cost = CostModel(lattice, goal, p.cost_weights(), p.field(), d_se)
         self._heuristic(goal)
         self._field(goal, d_se)
+        # the segment shifts (planner.segment_shift) serve the flight cost's terms; on the
+        # length the shortcut pass already does what a shift could
+        self.shift = bool(p.shift and self.cost.weights.flight)
+        self.where = np.full(self.query.n_nodes if self.shift else 1, -1, dtype=np.int32)
         tau, tau_min, tau_max = p.initial_trails(self.query)
         self.trails = Pheromone(tau, p.alpha, tau_min, tau_max)
         del tau
@@ -116,7 +122,7 @@ class Colony:
         self.best_len, self.best_path, self.best_raw = math.inf, None, math.inf
         self.totals = {"ant_steps": 0, "backtracks": 0, "restarts": 0,
                        **{k: 0 for k in OUTCOMES}}
-        # the shortcut passes of recent iteration bests: walk bytes -> (out, cost); a
+        # the repairs of recent iteration bests: walk bytes -> (out, cost); a
         # converging colony's best walk often returns after an iteration or two
         self.memo: dict[bytes, tuple[np.ndarray, float]] = {}
         self.walk_s = 0.0
@@ -228,12 +234,12 @@ class Colony:
             self.best_raw = min(self.best_raw, length)
         if p.merge == "exact":
             path, length = self._merge(path, length)
-        if path is not None and p.shortcut:
+        if path is not None and (p.shortcut or self.shift):
             key = path.tobytes()
             if key not in self.memo:
                 if len(self.memo) >= MEMO:
                     del self.memo[next(iter(self.memo))]  # the oldest
-                self.memo[key] = self._shortcut(path, length)
+                self.memo[key] = self._repair(path, length)
             path, length = self.memo[key]
         return path, length
 
@@ -258,15 +264,27 @@ class Colony:
         return float(walk_cost(row, len(row), self.strides, self.mlen, cm.stab, cm.mcl,
                                cm.expo, cm.w))
 
-    def _shortcut(self, flat_path: np.ndarray, cost: float) -> tuple[np.ndarray, float]:
-        """A path after the shortcut pass and its cost, the pass kept only when it lowers the
-        cost (it always shortens; under the flight cost a straight chain may turn more).
-        Every iteration's best gets it: a raw walk rarely beats a best path that had it."""
-        out = np.ascontiguousarray(self.lattice.unflat(flat_path).astype(np.int64))
-        out = shortcut_rays(out, self.lattice.rays, self.cstrides, self.p.shortcut_window, 50)
-        flat = (out @ self.cstrides).astype(np.int32)
-        c = self.path_cost(flat)
-        return (flat, c) if c < cost else (flat_path, cost)
+    def _repair(self, flat_path: np.ndarray, cost: float) -> tuple[np.ndarray, float]:
+        """A path after the shortcut pass, then the segment shifts, and its cost. The
+        shortcut is kept only when it lowers the cost (it always shortens; under the flight
+        cost a straight chain may turn more); a shift is made only when it does. Every
+        iteration's best gets them: a raw walk rarely beats a best path that had them."""
+        if self.p.shortcut:
+            out = np.ascontiguousarray(self.lattice.unflat(flat_path).astype(np.int64))
+            out = shortcut_rays(out, self.lattice.rays, self.cstrides, self.p.shortcut_window,
+                                50)
+            flat = (out @ self.cstrides).astype(np.int32)
+            c = self.path_cost(flat)
+            if c < cost:
+                flat_path, cost = flat, c
+        if self.shift:
+            out = shift_path(self.cost, self.lattice.unflat(flat_path), SHIFT_WINDOW,
+                             SHIFT_PASSES, self.where)
+            flat = (out @ self.cstrides).astype(np.int32)
+            c = self.path_cost(flat)
+            if c < cost:
+                flat_path, cost = flat, c
+        return flat_path, cost
 
     def offer(self, path: np.ndarray | None, length: float) -> bool:
         """Whether ``path`` is a new best (and keep it if so)."""
@@ -302,6 +320,7 @@ class Colony:
                  "colony_length_m": (self.best_raw * res if math.isfinite(self.best_raw)
                                      else None),
                  "merge": p.merge, "loops": bool(p.loops), "shortcut": bool(p.shortcut),
+                 "shift": self.shift,
                  "q0": p.q0, "cost": self.cost.weights.cost, **p.extra_stats()}
         if self.best_path is None:
             return Search(history=history, stats=stats,
