@@ -159,8 +159,10 @@ def plot(res: dict, path: Path) -> None:
         if log:
             ax.set_yscale("log")
         ax.grid(alpha=0.3, axis="y")
-    axes[0].legend(fontsize=7)
+    # below the panels: inside one it hid the 30 x 30 bars
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=5, fontsize=8, frameon=False)
     fig.suptitle("Table 4 with our measurements (n per cell in the table)")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.11, 1, 1))
     fig.savefig(path, dpi=110)
     plt.close(fig)
