@@ -124,11 +124,10 @@ def measure(runs: int, quick: bool, progress=None, worlds: Sequence[str] | None 
     count = Counter(sum(n_of[w] * len(ROWS) + 1 for w in worlds), progress)
     rows, refs = [], {}
     for name in worlds:
-        ref = references(name)
-        refs[Path(name).stem] = ref
+        group = Path(name).stem  # a path's file name, or the bundled name itself
+        ref = refs[group] = references(name)
         count.step()
         r_m, a_m = ref["ref_m"], ref["astar_m"]
-        group = Path(name).stem
         rows.append(row("reference", "exact reference (dijkstra-flight)",
                         [{"seed": 0, "cost_m": r_m, "x_ref": 1.0,
                           "x_astar": r_m / a_m if r_m else None, "time_s": ref["ref_s"],
