@@ -12,6 +12,7 @@ and the error JSBSim logs for it goes to the null logger of the thread that call
 
 from __future__ import annotations
 
+import ctypes
 import math
 import os
 import threading
@@ -49,7 +50,19 @@ def quiet() -> None:
     """Route this thread's JSBSim log records to a null logger (idempotent)."""
     if getattr(_local, "logger", None) is None:
         _local.logger = _NullLogger()
+        _pin(_local.logger)
         jsbsim.set_logger(_local.logger)
+
+
+def _pin(logger: jsbsim.FGLogger) -> None:
+    """One reference more, never given back, on ``logger`` and on the level and format
+    members JSBSim's wrapper of it holds. JSBSim keeps a thread's logger in C++ thread-local
+    storage and drops those references when the OS thread ends: without the GIL, and for a
+    thread that flew while the process exits, during the interpreter's shutdown. Freeing
+    them there crashed the process at exit (SIGSEGV in 2-5 of 8 runs of a thread-flown
+    vehicle beside two busy loops); pinned, the drop frees nothing."""
+    for obj in (logger, *jsbsim.LogLevel, *jsbsim.LogFormat):
+        ctypes.pythonapi.Py_IncRef(ctypes.py_object(obj))
 
 
 def load_aircraft(model: str, dt: float) -> jsbsim.FGFDMExec:

@@ -273,3 +273,25 @@ def test_a_mission_started_in_the_air_flies_on_from_there():
     assert r.completed and r.items_reached == 4
     assert abs(r.final[0] - 50.0) < 0.5 and abs(r.final[1] - 50.0) < 0.5  # back home, landed
     assert r.samples[0, 3] == pytest.approx(15.0, abs=0.3)  # no reset to the ground
+
+
+def test_a_thread_s_jsbsim_logger_outlives_the_thread():
+    """JSBSim drops a thread's logger references when the OS thread ends, without the GIL
+    (at process exit, during the shutdown): sim.fdm pins them so that drop frees nothing."""
+    import sys
+    import threading
+
+    import jsbsim
+
+    from sim import fdm
+
+    member = jsbsim.LogLevel.FATAL
+    before = sys.getrefcount(member)
+    held = []
+    t = threading.Thread(target=lambda: (fdm.quiet(), held.append(fdm._local.logger)))
+    t.start()
+    t.join()
+    logger = held.pop()
+    # the pin and JSBSim's wrapper each hold one; none is given back when the thread ends
+    assert sys.getrefcount(member) >= before + 2
+    assert sys.getrefcount(logger) >= 4  # ours, the pin, the wrapper's, getrefcount's
