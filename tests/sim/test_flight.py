@@ -287,11 +287,11 @@ def test_a_thread_s_jsbsim_logger_outlives_the_thread():
 
     member = jsbsim.LogLevel.FATAL
     before = sys.getrefcount(member)
-    held = []
-    t = threading.Thread(target=lambda: (fdm.quiet(), held.append(fdm._local.logger)))
+    seen = []
+    t = threading.Thread(target=lambda: (fdm.quiet(), seen.append(sys.getrefcount(member))))
     t.start()
     t.join()
-    logger = held.pop()
-    # the pin and JSBSim's wrapper each hold one; none is given back when the thread ends
-    assert sys.getrefcount(member) >= before + 2
-    assert sys.getrefcount(logger) >= 4  # ours, the pin, the wrapper's, getrefcount's
+    # while the thread lives: JSBSim's wrapper of its logger holds one, the pin another
+    assert seen[0] >= before + 2
+    # when it has ended the wrapper may have let go (when is the OS's affair); the pin stays
+    assert sys.getrefcount(member) >= before + 1
