@@ -277,7 +277,8 @@ def test_a_mission_started_in_the_air_flies_on_from_there():
 
 def test_a_thread_s_jsbsim_logger_outlives_the_thread():
     """JSBSim drops a thread's logger references when the OS thread ends, without the GIL
-    (at process exit, during the shutdown): sim.fdm pins them so that drop frees nothing."""
+    (at process exit, during the shutdown): sim.fdm pins them so that the drop frees
+    nothing. Counted against a control object in the same frame, after JSBSim has let go."""
     import sys
     import threading
 
@@ -285,13 +286,18 @@ def test_a_thread_s_jsbsim_logger_outlives_the_thread():
 
     from sim import fdm
 
-    member = jsbsim.LogLevel.FATAL
-    before = sys.getrefcount(member)
     seen = []
-    t = threading.Thread(target=lambda: (fdm.quiet(), seen.append(sys.getrefcount(member))))
+
+    def fly():
+        fdm.quiet()
+        logger = fdm._local.logger
+        other = fdm._NullLogger()
+        fdm._pin(other)
+        jsbsim.set_logger(other)  # JSBSim lets its wrapper of ``logger`` go, here
+        control = fdm._NullLogger()
+        seen.append(sys.getrefcount(logger) - sys.getrefcount(control))
+
+    t = threading.Thread(target=fly)
     t.start()
     t.join()
-    # while the thread lives: JSBSim's wrapper of its logger holds one, the pin another
-    assert seen[0] >= before + 2
-    # when it has ended the wrapper may have let go (when is the OS's affair); the pin stays
-    assert sys.getrefcount(member) >= before + 1
+    assert seen == [2]  # thread-local storage and the pin; 1 without the pin
