@@ -59,8 +59,8 @@ def _pin(logger: jsbsim.FGLogger) -> None:
     members JSBSim's wrapper of it holds. JSBSim keeps a thread's logger in C++ thread-local
     storage and drops those references when the OS thread ends: without the GIL, and for a
     thread that flew while the process exits, during the interpreter's shutdown. Freeing
-    them there crashed the process at exit (SIGSEGV in 2-5 of 8 runs of a thread-flown
-    vehicle beside two busy loops); pinned, the drop frees nothing."""
+    them there crashed the process at exit (SIGSEGV in 13 of 26 runs of a thread-flown
+    vehicle beside two busy loops, 0 of 18 pinned): pinned, the drop frees nothing."""
     for obj in (logger, *jsbsim.LogLevel, *jsbsim.LogFormat):
         ctypes.pythonapi.Py_IncRef(ctypes.py_object(obj))
 
