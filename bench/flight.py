@@ -12,7 +12,8 @@ memory, per world over seeds 1..N (80 ants x 400 iterations, default weights):
   cost (its length is the optimum, its flight cost is not);
 * ``aco-apf`` with ``cost = "flight"`` (the field on), ``aco-improved`` with the same options
   (the same colony without the field: the ablation of the field), the colony without its
-  local search (``shift = false``: the ablation of planner.segment_shift), and the blind
+  local search (``shift = false``: the ablation of planner.segment_shift), the colony that
+  repairs only its iteration's best walk, not its four best (``repairs = 1``), and the blind
   walks (alpha = beta = 0, the segment shifts on);
 * the same colony with ``merge = "exact"`` (construct-merge-solve on length, kept only when
   it lowers the flight cost).
@@ -44,6 +45,8 @@ ROWS = {  # key: (algorithm, label, options)
     "no-field": ("aco-improved", "the same colony without the field (aco-improved)", FLIGHT),
     "no-shift": ("aco-apf", "the colony without the segment shifts (shift = false)",
                  {**FLIGHT, "shift": False}),
+    "one-repair": ("aco-apf", "the colony repairing only its best walk (repairs = 1)",
+                   {**FLIGHT, "repairs": 1}),
     "blind": ("aco-apf", "blind walks (alpha = beta = 0)", {**FLIGHT, "alpha": 0.0,
                                                             "beta": 0.0}),
     "merge": ("aco-apf", "ACO-APF + exact merge (CMSA)", {**FLIGHT, "merge": "exact"}),
@@ -162,7 +165,8 @@ def verdict(res: dict) -> list[str]:
     out = []
     by = {(r["group"], r["key"]): r for r in res["rows"]}
     for g in dict.fromkeys(r["group"] for r in res["rows"]):
-        f, nf, ns = by.get((g, "field")), by.get((g, "no-field")), by.get((g, "no-shift"))
+        f, nf, ns, n1 = (by.get((g, k)) for k in ("field", "no-field", "no-shift",
+                                                  "one-repair"))
         if not f or f["values"]["x_ref"]["mean"] is None:
             continue
         xr, xa = f["values"]["x_ref"]["mean"], f["values"]["x_astar"]["mean"]
@@ -170,7 +174,8 @@ def verdict(res: dict) -> list[str]:
         line = (f"{g}: colony {xr:.4f} x ref (target 1.02: {'met' if xr <= 1.02 else 'MISSED'})"
                 f", {xa:.4f} x A* (worst seed {worst_a:.4f}; target < 1: "
                 f"{'met' if worst_a is not None and worst_a < 1 else 'MISSED'})")
-        for label, other in (("the field", nf), ("the shifts", ns)):
+        for label, other in (("the field", nf), ("the shifts", ns),
+                             ("the repairs of the 2nd-4th best walks", n1)):
             if other and other["values"]["x_ref"]["mean"] is not None:
                 line += f"; without {label} {other['values']['x_ref']['mean']:.4f} x ref"
         out.append(line)

@@ -156,6 +156,7 @@ class AntSystem:
     shortcut: bool = False
     shortcut_window: int = 16
     shift: bool = False
+    repairs: int = 1
     q0: float = 0.0
     xi: float = 0.0
     restart: int = 0
@@ -192,6 +193,7 @@ class AntSystem:
         check_option(self.shortcut_window >= 2, "shortcut_window",
                      f"must be >= 2 (got {self.shortcut_window})")
         check_option(self.threads >= 0, "threads", f"must be >= 0 (got {self.threads})")
+        check_option(self.repairs >= 1, "repairs", f"must be >= 1 (got {self.repairs})")
         check_option(self.merge in MERGES, "merge",
                      f"must be one of {', '.join(MERGES)} (got {self.merge!r})")
         check_option(0 <= self.q0 <= 1, "q0", f"must be in [0, 1] (got {self.q0})")
@@ -338,6 +340,9 @@ class ImprovedACO(AntSystem):
     shortcut: bool = True
     shortcut_window: int = 48  # 16 left maze_500 at 1.05 x the optimum, 48 at 1.01-1.03
     shift: bool = True
+    # the shifts change a walk's flight cost more than the walks differ: the raw best is a
+    # poor guess of the repaired best (decisions D6c)
+    repairs: int = 4
     # 2 instead of 4: 24-35 % fewer ant steps on maze_100, maze_500 and city_3d at the same
     # lengths; 10 of 26 moves: 1.3-1.6x the steps per second in 3-D, the same lengths
     # (bench/results/colony.md, decisions P14b and P16)

@@ -112,6 +112,7 @@ class Colony:
         # the segment shifts (planner.segment_shift) serve the flight cost's terms; on the
         # length the shortcut pass already does what a shift could
         self.shift = bool(p.shift and self.cost.weights.flight)
+        self.repairs = min(p.repairs, p.ants) if self.shift else 1
         self.where = np.full(self.query.n_nodes if self.shift else 1, -1, dtype=np.int32)
         tau, tau_min, tau_max = p.initial_trails(self.query)
         self.trails = Pheromone(tau, p.alpha, tau_min, tau_max)
@@ -122,8 +123,7 @@ class Colony:
         self.best_len, self.best_path, self.best_raw = math.inf, None, math.inf
         self.totals = {"ant_steps": 0, "backtracks": 0, "restarts": 0,
                        **{k: 0 for k in OUTCOMES}}
-        # the repairs of recent iteration bests: walk bytes -> (out, cost); a
-        # converging colony's best walk often returns after an iteration or two
+        # the repairs of recent iterations' best walks: walk bytes -> (out, cost)
         self.memo: dict[bytes, tuple[np.ndarray, float]] = {}
         self.walk_s = 0.0
         self.stopped_at: int | None = None  # the iteration a stagnation stop ended the run
@@ -225,23 +225,50 @@ class Colony:
             self.totals[name] += int(counts[code])
 
     def iteration_best(self) -> tuple[np.ndarray | None, float]:
-        """The iteration's best walk (flat nodes, cost), after ``merge`` and ``shortcut``."""
-        p, paths, plen = self.p, self.paths, self.plen
-        k = int(np.argmin(self.lengths))
-        length = float(self.lengths[k])
-        path = paths[k, :plen[k]].copy() if math.isfinite(length) else None
+        """The iteration's best path (flat nodes, cost): its best walk after ``merge``, then
+        the cheapest of the ``repairs`` best distinct walks after ``shortcut`` and the
+        shifts."""
+        p = self.p
+        picks = self._best_walks()
+        path, length = picks[0] if picks else (None, math.inf)
         if path is not None:
             self.best_raw = min(self.best_raw, length)
         if p.merge == "exact":
             path, length = self._merge(path, length)
-        if path is not None and (p.shortcut or self.shift):
-            key = path.tobytes()
-            if key not in self.memo:
-                if len(self.memo) >= MEMO:
-                    del self.memo[next(iter(self.memo))]  # the oldest
-                self.memo[key] = self._repair(path, length)
-            path, length = self.memo[key]
-        return path, length
+        if path is None or not (p.shortcut or self.shift):
+            return path, length
+        best = self._repaired(path, length)
+        for walk, cost in picks[1:]:
+            cand = self._repaired(walk, cost)
+            if cand[1] < best[1]:
+                best = cand
+        return best
+
+    def _best_walks(self) -> list[tuple[np.ndarray, float]]:
+        """The ``repairs`` cheapest distinct walks that arrived (flat nodes, cost), cheapest
+        first, ties in ant order."""
+        out: list[tuple[np.ndarray, float]] = []
+        seen: set[bytes] = set()
+        for k in np.argsort(self.lengths, kind="stable"):
+            cost = float(self.lengths[k])
+            if len(out) == self.repairs or not math.isfinite(cost):
+                break
+            walk = self.paths[k, :self.plen[k]].copy()
+            key = walk.tobytes()
+            if key not in seen:
+                seen.add(key)
+                out.append((walk, cost))
+        return out
+
+    def _repaired(self, path: np.ndarray, cost: float) -> tuple[np.ndarray, float]:
+        """:meth:`_repair`, remembered: a converging colony's best walks often return after
+        an iteration or two."""
+        key = path.tobytes()
+        if key not in self.memo:
+            if len(self.memo) >= MEMO:
+                del self.memo[next(iter(self.memo))]  # the oldest
+            self.memo[key] = self._repair(path, cost)
+        return self.memo[key]
 
     def _merge(self, path: np.ndarray | None, cost: float) -> tuple[np.ndarray | None, float]:
         """CMSA's merge: the shortest chain through the nodes of every walk of this iteration
@@ -320,7 +347,7 @@ class Colony:
                  "colony_length_m": (self.best_raw * res if math.isfinite(self.best_raw)
                                      else None),
                  "merge": p.merge, "loops": bool(p.loops), "shortcut": bool(p.shortcut),
-                 "shift": self.shift,
+                 "shift": self.shift, "repairs": self.repairs,
                  "q0": p.q0, "cost": self.cost.weights.cost, **p.extra_stats()}
         if self.best_path is None:
             return Search(history=history, stats=stats,

@@ -6,10 +6,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from planner import plan
+from planner import plan, plan_scenario
+from planner.aco_variants import ACOAPF
+from planner.colony import Colony
 from planner.costs import CostWeights
 from planner.flight_cost import CostModel
 from planner.lattice import Constraints, Lattice
+from planner.scenario import load_scenario
 from planner.segment_shift import shift_path
 from planner.world import World
 
@@ -117,3 +120,27 @@ def test_the_colony_shifts_under_the_flight_cost_only_and_it_pays():
     with_, without = (runs[s].cost["total_m"] for s in (True, False))
     assert ref.cost["total_m"] - 1e-9 <= with_ <= 1.001 * ref.cost["total_m"]
     assert without > 1.05 * with_  # the shortcut leaves it on the wall
+
+
+def test_the_colony_keeps_the_cheapest_of_its_best_walks_after_the_repairs():
+    """Under the flight cost the raw walks' order is a poor guess of the repaired order:
+    ``repairs`` = 4 keeps the cheapest of the four best distinct walks after the shortcut and
+    the shifts, which on paper_grid_30's first iteration is never the raw best's."""
+    scn = load_scenario("missions/paper_grid_30.toml")
+    lat = Lattice(scn.world, scn.constraints)
+    for seed in range(1, 4):
+        c = Colony(lat, scn.start_node, scn.goal_node, seed,
+                   ACOAPF(cost="flight", repairs=4, iterations=1))
+        c.walk(0)
+        _, got = c.iteration_best()
+        walks: list[np.ndarray] = []
+        for k in np.argsort(c.lengths, kind="stable"):
+            w = c.paths[k, :c.plen[k]]
+            if np.isfinite(c.lengths[k]) and not any(np.array_equal(w, v) for v in walks):
+                walks.append(w.copy())
+        repaired = [c._repair(w, c.path_cost(w))[1] for w in walks[:4]]
+        assert got == pytest.approx(min(repaired), rel=1e-12)
+        assert got < repaired[0] - 1e-6, seed  # the raw best's repair is not the cheapest
+    assert plan_scenario(scn, "aco-apf", seed=1, ants=10, iterations=2).stats["repairs"] == 1
+    run = plan_scenario(scn, "aco-apf", seed=1, ants=3, iterations=2, cost="flight")
+    assert run.stats["repairs"] == 3  # at most one per ant
