@@ -105,7 +105,9 @@ each testable through the functions below:
   (:func:`planner.path_repair.shortcut`, run by :func:`~planner.path_repair.shortcut_rays`
   with one ray-table lookup per straight run). ``shift`` (decisions D6b, under the flight
   cost only): then runs of up to 32 of its nodes move by one lattice move where that lowers
-  the flight cost (:mod:`planner.segment_shift`). ``merge="exact"`` (off by default) replaces the
+  the flight cost (:mod:`planner.segment_shift`); with the shifts, the ``repairs`` (4) best
+  distinct walks of the iteration get both and the cheapest result is its best (decisions
+  D6c). ``merge="exact"`` (off by default) replaces the
   iteration's best by the shortest chain of legal moves through the nodes of every walk of
   the iteration and of the best-so-far path (:func:`planner.path_repair.join_walks`): Blum's
   construct-merge-solve (CMSA), not ant colony optimisation, since on a lattice the union of

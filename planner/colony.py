@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import contextlib
 import math
+import queue
 import time
+from concurrent.futures import ThreadPoolExecutor
 
 import numba
 import numpy as np
@@ -43,7 +45,7 @@ def run_colony(lattice: Lattice, start: tuple[int, ...], goal: tuple[int, ...], 
     c = Colony(lattice, start, goal, seed, p)
     history: list[float] = []
     since_best = idle = 0  # iterations without a better path; restarts without one
-    with _numba_threads(c.threads):
+    with _numba_threads(c.threads), contextlib.closing(c):
         for it in range(p.iterations):
             c.walk(it)
             path, length = c.iteration_best()
@@ -114,6 +116,10 @@ class Colony:
         self.shift = bool(p.shift and self.cost.weights.flight)
         self.repairs = min(p.repairs, p.ants) if self.shift else 1
         self.where = np.full(self.query.n_nodes if self.shift else 1, -1, dtype=np.int32)
+        # made here, before the repairs' threads share it
+        self.rays = lattice.rays if p.shortcut else None
+        self.pool: ThreadPoolExecutor | None = None  # the repairs' threads, made when needed
+        self.scratch: queue.SimpleQueue[np.ndarray] = queue.SimpleQueue()  # their ``where``s
         tau, tau_min, tau_max = p.initial_trails(self.query)
         self.trails = Pheromone(tau, p.alpha, tau_min, tau_max)
         del tau
@@ -237,12 +243,7 @@ class Colony:
             path, length = self._merge(path, length)
         if path is None or not (p.shortcut or self.shift):
             return path, length
-        best = self._repaired(path, length)
-        for walk, cost in picks[1:]:
-            cand = self._repaired(walk, cost)
-            if cand[1] < best[1]:
-                best = cand
-        return best
+        return min(self._repaired([(path, length), *picks[1:]]), key=lambda pc: pc[1])
 
     def _best_walks(self) -> list[tuple[np.ndarray, float]]:
         """The ``repairs`` cheapest distinct walks that arrived (flat nodes, cost), cheapest
@@ -260,15 +261,46 @@ class Colony:
                 out.append((walk, cost))
         return out
 
-    def _repaired(self, path: np.ndarray, cost: float) -> tuple[np.ndarray, float]:
-        """:meth:`_repair`, remembered: a converging colony's best walks often return after
-        an iteration or two."""
-        key = path.tobytes()
-        if key not in self.memo:
+    def _repaired(self, walks: list[tuple[np.ndarray, float]]
+                  ) -> list[tuple[np.ndarray, float]]:
+        """:meth:`_repair` of each walk, remembered (a converging colony's best walks often
+        return after an iteration or two); those not remembered on the colony's cores."""
+        keys = [w.tobytes() for w, _ in walks]
+        todo = {k: wc for k, wc in zip(keys, walks, strict=True) if k not in self.memo}
+        new = dict(zip(todo, self._repair_all(list(todo.values())), strict=True))
+        out = [new[k] if k in new else self.memo[k] for k in keys]
+        for k, v in new.items():
             if len(self.memo) >= MEMO:
                 del self.memo[next(iter(self.memo))]  # the oldest
-            self.memo[key] = self._repair(path, cost)
-        return self.memo[key]
+            self.memo[k] = v
+        return out
+
+    def _repair_all(self, walks: list[tuple[np.ndarray, float]]
+                    ) -> list[tuple[np.ndarray, float]]:
+        """The repairs of several walks at once: one thread each, up to ``threads`` (the
+        kernels release the GIL; each thread takes a ``where`` of its own)."""
+        if self.threads < 2 or len(walks) < 2:
+            return [self._repair(w, c, self.where) for w, c in walks]
+        if self.pool is None:
+            self.pool = ThreadPoolExecutor(self.threads, thread_name_prefix="repair")
+            self.scratch.put(self.where)
+            for _ in range(self.threads - 1):
+                self.scratch.put(np.full_like(self.where, -1))
+
+        def one(walk: tuple[np.ndarray, float]) -> tuple[np.ndarray, float]:
+            where = self.scratch.get()
+            try:
+                return self._repair(*walk, where)
+            finally:
+                self.scratch.put(where)
+
+        return list(self.pool.map(one, walks))
+
+    def close(self) -> None:
+        """Let the repairs' threads go."""
+        if self.pool is not None:
+            self.pool.shutdown()
+            self.pool = None
 
     def _merge(self, path: np.ndarray | None, cost: float) -> tuple[np.ndarray | None, float]:
         """CMSA's merge: the shortest chain through the nodes of every walk of this iteration
@@ -291,14 +323,15 @@ class Colony:
         return float(walk_cost(row, len(row), self.strides, self.mlen, cm.stab, cm.mcl,
                                cm.expo, cm.w))
 
-    def _repair(self, flat_path: np.ndarray, cost: float) -> tuple[np.ndarray, float]:
+    def _repair(self, flat_path: np.ndarray, cost: float,
+                where: np.ndarray) -> tuple[np.ndarray, float]:
         """A path after the shortcut pass, then the segment shifts, and its cost. The
         shortcut is kept only when it lowers the cost (it always shortens; under the flight
         cost a straight chain may turn more); a shift is made only when it does. Every
         iteration's best gets them: a raw walk rarely beats a best path that had them."""
         if self.p.shortcut:
             out = np.ascontiguousarray(self.lattice.unflat(flat_path).astype(np.int64))
-            out = shortcut_rays(out, self.lattice.rays, self.cstrides, self.p.shortcut_window,
+            out = shortcut_rays(out, self.rays, self.cstrides, self.p.shortcut_window,
                                 50)
             flat = (out @ self.cstrides).astype(np.int32)
             c = self.path_cost(flat)
@@ -306,7 +339,7 @@ class Colony:
                 flat_path, cost = flat, c
         if self.shift:
             out = shift_path(self.cost, self.lattice.unflat(flat_path), SHIFT_WINDOW,
-                             SHIFT_PASSES, self.where)
+                             SHIFT_PASSES, where)
             flat = (out @ self.cstrides).astype(np.int32)
             c = self.path_cost(flat)
             if c < cost:

@@ -108,7 +108,7 @@ def walk_terms(row, n, strides, mlen, stab, mcl, expo, w, out):
     return out[0] + out[1] + out[2] + out[3]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)  # the colony's repairs run in threads
 def walk_cost(row, n, strides, mlen, stab, mcl, expo, w):
     """:func:`walk_terms`' sum: the walk's cost (its length when every weight is 0)."""
     out = np.empty(4)

@@ -302,7 +302,7 @@ def shortcut(path, mask, cstrides, window, max_passes):
                      max_passes)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)  # the colony's repairs run in threads
 def shortcut_rays(path, rays, cstrides, window, max_passes):
     """:func:`shortcut` with each chain checked by the ray table (:func:`ray_lengths`) in
     O(ndim) lookups instead of one mask test per move: the same path, tens of times faster

@@ -140,7 +140,7 @@ def _best_shift(i, p, flat, mv, where, offsets, codes, mask, strides, mlen, stab
     return best, best_q, best_j, best_in, best_out
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)  # the colony's repairs run in threads
 def shift_segments(coords, cstrides, offsets, codes, mask, strides, mlen, stab, mcl, expo,
                    w, where, window, max_passes):
     """The path ``coords`` after segment shifts (a new array; see the module). ``where`` is

@@ -138,7 +138,7 @@ def test_the_colony_keeps_the_cheapest_of_its_best_walks_after_the_repairs():
             w = c.paths[k, :c.plen[k]]
             if np.isfinite(c.lengths[k]) and not any(np.array_equal(w, v) for v in walks):
                 walks.append(w.copy())
-        repaired = [c._repair(w, c.path_cost(w))[1] for w in walks[:4]]
+        repaired = [c._repair(w, c.path_cost(w), c.where)[1] for w in walks[:4]]
         assert got == pytest.approx(min(repaired), rel=1e-12)
         assert got < repaired[0] - 1e-6, seed  # the raw best's repair is not the cheapest
     assert plan_scenario(scn, "aco-apf", seed=1, ants=10, iterations=2).stats["repairs"] == 1
