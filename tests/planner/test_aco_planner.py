@@ -97,6 +97,27 @@ def test_threads_do_not_change_the_answer():
     assert one.stats["parallel_iterations"] == 0 and two.stats["parallel_iterations"] >= 1
 
 
+def test_the_repairs_in_threads_do_not_change_the_answer(monkeypatch):
+    """Under the flight cost an iteration's four best walks are repaired on both cores."""
+    from planner import colony
+
+    made = []
+
+    class Pool(colony.ThreadPoolExecutor):
+        def __init__(self, *a, **k):
+            made.append(a)
+            super().__init__(*a, **k)
+
+    monkeypatch.setattr(colony, "ThreadPoolExecutor", Pool)
+    scn = load_scenario("missions/paper_grid_30.toml")
+    runs = [plan_scenario(scn, "aco-apf", seed=3, iterations=30, cost="flight", threads=t)
+            for t in (1, 2, 2)]
+    assert made == [(2,), (2,)]  # the two runs on two cores, not the one on one
+    for r in runs[1:]:
+        np.testing.assert_array_equal(r.grid_path, runs[0].grid_path)
+        assert r.history == runs[0].history
+
+
 def test_disconnected_goal_is_reported_without_searching():
     occ = np.zeros((40, 40), dtype=bool)
     occ[20, :] = True
