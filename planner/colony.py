@@ -106,8 +106,7 @@ class Colony:
         self.mask = np.ascontiguousarray(lattice.move_mask.ravel())
         self.strides = lattice.strides.astype(np.int64)
         self.mlen = np.linalg.norm(lattice.offsets, axis=1)  # spacings
-        self.cstrides = np.array([int(np.prod(lattice.shape[i + 1:]))
-                                  for i in range(lattice.ndim)], dtype=np.int64)
+        self.cstrides = lattice.cstrides
         self.cost = CostModel(lattice, goal, p.cost_weights(), p.field(), d_se)
         self._heuristic(goal)
         self._field(goal, d_se)

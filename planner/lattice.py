@@ -120,10 +120,15 @@ class Lattice:
                            self.strides.astype(np.int64))
 
     @cached_property
+    def cstrides(self) -> np.ndarray:
+        """Flat-index offset of one step along each axis (C order), int64."""
+        return np.array([int(np.prod(self.shape[i + 1:])) for i in range(self.ndim)],
+                        dtype=np.int64)
+
+    @cached_property
     def strides(self) -> np.ndarray:
         """Flat-index offset of each move (C order)."""
-        st = np.array([int(np.prod(self.shape[i + 1:])) for i in range(self.ndim)])
-        return self.offsets @ st
+        return self.offsets @ self.cstrides
 
     def flat(self, node: tuple[int, ...]) -> int:
         return int(np.ravel_multi_index(node, self.shape))

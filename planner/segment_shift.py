@@ -18,27 +18,24 @@ arrays of :class:`planner.flight_cost.CostModel`.
 
 from __future__ import annotations
 
+from functools import cache
+
 import numpy as np
 from numba import njit
 
 from planner.flight_cost import W_CLEAR, W_TURN, CostModel
+from planner.lattice import move_offsets
 
 
-def move_codes(offsets: np.ndarray) -> np.ndarray:
-    """Move index of each offset in {-1, 0, 1}^ndim by its base-3 code (axis 0 most
-    significant); -1 for the zero offset."""
-    nd = offsets.shape[1]
-    table = np.full(3 ** nd, -1, dtype=np.int64)
-    for m, d in enumerate(offsets):
-        table[_code_of(d)] = m
+@cache
+def offset_codes(ndim: int) -> np.ndarray:
+    """The index in :func:`planner.lattice.move_offsets` of each offset in {-1, 0, 1}^ndim,
+    by its base-3 code (axis 0 most significant); -1 for the zero offset. Read-only."""
+    table = np.full(3 ** ndim, -1, dtype=np.int64)
+    for m, d in enumerate(move_offsets(ndim)):
+        table[int(np.dot(d + 1, 3 ** np.arange(ndim - 1, -1, -1)))] = m
+    table.flags.writeable = False
     return table
-
-
-def _code_of(d) -> int:
-    c = 0
-    for v in d:
-        c = 3 * c + int(v) + 1
-    return c
 
 
 @njit(cache=True)
@@ -198,12 +195,10 @@ def shift_path(model: CostModel, nodes: np.ndarray, window: int = 32, max_passes
     n_nodes = int(np.prod(lat.shape))
     if where is None:
         where = np.full(n_nodes, -1, dtype=np.int32)
-    cstrides = np.array([int(np.prod(lat.shape[i + 1:])) for i in range(lat.ndim)],
-                        dtype=np.int64)
     coords = np.ascontiguousarray(np.asarray(nodes, dtype=np.int64).reshape(-1, lat.ndim))
     if len(coords) < 3:
         return coords.copy()
     mask = np.ascontiguousarray(lat.move_mask.ravel())
-    return shift_segments(coords, cstrides, lat.offsets, move_codes(lat.offsets), mask,
+    return shift_segments(coords, lat.cstrides, lat.offsets, offset_codes(lat.ndim), mask,
                           model.strides, model.mlen, model.stab, model.mcl, model.expo,
                           model.w, where, int(window), int(max_passes))
