@@ -75,7 +75,7 @@ def _run(name: str, algorithm: str, options: dict, seed: int, budget: dict | Non
     names = option_names(algorithm)
     opts = {**{k: v for k, v in (budget or {}).items() if k in names}, **options}
     t0 = time.perf_counter()
-    r = _plan(scn, algorithm, seed=seed, **opts)
+    r = plan_unmargined(scn, algorithm, seed=seed, **opts)
     wall = time.perf_counter() - t0
     c = r.cost
     total = c.get("total_m") if r.found else None
@@ -87,7 +87,7 @@ def _run(name: str, algorithm: str, options: dict, seed: int, budget: dict | Non
             "converged_iteration": r.converged_iteration or None, "time_s": wall}
 
 
-def _plan(scn, algorithm: str, **opts):
+def plan_unmargined(scn, algorithm: str, **opts):
     """plan_scenario on the scenario's own d_min, without the flown-mission margin: every
     row and both references search the same lattice (the margin binds on the cities)."""
     from planner import plan_scenario
@@ -105,9 +105,9 @@ def references(name: str) -> dict[str, Any]:
 
     scn = bm.load(name)
     t0 = time.perf_counter()
-    ref = _plan(scn, "dijkstra-flight")
+    ref = plan_unmargined(scn, "dijkstra-flight")
     t_ref = time.perf_counter() - t0
-    astar = _plan(scn, "astar")
+    astar = plan_unmargined(scn, "astar")
     p = ACOAPF(cost="flight")
     lat = Lattice(scn.world, scn.constraints)
     a_cost = score(lat, scn.start_node, scn.goal_node, astar.grid_path, p.cost_weights(),

@@ -74,7 +74,7 @@ def measure(worlds: Sequence[str], rows: Sequence[str], runs: int,
     out = []
     for name in worlds:
         scn = bm.load(name)
-        ref = flight._plan(scn, "dijkstra-flight")
+        ref = flight.plan_unmargined(scn, "dijkstra-flight")
         if not ref.found:
             raise UserError(f"{name}: no exact reference ({ref.message})")
         ref_m, route = ref.cost["total_m"], np.asarray(ref.grid_path)
@@ -84,7 +84,7 @@ def measure(worlds: Sequence[str], rows: Sequence[str], runs: int,
             per_seed = []
             for seed in range(1, runs + 1):
                 with recorded_walks(scn.world.shape) as seen:
-                    r = flight._plan(scn, algorithm, seed=seed, **options)
+                    r = flight.plan_unmargined(scn, algorithm, seed=seed, **options)
                 cost = r.cost.get("total_m") if r.found else None
                 per_seed.append({"seed": seed, "x_ref": cost / ref_m if cost else None,
                                  "near": near_share(seen, route, radius)})
